@@ -100,8 +100,8 @@ def log_weight(P, world) -> float:
 
     ``-inf`` for an inconsistent world, or one that contradicts hard 0/1 evidence.
 
-    >>> round(log_weight([[0, 0.8], [0.5, 0]], [[0, 1], [0, 0]]), 6) == round(np.log(0.8 * 0.5), 6)
-    True
+    >>> round(log_weight([[0, 0.8], [0.5, 0]], [[0, 1], [0, 0]]), 6)  # log(0.8 * 0.5)
+    -0.916291
     """
     log_on, log_off = edge_log_factors(P)
     W = _check_world(world)
