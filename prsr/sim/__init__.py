@@ -1,0 +1,64 @@
+"""Physics simulation of container scenes (pybullet): the only part of prsr using pybullet.
+
+Random stacks of cartons (:func:`generate_scene`) or given boxes
+(:func:`simulate_configuration`) are settled under gravity, scanned by a simulated
+range sensor at the door (:func:`scan`) and labelled with ground-truth support
+relations by removal tests (:func:`support_ground_truth`), following Section V of
+Mojtahedzadeh et al. (ICRA 2014).  Data sets of many scenes are written and read by
+:func:`generate_dataset` and :func:`load_dataset`.
+
+Frame: metres, z up; container interior x in [-W/2, W/2], y in [0, L] (door at
+y = 0, back wall at y = L), z in [0, H] with the floor top at z = 0.
+"""
+
+from ._options import (
+    Container,
+    GroundTruthOptions,
+    LayoutOptions,
+    PhysicsOptions,
+    SensorOptions,
+    SimulationOptions,
+)
+from .physics import (
+    GroundTruth,
+    RemovalResult,
+    SettleResult,
+    removal_test,
+    remove_box,
+    settle,
+    support_ground_truth,
+)
+from .scene import (
+    SimulatedScene,
+    derive_seed,
+    draw_layout,
+    generate_scene,
+    simulate_configuration,
+    versions,
+)
+from .sensor import kinect_axial_sigma, kinect_lateral_sigma, scan
+
+__all__ = [
+    "Container",
+    "GroundTruth",
+    "GroundTruthOptions",
+    "LayoutOptions",
+    "PhysicsOptions",
+    "RemovalResult",
+    "SensorOptions",
+    "SettleResult",
+    "SimulatedScene",
+    "SimulationOptions",
+    "derive_seed",
+    "draw_layout",
+    "generate_scene",
+    "kinect_axial_sigma",
+    "kinect_lateral_sigma",
+    "removal_test",
+    "remove_box",
+    "scan",
+    "settle",
+    "simulate_configuration",
+    "support_ground_truth",
+    "versions",
+]

@@ -1,0 +1,457 @@
+"""Option dataclasses of the simulator, validated on construction (private module).
+
+Every public function of :mod:`prsr.sim` takes its options as flat keyword
+arguments (``generate_scene(0, min_boxes=10, resolution=(80, 60))``) or as whole
+option objects (``sensor=SensorOptions(...)``).  Field names are unique across
+the option classes, so a flat keyword names exactly one field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field, fields
+
+from ..exceptions import InvalidInputError
+
+
+def _number(owner: str, name: str, value, *, low=None, high=None, low_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidInputError(f"{owner}.{name} must be a number; got {value!r}.")
+    value = float(value)
+    if not math.isfinite(value):
+        raise InvalidInputError(f"{owner}.{name} must be finite; got {value!r}.")
+    if low is not None and (value <= low if low_open else value < low):
+        rel = ">" if low_open else ">="
+        raise InvalidInputError(f"{owner}.{name} must be {rel} {low}; got {value!r}.")
+    if high is not None and value > high:
+        raise InvalidInputError(f"{owner}.{name} must be <= {high}; got {value!r}.")
+    return value
+
+
+def _integer(owner: str, name: str, value, *, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise InvalidInputError(f"{owner}.{name} must be an integer >= {low}; got {value!r}.")
+    return int(value)
+
+
+def _vector(owner: str, name: str, value, length: int, **bounds) -> tuple[float, ...]:
+    try:
+        items = tuple(value)
+    except TypeError:
+        items = ()
+    if len(items) != length:
+        raise InvalidInputError(f"{owner}.{name} must be {length} numbers; got {value!r}.")
+    return tuple(_number(owner, name, v, **bounds) for v in items)
+
+
+def _flag(owner: str, name: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise InvalidInputError(f"{owner}.{name} must be True or False; got {value!r}.")
+    return value
+
+
+def _jsonable(value):
+    if isinstance(value, (tuple, list)):
+        return [_jsonable(v) for v in value]
+    return value
+
+
+class _Options:
+    """Common behaviour: a JSON-able dict and construction from one."""
+
+    def to_dict(self) -> dict:
+        """Plain-JSON form (tuples become lists)."""
+        return {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data) -> _Options:
+        if isinstance(data, cls):
+            return data
+        if not isinstance(data, dict):
+            raise InvalidInputError(
+                f"{cls.__name__} must be given as a {cls.__name__} or a dict; got {data!r}."
+            )
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InvalidInputError(
+                f"unknown {cls.__name__} option(s) {unknown}; valid ones are {sorted(names)}."
+            )
+        return cls(**data)
+
+    def replace(self, **changes) -> _Options:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Container(_Options):
+    """The container's interior, open at the door (y = 0).
+
+    Interior: x in [-width/2, width/2], y in [0, length] (back wall at y = length),
+    z in [0, height] with the floor top at z = 0.  Defaults: a 20-ft ISO container's
+    inside width and height; a 4 m deep section: 40 cartons stacked against the
+    back wall, with room in front for cartons that topple while settling.
+
+    >>> Container().width
+    2.35
+    """
+
+    width: float = 2.35
+    height: float = 2.39
+    length: float = 4.0
+    wall_thickness: float = 0.1
+
+    def __post_init__(self):
+        for name in ("width", "height", "length", "wall_thickness"):
+            object.__setattr__(
+                self, name, _number("Container", name, getattr(self, name), low=0, low_open=True)
+            )
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float, float, float]:
+        """Interior bounds (xmin, ymin, zmin, xmax, ymax, zmax)."""
+        w = self.width / 2
+        return (-w, 0.0, 0.0, w, self.length, self.height)
+
+
+DEFAULT_BOX_TYPES = (((0.6, 0.4, 0.4), 10.0), ((0.4, 0.3, 0.3), 5.0))
+
+
+@dataclass(frozen=True)
+class LayoutOptions(_Options):
+    """How :func:`prsr.sim.generate_scene` draws a random stack.
+
+    Parameters
+    ----------
+    min_boxes, max_boxes : int
+        The number of boxes is drawn uniformly in [min_boxes, max_boxes]
+        (the paper's protocol: 30 to 40).
+    box_types : sequence of ((sx, sy, sz), mass)
+        Carton sizes (m) and masses (kg), drawn with equal probability.
+    tip_probability : float
+        Probability that a carton is spawned lying on another face (rotated 90
+        degrees about its x or y axis) instead of upright.
+    yaw_jitter : float
+        Standard deviation (radians) of the random yaw added to the 0 / 90 degree
+        yaw of each carton.
+    depth_scale : float
+        Standard deviation (m) of the half-normal distance from the back wall at
+        which a carton is dropped.
+    placement_candidates : int
+        Each carton is dropped at the lowest of this many random spots (more:
+        denser, flatter stacks).
+    spawn_gap : float
+        Vertical gap (m) left below each spawned carton, so that no two spawn
+        volumes overlap.
+    max_attempts : int
+        A scene that does not settle, loses a carton out of the container or whose
+        control test moves is redrawn with a derived seed up to this many times,
+        then :class:`prsr.exceptions.SimulationError` is raised.
+    """
+
+    min_boxes: int = 30
+    max_boxes: int = 40
+    box_types: tuple = DEFAULT_BOX_TYPES
+    tip_probability: float = 0.2
+    yaw_jitter: float = 0.05
+    depth_scale: float = 0.8
+    placement_candidates: int = 4
+    spawn_gap: float = 0.005
+    max_attempts: int = 5
+
+    def __post_init__(self):
+        o = "LayoutOptions"
+        object.__setattr__(self, "min_boxes", _integer(o, "min_boxes", self.min_boxes, low=1))
+        object.__setattr__(self, "max_boxes", _integer(o, "max_boxes", self.max_boxes, low=1))
+        if self.max_boxes < self.min_boxes:
+            raise InvalidInputError(
+                f"LayoutOptions.max_boxes must be >= min_boxes; got min_boxes={self.min_boxes}, "
+                f"max_boxes={self.max_boxes}."
+            )
+        types = []
+        try:
+            items = list(self.box_types)
+        except TypeError:
+            items = None
+        if not items:
+            raise InvalidInputError(
+                f"{o}.box_types must be a non-empty list of ((sx, sy, sz), mass); "
+                f"got {self.box_types!r}."
+            )
+        for k, item in enumerate(items):
+            try:
+                size, mass = item
+            except (TypeError, ValueError):
+                raise InvalidInputError(
+                    f"{o}.box_types[{k}] must be a pair ((sx, sy, sz), mass); got {item!r}."
+                ) from None
+            size = _vector(o, f"box_types[{k}] size", size, 3, low=0, low_open=True)
+            mass = _number(o, f"box_types[{k}] mass", mass, low=0, low_open=True)
+            types.append((size, mass))
+        object.__setattr__(self, "box_types", tuple(types))
+        for name in ("tip_probability",):
+            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0, high=1))
+        for name in ("yaw_jitter", "depth_scale", "spawn_gap"):
+            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0))
+        for name in ("placement_candidates", "max_attempts"):
+            object.__setattr__(self, name, _integer(o, name, getattr(self, name), low=1))
+
+
+@dataclass(frozen=True)
+class PhysicsOptions(_Options):
+    """The physics engine and the settled test.
+
+    A world is *settled* when, over a window of ``settle_steps`` time steps, every
+    box's centre moved less than ``linear_tol`` times the window's duration and it
+    turned less than ``angular_tol`` times the duration (mean speeds below the
+    tolerances); windows follow each other, and a world not settled after
+    ``max_settle_time`` simulated seconds fails.
+
+    Parameters
+    ----------
+    time_step : float
+        Fixed time step (s).
+    solver_iterations : int
+        Constraint-solver iterations per step.
+    friction, restitution : float
+        Coefficients of every box and wall (cardboard on cardboard).
+    linear_tol, angular_tol : float
+        Settled-test mean speeds (m/s, rad/s).
+    settle_steps : int
+        Steps in one window of the settled test.
+    max_settle_time : float
+        Simulated seconds before settling is declared failed.
+    overlap_tolerance : float
+        Largest interpenetration (m) accepted between given boxes, or between a box
+        and the container (floor, walls).
+    separate : bool
+        Given boxes that interpenetrate are pushed apart (translation only) before
+        settling instead of refused; how far each moved is reported.
+    max_separation : float
+        Largest translation (m) ``separate`` may apply to a box.
+    """
+
+    time_step: float = 1.0 / 240.0
+    solver_iterations: int = 50
+    friction: float = 0.5
+    restitution: float = 0.0
+    linear_tol: float = 0.005
+    angular_tol: float = 0.02
+    settle_steps: int = 30
+    max_settle_time: float = 10.0
+    overlap_tolerance: float = 0.005
+    separate: bool = False
+    max_separation: float = 0.05
+
+    def __post_init__(self):
+        o = "PhysicsOptions"
+        for name in ("time_step", "linear_tol", "angular_tol", "max_settle_time"):
+            object.__setattr__(
+                self, name, _number(o, name, getattr(self, name), low=0, low_open=True)
+            )
+        for name in ("friction", "restitution", "overlap_tolerance", "max_separation"):
+            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0))
+        if self.time_step > 0.05:
+            raise InvalidInputError(f"{o}.time_step must be <= 0.05 s; got {self.time_step}.")
+        for name in ("solver_iterations", "settle_steps"):
+            object.__setattr__(self, name, _integer(o, name, getattr(self, name), low=1))
+        _flag(o, "separate", self.separate)
+
+
+@dataclass(frozen=True)
+class SensorOptions(_Options):
+    """The range sensor at the door; defaults mimic a Microsoft Kinect (v1).
+
+    The camera sits at ``camera_position`` looking along +y, turned by
+    ``camera_yaw`` degrees about +z (positive: towards -x) and tilted by
+    ``camera_pitch`` degrees (negative: down).  One ray per pixel of a ``resolution``
+    (columns, rows) image spanning ``fov`` (horizontal, vertical) degrees; hits
+    closer than ``min_range`` or beyond ``max_range`` are dropped.  A box is
+    detectable when at least ``min_points`` points lie on it.  ``ray_threads`` is
+    passed to pybullet's ``rayTestBatch`` (1: one core, 0: Bullet decides).
+
+    With ``noise=True`` each point gets the Kinect noise of Nguyen et al. (2012):
+    axial (along the optical axis) standard deviation
+    :math:`\\sigma_z = 0.0012 + 0.0019 (z - 0.4)^2` m at depth z, and lateral
+    standard deviation :math:`\\sigma_L = (0.8 + 0.035\\,\\theta / (\\pi/2 - \\theta))`
+    pixels of the Kinect's ``noise_focal_length`` (585 px) at incidence angle
+    :math:`\\theta`, clipped at 80 degrees.
+
+    References
+    ----------
+    C. V. Nguyen, S. Izadi, D. Lovell, "Modeling Kinect Sensor Noise for Improved
+    3D Reconstruction and Tracking", 3DIMPVT 2012, pp. 524-530.
+    """
+
+    camera_position: tuple = (0.0, -0.3, 1.2)
+    camera_yaw: float = 0.0
+    camera_pitch: float = -5.0
+    resolution: tuple = (160, 120)
+    fov: tuple = (57.0, 43.0)
+    min_range: float = 0.4
+    max_range: float = 5.0
+    noise: bool = True
+    noise_focal_length: float = 585.0
+    ray_threads: int = 1
+    min_points: int = 1
+
+    def __post_init__(self):
+        o = "SensorOptions"
+        object.__setattr__(
+            self, "camera_position", _vector(o, "camera_position", self.camera_position, 3)
+        )
+        object.__setattr__(
+            self, "camera_yaw", _number(o, "camera_yaw", self.camera_yaw, low=-180, high=180)
+        )
+        object.__setattr__(
+            self, "camera_pitch", _number(o, "camera_pitch", self.camera_pitch, low=-89, high=89)
+        )
+        res = self.resolution
+        try:
+            res = tuple(res)
+        except TypeError:
+            res = ()
+        if len(res) != 2:
+            raise InvalidInputError(
+                f"{o}.resolution must be (columns, rows); got {self.resolution!r}."
+            )
+        res = tuple(_integer(o, "resolution", v, low=1) for v in res)
+        object.__setattr__(self, "resolution", res)
+        fov = _vector(o, "fov", self.fov, 2, low=0, low_open=True)
+        if max(fov) >= 170:
+            raise InvalidInputError(f"{o}.fov must be below 170 degrees; got {fov}.")
+        object.__setattr__(self, "fov", fov)
+        object.__setattr__(self, "min_range", _number(o, "min_range", self.min_range, low=0))
+        object.__setattr__(
+            self, "max_range", _number(o, "max_range", self.max_range, low=0, low_open=True)
+        )
+        if self.max_range <= self.min_range:
+            raise InvalidInputError(
+                f"{o}.max_range must exceed min_range; got min_range={self.min_range}, "
+                f"max_range={self.max_range}."
+            )
+        _flag(o, "noise", self.noise)
+        object.__setattr__(
+            self,
+            "noise_focal_length",
+            _number(o, "noise_focal_length", self.noise_focal_length, low=0, low_open=True),
+        )
+        object.__setattr__(self, "ray_threads", _integer(o, "ray_threads", self.ray_threads, low=0))
+        object.__setattr__(self, "min_points", _integer(o, "min_points", self.min_points, low=1))
+
+
+@dataclass(frozen=True)
+class GroundTruthOptions(_Options):
+    """The removal test that labels support relations (the paper's definition).
+
+    From the settled state, box X is removed in a fresh world and the rest is
+    simulated for ``duration`` seconds; every box Y whose centre moved more than
+    ``position_threshold`` metres or which turned more than ``rotation_threshold``
+    degrees is supported by X.  A control test (nothing removed) must move no box
+    by half those thresholds, else the scene is refused.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated seconds T of each removal test.
+    position_threshold : float
+        Displacement (m) above which a box has moved.
+    rotation_threshold : float
+        Rotation (degrees) above which a box has moved.
+    control_test : bool
+        Run the control test (recommended).
+    early_stop : bool
+        End a test before ``duration`` once the world passes the settled test of
+        :class:`PhysicsOptions` (nothing moves any more).  A box accelerating more
+        slowly than the settled test can see would not reach the thresholds within
+        ``duration`` either; the labels agree (measured in ``docs/simulation.md``).
+    """
+
+    duration: float = 1.0
+    position_threshold: float = 0.02
+    rotation_threshold: float = 5.0
+    control_test: bool = True
+    early_stop: bool = True
+
+    def __post_init__(self):
+        o = "GroundTruthOptions"
+        for name in ("duration", "position_threshold", "rotation_threshold"):
+            object.__setattr__(
+                self, name, _number(o, name, getattr(self, name), low=0, low_open=True)
+            )
+        _flag(o, "control_test", self.control_test)
+        _flag(o, "early_stop", self.early_stop)
+
+
+_GROUPS = {
+    "container": Container,
+    "layout": LayoutOptions,
+    "physics": PhysicsOptions,
+    "sensor": SensorOptions,
+    "ground_truth": GroundTruthOptions,
+}
+_FIELD_GROUP = {f.name: g for g, cls in _GROUPS.items() for f in fields(cls)}
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """All the options of a simulation, one object per concern."""
+
+    container: Container = field(default_factory=Container)
+    layout: LayoutOptions = field(default_factory=LayoutOptions)
+    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
+    sensor: SensorOptions = field(default_factory=SensorOptions)
+    ground_truth: GroundTruthOptions = field(default_factory=GroundTruthOptions)
+
+    def to_dict(self) -> dict:
+        return {g: getattr(self, g).to_dict() for g in _GROUPS}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SimulationOptions:
+        unknown = sorted(set(data) - set(_GROUPS))
+        if unknown:
+            raise InvalidInputError(
+                f"unknown option group(s) {unknown}; valid ones are {sorted(_GROUPS)}."
+            )
+        return cls(**{g: _GROUPS[g].from_dict(v) for g, v in data.items()})
+
+
+def valid_option_names(groups=tuple(_GROUPS)) -> list[str]:
+    """Sorted flat option names (and group names) accepted by the given groups."""
+    names = set(groups)
+    for g in groups:
+        names.update(f.name for f in fields(_GROUPS[g]))
+    return sorted(names)
+
+
+def make_options(options: dict, groups=tuple(_GROUPS), *, where: str = "") -> SimulationOptions:
+    """Route flat keyword options (and whole group objects) to a :class:`SimulationOptions`.
+
+    Raises :class:`InvalidInputError` naming an unknown option and listing the
+    valid ones.
+    """
+    per_group: dict[str, dict] = {g: {} for g in groups}
+    objects: dict[str, object] = {}
+    for name, value in options.items():
+        if name in groups:
+            objects[name] = _GROUPS[name].from_dict(value)
+        elif name in _FIELD_GROUP and _FIELD_GROUP[name] in groups:
+            per_group[_FIELD_GROUP[name]][name] = value
+        else:
+            prefix = f"{where}: " if where else ""
+            raise InvalidInputError(
+                f"{prefix}unknown option {name!r}; valid options are "
+                f"{', '.join(valid_option_names(groups))}."
+            )
+    built = {}
+    for g in groups:
+        if g in objects and per_group[g]:
+            built[g] = dataclasses.replace(objects[g], **per_group[g])
+        elif g in objects:
+            built[g] = objects[g]
+        else:
+            built[g] = _GROUPS[g](**per_group[g])
+    return SimulationOptions(**built)
