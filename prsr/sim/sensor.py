@@ -23,9 +23,9 @@ def camera_frame(sensor: SensorOptions) -> np.ndarray:
     """Rows: the camera's forward, right and up unit vectors in the world frame.
 
     >>> camera_frame(SensorOptions(camera_pitch=0.0)).round(6) + 0.0  # no -0.0
-    array([[ 0.,  1.,  0.],
-           [ 1.,  0.,  0.],
-           [ 0.,  0.,  1.]])
+    array([[0., 1., 0.],
+           [1., 0., 0.],
+           [0., 0., 1.]])
     """
     yaw, pitch = math.radians(sensor.camera_yaw), math.radians(sensor.camera_pitch)
     forward = np.array(
