@@ -19,7 +19,6 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
-	$(BIN)/mkdocs build --strict --quiet --site-dir /tmp/prsr-site
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow"

@@ -6,20 +6,29 @@ Manipulation Tasks" (ICRA 2014).  ``P[i, j]`` is everywhere the probability
 that object i supports object j.
 """
 
+from .decision import decide
+from .exact import PayoffMatrix, exact_posterior, payoff_matrix
 from .geometry import Box
 from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
 from .posterior import Decision, Posterior
+from .worlds import consistent_worlds, count_consistent_worlds
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Box",
     "Decision",
+    "PayoffMatrix",
     "Posterior",
     "__version__",
+    "consistent_worlds",
+    "count_consistent_worlds",
+    "decide",
     "edge_log_factors",
+    "exact_posterior",
     "is_consistent",
     "log_weight",
+    "payoff_matrix",
     "transitive_closure",
     "world_costs",
 ]

@@ -83,10 +83,6 @@ def check_probability_matrix(P, name: str = "P") -> np.ndarray:
 
 def check_positive_int(value, name: str, minimum: int = 1) -> int:
     """Return ``value`` as int if it is an integer >= ``minimum``, else raise."""
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, numbers.Integral)
-        or int(value) < minimum
-    ):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
         raise InvalidInputError(f"{name} must be an integer >= {minimum}; got {value!r}.")
     return int(value)

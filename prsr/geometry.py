@@ -21,9 +21,7 @@ def _vector(value, name: str, length: int) -> tuple[float, ...]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"Box {name} must be {length} numbers; got {value!r}."
-        ) from None
+        raise InvalidInputError(f"Box {name} must be {length} numbers; got {value!r}.") from None
     if arr.shape != (length,):
         raise InvalidInputError(f"Box {name} must be {length} numbers; got {value!r}.")
     if not np.all(np.isfinite(arr)):
@@ -85,9 +83,7 @@ class Box:
     def __post_init__(self):
         size = _vector(self.size, "size", 3)
         if min(size) <= 0:
-            raise InvalidInputError(
-                f"Box size must be positive along every axis; got {size}."
-            )
+            raise InvalidInputError(f"Box size must be positive along every axis; got {size}.")
         position = _vector(self.position, "position", 3)
         q = _vector(self.orientation, "orientation", 4)
         norm = math.sqrt(sum(v * v for v in q))

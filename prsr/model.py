@@ -145,9 +145,11 @@ def check_hard_evidence(P) -> None:
     a, c = (int(v) for v in np.argwhere(bad)[0])
     path = _shortest_path(certain, a, c)
     chain = " -> ".join(str(v) for v in path)
-    triple = f" (the triple {path[0]}, {path[1]}, {path[2]} violates transitivity)" if len(
-        path
-    ) == 3 else ""
+    triple = (
+        f" (the triple {path[0]}, {path[1]}, {path[2]} violates transitivity)"
+        if len(path) == 3
+        else ""
+    )
     raise InconsistentEvidenceError(
         f"P's hard evidence has no consistent world: P = 1 along {chain} forces SUPP({a}, {c}) "
         f"by transitivity, but P[{a}, {c}] = 0{triple}. Soften one of these entries "
@@ -180,12 +182,13 @@ def _shortest_path(adj: np.ndarray, a: int, c: int) -> list[int]:
 def _check_world(world) -> np.ndarray:
     W = np.asarray(world)
     if W.ndim != 2 or W.shape[0] != W.shape[1]:
-        raise InvalidInputError(f"world must be a square (n, n) boolean array; got shape {W.shape}.")
+        raise InvalidInputError(
+            f"world must be a square (n, n) boolean array; got shape {W.shape}."
+        )
     if not (np.issubdtype(W.dtype, np.bool_) or np.issubdtype(W.dtype, np.number)):
         raise InvalidInputError(f"world must be boolean; got dtype {W.dtype}.")
     if np.issubdtype(W.dtype, np.number) and not np.all((W == 0) | (W == 1)):
         raise InvalidInputError("world must hold only 0/1 (False/True) entries.")
-    W = W.astype(bool)
-    W = W.copy()
+    W = W.astype(bool)  # always a copy
     np.fill_diagonal(W, False)
     return W
