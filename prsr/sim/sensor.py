@@ -100,6 +100,26 @@ def _cast(cid: int, origin: np.ndarray, dirs: np.ndarray, sensor: SensorOptions)
     return body, frac, normal
 
 
+def _exact_entry(origin, dirs, dist, box: Box) -> np.ndarray:
+    """Distances along the rays to their exact entry into ``box`` (slab method).
+
+    Bullet's convex ray cast stops within about a millimetre of a box's surface;
+    the exact intersection puts noiseless points on the surface.  Rays that miss
+    the exact box (grazing hits) keep Bullet's distance.
+    """
+    rot = box.rotation
+    o = (origin - np.asarray(box.position)) @ rot
+    d = dirs @ rot
+    half = 0.5 * np.asarray(box.size)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (-half - o) / d
+        t2 = (half - o) / d
+    t_near = np.nanmax(np.minimum(t1, t2), axis=1)
+    t_far = np.nanmin(np.maximum(t1, t2), axis=1)
+    ok = (t_near <= t_far) & (t_near > 0) & (np.abs(t_near - dist) < 0.01)
+    return np.where(ok, t_near, dist)
+
+
 def scan(
     boxes: Sequence[Box],
     *,
@@ -159,11 +179,15 @@ def _scan(
     hit = (body >= 0) & (frac < 1.0)
     dirs, frac, normal, body = dirs[hit], frac[hit], normal[hit], body[hit]
     dist = sensor.min_range + frac * (sensor.max_range - sensor.min_range)
-    points = origin + dirs * dist[:, None]
     # body ids are small consecutive ints: a table maps them to box indices
     table = np.full(max(lookup) + 1, -1, dtype=np.int64)
     table[ids] = np.arange(len(ids))
     point_box = table[body]
+    for k, b in enumerate(boxes):
+        m = point_box == k
+        if m.any():
+            dist[m] = _exact_entry(origin, dirs[m], dist[m], b)
+    points = origin + dirs * dist[:, None]
     if sensor.noise and len(points):
         forward, right, up = camera_frame(sensor)
         cos_axis = dirs @ forward
