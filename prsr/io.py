@@ -1,0 +1,692 @@
+"""Files in and out: scene descriptions (JSON), point clouds and decision reports.
+
+A *scene file* is the user's own detections: boxes with an id, size, position and
+orientation in the world frame of :mod:`prsr.geometry` (metres, z up, quaternions
+in pybullet's (x, y, z, w) order).  Its format, ``prsr.scene/1``, is documented in
+``docs/schema.md`` and as a JSON Schema in ``prsr/data/scene.schema.json``::
+
+    {"schema": "prsr.scene/1",
+     "boxes": [{"id": "A", "size": [0.6, 0.4, 0.4], "position": [0, 1, 0.2],
+                "orientation": [0, 0, 0, 1]}]}
+
+Every error raised here is a :class:`~prsr.exceptions.InvalidInputError` whose
+message starts with the file and the path of the offending field, e.g.
+``scene.json: boxes[2].orientation: must be a unit quaternion (x, y, z, w);
+got [0, 0, 0, 2]``.  Files are written atomically (a temporary file in the same
+folder, then :func:`os.replace`), so a failed write never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import numbers
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import InvalidInputError, SceneError
+from .geometry import Box
+
+SCENE_SCHEMA = "prsr.scene/1"
+DECISION_SCHEMA = "prsr.decision/1"
+
+#: Quaternions whose norm is within this of 1 are renormalised on load (files
+#: written from float32 or with few digits); anything further off is an error.
+QUATERNION_TOLERANCE = 1e-3
+
+_SCENE_KEYS = {"schema", "frame", "boxes", "metadata"}
+_FRAME_KEYS = {"width", "length", "height"}
+_BOX_KEYS = {"id", "size", "position", "orientation", "mass"}
+_BOX_REQUIRED = ("id", "size", "position")
+
+__all__ = [
+    "DECISION_SCHEMA",
+    "SCENE_SCHEMA",
+    "Scene",
+    "atomic_write_text",
+    "decision_to_dict",
+    "load_points",
+    "load_probabilities",
+    "load_scene",
+    "save_points",
+    "save_scene",
+    "scene_from_dict",
+    "scene_to_dict",
+]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Detected boxes with their ids, as read from a scene file.
+
+    Attributes
+    ----------
+    ids : tuple of str
+        Unique box ids, in file order; ``ids[k]`` names ``boxes[k]`` and row and
+        column ``k`` of every support-probability matrix built from this scene.
+    boxes : tuple of Box
+    frame : dict or None
+        Optional container interior dimensions ``{"width", "length", "height"}``
+        in metres (the world frame of :mod:`prsr.sim`).
+    metadata : dict
+        Free-form JSON object carried along unchanged (e.g. the sensor, a time stamp).
+
+    Examples
+    --------
+    >>> s = Scene(ids=("A",), boxes=(Box(size=(1, 1, 1), position=(0, 0, 0.5)),))
+    >>> len(s), s.index("A")
+    (1, 0)
+    """
+
+    ids: tuple[str, ...]
+    boxes: tuple[Box, ...]
+    frame: dict | None = None
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        ids = tuple(self.ids)
+        boxes = tuple(self.boxes)
+        if len(ids) != len(boxes):
+            raise InvalidInputError(
+                f"Scene needs one id per box; got {len(ids)} ids for {len(boxes)} boxes."
+            )
+        for k, (i, b) in enumerate(zip(ids, boxes)):
+            if not isinstance(i, str) or not i:
+                raise InvalidInputError(f"Scene ids[{k}] must be a non-empty string; got {i!r}.")
+            if not isinstance(b, Box):
+                raise InvalidInputError(
+                    f"Scene boxes[{k}] must be a prsr.Box; got {type(b).__name__}."
+                )
+        if len(set(ids)) != len(ids):
+            dup = next(i for i in ids if ids.count(i) > 1)
+            raise InvalidInputError(f"Scene ids must be unique; {dup!r} appears more than once.")
+        object.__setattr__(self, "ids", ids)
+        object.__setattr__(self, "boxes", boxes)
+
+    def __len__(self) -> int:
+        return len(self.boxes)
+
+    def index(self, box_id: str) -> int:
+        """Position of the box called ``box_id``."""
+        try:
+            return self.ids.index(box_id)
+        except ValueError:
+            raise InvalidInputError(
+                f"no box with id {box_id!r}; the scene has {list(self.ids)}."
+            ) from None
+
+
+# --------------------------------------------------------------------------- scene files
+
+
+def _fmt(value) -> str:
+    """A value as it would appear in JSON, shortened, for error messages."""
+    try:
+        text = json.dumps(value)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+class _Reader:
+    """Checks one decoded JSON document, naming every error by its field path."""
+
+    def __init__(self, source: str | None):
+        self.prefix = f"{source}: " if source else ""
+
+    def fail(self, where: str, message: str):
+        raise SceneError(f"{self.prefix}{where}: {message}")
+
+    def keys(self, obj, where: str, allowed: set, required: Sequence[str] = ()):
+        if not isinstance(obj, Mapping):
+            self.fail(where, f"must be a JSON object; got {_fmt(obj)}")
+        for key in obj:
+            if key not in allowed:
+                self.fail(
+                    f"{where}.{key}" if where != "(top level)" else key,
+                    f"unknown field; allowed fields are {sorted(allowed)}",
+                )
+        for key in required:
+            if key not in obj:
+                self.fail(where, f"missing required field {key!r}")
+
+    def vector(self, value, where: str, length: int) -> list[float]:
+        ok = isinstance(value, list) and len(value) == length and all(_is_number(v) for v in value)
+        if not ok:
+            self.fail(where, f"must be a list of {length} numbers; got {_fmt(value)}")
+        return [float(v) for v in value]
+
+    def positive(self, value, where: str) -> float:
+        if not _is_number(value) or not value > 0:
+            self.fail(where, f"must be a positive number; got {_fmt(value)}")
+        return float(value)
+
+
+def _is_number(value) -> bool:
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )
+
+
+def scene_from_dict(data, source: str | None = None) -> Scene:
+    """Build a :class:`Scene` from a decoded ``prsr.scene/1`` document.
+
+    Parameters
+    ----------
+    data : dict
+        The decoded JSON object.
+    source : str, optional
+        Name of the file it came from, used as the prefix of error messages.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        If a field is missing, unknown or invalid; the message names its path
+        (``boxes[2].orientation``) and the value found.
+
+    Examples
+    --------
+    >>> s = scene_from_dict({"schema": "prsr.scene/1", "boxes": [
+    ...     {"id": 7, "size": [1, 1, 1], "position": [0, 0, 0.5]}]})
+    >>> s.ids
+    ('7',)
+    >>> scene_from_dict({"schema": "prsr.scene/1", "boxes": [
+    ...     {"id": "A", "size": [1, 1, 1], "position": [0, 0, 0.5], "colour": "red"}]})
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.SceneError: boxes[0].colour: unknown field; allowed fields are \
+['id', 'mass', 'orientation', 'position', 'size']
+    """
+    r = _Reader(source)
+    r.keys(data, "(top level)", _SCENE_KEYS, required=("schema", "boxes"))
+    if data["schema"] != SCENE_SCHEMA:
+        r.fail(
+            "schema",
+            f"must be {SCENE_SCHEMA!r}; got {_fmt(data['schema'])}. "
+            "This version of prsr reads only that format.",
+        )
+
+    frame = None
+    if "frame" in data:
+        r.keys(data["frame"], "frame", _FRAME_KEYS)
+        frame = {k: r.positive(v, f"frame.{k}") for k, v in data["frame"].items()}
+
+    metadata = data.get("metadata", {})
+    if not isinstance(metadata, Mapping):
+        r.fail("metadata", f"must be a JSON object; got {_fmt(metadata)}")
+
+    raw = data["boxes"]
+    if not isinstance(raw, list) or not raw:
+        r.fail("boxes", f"must be a non-empty list of box objects; got {_fmt(raw)}")
+
+    ids: list[str] = []
+    boxes: list[Box] = []
+    seen: dict[str, int] = {}
+    for k, entry in enumerate(raw):
+        where = f"boxes[{k}]"
+        r.keys(entry, where, _BOX_KEYS, required=_BOX_REQUIRED)
+        box_id = entry["id"]
+        if isinstance(box_id, bool) or not isinstance(box_id, (str, int)) or box_id == "":
+            r.fail(f"{where}.id", f"must be a non-empty string or an integer; got {_fmt(box_id)}")
+        box_id = str(box_id)
+        if box_id in seen:
+            r.fail(
+                f"{where}.id",
+                f"duplicate id {_fmt(box_id)} (also boxes[{seen[box_id]}].id); ids must be unique",
+            )
+        seen[box_id] = k
+
+        size = r.vector(entry["size"], f"{where}.size", 3)
+        if min(size) <= 0:
+            r.fail(f"{where}.size", f"must be positive along every axis; got {_fmt(entry['size'])}")
+        position = r.vector(entry["position"], f"{where}.position", 3)
+        q = [0.0, 0.0, 0.0, 1.0]
+        if "orientation" in entry:
+            q = r.vector(entry["orientation"], f"{where}.orientation", 4)
+            norm = math.sqrt(sum(v * v for v in q))
+            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+                r.fail(
+                    f"{where}.orientation",
+                    f"must be a unit quaternion (x, y, z, w); got {_fmt(entry['orientation'])} "
+                    f"with norm {norm:.6g}",
+                )
+            q = [v / norm for v in q]
+        mass = 1.0
+        if "mass" in entry:
+            mass = r.positive(entry["mass"], f"{where}.mass")
+        ids.append(box_id)
+        boxes.append(Box(size=size, position=position, orientation=q, mass=mass))
+
+    return Scene(ids=tuple(ids), boxes=tuple(boxes), frame=frame, metadata=dict(metadata))
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The ``prsr.scene/1`` document of a scene (inverse of :func:`scene_from_dict`).
+
+    >>> s = Scene(ids=("A",), boxes=(Box(size=(1, 1, 1), position=(0, 0, 0.5)),))
+    >>> scene_to_dict(s)["boxes"][0]["orientation"]
+    [0.0, 0.0, 0.0, 1.0]
+    """
+    out: dict = {"schema": SCENE_SCHEMA}
+    if scene.frame is not None:
+        out["frame"] = dict(scene.frame)
+    out["boxes"] = [{"id": i, **b.to_dict()} for i, b in zip(scene.ids, scene.boxes)]
+    if scene.metadata:
+        out["metadata"] = dict(scene.metadata)
+    return out
+
+
+def _reject_constant(name):
+    raise ValueError(f"{name} is not valid JSON")
+
+
+def _no_duplicate_keys(pairs):
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {key!r} in one object")
+        out[key] = value
+    return out
+
+
+def _read_text(path: Path, what: str) -> str:
+    if not path.exists():
+        raise InvalidInputError(f"{path}: {what} file not found.")
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: could not read the {what} file ({exc}).") from None
+
+
+def load_scene(path) -> Scene:
+    """Read a ``prsr.scene/1`` JSON file.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    Scene
+        Ids and boxes in file order.
+
+    Raises
+    ------
+    InvalidInputError
+        If the file is missing or not JSON (the message gives line and column).
+    SceneError
+        If a field is missing, unknown or invalid (the message gives its path and value).
+
+    See Also
+    --------
+    save_scene, scene_from_dict
+    """
+    path = Path(path)
+    text = _read_text(path, "scene")
+    try:
+        data = json.loads(
+            text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys
+        )
+    except json.JSONDecodeError as exc:
+        raise InvalidInputError(
+            f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}."
+        ) from None
+    except ValueError as exc:
+        raise InvalidInputError(f"{path}: not valid JSON: {exc}.") from None
+    return scene_from_dict(data, source=str(path))
+
+
+def save_scene(path, scene: Scene | tuple) -> Path:
+    """Write a scene as ``prsr.scene/1`` JSON, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+    scene : Scene or (ids, boxes)
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    if not isinstance(scene, Scene):
+        ids, boxes = scene
+        scene = Scene(ids=tuple(str(i) for i in ids), boxes=tuple(boxes))
+    return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
+
+
+def atomic_write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`.
+
+    Readers see either the old file or the complete new one, never a partial
+    write; on error the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+# --------------------------------------------------------------------------- point clouds
+
+_POINT_SUFFIXES = (".npy", ".npz", ".ply")
+
+
+def load_points(path) -> np.ndarray:
+    """Read a point cloud as an (N, 3) float64 array of x, y, z in metres.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.npy`` (an (N, 3) array), ``.npz`` (the array ``"points"``, or the only
+        array in the file) or ``.ply`` (ASCII or binary; the ``x``, ``y``, ``z``
+        properties of the ``vertex`` element; other properties such as colour
+        are ignored).
+
+    Returns
+    -------
+    ndarray of shape (N, 3)
+        An empty cloud (N = 0) is allowed: features then see no points.
+
+    Raises
+    ------
+    InvalidInputError
+        Missing file, unknown extension, an array not of shape (N, 3), or a
+        non-finite coordinate; the message names the file and the problem.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _POINT_SUFFIXES:
+        raise InvalidInputError(
+            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
+            f"{', '.join(_POINT_SUFFIXES)}."
+        )
+    if not path.exists():
+        raise InvalidInputError(f"{path}: point-cloud file not found.")
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: expected a point-cloud file; got a folder.")
+    if suffix == ".ply":
+        arr = _read_ply(path)
+    else:
+        arr = _read_numpy(path, "points", "point-cloud")
+    return _check_points(arr, path)
+
+
+def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
+    try:
+        loaded = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        raise InvalidInputError(f"{path}: could not read the {what} file ({exc}).") from None
+    if not isinstance(loaded, np.lib.npyio.NpzFile):
+        return loaded
+    with loaded:
+        names = list(loaded.files)
+        if key in names:
+            name = key
+        elif len(names) == 1:
+            name = names[0]
+        else:
+            raise InvalidInputError(
+                f"{path}: the .npz file holds {names}; store the {what} as {key!r} "
+                "(or as its only array)."
+            )
+        try:
+            return loaded[name]
+        except (OSError, ValueError, EOFError) as exc:
+            raise InvalidInputError(f"{path}: could not read array {name!r} ({exc}).") from None
+
+
+def _read_ply(path: Path) -> np.ndarray:
+    from plyfile import PlyData
+
+    try:
+        ply = PlyData.read(str(path))
+    except Exception as exc:  # plyfile raises several types for malformed files
+        raise InvalidInputError(f"{path}: could not read the PLY file ({exc}).") from None
+    names = [e.name for e in ply.elements]
+    if "vertex" not in names:
+        raise InvalidInputError(
+            f"{path}: the PLY file has no 'vertex' element (elements: {names})."
+        )
+    vertex = ply["vertex"]
+    props = [p.name for p in vertex.properties]
+    missing = [c for c in ("x", "y", "z") if c not in props]
+    if missing:
+        raise InvalidInputError(
+            f"{path}: the PLY vertex element lacks {missing} (properties: {props})."
+        )
+    data = vertex.data
+    return np.column_stack([np.asarray(data[c], dtype=np.float64) for c in "xyz"]).reshape(-1, 3)
+
+
+def _check_points(arr, path: Path) -> np.ndarray:
+    arr = np.asarray(arr)
+    if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
+        raise InvalidInputError(
+            f"{path}: point coordinates must be real numbers; got an array of dtype {arr.dtype}."
+        )
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        if arr.size == 0:
+            return np.zeros((0, 3))
+        raise InvalidInputError(
+            f"{path}: a point cloud must have shape (N, 3) (x, y, z per row); got shape "
+            f"{arr.shape}." + (" Keep the first three columns." if arr.ndim == 2 else "")
+        )
+    arr = arr.astype(np.float64)
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InvalidInputError(
+            f"{path}: point {k} is not finite ({arr[k].tolist()}); {int(bad.sum())} of "
+            f"{len(arr)} points are NaN or infinite. Drop them before deciding."
+        )
+    return arr
+
+
+def save_points(path, points, *, binary: bool = True) -> Path:
+    """Write an (N, 3) point cloud as ``.npy``, ``.npz`` (key ``"points"``) or ``.ply``.
+
+    Parameters
+    ----------
+    path : str or path-like
+    points : array_like of shape (N, 3)
+    binary : bool, default True
+        PLY only: binary little-endian if True, ASCII otherwise.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _POINT_SUFFIXES:
+        raise InvalidInputError(
+            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
+            f"{', '.join(_POINT_SUFFIXES)}."
+        )
+    pts = _check_points(np.asarray(points, dtype=np.float64), Path("points"))
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    try:
+        if suffix == ".npy":
+            np.save(tmp, pts)
+        elif suffix == ".npz":
+            np.savez(tmp, points=pts)
+        else:
+            from plyfile import PlyData, PlyElement
+
+            vertex = np.empty(len(pts), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
+            vertex["x"], vertex["y"], vertex["z"] = pts.T
+            PlyData([PlyElement.describe(vertex, "vertex")], text=not binary).write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+# --------------------------------------------------------------------------- probabilities
+
+
+def load_probabilities(path, n: int | None = None) -> np.ndarray:
+    """Read a support-probability matrix ``P`` (``P[i, j]`` = P(i supports j)).
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.npy``, ``.npz`` (array ``"P"`` or the only array) or ``.csv``
+        (comma-separated rows).
+    n : int, optional
+        Expected number of boxes; the matrix must then be (n, n).
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        Validated, float64, diagonal set to 0.
+    """
+    from ._validation import check_probability_matrix
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".npy", ".npz", ".csv"):
+        raise InvalidInputError(
+            f"{path}: unknown probability-matrix format {path.suffix!r}; use .npy, .npz or .csv."
+        )
+    if not path.exists():
+        raise InvalidInputError(f"{path}: probability-matrix file not found.")
+    if suffix == ".csv":
+        try:
+            arr = np.loadtxt(path, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise InvalidInputError(f"{path}: could not read the CSV file ({exc}).") from None
+    else:
+        arr = _read_numpy(path, "P", "probability-matrix")
+    try:
+        P = check_probability_matrix(arr, name=str(path))
+    except InvalidInputError as exc:
+        raise InvalidInputError(str(exc)) from None
+    if n is not None and P.shape != (n, n):
+        raise InvalidInputError(
+            f"{path}: the probability matrix must be ({n}, {n}), one row and column per box "
+            f"of the scene in file order; got shape {P.shape}."
+        )
+    return P
+
+
+# --------------------------------------------------------------------------- decisions
+
+
+def _json_value(value, ids: Sequence[str]):
+    """JSON form of a diagnostic: (n, n) arrays keyed by id pairs, (n,) by id, NaN -> null."""
+    n = len(ids)
+    if isinstance(value, np.ndarray) or (
+        isinstance(value, (list, tuple)) and value and isinstance(value[0], (list, tuple))
+    ):
+        arr = np.asarray(value)
+        if arr.dtype.kind in "biuf":
+            if arr.shape == (n, n):
+                return _pair_dict(arr, ids)
+            if arr.shape == (n,):
+                return {i: _json_scalar(v) for i, v in zip(ids, arr.tolist())}
+        return _nan_to_none(arr.tolist())
+    if isinstance(value, Mapping):
+        return {str(k): _json_value(v, ids) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_value(v, ids) for v in value]
+    return _json_scalar(value)
+
+
+def _json_scalar(value):
+    if isinstance(value, (np.generic,)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+def _nan_to_none(obj):
+    if isinstance(obj, list):
+        return [_nan_to_none(v) for v in obj]
+    return _json_scalar(obj)
+
+
+def _pair_dict(arr: np.ndarray, ids: Sequence[str]) -> dict:
+    """``{ids[i]: {ids[j]: arr[i, j]}}`` over i != j (the diagonal means nothing)."""
+    return {
+        a: {b: _json_scalar(arr[i, j].item()) for j, b in enumerate(ids) if j != i}
+        for i, a in enumerate(ids)
+    }
+
+
+def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: str) -> dict:
+    """The ``prsr.decision/1`` report of a :class:`~prsr.posterior.Decision`.
+
+    Parameters
+    ----------
+    decision : Decision
+    ids : sequence of str
+        Box ids in the order of the rows of ``P``.
+    P : ndarray of shape (n, n)
+        The support probabilities the decision was made from, ``P[i, j]`` =
+        P(i supports j).
+    probabilities_source : str
+        Where ``P`` came from (``"classifier"`` or the file it was read from).
+
+    Returns
+    -------
+    dict
+        JSON-ready: finite floats, NaN written as null, matrices keyed by id.
+    """
+    from . import __version__
+
+    ids = [str(i) for i in ids]
+    post = decision.posterior
+    diagnostics = _json_value(dict(post.diagnostics), ids)
+    if post.num_worlds is not None:
+        diagnostics.setdefault("num_worlds", int(post.num_worlds))
+    if post.log_normalizer is not None:
+        diagnostics.setdefault("log_normalizer", _json_scalar(float(post.log_normalizer)))
+    return {
+        "schema": DECISION_SCHEMA,
+        "prsr_version": __version__,
+        "chosen": ids[int(decision.action)],
+        "method": str(decision.method),
+        "ids": ids,
+        "expected_costs": {
+            i: _json_scalar(float(c)) for i, c in zip(ids, np.asarray(decision.expected_costs))
+        },
+        "marginals": _pair_dict(np.asarray(post.marginals, dtype=np.float64), ids),
+        "probabilities": _pair_dict(np.asarray(P, dtype=np.float64), ids),
+        "probabilities_source": probabilities_source,
+        "diagnostics": diagnostics,
+    }
