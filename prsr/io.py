@@ -19,6 +19,7 @@ folder, then :func:`os.replace`), so a failed write never leaves half a file.
 from __future__ import annotations
 
 import contextlib
+import difflib
 import json
 import math
 import numbers
@@ -51,6 +52,7 @@ __all__ = [
     "Scene",
     "atomic_write_text",
     "decision_to_dict",
+    "json_schema",
     "load_points",
     "load_probabilities",
     "load_scene",
@@ -59,6 +61,28 @@ __all__ = [
     "scene_from_dict",
     "scene_to_dict",
 ]
+
+
+def json_schema(name: str = "scene") -> dict:
+    """The JSON Schema (draft 2020-12) of ``prsr.scene/1`` or ``prsr.decision/1``.
+
+    Parameters
+    ----------
+    name : {"scene", "decision"}
+
+    Returns
+    -------
+    dict
+
+    >>> json_schema("scene")["properties"]["schema"]["const"]
+    'prsr.scene/1'
+    """
+    from importlib.resources import files
+
+    if name not in ("scene", "decision"):
+        raise InvalidInputError(f"name must be 'scene' or 'decision'; got {name!r}.")
+    text = files("prsr").joinpath("data", f"{name}.schema.json").read_text(encoding="utf-8")
+    return json.loads(text)
 
 
 @dataclass(frozen=True)
@@ -148,9 +172,11 @@ class _Reader:
             self.fail(where, f"must be a JSON object; got {_fmt(obj)}")
         for key in obj:
             if key not in allowed:
+                close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
                 self.fail(
                     f"{where}.{key}" if where != "(top level)" else key,
-                    f"unknown field; allowed fields are {sorted(allowed)}",
+                    f"unknown field{hint}; allowed fields are {sorted(allowed)}",
                 )
         for key in required:
             if key not in obj:
@@ -262,7 +288,8 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
                     f"must be a unit quaternion (x, y, z, w); got {_fmt(entry['orientation'])} "
                     f"with norm {norm:.6g}",
                 )
-            q = [v / norm for v in q]
+            if abs(norm - 1.0) > 1e-9:  # leave unit quaternions bit-identical (round trips)
+                q = [v / norm for v in q]
         mass = 1.0
         if "mass" in entry:
             mass = r.positive(entry["mass"], f"{where}.mass")

@@ -1,0 +1,144 @@
+"""``prsr decide``: which box of the user's own scene to unload first.
+
+Reads a ``prsr.scene/1`` file and a point cloud, estimates the support
+probabilities P with the default classifier (or reads P from ``--probabilities``),
+infers the posterior over consistent worlds and writes a ``prsr.decision/1``
+report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import sys
+from pathlib import Path
+
+from ..exceptions import InvalidInputError, PrsrError
+
+HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "decide",
+        help=HELP,
+        description=(
+            "Decide which box to unload first from a scene file (prsr.scene/1) and the scene's "
+            "point cloud. Prints a prsr.decision/1 JSON report (see docs/schema.md). "
+            "Exit status: 0 ok, 2 bad input, 1 failure."
+        ),
+    )
+    p.add_argument("scene", metavar="SCENE.json", help="boxes: id, size, position, orientation")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument(
+        "--points",
+        metavar="CLOUD",
+        help="point cloud (.npy, .npz or .ply, N x 3, metres, world frame); P is then "
+        "estimated by the default classifier",
+    )
+    src.add_argument(
+        "--probabilities",
+        metavar="P",
+        help="your own support probabilities instead (.npy, .npz or .csv, n x n, rows and "
+        "columns in the scene's box order, P[i, j] = P(i supports j))",
+    )
+    p.add_argument("--out", metavar="FILE", help="write the report here (default: stdout)")
+    p.add_argument(
+        "--method",
+        choices=("auto", "exact", "mcmc"),
+        default="auto",
+        help="inference: exact enumeration, the sampler, or auto (exact for small sets)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
+    p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or summary on stderr")
+    p.set_defaults(func=run)
+
+
+def _probabilities_from_points(boxes, points_path: str):
+    from ..io import load_points
+
+    points = load_points(points_path)
+    try:
+        from ..classifier import support_probabilities
+    except ImportError as exc:
+        raise PrsrError(
+            f"the default support classifier is not available in this installation ({exc}); "
+            "pass your own matrix with --probabilities P.npy instead."
+        ) from None
+    return support_probabilities(list(boxes), points)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..decision import decide
+    from ..io import atomic_write_text, decision_to_dict, load_probabilities, load_scene
+
+    # Check everything the user typed before any work, so bad input fails fast and
+    # nothing is written.
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    if args.samples is not None and args.samples < 1:
+        raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
+    if args.out is not None:
+        out = Path(args.out)
+        if out.is_dir():
+            raise InvalidInputError(f"--out {out}: is a folder; give a file name.")
+        if not (out.parent if str(out.parent) else Path(".")).is_dir():
+            raise InvalidInputError(
+                f"--out {out}: the folder {out.parent} does not exist; create it first."
+            )
+
+    scene = load_scene(args.scene)
+    if args.probabilities is not None:
+        P = load_probabilities(args.probabilities, n=len(scene))
+        source = str(args.probabilities)
+    else:
+        P = _probabilities_from_points(scene.boxes, args.points)
+        source = "classifier"
+
+    decision = decide(
+        P, method=args.method, random_state=args.seed, **_sampler_options(args, len(scene))
+    )
+
+    report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
+    text = json.dumps(report, indent=2, allow_nan=False) + "\n"
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        atomic_write_text(args.out, text)
+    if not args.quiet:
+        chosen = report["chosen"]
+        print(
+            f"prsr decide: remove {chosen!r} first (expected cost "
+            f"{report['expected_costs'][chosen]:.3f}, method {report['method']})"
+            + (f"; report written to {args.out}" if args.out else ""),
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _sampler_options(args: argparse.Namespace, n: int) -> dict:
+    """Options for the sampler, or none when inference will be exact."""
+    from ..decision import AUTO_EXACT_MAX_N
+
+    if args.method == "exact" or (args.method == "auto" and n <= AUTO_EXACT_MAX_N):
+        if args.samples is not None and args.method == "exact":
+            raise InvalidInputError(
+                "--samples sets the sampler's draws; --method exact enumerates every world "
+                "and takes none. Drop --samples or use --method mcmc."
+            )
+        return {}
+    options = {}
+    if args.samples is not None:
+        options["num_samples"] = args.samples
+    try:
+        from ..mcmc import sample_posterior
+    except ImportError as exc:
+        raise PrsrError(
+            f"the sampler is not available in this installation ({exc}); "
+            f"use --method exact (up to 8 boxes)."
+        ) from None
+    if "progress" in inspect.signature(sample_posterior).parameters:
+        options["progress"] = not args.quiet
+    return options
