@@ -74,6 +74,8 @@ def json_schema(name: str = "scene") -> dict:
     -------
     dict
 
+    Examples
+    --------
     >>> json_schema("scene")["properties"]["schema"]["const"]
     'prsr.scene/1'
     """
@@ -302,6 +304,8 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
 def scene_to_dict(scene: Scene) -> dict:
     """The ``prsr.scene/1`` document of a scene (inverse of :func:`scene_from_dict`).
 
+    Examples
+    --------
     >>> s = Scene(ids=("A",), boxes=(Box(size=(1, 1, 1), position=(0, 0, 0.5)),))
     >>> scene_to_dict(s)["boxes"][0]["orientation"]
     [0.0, 0.0, 0.0, 1.0]

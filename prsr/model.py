@@ -66,6 +66,8 @@ def is_consistent(world) -> bool:
     world : array_like of shape (n, n), bool
         ``world[i, j]`` = i supports j; the diagonal is ignored.
 
+    Examples
+    --------
     >>> is_consistent([[0, 1, 0], [0, 0, 1], [0, 0, 0]])   # A->B, B->C but not A->C
     False
     >>> is_consistent([[0, 1, 1], [0, 0, 1], [0, 0, 0]])

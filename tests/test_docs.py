@@ -1,0 +1,114 @@
+"""The documentation builds without warnings, and what it shows is what the code does."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prsr import count_consistent_worlds, io
+from prsr.exceptions import SceneError
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+def _blocks(page: str, lang: str) -> list[str]:
+    text = (DOCS / page).read_text(encoding="utf-8")
+    return re.findall(rf"^```{lang}\n(.*?)^```", text, flags=re.MULTILINE | re.DOTALL)
+
+
+def test_mkdocs_build_strict(tmp_path):
+    # --strict turns every warning (broken link or anchor, page missing from the nav,
+    # unparsable docstring) into a failure.
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "--site-dir",
+            str(tmp_path),
+            "--config-file",
+            str(ROOT / "mkdocs.yml"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    assert result.returncode == 0, result.stderr
+    assert "WARNING" not in result.stderr, result.stderr
+    api = (tmp_path / "api" / "index.html").read_text(encoding="utf-8")
+    for name in ("prsr.decision.decide", "prsr.io.load_scene", "prsr.plotting.plot_scene"):
+        assert f'id="{name}"' in api, name
+    schema = (tmp_path / "schema" / "index.html").read_text(encoding="utf-8")
+    assert "exclusiveMinimum" in schema  # the JSON Schema files were included
+
+
+def test_getting_started_python_example_runs():
+    (code,) = _blocks("getting-started.md", "python")
+    namespace: dict = {}
+    exec(compile(code, "getting-started.md", "exec"), namespace)
+    assert namespace["d"].action == 2  # as the page's comment says
+
+
+def test_scene_examples_load():
+    examples = _blocks("schema.md", "json")[:1] + _blocks("getting-started.md", "json")
+    assert len(examples) == 2
+    scenes = [io.scene_from_dict(json.loads(text)) for text in examples]
+    assert scenes[0].ids == ("A", "B", "7")
+    assert scenes[1].ids == ("base", "top")
+
+
+def test_decision_example_is_consistent():
+    report = json.loads(_blocks("schema.md", "json")[1])
+    assert set(report) == set(io.json_schema("decision")["required"])
+    for box, cost in report["expected_costs"].items():
+        # Eq. 13 through linearity: the row sum of the marginals.
+        assert cost == pytest.approx(sum(report["marginals"][box].values()))
+    assert report["chosen"] == min(report["expected_costs"], key=report["expected_costs"].get)
+
+
+def test_quoted_error_messages_are_the_real_ones():
+    text = (DOCS / "schema.md").read_text(encoding="utf-8")
+    boxes = [
+        {"id": k, "size": [1, 1, 1], "position": [2.0 * i, 0, 0.5]} for i, k in enumerate("ABCD")
+    ]
+    cases = [
+        lambda b: b[2].update(orientation=[0, 0, 0, 2]),
+        lambda b: b[0].update(positon=b[0].pop("position")),
+        lambda b: b[3].update(id="A"),
+    ]
+    for mutate in cases:
+        doc = {"schema": "prsr.scene/1", "boxes": [dict(b) for b in boxes]}
+        mutate(doc["boxes"])
+        with pytest.raises(SceneError) as err:
+            io.scene_from_dict(doc, source="scene.json")
+        assert str(err.value) in text
+
+
+def test_concepts_counts_table():
+    text = (DOCS / "concepts.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| (\d) \| ([\d,]+) \| ([\d,]+) \|", text, flags=re.MULTILINE)
+    assert [int(n) for n, _, _ in rows] == list(range(1, 9))
+    for n, q, q_prime in rows:
+        n = int(n)
+        assert int(q.replace(",", "")) == 2 ** (n * (n - 1))
+        expected = [1, 4, 29, 355, 6942, 209527, 9535241, 642779354][n - 1]
+        assert int(q_prime.replace(",", "")) == expected
+        if n <= 7:  # n = 8 takes seconds; its count is checked in tests/test_worlds.py
+            assert count_consistent_worlds(n) == expected
+
+
+def test_every_page_is_in_the_nav():
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    listed = set(re.findall(r":\s*([\w-]+\.md)\s*$", nav, flags=re.MULTILINE))
+    assert listed == {p.name for p in DOCS.glob("*.md")}
+    assert np.all([(DOCS / p).is_file() for p in listed])
