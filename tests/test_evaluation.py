@@ -1,0 +1,242 @@
+import itertools
+
+import numpy as np
+import pytest
+
+from prsr import Box
+from prsr.evaluation import (
+    CRITERIA,
+    IncompleteSet,
+    default_makers,
+    evaluate_sets,
+    sets_from_scene,
+)
+from prsr.exceptions import InvalidInputError
+from prsr.metrics import (
+    average_entropy,
+    balanced_error_rate,
+    random_expected_mse,
+    success_rate,
+)
+from prsr.policies import (
+    HeightDecisionMaker,
+    IndependentDecisionMaker,
+    OracleDecisionMaker,
+    PayoffDecisionMaker,
+    RandomDecisionMaker,
+)
+
+CARTON = (0.4, 0.4, 0.4)
+
+
+class LowerSupportsHigher:
+    """A stand-in classifier: P(SUPP(X, Y)) = p_hit when X is below Y in the same column.
+
+    Features 1 and 3 of :func:`prsr.features.pair_features` are xmin(X) - xmin(Y)
+    and zmin(X) - zmin(Y).
+    """
+
+    classes_ = np.array([False, True])
+
+    def __init__(self, p_hit=0.9, p_miss=0.1):
+        self.p_hit, self.p_miss = p_hit, p_miss
+        self.calls = 0
+
+    def predict_proba(self, F):
+        self.calls += 1
+        p = np.where((F[:, 3] < -0.1) & (np.abs(F[:, 1]) < 0.1), self.p_hit, self.p_miss)
+        return np.column_stack([1 - p, p])
+
+
+def tower_scene(n, x=0.0):
+    boxes = [Box(CARTON, (x, 1.0, 0.2 + 0.4 * k)) for k in range(n)]
+    support = np.triu(np.ones((n, n), bool), k=1)
+    return boxes, support
+
+
+class Scene:
+    def __init__(self, boxes, support):
+        self.boxes = boxes
+        self.support = support
+        self.points = np.zeros((0, 3))
+
+
+@pytest.fixture
+def two_towers():
+    """Two towers of three side by side: box k of tower A supports the boxes above it."""
+    a, sa = tower_scene(3, x=-0.5)
+    b, sb = tower_scene(3, x=0.5)
+    support = np.zeros((6, 6), bool)
+    support[:3, :3] = sa
+    support[3:, 3:] = sb
+    return Scene(a + b, support)
+
+
+def all_sets(scene, r):
+    return sets_from_scene(scene, itertools.combinations(range(len(scene.boxes)), r), scene_id=7)
+
+
+def test_sets_from_scene_takes_the_ground_truth_among_the_set(two_towers):
+    (s,) = sets_from_scene(two_towers, [(0, 2, 4)], scene_id=3)
+    assert s.indices == (0, 2, 4) and s.scene == 3
+    # box 0 carries box 2 (same tower); box 4 is in the other tower
+    np.testing.assert_array_equal(s.support, [[0, 1, 0], [0, 0, 0], [0, 0, 0]])
+    assert s.costs.tolist() == [1, 0, 0]
+
+
+@pytest.mark.parametrize("bad", [(0, 0), (0, 6), (-1,), ()])
+def test_sets_from_scene_rejects_bad_indices(two_towers, bad):
+    with pytest.raises(InvalidInputError, match="distinct box indices"):
+        sets_from_scene(two_towers, [bad])
+
+
+def test_incomplete_set_checks_support_shape():
+    boxes, support = tower_scene(3)
+    with pytest.raises(InvalidInputError, match="3 boxes"):
+        IncompleteSet(boxes, np.zeros((0, 3)), support[:2, :2])
+
+
+def test_evaluation_with_a_perfect_classifier(two_towers):
+    sets = all_sets(two_towers, 3)
+    clf = LowerSupportsHigher()
+    ev = evaluate_sets(sets, default_makers(clf, random_state=0))
+    assert ev.num_sets == 20
+    # P is computed once per set, shared by the payoff and independent makers
+    assert clf.calls == 20
+    # The classifier is right on every pair, so the model-based makers are optimal.
+    for name in ("SVM+payoff", "independent", "oracle", "height"):
+        assert ev.mse(name) == 0.0
+        assert ev.correct_rate(name) == 1.0
+    np.testing.assert_array_equal(ev.success_rate, 1.0)
+    np.testing.assert_array_equal(ev.balanced_error_rate, 0.0)
+    # Direct reference for the per-set criteria and the closed form.
+    for k, s in enumerate(sets):
+        z = np.array([b.position[2] for b in s.boxes])
+        x = np.array([b.position[0] for b in s.boxes])
+        below = (z[:, None] < z[None, :] - 0.1) & (x[:, None] == x[None, :])
+        P = np.where(below, 0.9, 0.1)
+        np.fill_diagonal(P, 0)
+        assert ev.average_entropy[k] == pytest.approx(average_entropy(P))
+        assert ev.random_expected[k] == pytest.approx(random_expected_mse(s.support))
+        assert ev.min_costs[k] == s.costs.min()
+    pooled = ev.classifier_summary()
+    supp = sum(int(s.support.sum()) for s in sets)
+    assert pooled["pairs"] == 20 * 6 and pooled["supp_pairs"] == supp
+    assert pooled["supp_success"] == 1.0 and pooled["not_supp_success"] == 1.0
+
+
+def test_height_fails_where_the_payoff_succeeds():
+    # A tall box with a carton leaning on its side: the tall box is the highest, but
+    # removing it drops the leaning carton (ground truth by construction).
+    tall = Box((0.4, 0.4, 1.4), (0.0, 1.0, 0.7))
+    leaning = Box(CARTON, (0.45, 1.0, 0.25), (0, np.sin(-0.2), 0, np.cos(-0.2)))
+    support = np.array([[False, True], [False, False]])
+    s = IncompleteSet([tall, leaning], np.zeros((0, 3)), support)
+
+    class Fixed(LowerSupportsHigher):
+        def predict_proba(self, F):
+            self.calls += 1
+            p = np.array([0.8, 0.1])  # pairs (0, 1) and (1, 0)
+            return np.column_stack([1 - p, p])
+
+    makers = {
+        "payoff": PayoffDecisionMaker(Fixed()),
+        "height": HeightDecisionMaker(),
+        "oracle": OracleDecisionMaker(),
+    }
+    ev = evaluate_sets([s], makers)
+    assert ev.chosen["height"].tolist() == [0]
+    assert ev.chosen["payoff"].tolist() == [1] == ev.chosen["oracle"].tolist()
+    assert ev.mse("height") == 1.0 and ev.mse("payoff") == 0.0
+
+
+def test_evaluation_metrics_match_direct_computation(two_towers, rng):
+    """A noisy classifier: every number of the evaluation against the metric functions."""
+
+    class Noisy(LowerSupportsHigher):
+        def predict_proba(self, F):
+            self.calls += 1
+            p = super().predict_proba(F)[:, 1] + rng.normal(0, 0.25, len(F))
+            p = np.clip(p, 0, 1)
+            return np.column_stack([1 - p, p])
+
+    sets = all_sets(two_towers, 4)
+    makers = default_makers(Noisy(0.7, 0.3), random_state=5)
+    ev = evaluate_sets(sets, makers)
+    summary = ev.summary()
+    for name in ev.makers:
+        gaps = ev.chosen_costs[name] - ev.min_costs
+        assert summary["makers"][name]["mse"] == pytest.approx(np.mean(gaps**2))
+        assert summary["makers"][name]["correct_rate"] == pytest.approx(np.mean(gaps == 0))
+        # the recorded chosen cost is the true cost of the recorded index
+        for k, s in enumerate(sets):
+            assert ev.chosen_costs[name][k] == s.costs[ev.chosen[name][k]]
+    assert summary["makers"]["oracle"]["mse"] == 0.0
+    assert summary["random_expected_mse"] == pytest.approx(
+        np.mean([random_expected_mse(s.support) for s in sets])
+    )
+    assert np.all((ev.success_rate >= 0) & (ev.success_rate <= 1))
+    assert np.all((ev.average_entropy >= 0) & (ev.average_entropy <= np.log(2) + 1e-12))
+
+
+def test_criteria_come_from_the_shared_P(two_towers):
+    sets = all_sets(two_towers, 3)[:4]
+    seen = []
+
+    class Recording(LowerSupportsHigher):
+        def predict_proba(self, F):
+            out = super().predict_proba(F)
+            seen.append(out[:, 1].copy())
+            return out
+
+    clf = Recording(p_hit=0.6, p_miss=0.45)
+    ev = evaluate_sets(sets, [PayoffDecisionMaker(clf), IndependentDecisionMaker(clf)])
+    assert len(seen) == 4
+    for k, s in enumerate(sets):
+        rows, cols = np.nonzero(~np.eye(3, dtype=bool))
+        P = np.zeros((3, 3))
+        P[rows, cols] = seen[k]
+        assert ev.success_rate[k] == pytest.approx(success_rate(P, s.support))
+        assert ev.balanced_error_rate[k] == pytest.approx(balanced_error_rate(P, s.support))
+        assert ev.average_entropy[k] == pytest.approx(average_entropy(P))
+
+
+def test_binned_mse_matches_a_loop(two_towers, rng):
+    sets = all_sets(two_towers, 3)
+    ev = evaluate_sets(sets, {"random": RandomDecisionMaker(3), "oracle": OracleDecisionMaker()})
+    assert np.all(np.isnan(ev.success_rate))  # no maker read P
+    # Bin an arbitrary criterion by hand to check the binning.
+    fake = ev.subset(np.arange(ev.num_sets))
+    object.__setattr__(fake, "average_entropy", rng.uniform(0, 0.69, ev.num_sets))
+    edges, mse, counts = fake.binned("average_entropy", "random")
+    np.testing.assert_array_equal(edges, CRITERIA["average_entropy"][1])
+    for b in range(len(edges) - 1):
+        last = b == len(edges) - 2
+        inside = (fake.average_entropy >= edges[b]) & (
+            (fake.average_entropy <= edges[b + 1])
+            if last
+            else (fake.average_entropy < edges[b + 1])
+        )
+        assert counts[b] == inside.sum()
+        if inside.any():
+            gaps = fake.chosen_costs["random"][inside] - fake.min_costs[inside]
+            assert mse[b] == pytest.approx(np.mean(gaps**2))
+        else:
+            assert np.isnan(mse[b])
+
+
+def test_evaluate_sets_rejects_bad_input(two_towers):
+    sets = all_sets(two_towers, 3)
+    with pytest.raises(InvalidInputError, match="empty"):
+        evaluate_sets([], {"oracle": OracleDecisionMaker()})
+    with pytest.raises(InvalidInputError, match="IncompleteSet"):
+        evaluate_sets(["set"], {"oracle": OracleDecisionMaker()})
+    with pytest.raises(InvalidInputError, match="named 'random'"):
+        evaluate_sets(sets, [RandomDecisionMaker(0), RandomDecisionMaker(1)])
+    with pytest.raises(InvalidInputError, match="DecisionMaker"):
+        evaluate_sets(sets, {"x": object()})
+    ev = evaluate_sets(sets, {"oracle": OracleDecisionMaker()})
+    with pytest.raises(InvalidInputError, match="no decision maker"):
+        ev.mse("random")
+    with pytest.raises(InvalidInputError, match="criterion"):
+        ev.binned("accuracy", "oracle")
