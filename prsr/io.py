@@ -400,6 +400,26 @@ def save_scene(path, scene: Scene | tuple) -> Path:
     return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
 
 
+@contextlib.contextmanager
+def _atomic_target(path: Path, suffix: str = ".tmp"):
+    """Yield a temporary path next to ``path``; on success rename it over ``path``.
+
+    On any error the temporary file is removed and ``path`` is left as it was.
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`.
 
@@ -407,26 +427,27 @@ def atomic_write_text(path, text: str) -> Path:
     write; on error the temporary file is removed and ``path`` is untouched.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
     return path
 
 
 # --------------------------------------------------------------------------- point clouds
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply")
+
+
+def _point_file(path) -> tuple[Path, str]:
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _POINT_SUFFIXES:
+        raise InvalidInputError(
+            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
+            f"{', '.join(_POINT_SUFFIXES)}."
+        )
+    return path, suffix
 
 
 def load_points(path) -> np.ndarray:
@@ -451,13 +472,7 @@ def load_points(path) -> np.ndarray:
         Missing file, unknown extension, an array not of shape (N, 3), or a
         non-finite coordinate; the message names the file and the problem.
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in _POINT_SUFFIXES:
-        raise InvalidInputError(
-            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
-            f"{', '.join(_POINT_SUFFIXES)}."
-        )
+    path, suffix = _point_file(path)
     if not path.exists():
         raise InvalidInputError(f"{path}: point-cloud file not found.")
     if path.is_dir():
@@ -554,18 +569,9 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     -------
     Path
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in _POINT_SUFFIXES:
-        raise InvalidInputError(
-            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
-            f"{', '.join(_POINT_SUFFIXES)}."
-        )
+    path, suffix = _point_file(path)
     pts = _check_points(np.asarray(points, dtype=np.float64), Path("points"))
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    try:
+    with _atomic_target(path, suffix=suffix) as tmp:
         if suffix == ".npy":
             np.save(tmp, pts)
         elif suffix == ".npz":
@@ -576,11 +582,6 @@ def save_points(path, points, *, binary: bool = True) -> Path:
             vertex = np.empty(len(pts), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
             vertex["x"], vertex["y"], vertex["z"] = pts.T
             PlyData([PlyElement.describe(vertex, "vertex")], text=not binary).write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
     return path
 
 

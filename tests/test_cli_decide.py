@@ -262,23 +262,15 @@ def test_classifier_missing_exit_1(tmp_path, capsys, scene_file, cloud, monkeypa
 def test_subprocess_exit_codes_and_clean_stdout(tmp_path, scene_file):
     np.save(tmp_path / "P.npy", P_TEST)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "prsr.cli", "decide", str(scene_file)]
-    ok = subprocess.run(
-        [*cmd, "--probabilities", str(tmp_path / "P.npy")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+
+    def prsr_decide(*args):
+        cmd = [sys.executable, "-m", "prsr.cli", "decide", str(scene_file), *args]
+        return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+
+    ok = prsr_decide("--probabilities", str(tmp_path / "P.npy"))
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["chosen"] in IDS  # stdout is the report only
-    bad = subprocess.run(
-        [*cmd, "--points", str(tmp_path / "none.ply")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+    bad = prsr_decide("--points", str(tmp_path / "none.ply"))
     assert bad.returncode == 2 and bad.stdout == ""
     assert "point-cloud file not found" in bad.stderr and "Traceback" not in bad.stderr
 
