@@ -298,4 +298,24 @@ def test_sampler_path(tmp_path, capsys, rng):
         [[report["marginals"][a].get(b, 0.0) for b in report["ids"]] for a in report["ids"]]
     )
     assert np.all((marg >= 0) & (marg <= 1))
-    assert run_cli(capsys, *args)[1] == out  # same seed, same report
+    again = json.loads(run_cli(capsys, *args)[1])  # same seed, same result (timings aside)
+    for key in ("chosen", "expected_costs", "marginals"):
+        assert again[key] == report[key]
+    assert again["diagnostics"]["rhat"] == report["diagnostics"]["rhat"]
+
+
+def test_default_classifier_end_to_end(tmp_path, capsys, scene_file, cloud):
+    classifier = pytest.importorskip("prsr.classifier", reason="lands with the learning issue")
+    from prsr.io import load_scene
+
+    cloud_file = write_cloud(tmp_path, cloud, "binary")
+    code, out, err = run_cli(capsys, scene_file, "--points", cloud_file, "--quiet")
+    assert code == 0, err
+    report = json.loads(out)
+    # The report carries exactly what the library computes from the same inputs.
+    P = classifier.support_probabilities(list(load_scene(scene_file).boxes), cloud)
+    for i, a in enumerate(IDS):
+        for j, b in enumerate(IDS):
+            if i != j:
+                assert report["probabilities"][a][b] == pytest.approx(P[i, j], abs=1e-12)
+    assert report["probabilities_source"] == "classifier"
