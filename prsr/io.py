@@ -338,7 +338,7 @@ def _read_text(path: Path, what: str) -> str:
     if path.is_dir():
         raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError(f"{path}: could not read the {what} file ({exc}).") from None
 

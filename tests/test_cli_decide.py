@@ -319,3 +319,14 @@ def test_default_classifier_end_to_end(tmp_path, capsys, scene_file, cloud):
             if i != j:
                 assert report["probabilities"][a][b] == pytest.approx(P[i, j], abs=1e-12)
     assert report["probabilities_source"] == "classifier"
+
+
+def test_single_box_and_bom(tmp_path, capsys):
+    scene = {"schema": "prsr.scene/1", "boxes": [SCENE["boxes"][0]]}
+    (tmp_path / "one.json").write_bytes(b"\xef\xbb\xbf" + json.dumps(scene).encode())
+    np.savetxt(tmp_path / "P.csv", [[0.0]], delimiter=",")
+    code, out, err = run_cli(capsys, tmp_path / "one.json", "--probabilities", tmp_path / "P.csv")
+    assert code == 0, err
+    report = json.loads(out)
+    assert report["chosen"] == "base" and report["expected_costs"] == {"base": 0.0}
+    assert report["marginals"] == {"base": {}}
