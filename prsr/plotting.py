@@ -72,7 +72,7 @@ def plot_scene(
     chosen: int | None = None,
     labels=None,
     ax=None,
-    max_points: int = 20000,
+    max_points: int = 8000,
     cmap: str = "viridis",
 ):
     """Draw boxes in 3D with the point cloud, coloured by expected cost.
@@ -92,7 +92,7 @@ def plot_scene(
     labels : sequence of str, optional
         Box names written at the box centres (default: indices).
     ax : mpl_toolkits.mplot3d.Axes3D, optional
-    max_points : int, default 20000
+    max_points : int, default 8000
         At most this many points are drawn (an evenly strided subset: deterministic).
     cmap : str, default "viridis"
 
@@ -131,7 +131,7 @@ def plot_scene(
         is_chosen = chosen is not None and k == int(chosen)
         poly = Poly3DCollection(
             faces,
-            facecolors=[(*face[:3], 0.35)],
+            facecolors=[(*face[:3], 0.6)],
             edgecolors="red" if is_chosen else "0.25",
             linewidths=2.5 if is_chosen else 0.6,
             label=names[k],
@@ -159,14 +159,15 @@ def plot_scene(
             if point_box is not None:
                 pb = np.asarray(point_box).reshape(-1)[idx]
                 # Points on boxes dark, on the container light: the box colours carry the costs.
-                colours = np.where((pb >= 0)[:, None], (0.1, 0.1, 0.1, 0.8), (0.65,) * 3 + (0.5,))
+                colours = np.where((pb >= 0)[:, None], (0.1, 0.1, 0.1, 0.35), (0.6,) * 3 + (0.12,))
             else:
                 colours = mpl.colormaps["Greys"](0.4 + 0.5 * _unit(sub[:, 1]))
+                colours[:, 3] = 0.3
             ax.scatter(
                 sub[:, 0],
                 sub[:, 1],
                 sub[:, 2],
-                s=1.0,
+                s=0.5,
                 c=colours,
                 depthshade=False,
                 label="point cloud",
