@@ -71,9 +71,30 @@ def test_decision_example_is_consistent():
     report = json.loads(_blocks("schema.md", "json")[1])
     assert set(report) == set(io.json_schema("decision")["required"])
     for box, cost in report["expected_costs"].items():
-        # Eq. 13 through linearity: the row sum of the marginals.
-        assert cost == pytest.approx(sum(report["marginals"][box].values()))
+        # Eq. 13 through linearity: the row sum of the marginals (shown to 3 decimals).
+        assert cost == pytest.approx(sum(report["marginals"][box].values()), abs=1.5e-3)
     assert report["chosen"] == min(report["expected_costs"], key=report["expected_costs"].get)
+
+
+def test_decision_example_is_what_decide_prints(tmp_path, capsys):
+    from prsr import cli
+
+    (tmp_path / "scene.json").write_text(_blocks("schema.md", "json")[0])
+    shown = json.loads(_blocks("schema.md", "json")[1])
+    np.save(tmp_path / "P.npy", np.array([[0, 0.9, 0.1], [0.05, 0, 0.04], [0.03, 0.02, 0]]))
+    args = ["decide", str(tmp_path / "scene.json"), "--probabilities", str(tmp_path / "P.npy")]
+    assert cli.main([*args, "--quiet"]) == 0
+    real = json.loads(capsys.readouterr().out)
+    assert real["chosen"] == shown["chosen"] and real["ids"] == shown["ids"]
+    for key in ("expected_costs", "marginals", "probabilities"):
+        assert _rounded(real[key]) == shown[key], key
+    assert _rounded(real["diagnostics"]) == shown["diagnostics"]
+
+
+def _rounded(value):
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    return round(value, 3) if isinstance(value, float) else value
 
 
 def test_quoted_error_messages_are_the_real_ones():
