@@ -349,6 +349,14 @@ def plot_marginals(
     -------
     Axes
         The image is ``ax.images[0]``; its array holds M with a NaN diagonal.
+
+    Examples
+    --------
+    >>> import matplotlib.pyplot as plt
+    >>> ax = plot_marginals([[0, 0.8], [0.1, 0]], labels=["A", "B"])
+    >>> [t.get_text() for t in ax.texts]  # off-diagonal cells, row by row
+    ['0.80', '0.10']
+    >>> plt.close(ax.figure)
     """
     arr = _square_matrix(M, "M").copy()
     n = arr.shape[0]
@@ -467,6 +475,16 @@ def plot_confusion_matrix(
     Axes
         The image holds the row-normalised rates; each cell's text is
         ``"count\\nrate%"``.
+
+    Examples
+    --------
+    The paper's Fig. 5a:
+
+    >>> import matplotlib.pyplot as plt
+    >>> ax = plot_confusion_matrix([[145, 40], [50, 351]])
+    >>> ax.texts[0].get_text().split()
+    ['145', '78.4%']
+    >>> plt.close(ax.figure)
     """
     counts = _square_matrix(cm, "cm")
     if np.any(counts < 0):
