@@ -637,17 +637,17 @@ def load_probabilities(path, n: int | None = None) -> np.ndarray:
 
 
 def _json_value(value, ids: Sequence[str]):
-    """JSON form of a diagnostic: (n, n) arrays keyed by id pairs, (n,) by id, NaN -> null."""
+    """JSON form of a diagnostic: (n, n) arrays keyed by id, other arrays as lists, NaN null."""
     n = len(ids)
     if isinstance(value, np.ndarray) or (
         isinstance(value, (list, tuple)) and value and isinstance(value[0], (list, tuple))
     ):
         arr = np.asarray(value)
         if arr.dtype.kind in "biuf":
+            # Only (n, n) arrays are keyed by id: a 1-D array of length n may just as
+            # well be per chain, so it stays a list.
             if arr.shape == (n, n):
                 return _pair_dict(arr, ids)
-            if arr.shape == (n,):
-                return {i: _json_scalar(v) for i, v in zip(ids, arr.tolist())}
         return _nan_to_none(arr.tolist())
     if isinstance(value, Mapping):
         return {str(k): _json_value(v, ids) for k, v in value.items()}

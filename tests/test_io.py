@@ -402,7 +402,7 @@ def test_decision_to_dict_keys_by_id_and_nulls_nan():
             "rhat": rhat,
             "ess": np.full((3, 3), 900.0),
             "chains": 4,
-            "accept": np.array([0.5, 0.25]),
+            "accept": np.array([0.5, 0.25, 0.75]),
             "ok": np.bool_(True),
         },
     )
@@ -423,7 +423,7 @@ def test_decision_to_dict_keys_by_id_and_nulls_nan():
     assert back["diagnostics"]["rhat"]["b"] == {"a": 1.0, "c": None}
     assert back["diagnostics"]["ess"]["a"]["c"] == 900.0
     assert back["diagnostics"]["chains"] == 4
-    assert back["diagnostics"]["accept"] == [0.5, 0.25]
+    assert back["diagnostics"]["accept"] == [0.5, 0.25, 0.75]  # length n, yet per chain
     assert back["diagnostics"]["ok"] is True
     assert back["diagnostics"]["num_worlds"] == 4000
     assert back["ids"] == ["a", "b", "c"] and back["method"] == "mcmc"
