@@ -90,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
             )
 
     scene = load_scene(args.scene)
+    options = _sampler_options(args, len(scene))
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
@@ -97,9 +98,7 @@ def run(args: argparse.Namespace) -> int:
         P = _probabilities_from_points(scene.boxes, args.points)
         source = "classifier"
 
-    decision = decide(
-        P, method=args.method, random_state=args.seed, **_sampler_options(args, len(scene))
-    )
+    decision = decide(P, method=args.method, random_state=args.seed, **options)
 
     report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
