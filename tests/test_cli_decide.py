@@ -262,23 +262,15 @@ def test_classifier_missing_exit_1(tmp_path, capsys, scene_file, cloud, monkeypa
 def test_subprocess_exit_codes_and_clean_stdout(tmp_path, scene_file):
     np.save(tmp_path / "P.npy", P_TEST)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "prsr.cli", "decide", str(scene_file)]
-    ok = subprocess.run(
-        [*cmd, "--probabilities", str(tmp_path / "P.npy")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+
+    def prsr_decide(*args):
+        cmd = [sys.executable, "-m", "prsr.cli", "decide", str(scene_file), *args]
+        return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+
+    ok = prsr_decide("--probabilities", str(tmp_path / "P.npy"))
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["chosen"] in IDS  # stdout is the report only
-    bad = subprocess.run(
-        [*cmd, "--points", str(tmp_path / "none.ply")],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=120,
-    )
+    bad = prsr_decide("--points", str(tmp_path / "none.ply"))
     assert bad.returncode == 2 and bad.stdout == ""
     assert "point-cloud file not found" in bad.stderr and "Traceback" not in bad.stderr
 
@@ -306,4 +298,35 @@ def test_sampler_path(tmp_path, capsys, rng):
         [[report["marginals"][a].get(b, 0.0) for b in report["ids"]] for a in report["ids"]]
     )
     assert np.all((marg >= 0) & (marg <= 1))
-    assert run_cli(capsys, *args)[1] == out  # same seed, same report
+    again = json.loads(run_cli(capsys, *args)[1])  # same seed, same result (timings aside)
+    for key in ("chosen", "expected_costs", "marginals"):
+        assert again[key] == report[key]
+    assert again["diagnostics"]["rhat"] == report["diagnostics"]["rhat"]
+
+
+def test_default_classifier_end_to_end(tmp_path, capsys, scene_file, cloud):
+    classifier = pytest.importorskip("prsr.classifier", reason="lands with the learning issue")
+    from prsr.io import load_scene
+
+    cloud_file = write_cloud(tmp_path, cloud, "binary")
+    code, out, err = run_cli(capsys, scene_file, "--points", cloud_file, "--quiet")
+    assert code == 0, err
+    report = json.loads(out)
+    # The report carries exactly what the library computes from the same inputs.
+    P = classifier.support_probabilities(list(load_scene(scene_file).boxes), cloud)
+    for i, a in enumerate(IDS):
+        for j, b in enumerate(IDS):
+            if i != j:
+                assert report["probabilities"][a][b] == pytest.approx(P[i, j], abs=1e-12)
+    assert report["probabilities_source"] == "classifier"
+
+
+def test_single_box_and_bom(tmp_path, capsys):
+    scene = {"schema": "prsr.scene/1", "boxes": [SCENE["boxes"][0]]}
+    (tmp_path / "one.json").write_bytes(b"\xef\xbb\xbf" + json.dumps(scene).encode())
+    np.savetxt(tmp_path / "P.csv", [[0.0]], delimiter=",")
+    code, out, err = run_cli(capsys, tmp_path / "one.json", "--probabilities", tmp_path / "P.csv")
+    assert code == 0, err
+    report = json.loads(out)
+    assert report["chosen"] == "base" and report["expected_costs"] == {"base": 0.0}
+    assert report["marginals"] == {"base": {}}
