@@ -1,0 +1,566 @@
+"""Numba kernels of the constrained sampler (private; see :mod:`prsr.mcmc` and docs/sampler.md).
+
+A world on n <= 64 objects is held as two arrays of uint64 bit masks:
+``succ[i]`` has bit j set when i supports j, ``pred[j]`` has bit i set when i
+supports j (diagonal never stored).  Every state the kernels visit is
+transitive; each move checks legality in O(1) word operations.
+
+Randomness comes from one xoshiro256** generator per chain, seeded by the
+caller from a ``numpy.random.Generator``, so results do not depend on how
+numba schedules the chains over threads.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+MAX_N = 64
+
+_ONE = np.uint64(1)
+_ZERO = np.uint64(0)
+_LOG2 = math.log(2.0)
+_LOG3 = math.log(3.0)
+
+# Counter slots, one row per chain (the acceptance rates of prsr.mcmc).
+GIBBS_FREE = 0  # single-edge updates where both values were legal
+GIBBS_FLIP = 1  # ... of which changed the edge
+MERGE_TRIED = 2  # twin merge proposals (u, v in different classes)
+MERGE_VALID = 3  # ... of which the two classes were twins
+MERGE_ACCEPTED = 4
+SPLIT_TRIED = 5  # split proposals (u, v in the same class)
+SPLIT_ACCEPTED = 6
+CLASS_TRIED = 7  # whole-class reinsertion proposals
+CLASS_ACCEPTED = 8
+CLASS_MOVED = 9  # ... accepted with a placement different from the old one
+NODE_TRIED = 10  # single-object reinsertion proposals
+NODE_ACCEPTED = 11
+NODE_MOVED = 12
+NUM_COUNTERS = 13
+
+# Move sets (bit flags) of the kernels.
+MOVE_GIBBS = 1
+MOVE_SPLIT_MERGE = 2
+MOVE_CLASS = 4
+MOVE_NODE = 8
+MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE
+
+
+@njit(cache=True, inline="always")
+def _rotl(x, k):
+    return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
+
+
+@njit(cache=True)
+def rng_next(s):
+    """xoshiro256** step on the state ``s`` (uint64[4]); returns a uint64."""
+    s0 = s[0]
+    s1 = s[1]
+    s2 = s[2]
+    s3 = s[3]
+    result = _rotl(s1 * np.uint64(5), 7) * np.uint64(9)
+    t = s1 << np.uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = _rotl(s3, 45)
+    s[0] = s0
+    s[1] = s1
+    s[2] = s2
+    s[3] = s3
+    return result
+
+
+@njit(cache=True)
+def rng_uniform(s):
+    """Uniform double in [0, 1) with 53 random bits."""
+    return float(rng_next(s) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _below(s, m):
+    """Uniform integer in [0, m)."""
+    k = int(rng_uniform(s) * m)
+    return k if k < m else m - 1
+
+
+@njit(cache=True, inline="always")
+def _bit(j):
+    return _ONE << np.uint64(j)
+
+
+@njit(cache=True, inline="always")
+def _has(mask, j):
+    return ((mask >> np.uint64(j)) & _ONE) != _ZERO
+
+
+@njit(cache=True)
+def popcount(x):
+    c = 0
+    while x != _ZERO:
+        x &= x - _ONE
+        c += 1
+    return c
+
+
+@njit(cache=True, inline="always")
+def add_is_legal(succ, pred, i, j):
+    """Adding i -> j to a transitive world keeps it transitive.
+
+    Pred(i) must lie in Pred(j) + {j} and Succ(j) in Succ(i) + {i}.
+    """
+    return ((pred[i] & ~(pred[j] | _bit(j))) == _ZERO) and (
+        (succ[j] & ~(succ[i] | _bit(i))) == _ZERO
+    )
+
+
+@njit(cache=True, inline="always")
+def remove_is_legal(succ, pred, i, j):
+    """Removing i -> j keeps the world transitive: no k with i -> k -> j."""
+    return (succ[i] & pred[j]) == _ZERO
+
+
+@njit(cache=True)
+def gibbs_sweep(succ, pred, p_on, n, s, counts):
+    """One systematic scan of exact single-edge Gibbs updates over all ordered pairs.
+
+    Given the rest of the world, S_ij is Bernoulli(p_on[i, j]) when both values
+    keep the world transitive, and otherwise keeps its (forced) value.
+    """
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                continue
+            on = _has(succ[i], j)
+            if on:
+                free = remove_is_legal(succ, pred, i, j)
+            else:
+                free = add_is_legal(succ, pred, i, j)
+            if not free:
+                continue
+            counts[GIBBS_FREE] += 1
+            new = rng_uniform(s) < p_on[i, j]
+            if new != on:
+                counts[GIBBS_FLIP] += 1
+                if new:
+                    succ[i] |= _bit(j)
+                    pred[j] |= _bit(i)
+                else:
+                    succ[i] &= ~_bit(j)
+                    pred[j] &= ~_bit(i)
+
+
+@njit(cache=True)
+def _block_log_odds(log_odds, n, X, Y):
+    """Sum of log_odds[x, y] over x in X, y in Y (bit masks)."""
+    total = 0.0
+    for x in range(n):
+        if _has(X, x):
+            for y in range(n):
+                if _has(Y, y):
+                    total += log_odds[x, y]
+    return total
+
+
+@njit(cache=True)
+def _connect(succ, pred, n, X, Y):
+    """Add every edge x -> y, x in X, y in Y."""
+    for x in range(n):
+        if _has(X, x):
+            succ[x] |= Y
+    for y in range(n):
+        if _has(Y, y):
+            pred[y] |= X
+
+
+@njit(cache=True)
+def _disconnect(succ, pred, n, X, Y):
+    """Remove every edge x -> y, x in X, y in Y."""
+    for x in range(n):
+        if _has(X, x):
+            succ[x] &= ~Y
+    for y in range(n):
+        if _has(Y, y):
+            pred[y] &= ~X
+
+
+@njit(cache=True)
+def split_merge(succ, pred, log_odds, n, full, s, counts):
+    """One Metropolis-Hastings twin split/merge proposal (docs/sampler.md).
+
+    Draw an ordered pair (u, v) uniformly from n^2.  u == v: stay.  u, v in
+    different classes A, B: propose merging them into one class (legal iff A
+    and B relate identically to every other object).  u, v in the same class
+    C: split C into X containing u and Y containing v (every other member
+    joins X or Y with probability 1/2), related in one of three ways chosen
+    uniformly: incomparable, X below Y, Y below X.  The proposal ratio of a
+    merge making a class of size c is 2^-(c-2) / 3; of a split, its inverse.
+    """
+    u = _below(s, n)
+    v = _below(s, n)
+    if u == v:
+        return
+    A = (succ[u] & pred[u]) | _bit(u)
+    if _has(A, v):
+        counts[SPLIT_TRIED] += 1
+        size = popcount(A)
+        X = _bit(u)
+        Y = _bit(v)
+        for w in range(n):
+            if w != u and w != v and _has(A, w):
+                if rng_uniform(s) < 0.5:
+                    X |= _bit(w)
+                else:
+                    Y |= _bit(w)
+        relation = _below(s, 3)  # 0 incomparable, 1 X below Y, 2 Y below X
+        log_ratio = _LOG3 + (size - 2) * _LOG2
+        if relation != 2:  # the edges Y -> X go
+            log_ratio -= _block_log_odds(log_odds, n, Y, X)
+        if relation != 1:  # the edges X -> Y go
+            log_ratio -= _block_log_odds(log_odds, n, X, Y)
+        if not rng_uniform(s) < math.exp(log_ratio):
+            return  # exp(-inf) = 0 and NaN compare False: hard evidence is never broken
+        counts[SPLIT_ACCEPTED] += 1
+        if relation != 2:
+            _disconnect(succ, pred, n, Y, X)
+        if relation != 1:
+            _disconnect(succ, pred, n, X, Y)
+        return
+    counts[MERGE_TRIED] += 1
+    B = (succ[v] & pred[v]) | _bit(v)
+    outside = full & ~(A | B)
+    if (succ[u] & outside) != (succ[v] & outside) or (pred[u] & outside) != (pred[v] & outside):
+        return  # not twins: the merged world would not be transitive
+    counts[MERGE_VALID] += 1
+    size = popcount(A) + popcount(B)
+    log_ratio = -(_LOG3 + (size - 2) * _LOG2)
+    a_to_b = _has(succ[u], v)
+    b_to_a = _has(succ[v], u)
+    if not a_to_b:
+        log_ratio += _block_log_odds(log_odds, n, A, B)
+    if not b_to_a:
+        log_ratio += _block_log_odds(log_odds, n, B, A)
+    if not rng_uniform(s) < math.exp(log_ratio):
+        return
+    counts[MERGE_ACCEPTED] += 1
+    _connect(succ, pred, n, A, B)
+    _connect(succ, pred, n, B, A)
+
+
+_TINY = 1e-200
+
+
+@njit(cache=True)
+def _placement_path(
+    succ, pred, p_on, p_off, members, outside, order, m, s, joint, sample, L_old, U_old
+):
+    """Sequential proposal of a placement (L, U) of the block ``members`` (docs/sampler.md).
+
+    The objects outside the block are visited in ``order``; each joins L (it
+    supports every member), U (every member supports it), neither, or (when
+    ``joint``, for a single object) both, with probability proportional to the
+    prior factors of its edges with the block, among the choices that still
+    admit a transitive completion: L down-closed, U up-closed, every l in L
+    reaching every u in U (l = u only when ``joint``).  With ``sample`` False
+    the placement (L_old, U_old) is replayed instead.  Returns (log of the
+    product of the per-object normalisers, L, U, ok); ok is False at a dead end.
+    """
+    DL = _ZERO  # down-closure of the objects put in L: forced into L
+    UU = _ZERO  # up-closure of the objects put in U
+    L_out = _ZERO  # decided: not in L
+    U_out = _ZERO
+    above_L = outside  # objects reachable (reflexively) from every object put in L
+    below_U = outside  # objects reaching every object put in U
+    z_prod = 1.0  # product of the normalisers, rescaled to avoid underflow
+    log_scale = 0.0
+    w = np.empty(4)  # choices: none, L, U, both
+    for idx in range(m):
+        k = order[idx]
+        bk = _bit(k)
+        down_k = (pred[k] & outside) | bk
+        up_k = (succ[k] & outside) | bk
+        to_on = 1.0
+        to_off = 1.0
+        from_on = 1.0
+        from_off = 1.0
+        for y in members:
+            to_on *= p_on[k, y]
+            to_off *= p_off[k, y]
+            from_on *= p_on[y, k]
+            from_off *= p_off[y, k]
+        DL1 = DL | down_k
+        UU1 = UU | up_k
+        in_L_ok = (DL1 & L_out) == _ZERO and _has(below_U, k)
+        in_U_ok = (UU1 & U_out) == _ZERO and _has(above_L, k)
+        w[0] = to_off * from_off
+        w[1] = to_on * from_off
+        w[2] = to_off * from_on
+        w[3] = to_on * from_on
+        if (DL & bk) != _ZERO or (UU & bk) != _ZERO:
+            w[0] = 0.0
+        if not in_L_ok or (UU & bk) != _ZERO or (not joint and (DL1 & UU) != _ZERO):
+            w[1] = 0.0
+        if not in_U_ok or (DL & bk) != _ZERO or (not joint and (UU1 & DL) != _ZERO):
+            w[2] = 0.0
+        if not (joint and in_L_ok and in_U_ok):
+            w[3] = 0.0
+        z = w[0] + w[1] + w[2] + w[3]
+        if not z > 0.0:
+            return 0.0, _ZERO, _ZERO, False
+        z_prod *= z
+        if z_prod < _TINY:
+            z_prod /= _TINY
+            log_scale += math.log(_TINY)
+        if sample:
+            r = rng_uniform(s) * z
+            choice = -1
+            acc = 0.0
+            for c in range(4):
+                if w[c] > 0.0:
+                    choice = c
+                    acc += w[c]
+                    if r < acc:
+                        break
+        else:
+            choice = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
+            if not w[choice] > 0.0:
+                return 0.0, _ZERO, _ZERO, False
+        if choice & 1:
+            DL = DL1
+            above_L &= (succ[k] & outside) | bk
+        else:
+            L_out |= bk
+        if choice & 2:
+            UU = UU1
+            below_U &= (pred[k] & outside) | bk
+        else:
+            U_out |= bk
+    return log_scale + math.log(z_prod), DL, UU, True
+
+
+@njit(cache=True)
+def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class):
+    """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
+
+    Pick an object x uniformly.  ``whole_class``: the block K is x's class, it
+    loses every edge to and from the other objects and is placed again with L
+    and U disjoint (so K stays exactly a class).  Otherwise K = {x}, x alone
+    loses its edges and may land anywhere, joining a class when L and U meet.
+    The acceptance ratio of the sequential proposal is the ratio of the
+    products of its normalisers along the new and the replayed old placement.
+    """
+    x = _below(s, n)
+    K = ((succ[x] & pred[x]) | _bit(x)) if whole_class else _bit(x)
+    outside = full & ~K
+    m = 0
+    size = 0
+    for k in range(n):
+        if _has(outside, k):
+            order[m] = k
+            m += 1
+        else:
+            members[size] = k
+            size += 1
+    block = members[:size]
+    for a in range(m - 1, 0, -1):  # Fisher-Yates
+        b = _below(s, a + 1)
+        t = order[a]
+        order[a] = order[b]
+        order[b] = t
+    slot = CLASS_TRIED if whole_class else NODE_TRIED
+    counts[slot] += 1
+    L_old = pred[x] & outside
+    U_old = succ[x] & outside
+    joint = not whole_class
+    log_z_new, L_new, U_new, ok = _placement_path(
+        succ, pred, p_on, p_off, block, outside, order, m, s, joint, True, _ZERO, _ZERO
+    )
+    if not ok:
+        return
+    log_z_old, _, _, ok_old = _placement_path(
+        succ, pred, p_on, p_off, block, outside, order, m, s, joint, False, L_old, U_old
+    )
+    if not ok_old:  # cannot happen from a state of positive probability
+        return
+    if not rng_uniform(s) < math.exp(log_z_new - log_z_old):
+        return
+    counts[slot + 1] += 1
+    if L_new == L_old and U_new == U_old:
+        return
+    counts[slot + 2] += 1
+    _disconnect(succ, pred, n, L_old, K)
+    _disconnect(succ, pred, n, K, U_old)
+    _connect(succ, pred, n, L_new, K)
+    _connect(succ, pred, n, K, U_new)
+
+
+@njit(cache=True)
+def record_codes(succ, pred, n, codes):
+    """Rao-Blackwell code of every edge given the rest of the world.
+
+    0: S_ij forced off; 1: both values legal (conditional probability p_on[i, j]);
+    2: forced on.
+    """
+    for i in range(n):
+        for j in range(n):
+            if i == j:
+                codes[i, j] = 0
+            elif _has(succ[i], j):
+                codes[i, j] = 1 if remove_is_legal(succ, pred, i, j) else 2
+            else:
+                codes[i, j] = 1 if add_is_legal(succ, pred, i, j) else 0
+
+
+@njit(cache=True)
+def _advance_chain(
+    succ,
+    pred,
+    p_on,
+    p_off,
+    log_odds,
+    n,
+    s,
+    counts,
+    num_sweeps,
+    thin,
+    moves,
+    move_set,
+    record,
+    offset,
+    codes_out,
+    succ_out,
+):
+    order = np.empty(n, dtype=np.int64)
+    members = np.empty(n, dtype=np.int64)
+    full = _ZERO
+    for k in range(n):
+        full |= _bit(k)
+    for t in range(num_sweeps):
+        if move_set & MOVE_GIBBS:
+            gibbs_sweep(succ, pred, p_on, n, s, counts)
+        for _ in range(moves):
+            if move_set & MOVE_SPLIT_MERGE:
+                split_merge(succ, pred, log_odds, n, full, s, counts)
+            if move_set & MOVE_CLASS:
+                reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, True)
+            if move_set & MOVE_NODE:
+                reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, False)
+        if record and (t + 1) % thin == 0:
+            d = offset + (t + 1) // thin - 1
+            record_codes(succ, pred, n, codes_out[d])
+            succ_out[d, :] = succ
+
+
+@njit(cache=True, parallel=True)
+def advance_chains(
+    succ,
+    pred,
+    p_on,
+    p_off,
+    log_odds,
+    rng_states,
+    counts,
+    num_sweeps,
+    thin,
+    moves,
+    move_set,
+    record,
+    offset,
+    codes_out,
+    succ_out,
+):
+    """Advance every chain by ``num_sweeps`` sweeps, in parallel over chains.
+
+    A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
+    then ``moves`` rounds of one split/merge, one whole-class and one
+    single-object reinsertion proposal (each if in ``move_set``).
+
+    When ``record``, draw ``offset + k`` of chain c (k = 0, 1, ...) is stored after
+    every ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out[c]`` and its
+    successor masks in ``succ_out[c]``.
+    """
+    n = succ.shape[1]
+    for c in prange(succ.shape[0]):
+        _advance_chain(
+            succ[c],
+            pred[c],
+            p_on,
+            p_off,
+            log_odds,
+            n,
+            rng_states[c],
+            counts[c],
+            num_sweeps,
+            thin,
+            moves,
+            move_set,
+            record,
+            offset,
+            codes_out[c],
+            succ_out[c],
+        )
+
+
+@njit(cache=True)
+def masks_from_world(world):
+    """(n, n) bool world -> (succ, pred) uint64 masks."""
+    n = world.shape[0]
+    succ = np.zeros(n, dtype=np.uint64)
+    pred = np.zeros(n, dtype=np.uint64)
+    for i in range(n):
+        for j in range(n):
+            if i != j and world[i, j]:
+                succ[i] |= _bit(j)
+                pred[j] |= _bit(i)
+    return succ, pred
+
+
+@njit(cache=True)
+def worlds_from_masks(succ_masks, n):
+    """(..., n) uint64 successor masks flattened to (m, n) -> (m, n, n) bool worlds."""
+    m = succ_masks.shape[0]
+    out = np.zeros((m, n, n), dtype=np.bool_)
+    for d in range(m):
+        for i in range(n):
+            row = succ_masks[d, i]
+            for j in range(n):
+                out[d, i, j] = _has(row, j)
+    return out
+
+
+@njit(cache=True)
+def transitive_draws(on_masks, n):
+    """Which of the (m, n) successor-mask worlds are transitive (rejection sampler)."""
+    m = on_masks.shape[0]
+    keep = np.zeros(m, dtype=np.bool_)
+    for d in range(m):
+        ok = True
+        for i in range(n):
+            row = on_masks[d, i]
+            for k in range(n):
+                if k != i and _has(row, k) and (on_masks[d, k] & ~(row | _bit(i))) != _ZERO:
+                    ok = False
+                    break
+            if not ok:
+                break
+        keep[d] = ok
+    return keep
+
+
+@njit(cache=True)
+def pack_rows(bits):
+    """(m, n, n) bool -> (m, n) uint64 row masks."""
+    m, n = bits.shape[0], bits.shape[1]
+    out = np.zeros((m, n), dtype=np.uint64)
+    for d in range(m):
+        for i in range(n):
+            row = _ZERO
+            for j in range(n):
+                if bits[d, i, j] and i != j:
+                    row |= _bit(j)
+            out[d, i] = row
+    return out

@@ -1,0 +1,668 @@
+r"""Constrained MCMC over consistent worlds, and a rejection-sampling baseline.
+
+The target is the model of :mod:`prsr.model` (the paper's Eq. 8-10): independent
+Bernoulli priors ``P[i, j]`` on the support variables, restricted to transitive
+worlds (preorders).  Exact enumeration stops near n = 8; a container holds 30-40
+boxes, so :func:`sample_posterior` estimates the marginals by Markov chain Monte
+Carlo instead.  One sweep of the default kernel is
+
+1. an exact single-edge Gibbs update of every ordered pair (i, j): S_ij is
+   redrawn from Bernoulli(P[i, j]) when both values keep the world transitive,
+   and left alone (forced) otherwise;
+2. ``n`` Metropolis-Hastings *twin split/merge* proposals, which merge two
+   classes of mutually supporting objects that relate identically to all other
+   objects, or split a class in two.
+
+Single-edge updates alone cannot create or dissolve a class of three or more
+mutually supporting objects, so that chain is not irreducible and its marginals
+are biased (``kernel="single-edge"`` keeps it as an ablation).  The split/merge
+move restores irreducibility; ``docs/sampler.md`` gives the proposal
+probabilities, the detailed-balance argument and the proof.
+
+Marginals are Rao-Blackwellised: every kept draw contributes, for each edge,
+its exact conditional probability given the rest of the world (P[i, j] if both
+values are legal, else the forced 0 or 1).
+
+References
+----------
+.. [1] R. Mojtahedzadeh, A. Bouguerra, E. Schaffernicht, A. J. Lilienthal,
+   "Probabilistic Relational Scene Representation and Decision Making Under
+   Incomplete Information for Robotic Manipulation Tasks", ICRA 2014.
+.. [2] A. Vehtari et al., "Rank-normalization, folding, and localization: An
+   improved R-hat for assessing convergence of MCMC", Bayesian Analysis, 2021.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _mcmc_kernels as K
+from ._validation import check_positive_int, check_probability_matrix, check_random_state
+from .diagnostics import summarize_codes
+from .exceptions import ConvergenceWarning, InvalidInputError, TooLargeError
+from .model import check_hard_evidence, edge_log_factors, is_consistent, transitive_closure
+from .posterior import Posterior
+
+__all__ = ["rejection_posterior", "sample_posterior", "sample_worlds", "work_budget"]
+
+#: Largest number of objects the bitset kernels hold (one uint64 word per object).
+MAX_N = K.MAX_N
+#: R-hat above this on any edge triggers a :class:`~prsr.exceptions.ConvergenceWarning`.
+RHAT_THRESHOLD = 1.01
+INITS = ("spread", "empty", "full", "random")
+#: Public kernels and their move sets; the others exist for the tests of each move.
+KERNELS = {
+    "full": K.MOVES_FULL,
+    "single-edge": K.MOVE_GIBBS,
+}
+_MOVE_NAMES = {
+    "gibbs": K.MOVE_GIBBS,
+    "split-merge": K.MOVE_SPLIT_MERGE,
+    "class": K.MOVE_CLASS,
+    "node": K.MOVE_NODE,
+}
+
+
+def _move_set(kernel) -> int:
+    """Public kernel name, or (for the tests of single moves) 'gibbs+class' and the like."""
+    if isinstance(kernel, str):
+        if kernel in KERNELS:
+            return KERNELS[kernel]
+        parts = kernel.split("+")
+        if all(p in _MOVE_NAMES for p in parts):
+            return sum({_MOVE_NAMES[p] for p in parts})
+    raise InvalidInputError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}.")
+
+
+DEFAULT_NUM_SAMPLES = 4000
+DEFAULT_NUM_WARMUP = 500
+DEFAULT_NUM_CHAINS = 4
+DEFAULT_TARGET_MCSE = 0.005
+_BUDGET_EDGE_UPDATES = 5_000_000
+
+
+@dataclass(frozen=True)
+class _Model:
+    """The shared model definition in the form the kernels use."""
+
+    P: np.ndarray
+    log_odds: np.ndarray  # log_on - log_off of prsr.model.edge_log_factors, +-inf if hard
+    p_on: np.ndarray  # normalised edge factors: the conditional probability of an edge
+    p_off: np.ndarray  # whose both values are legal, and its complement
+    certain: np.ndarray  # P == 1 off the diagonal
+    impossible: np.ndarray  # P == 0 off the diagonal
+
+    @property
+    def n(self) -> int:
+        return self.P.shape[0]
+
+
+def _model(P) -> _Model:
+    P = check_probability_matrix(P)
+    n = P.shape[0]
+    if n > MAX_N:
+        raise TooLargeError(
+            f"the sampler's bit-set kernels hold at most {MAX_N} objects; got P of shape "
+            f"{P.shape}. Split the scene into independent groups of at most {MAX_N} objects."
+        )
+    check_hard_evidence(P)
+    log_on, log_off = edge_log_factors(P)
+    with np.errstate(invalid="ignore"):
+        log_odds = log_on - log_off
+    np.fill_diagonal(log_odds, 0.0)
+    with np.errstate(over="ignore"):
+        p_on = 1.0 / (1.0 + np.exp(-log_odds))
+        p_off = 1.0 / (1.0 + np.exp(log_odds))
+    off = ~np.eye(n, dtype=bool)
+    return _Model(P, log_odds, p_on, p_off, (P == 1.0) & off, (P == 0.0) & off)
+
+
+def _greedy_world(model: _Model, pairs: np.ndarray, take: np.ndarray) -> np.ndarray:
+    """Close the certain edges, then add each chosen pair with its closure unless that
+    closure contains an impossible edge.  Always consistent and compatible with P."""
+    n = model.n
+    R = transitive_closure(model.certain)
+    np.fill_diagonal(R, True)  # reflexive form: adding i -> j adds down(i) x up(j)
+    for (i, j), t in zip(pairs, take):
+        if not t or R[i, j]:
+            continue
+        new = np.outer(R[:, i], R[j, :])
+        if not (new & model.impossible).any():
+            R |= new
+    np.fill_diagonal(R, False)
+    if n and not is_consistent(R):  # pragma: no cover - guards the construction itself
+        raise RuntimeError("internal error: greedy initial world is not transitive")
+    return R
+
+
+def _all_pairs(n: int) -> np.ndarray:
+    i, j = np.nonzero(~np.eye(n, dtype=bool))
+    return np.stack([i, j], axis=1)
+
+
+def _initial_worlds(init, model: _Model, num_chains: int, rng) -> np.ndarray:
+    n = model.n
+    pairs = _all_pairs(n)
+    empty = transitive_closure(model.certain)
+    if isinstance(init, str):
+        if init not in INITS:
+            raise InvalidInputError(
+                f"init must be one of {INITS} or an array of worlds; got {init!r}."
+            )
+        full = _greedy_world(model, pairs, np.ones(len(pairs), dtype=bool))
+
+        def random_world():
+            density = rng.uniform()
+            order = rng.permutation(len(pairs))
+            return _greedy_world(model, pairs[order], rng.uniform(size=len(pairs)) < density)
+
+        worlds = []
+        for c in range(num_chains):
+            if init == "empty" or (init == "spread" and c == 0):
+                worlds.append(empty)
+            elif init == "full" or (init == "spread" and c == 1):
+                worlds.append(full)
+            else:
+                worlds.append(random_world())
+        return np.stack(worlds) if worlds else np.zeros((0, n, n), dtype=bool)
+    W = np.asarray(init)
+    if W.dtype == object or not (np.issubdtype(W.dtype, np.number) or W.dtype == bool):
+        raise InvalidInputError(
+            f"init must be one of {INITS} or a boolean array of worlds; got dtype {W.dtype}."
+        )
+    if W.shape == (n, n):
+        W = np.broadcast_to(W, (num_chains, n, n))
+    if W.shape != (num_chains, n, n):
+        raise InvalidInputError(
+            f"init as an array must have shape (n, n) = ({n}, {n}) or (num_chains, n, n) = "
+            f"({num_chains}, {n}, {n}); got {W.shape}."
+        )
+    if not np.all((W == 0) | (W == 1)):
+        raise InvalidInputError("init worlds must hold only 0/1 (False/True) entries.")
+    W = W.astype(bool).copy()
+    for c in range(num_chains):
+        np.fill_diagonal(W[c], False)
+        if not is_consistent(W[c]):
+            raise InvalidInputError(
+                f"init world {c} is not transitive (not a consistent world); pass "
+                "prsr.transitive_closure(world) or init='spread'."
+            )
+        bad = (W[c] & model.impossible) | (~W[c] & model.certain)
+        if bad.any():
+            i, j = (int(v) for v in np.argwhere(bad)[0])
+            raise InvalidInputError(
+                f"init world {c} contradicts the hard evidence: it has SUPP({i}, {j}) = "
+                f"{bool(W[c][i, j])} but P[{i}, {j}] = {model.P[i, j]}."
+            )
+    return W
+
+
+@dataclass
+class _Run:
+    model: _Model
+    codes: np.ndarray  # (C, D, n, n) int8 Rao-Blackwell codes of the kept draws
+    succ: np.ndarray  # (C, D, n) uint64 successor masks of the kept worlds
+    counts: np.ndarray  # (C, NUM_COUNTERS)
+    thin: int
+    num_sweeps: int  # per chain, warm-up included
+    rounds: int
+    stats: np.ndarray | None  # (n * n, 3) rhat, ess, mcse of the last round
+    seconds: float
+
+
+def work_budget(n: int) -> int:
+    """Sweeps per chain after which an adaptive run stops once converged (about 5e6 edge updates).
+
+    >>> work_budget(7), work_budget(40)
+    (119048, 3206)
+    """
+    return int(np.ceil(_BUDGET_EDGE_UPDATES / max(n * (n - 1), 1)))
+
+
+def _code_table(model: _Model) -> np.ndarray:
+    """Value of each Rao-Blackwell code per edge: forced off 0, free p_on, forced on 1."""
+    m = model.n * model.n
+    return np.stack([np.zeros(m), model.p_on.ravel(), np.ones(m)], axis=1)
+
+
+def _stats(codes: np.ndarray, table: np.ndarray) -> np.ndarray:
+    C, D, n, _ = codes.shape
+    return summarize_codes(codes.reshape(C, D, n * n), table)
+
+
+def _run(
+    P,
+    *,
+    num_samples,
+    num_warmup,
+    num_chains,
+    thin,
+    target_mcse,
+    max_sweeps,
+    random_state,
+    init,
+    kernel,
+    progress,
+    diagnose=True,
+    moves=None,
+) -> _Run:
+    model = _model(P)
+    num_samples = check_positive_int(num_samples, "num_samples", 1)
+    num_warmup = check_positive_int(num_warmup, "num_warmup", 0)
+    num_chains = check_positive_int(num_chains, "num_chains", 1)
+    adaptive = thin is None
+    thin = 1 if adaptive else check_positive_int(thin, "thin", 1)
+    target_mcse = _check_target_mcse(target_mcse)
+    move_set = _move_set(kernel)
+    rng = check_random_state(random_state)
+    start = time.perf_counter()
+    n = model.n
+    budget = work_budget(n)
+    if max_sweeps is None:
+        max_sweeps = 8 * max(budget, num_warmup + 2 * num_samples)
+    else:
+        max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
+    worlds = _initial_worlds(init, model, num_chains, rng)
+    succ = np.zeros((num_chains, n), dtype=np.uint64)
+    pred = np.zeros((num_chains, n), dtype=np.uint64)
+    for c in range(num_chains):
+        succ[c], pred[c] = K.masks_from_world(worlds[c])
+    states = rng.integers(0, 2**64, size=(num_chains, 4), dtype=np.uint64, endpoint=False)
+    states[:, 0] |= np.uint64(1)  # xoshiro's state must not be all zero
+    counts = np.zeros((num_chains, K.NUM_COUNTERS), dtype=np.int64)
+    codes = np.zeros((num_chains, num_samples, n, n), dtype=np.int8)
+    kept = np.zeros((num_chains, num_samples, n), dtype=np.uint64)
+    moves = -(-n // 4) if moves is None else moves
+    table = _code_table(model)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(desc="mcmc sweeps per chain", unit="sweep")
+
+    def advance(sweeps, every, record, offset):
+        # Blocks of at most ~0.1 s keep the progress bar alive.
+        step = max(every, (200_000 // max(n * n, 1)) // every * every) if bar else sweeps
+        done = 0
+        while done < sweeps:
+            todo = min(step, sweeps - done)
+            K.advance_chains(
+                succ, pred, model.p_on, model.p_off, model.log_odds, states, counts, todo,
+                every, moves, move_set, record, offset + done // every,
+                codes if record else codes[:, :0], kept if record else kept[:, :0],
+            )  # fmt: skip
+            done += todo
+            if bar is not None:
+                bar.update(todo)
+
+    advance(num_warmup, 1, False, 0)
+    advance(num_samples * thin, thin, True, 0)
+    sweeps = num_warmup + num_samples * thin
+    rounds = 1
+    stats = _stats(codes, table) if diagnose or adaptive else None
+    while adaptive and num_samples >= 4:
+        off = ~np.eye(n, dtype=bool).ravel()
+        rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
+        short = stats[off, 2] > target_mcse
+        # Thinning cannot push the ESS above the number of kept draws.
+        saturated = bool(np.all(stats[off, 1][short] >= 0.5 * num_chains * num_samples))
+        enough = not short.any() or saturated or sweeps >= num_warmup + budget
+        if (rhat_ok and enough) or num_warmup + 2 * (sweeps - num_warmup) > max_sweeps:
+            break
+        # Double the run: keep every other draw, then continue at twice the thinning.
+        half = num_samples // 2
+        codes[:, :half] = codes[:, 1::2][:, :half]
+        kept[:, :half] = kept[:, 1::2][:, :half]
+        thin *= 2
+        advance((num_samples - half) * thin, thin, True, half)
+        sweeps += (num_samples - half) * thin
+        rounds += 1
+        stats = _stats(codes, table)
+    if bar is not None:
+        bar.close()
+    return _Run(
+        model, codes, kept, counts, thin, sweeps, rounds, stats, time.perf_counter() - start
+    )
+
+
+def _check_target_mcse(value) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not np.isfinite(value)
+        or value <= 0
+    ):
+        raise InvalidInputError(
+            f"target_mcse must be a positive number (the Monte Carlo standard error to reach on "
+            f"every marginal); got {value!r}."
+        )
+    return float(value)
+
+
+def _rate(num, den) -> float:
+    return float(num) / float(den) if den else float("nan")
+
+
+def _acceptance(counts: np.ndarray) -> dict:
+    c = counts.sum(axis=0)
+    return {
+        "gibbs_flip": _rate(c[K.GIBBS_FLIP], c[K.GIBBS_FREE]),
+        "merge": _rate(c[K.MERGE_ACCEPTED], c[K.MERGE_VALID]),
+        "merge_twins": _rate(c[K.MERGE_VALID], c[K.MERGE_TRIED]),
+        "split": _rate(c[K.SPLIT_ACCEPTED], c[K.SPLIT_TRIED]),
+        "class_reinsert": _rate(c[K.CLASS_ACCEPTED], c[K.CLASS_TRIED]),
+        "class_reinsert_moved": _rate(c[K.CLASS_MOVED], c[K.CLASS_TRIED]),
+        "node_reinsert": _rate(c[K.NODE_ACCEPTED], c[K.NODE_TRIED]),
+        "node_reinsert_moved": _rate(c[K.NODE_MOVED], c[K.NODE_TRIED]),
+    }
+
+
+def sample_posterior(
+    P,
+    *,
+    num_samples: int = DEFAULT_NUM_SAMPLES,
+    num_warmup: int = DEFAULT_NUM_WARMUP,
+    num_chains: int = DEFAULT_NUM_CHAINS,
+    thin: int | None = None,
+    target_mcse: float = DEFAULT_TARGET_MCSE,
+    max_sweeps: int | None = None,
+    random_state=None,
+    init="spread",
+    kernel: str = "full",
+    progress: bool = False,
+) -> Posterior:
+    r"""Posterior support marginals by constrained MCMC over consistent worlds.
+
+    The target is the paper's posterior over consistent worlds (Eq. 8-10),
+    scored through :func:`prsr.model.edge_log_factors`; see
+    ``docs/sampler.md`` for the moves and why the chain is correct.
+
+    Parameters
+    ----------
+    P : array_like of shape (n, n)
+        ``P[i, j]`` = prior probability that object i supports object j
+        (SUPP(i, j)); diagonal ignored; 0/1 entries are hard evidence.  n <= 64.
+    num_samples : int, default 4000
+        Draws kept per chain; with 4 chains an MCSE of 0.005 on a marginal
+        near 1/2 needs about 2500 nearly independent draws per chain.
+    num_warmup : int, default 500
+        Sweeps discarded per chain before the first kept draw.
+    num_chains : int, default 4
+        Independent chains, run in parallel threads.
+    thin : int or None, default None
+        Sweeps between kept draws.  None runs adaptively: start with thin = 1
+        and, while the run is not done, double its length (keep every other
+        draw, continue at twice the thinning).  It is done when every edge has
+        split R-hat <= 1.01 and either MCSE <= ``target_mcse``, or the ESS of
+        the edges above it is already half the number of kept draws (more
+        thinning cannot help), or the work budget (:func:`work_budget`, about
+        5e6 single-edge updates per chain) is spent; it also stops before
+        exceeding ``max_sweeps``.  An int runs
+        exactly ``num_warmup + num_samples * thin`` sweeps.
+    target_mcse : float, default 0.005
+        Monte Carlo standard error wanted on every marginal (adaptive runs).
+    max_sweeps : int or None
+        Most sweeps per chain of an adaptive run; default 8x the work budget.
+    random_state : None, int or numpy.random.Generator
+        Seed: the same seed gives the same result, whatever the thread count.
+    init : {"spread", "empty", "full", "random"} or array of shape (n, n) or (num_chains, n, n)
+        Starting worlds.  ``"spread"``: chain 0 the empty relation, chain 1 a single
+        class (everything supports everything), the others random consistent
+        worlds, so that disagreement shows in R-hat.  Hard evidence is always
+        respected: "empty" is the closure of the certain edges, "full" the
+        largest world the impossible edges allow.  Arrays must be consistent
+        worlds compatible with the hard evidence.
+    kernel : {"full", "single-edge"}, default "full"
+        ``"single-edge"`` keeps only the single-edge Gibbs updates: that chain
+        is not irreducible and is biased whenever classes of three or more
+        mutually supporting objects matter (an ablation).
+    progress : bool, default False
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    Posterior
+        ``method="mcmc"``, ``num_worlds`` = kept draws over all chains, and
+        ``diagnostics`` with ``"rhat"``, ``"ess"``, ``"mcse"`` (n, n) (split
+        rank-normalised R-hat, bulk ESS and Monte Carlo standard error of each
+        Rao-Blackwellised marginal; the diagonal counts as a constant),
+        ``"max_rhat"``, ``"min_ess"``, ``"max_mcse"``, ``"acceptance"`` (rates
+        of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
+        ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
+        ``"seconds"``.
+
+    Warns
+    -----
+    ConvergenceWarning
+        When the split R-hat of some edge exceeds 1.01, saying what to increase.
+
+    References
+    ----------
+    .. [1] Mojtahedzadeh et al., ICRA 2014, Eq. 8-10 and 13.
+    .. [2] Vehtari et al., Bayesian Analysis 2021 (R-hat, ESS).
+
+    Examples
+    --------
+    Two objects: every world is consistent, so the marginals are the priors.
+
+    >>> post = sample_posterior([[0, 0.8], [0.3, 0]], random_state=0)
+    >>> post.marginals.round(2)
+    array([[0. , 0.8],
+           [0.3, 0. ]])
+    """
+    run = _run(
+        P,
+        num_samples=num_samples,
+        num_warmup=num_warmup,
+        num_chains=num_chains,
+        thin=thin,
+        target_mcse=target_mcse,
+        max_sweeps=max_sweeps,
+        random_state=random_state,
+        init=init,
+        kernel=kernel,
+        progress=progress,
+    )
+    model = run.model
+    n = model.n
+    C, D = run.codes.shape[:2]
+    marginals = _rb_marginals(run.codes, model.p_on)
+    rhat, ess, mcse = (run.stats[:, k].reshape(n, n) for k in range(3))
+    off = ~np.eye(n, dtype=bool)
+    diagnostics = {
+        "rhat": rhat,
+        "ess": ess,
+        "mcse": mcse,
+        "max_rhat": float(rhat[off].max()) if n > 1 else 1.0,
+        "min_ess": float(ess[off].min()) if n > 1 else float(C * D),
+        "max_mcse": float(mcse[off].max()) if n > 1 else 0.0,
+        "acceptance": _acceptance(run.counts),
+        "num_chains": C,
+        "num_samples": D,
+        "num_warmup": int(num_warmup),
+        "thin": run.thin,
+        "num_sweeps": run.num_sweeps,
+        "rounds": run.rounds,
+        "kernel": kernel,
+        "seconds": run.seconds,
+    }
+    _warn_if_unconverged(diagnostics)
+    return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics)
+
+
+def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
+    """Average over chains and draws of each edge's conditional probability."""
+    C, D = codes.shape[:2]
+    free = (codes == 1).sum(axis=(0, 1))
+    forced_on = (codes == 2).sum(axis=(0, 1))
+    marginals = (free * p_on + forced_on) / (C * D)
+    np.fill_diagonal(marginals, 0.0)
+    return marginals
+
+
+def _warn_if_unconverged(d: dict) -> None:
+    max_rhat, rhat = d["max_rhat"], d["rhat"]
+    advice = (
+        f"Increase num_samples (now {d['num_samples']}) and num_warmup (now {d['num_warmup']}), "
+        f"or max_sweeps (this run: {d['num_sweeps']} sweeps per chain)"
+    )
+    if np.isnan(max_rhat):
+        warnings.warn(
+            f"cannot assess convergence with num_samples={d['num_samples']} draws per chain "
+            f"(split R-hat needs at least 4). {advice}.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    elif max_rhat > RHAT_THRESHOLD:
+        masked = np.where(np.isnan(rhat), -np.inf, rhat)
+        i, j = (int(v) for v in np.unravel_index(np.argmax(masked), rhat.shape))
+        warnings.warn(
+            f"the sampler has not converged: split R-hat of SUPP({i}, {j}) is {max_rhat:.4g} > "
+            f"{RHAT_THRESHOLD} ({int((rhat > RHAT_THRESHOLD).sum())} edges above). {advice}, "
+            f"e.g. 4x; check that kernel='full' (got {d['kernel']!r}).",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+
+
+def sample_worlds(
+    P,
+    *,
+    num_samples: int = DEFAULT_NUM_SAMPLES,
+    num_warmup: int = DEFAULT_NUM_WARMUP,
+    num_chains: int = DEFAULT_NUM_CHAINS,
+    thin: int | None = 1,
+    target_mcse: float = DEFAULT_TARGET_MCSE,
+    max_sweeps: int | None = None,
+    random_state=None,
+    init="spread",
+    kernel: str = "full",
+    progress: bool = False,
+) -> np.ndarray:
+    """The worlds kept by the chains of :func:`sample_posterior` (same arguments).
+
+    Unlike :func:`sample_posterior`, ``thin`` defaults to 1 (a fixed-length
+    run); pass ``thin=None`` for the adaptive run, whose final draws these are.
+
+    Returns
+    -------
+    ndarray of shape (num_chains, num_samples, n, n), bool
+        ``worlds[c, d, i, j]`` = i supports j in kept draw d of chain c.
+
+    >>> w = sample_worlds([[0, 0.9, 0.9], [0.9, 0, 0.9], [0.9, 0.9, 0]], num_samples=5,
+    ...                   random_state=1)
+    >>> w.shape
+    (4, 5, 3, 3)
+    """
+    run = _run(
+        P,
+        num_samples=num_samples,
+        num_warmup=num_warmup,
+        num_chains=num_chains,
+        thin=thin,
+        target_mcse=target_mcse,
+        max_sweeps=max_sweeps,
+        random_state=random_state,
+        init=init,
+        kernel=kernel,
+        progress=progress,
+        diagnose=False,
+    )
+    C, D, n = run.succ.shape
+    return K.worlds_from_masks(run.succ.reshape(C * D, n), n).reshape(C, D, n, n)
+
+
+def rejection_posterior(
+    P,
+    *,
+    num_samples: int = 10_000,
+    max_proposals: int = 20_000_000,
+    random_state=None,
+) -> Posterior:
+    """Exact i.i.d. baseline: draw every edge from Bernoulli(P), keep the transitive worlds.
+
+    The kept worlds are exact independent draws from the posterior (Eq. 9-10),
+    but the acceptance rate (the total prior mass of consistent worlds) falls
+    super-exponentially with n.  A pilot run estimates it first, and the call
+    refuses when ``num_samples`` acceptances would need more than
+    ``max_proposals`` proposals.
+
+    Parameters
+    ----------
+    P : array_like of shape (n, n)
+        ``P[i, j]`` = prior probability that object i supports object j.
+    num_samples : int, default 10000
+        Accepted worlds wanted.
+    max_proposals : int, default 20000000
+        Most proposals to draw.
+    random_state : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    Posterior
+        ``method="rejection"``, ``num_worlds`` = accepted draws, diagnostics
+        ``"acceptance_rate"``, ``"num_proposed"``, ``"mcse"`` (n, n) (binomial
+        standard error) and ``"seconds"``.
+
+    Raises
+    ------
+    TooLargeError
+        When the expected number of proposals exceeds ``max_proposals``.
+
+    >>> post = rejection_posterior([[0, 0.5], [0.5, 0]], num_samples=1000, random_state=0)
+    >>> post.diagnostics["acceptance_rate"]     # every 2-object world is consistent
+    1.0
+    """
+    model = _model(P)
+    num_samples = check_positive_int(num_samples, "num_samples", 1)
+    max_proposals = check_positive_int(max_proposals, "max_proposals", 1)
+    rng = check_random_state(random_state)
+    start = time.perf_counter()
+    n = model.n
+    batch = int(max(1000, min(200_000, 4_000_000 // max(n * n, 1))))
+    pilot = min(batch, max_proposals)
+    kept_sum = np.zeros((n, n))
+    accepted = 0
+    proposed = 0
+    while accepted < num_samples:
+        size = pilot if proposed == 0 else min(batch, max_proposals - proposed)
+        if size <= 0:
+            break
+        draws = rng.random((size, n, n)) < model.P
+        ok = K.transitive_draws(K.pack_rows(draws), n)
+        proposed += size
+        keep = draws[ok]
+        kept_sum += keep.sum(axis=0)
+        accepted += int(ok.sum())
+        if proposed == pilot:
+            # One-sided 95% upper bound on the rate when the pilot accepted nothing.
+            rate = accepted / proposed if accepted else 3.0 / proposed
+            needed = num_samples / rate
+            if needed > max_proposals:
+                raise TooLargeError(
+                    f"rejection sampling would need about {needed:.3g} proposals for "
+                    f"num_samples={num_samples} at n={n}: the pilot accepted {accepted} of "
+                    f"{proposed} independent draws (transitive worlds are rare). Use "
+                    "sample_posterior(P) (MCMC), exact inference for n <= 8, or lower "
+                    f"num_samples / raise max_proposals (now {max_proposals})."
+                )
+    if accepted < num_samples:
+        raise TooLargeError(
+            f"rejection sampling accepted only {accepted} of {proposed} proposals "
+            f"(max_proposals={max_proposals}) but num_samples={num_samples} were wanted; "
+            "raise max_proposals or use sample_posterior(P)."
+        )
+    marginals = kept_sum / accepted
+    np.fill_diagonal(marginals, 0.0)
+    mcse = np.sqrt(marginals * (1.0 - marginals) / accepted)
+    diagnostics = {
+        "acceptance_rate": accepted / proposed,
+        "num_proposed": proposed,
+        "mcse": mcse,
+        "seconds": time.perf_counter() - start,
+    }
+    return Posterior(marginals, method="rejection", num_worlds=accepted, diagnostics=diagnostics)
