@@ -580,16 +580,16 @@ def rejection_posterior(
     P,
     *,
     num_samples: int = 10_000,
-    max_proposals: int = 20_000_000,
+    max_proposals: int = 10_000_000,
     random_state=None,
 ) -> Posterior:
     """Exact i.i.d. baseline: draw every edge from Bernoulli(P), keep the transitive worlds.
 
     The kept worlds are exact independent draws from the posterior (Eq. 9-10),
     but the acceptance rate (the total prior mass of consistent worlds) falls
-    super-exponentially with n.  A pilot run estimates it first, and the call
-    refuses when ``num_samples`` acceptances would need more than
-    ``max_proposals`` proposals.
+    super-exponentially with n.  After every batch of proposals the call
+    refuses as soon as ``num_samples`` acceptances would need more than
+    ``max_proposals`` proposals even at an optimistic (upper-bound) rate.
 
     Parameters
     ----------
@@ -597,7 +597,7 @@ def rejection_posterior(
         ``P[i, j]`` = prior probability that object i supports object j.
     num_samples : int, default 10000
         Accepted worlds wanted.
-    max_proposals : int, default 20000000
+    max_proposals : int, default 10000000
         Most proposals to draw.
     random_state : None, int or numpy.random.Generator
 
@@ -611,7 +611,7 @@ def rejection_posterior(
     Raises
     ------
     TooLargeError
-        When the expected number of proposals exceeds ``max_proposals``.
+        When the projected number of proposals exceeds ``max_proposals``.
 
     >>> post = rejection_posterior([[0, 0.5], [0.5, 0]], num_samples=1000, random_state=0)
     >>> post.diagnostics["acceptance_rate"]     # every 2-object world is consistent
@@ -624,12 +624,11 @@ def rejection_posterior(
     start = time.perf_counter()
     n = model.n
     batch = int(max(1000, min(200_000, 4_000_000 // max(n * n, 1))))
-    pilot = min(batch, max_proposals)
     kept_sum = np.zeros((n, n))
     accepted = 0
     proposed = 0
     while accepted < num_samples:
-        size = pilot if proposed == 0 else min(batch, max_proposals - proposed)
+        size = min(batch, max_proposals - proposed)
         if size <= 0:
             break
         draws = rng.random((size, n, n)) < model.P
@@ -638,18 +637,18 @@ def rejection_posterior(
         keep = draws[ok]
         kept_sum += keep.sum(axis=0)
         accepted += int(ok.sum())
-        if proposed == pilot:
-            # One-sided 95% upper bound on the rate when the pilot accepted nothing.
-            rate = accepted / proposed if accepted else 3.0 / proposed
-            needed = num_samples / rate
-            if needed > max_proposals:
-                raise TooLargeError(
-                    f"rejection sampling would need about {needed:.3g} proposals for "
-                    f"num_samples={num_samples} at n={n}: the pilot accepted {accepted} of "
-                    f"{proposed} independent draws (transitive worlds are rare). Use "
-                    "sample_posterior(P) (MCMC), exact inference for n <= 8, or lower "
-                    f"num_samples / raise max_proposals (now {max_proposals})."
-                )
+        # Refuse as soon as even an optimistic rate (about a 95% upper bound)
+        # cannot deliver num_samples within max_proposals.
+        optimistic = (accepted + 3.0) / proposed
+        needed = proposed + (num_samples - accepted) / optimistic
+        if accepted < num_samples and needed > max_proposals:
+            raise TooLargeError(
+                f"rejection sampling would need about {needed:.3g} proposals for "
+                f"num_samples={num_samples} at n={n}: {accepted} of {proposed} independent "
+                "draws were transitive so far. Use sample_posterior(P) (MCMC), exact "
+                f"inference for n <= 8, or lower num_samples / raise max_proposals (now "
+                f"{max_proposals})."
+            )
     if accepted < num_samples:
         raise TooLargeError(
             f"rejection sampling accepted only {accepted} of {proposed} proposals "
