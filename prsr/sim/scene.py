@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -23,6 +24,24 @@ from .sensor import _scan
 SCENE_FORMAT = "prsr.sim.scene"
 SCENE_FORMAT_VERSION = 1
 _CONFIG_GROUPS = ("container", "physics", "sensor", "ground_truth")
+_SCENE_ARRAYS = (
+    "format",
+    "format_version",
+    "seed",
+    "kind",
+    "params_json",
+    "diagnostics_json",
+    "box_size",
+    "box_position",
+    "box_orientation",
+    "box_mass",
+    "points",
+    "point_box",
+    "support",
+    "displacement",
+    "rotation",
+    "separation",
+)
 
 
 def versions() -> dict:
@@ -145,7 +164,7 @@ class SimulatedScene:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             raise InvalidInputError(f"cannot read scene file {path}: {exc}") from None
         if str(arrays.get("format", "")) != SCENE_FORMAT:
             raise InvalidInputError(f"{path} is not a prsr scene file (no format={SCENE_FORMAT}).")
@@ -155,6 +174,9 @@ class SimulatedScene:
                 f"{path} has scene format version {version}; this prsr reads up to "
                 f"{SCENE_FORMAT_VERSION}. Upgrade prsr."
             )
+        missing = sorted(set(_SCENE_ARRAYS) - set(arrays))
+        if missing:
+            raise InvalidInputError(f"scene file {path} lacks the array(s) {missing}.")
         boxes = tuple(
             Box(size=s, position=x, orientation=q, mass=m)
             for s, x, q, m in zip(
