@@ -19,6 +19,7 @@ from prsr.sim import (
     incomplete_sets,
     labelled_pairs,
     load_dataset,
+    nontransitive_fraction,
 )
 from prsr.sim.dataset import MANIFEST_NAME, scene_file_name
 
@@ -145,3 +146,22 @@ def test_dataset_pairs(serial_dataset):
     assert len(rows) == eligible * 2 * 6
     for scene_idx, _, i, j, label in rows:
         assert label == int(serial_dataset[int(scene_idx)].support[i, j])
+
+
+def test_nontransitive_fraction_against_a_loop(rng):
+    for _ in range(20):
+        n = int(rng.integers(3, 8))
+        s = rng.random((n, n)) < 0.4
+        np.fill_diagonal(s, False)
+        chains = broken = 0
+        for i in range(n):
+            for j in range(n):
+                for k in range(n):
+                    if len({i, j, k}) == 3 and s[i, j] and s[j, k]:
+                        chains += 1
+                        broken += not s[i, k]
+        got = nontransitive_fraction(s)
+        if chains:
+            assert got == pytest.approx(broken / chains)
+        else:
+            assert math.isnan(got)

@@ -26,6 +26,7 @@ from .dataset import (
     incomplete_sets,
     labelled_pairs,
     load_dataset,
+    nontransitive_fraction,
 )
 from .physics import (
     GroundTruth,
@@ -68,6 +69,7 @@ __all__ = [
     "kinect_lateral_sigma",
     "labelled_pairs",
     "load_dataset",
+    "nontransitive_fraction",
     "removal_test",
     "remove_box",
     "scan",

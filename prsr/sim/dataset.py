@@ -417,3 +417,27 @@ def dataset_pairs(
                 np.column_stack([np.full(len(pairs), s_idx), np.full(len(pairs), k), pairs])
             )
     return np.concatenate(rows).astype(np.int64) if rows else np.zeros((0, 5), np.int64)
+
+
+def nontransitive_fraction(support) -> float:
+    """Fraction of support chains i -> j -> k whose shortcut i -> k is missing.
+
+    Over ordered triples of distinct boxes with ``support[i, j]`` and
+    ``support[j, k]``, the fraction where ``support[i, k]`` is False.  The paper's
+    world model makes support transitive; removal-test ground truth need not be
+    (removing i can let j settle a little without freeing k).  NaN without chains.
+
+    >>> S = np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], dtype=bool)
+    >>> nontransitive_fraction(S)
+    1.0
+    """
+    s = np.asarray(support, dtype=bool).copy()
+    if s.ndim != 2 or s.shape[0] != s.shape[1]:
+        raise InvalidInputError(f"support must be a square (n, n) array; got shape {s.shape}.")
+    np.fill_diagonal(s, False)
+    chains = s.astype(np.int64) @ s.astype(np.int64)  # chains[i, k] = #j with i->j->k
+    np.fill_diagonal(chains, 0)
+    total = int(chains.sum())
+    if total == 0:
+        return float("nan")
+    return float(chains[~s].sum()) / total
