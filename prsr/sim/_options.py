@@ -204,10 +204,10 @@ class LayoutOptions(_Options):
 class PhysicsOptions(_Options):
     """The physics engine and the settled test.
 
-    A world is *settled* when, over a window of ``settle_steps`` time steps, every
-    box's centre moved less than ``linear_tol`` times the window's duration and it
-    turned less than ``angular_tol`` times the duration (mean speeds below the
-    tolerances); windows follow each other, and a world not settled after
+    A world is *settled* when, over each of ``settle_windows`` consecutive windows of
+    ``settle_steps`` time steps, every box's centre moved less than ``linear_tol``
+    times the window's duration and it turned less than ``angular_tol`` times the
+    duration (mean speeds below the tolerances); a world not settled after
     ``max_settle_time`` simulated seconds fails.
 
     Parameters
@@ -222,6 +222,8 @@ class PhysicsOptions(_Options):
         Settled-test mean speeds (m/s, rad/s).
     settle_steps : int
         Steps in one window of the settled test.
+    settle_windows : int
+        Consecutive calm windows that make a world settled.
     max_settle_time : float
         Simulated seconds before settling is declared failed.
     overlap_tolerance : float
@@ -241,6 +243,7 @@ class PhysicsOptions(_Options):
     linear_tol: float = 0.005
     angular_tol: float = 0.02
     settle_steps: int = 30
+    settle_windows: int = 2
     max_settle_time: float = 10.0
     overlap_tolerance: float = 0.005
     separate: bool = False
@@ -256,7 +259,7 @@ class PhysicsOptions(_Options):
             object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0))
         if self.time_step > 0.05:
             raise InvalidInputError(f"{o}.time_step must be <= 0.05 s; got {self.time_step}.")
-        for name in ("solver_iterations", "settle_steps"):
+        for name in ("solver_iterations", "settle_steps", "settle_windows"):
             object.__setattr__(self, name, _integer(o, name, getattr(self, name), low=1))
         _flag(o, "separate", self.separate)
 
@@ -365,9 +368,10 @@ class GroundTruthOptions(_Options):
         Run the control test (recommended).
     early_stop : bool
         End a test before ``duration`` once the world passes the settled test of
-        :class:`PhysicsOptions` (nothing moves any more).  A box accelerating more
-        slowly than the settled test can see would not reach the thresholds within
-        ``duration`` either; the labels agree (measured in ``docs/simulation.md``).
+        :class:`PhysicsOptions` (nothing moves any more).  With the defaults, a box
+        accelerating from rest so slowly that the test passes would move less than
+        the thresholds within ``duration`` too (argument and measured agreement in
+        ``docs/simulation.md``).
     """
 
     duration: float = 1.0

@@ -129,9 +129,10 @@ def step_until_settled(
 ) -> tuple[bool, int]:
     """Step until the settled test passes; returns (settled, steps taken).
 
-    Settled test: over one window of ``settle_steps`` steps, every body's centre
-    moved less than ``linear_tol`` times the window's duration and it turned less
-    than ``angular_tol`` times the duration (mean speeds below the tolerances).
+    Settled test: over each of ``settle_windows`` consecutive windows of
+    ``settle_steps`` steps, every body's centre moved less than ``linear_tol``
+    times the window's duration and it turned less than ``angular_tol`` times the
+    duration (mean speeds below the tolerances).
     Mean rather than instantaneous speeds, because resting contacts in Bullet show
     one-step velocity spikes that move nothing.
     """
@@ -141,16 +142,18 @@ def step_until_settled(
 def _step(cid, body_ids, seconds, physics, *, stop_when_settled):
     steps = max(1, round(seconds / physics.time_step))
     ref = read_poses(cid, body_ids)
-    calm = False
+    calm_windows = 0
     for step in range(1, steps + 1):
         p.stepSimulation(physicsClientId=cid)
         if step % physics.settle_steps == 0:
             calm, ref = _window_calm(cid, body_ids, ref, physics, physics.settle_steps)
-            if calm and stop_when_settled:
+            calm_windows = calm_windows + 1 if calm else 0
+            if calm_windows >= physics.settle_windows and stop_when_settled:
                 return True, step
     if steps % physics.settle_steps:
         calm, _ = _window_calm(cid, body_ids, ref, physics, steps % physics.settle_steps)
-    return calm, steps
+        calm_windows = calm_windows + 1 if calm else 0
+    return calm_windows >= physics.settle_windows, steps
 
 
 def step_for(
