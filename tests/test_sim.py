@@ -213,6 +213,23 @@ def test_support_ground_truth_two_boxes_on_one_base():
     assert gt.displacement[0, 1] > 0.2  # the cubes fall to the floor
 
 
+@pytest.mark.parametrize(
+    ("remove", "match"),
+    [
+        (5, r"indices in \[0, 1\]"),
+        (-1, r"indices in \[0, 1\]"),
+        ("a", "box indices"),
+        (1.5, "box indices"),
+    ],
+)
+def test_bad_removal_indices(remove, match):
+    pair = [_cube(-0.5, 3.0, 0.2), _cube(0.5, 3.0, 0.2)]
+    with pytest.raises(InvalidInputError, match=match):
+        removal_test(pair, remove=remove)
+    with pytest.raises(InvalidInputError, match="at least one box index"):
+        remove_box(pair, [])
+
+
 def test_unsettled_configuration_fails_the_control_test():
     floating = [_cube(0.0, 2.0, 0.8)]
     with pytest.raises(SimulationError, match="control test failed"):
