@@ -15,7 +15,7 @@ import sys
 from .exceptions import InvalidInputError, PrsrError
 
 # Command modules, in the order `prsr --help` lists them.
-COMMANDS = ["demo", "decide"]
+COMMANDS = ["demo", "decide", "evaluate"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,12 +21,17 @@ References
 
 from __future__ import annotations
 
+import itertools
+import math
+import os
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .exceptions import InvalidInputError
+from .geometry import Box
 from .metrics import (
     _check_support,
     average_entropy,
@@ -51,11 +56,22 @@ from .policies import (
 
 __all__ = [
     "CRITERIA",
+    "MOCKUP_OPTIONS",
+    "PAPER_REAL",
+    "REAL_BOX_TYPES",
+    "REAL_TRAINING_LAYOUT",
     "Evaluation",
     "IncompleteSet",
     "default_makers",
+    "draw_sets",
     "evaluate_sets",
+    "generate_scenes",
+    "real_configuration",
+    "real_configuration_experiment",
+    "real_configuration_scene",
     "sets_from_scene",
+    "simulated_experiment",
+    "train_classifier",
 ]
 
 #: The criteria of Fig. 4 (attribute name, axis label, bin edges).  Per-set success
@@ -494,3 +510,680 @@ def evaluate_sets(
         scene=np.asarray(scene, dtype=np.int64),
         pair_counts=counts if prob_names else {},
     )
+
+
+# ----------------------------------------------------------------- the experiments
+
+#: The paper's numbers (section V.B.2, Fig. 6c): share of correct selections by the
+#: SVM+payoff maker per set size r, and the worst-case MSE(cost) of both makers.
+PAPER_REAL = {
+    "correct_rate": {3: 0.905, 4: 0.81, 5: 0.62},
+    "worst_mse": {"SVM+payoff": 0.5, "random": 3.5},
+}
+
+#: The four carton sizes (m) and masses (kg) of the rebuilt real configuration.
+REAL_BOX_TYPES = (
+    ((0.60, 0.40, 0.40), 10.0),
+    ((0.40, 0.30, 0.30), 5.0),
+    ((0.50, 0.35, 0.25), 6.0),
+    ((0.30, 0.25, 0.20), 3.0),
+)
+
+#: The mock-up container and the sensor looking into it (simulator options).
+MOCKUP_OPTIONS = {
+    "width": 2.0,
+    "height": 1.3,
+    "length": 1.5,
+    "camera_position": (0.0, -0.5, 1.0),
+    "camera_pitch": -25.0,
+}
+
+#: Layout of the training configurations of the real-configuration classifier:
+#: 10 to 20 cartons of the four sizes, dropped near the back of the mock-up.
+REAL_TRAINING_LAYOUT = {
+    "min_boxes": 10,
+    "max_boxes": 20,
+    "box_types": REAL_BOX_TYPES,
+    "depth_scale": 0.3,
+}
+
+# (type, centre (m), extrinsic z-y-x Euler angles (degrees)) of the seven cartons.
+_REAL_PILE = (
+    (0, (-0.450, 1.297, 0.200), (0.0, 0.0, 0.0)),  # 1: floor, left, at the back wall
+    (0, (0.300, 1.297, 0.200), (0.0, 0.0, 0.0)),  # 2: floor, right, at the back wall
+    (2, (-0.075, 1.322, 0.525), (0.0, 0.0, 0.0)),  # 3: bridging 1 and 2
+    (1, (-0.100, 1.347, 0.800), (0.0, 0.0, 0.0)),  # 4: on the bridge
+    (1, (-0.500, 0.927, 0.150), (0.0, 0.0, 0.0)),  # 5: floor, in front of 1
+    (3, (0.777, 1.300, 0.176), (0.0, 44.1, 0.0)),  # 6: on end, leaning on 2's side
+    (2, (-0.500, 0.982, 0.495), (90.0, 0.0, 17.6)),  # 7: tilted, resting on 5 and 1
+)
+
+
+def real_configuration() -> list:
+    """The seven cartons of the rebuilt real configuration (after the paper's Fig. 6a).
+
+    Four carton sizes (:data:`REAL_BOX_TYPES`) in the mock-up container of
+    :data:`MOCKUP_OPTIONS`, not a neat grid: two cartons on the floor with a
+    third bridging them and a fourth on the bridge, a carton standing on end and
+    leaning on the side of another, and a carton lying tilted with its back on one
+    carton and its front on a lower one.  The poses are at rest (as registered from
+    a scan); :func:`real_configuration_scene` settles, scans and labels them.
+
+    Returns
+    -------
+    list of Box, length 7
+
+    Examples
+    --------
+    >>> boxes = real_configuration()
+    >>> len(boxes), len({b.size for b in boxes})
+    (7, 4)
+    """
+    from scipy.spatial.transform import Rotation
+
+    boxes = []
+    for kind, centre, euler in _REAL_PILE:
+        size, mass = REAL_BOX_TYPES[kind]
+        q = Rotation.from_euler("zyx", euler, degrees=True).as_quat()
+        boxes.append(Box(size=size, position=centre, orientation=tuple(q), mass=mass))
+    return boxes
+
+
+def real_configuration_scene(seed: int = 0):
+    """The rebuilt real configuration, settled, scanned and labelled by removal tests.
+
+    Parameters
+    ----------
+    seed : int, default 0
+        Seed of the sensor noise.
+
+    Returns
+    -------
+    prsr.sim.SimulatedScene
+    """
+    from .sim import simulate_configuration
+
+    return simulate_configuration(real_configuration(), seed=seed, **MOCKUP_OPTIONS)
+
+
+def _scene_job(job):
+    seed, options, path = job
+    from .sim import SimulatedScene, generate_scene
+
+    if path is not None and os.path.exists(path):
+        return SimulatedScene.from_npz(path)
+    scene = generate_scene(seed, **options)
+    if path is not None:
+        scene.to_npz(path)
+    return scene
+
+
+def generate_scenes(
+    seeds: Sequence[int],
+    options: Mapping | None = None,
+    *,
+    processes: int | None = None,
+    cache_dir=None,
+    progress=None,
+) -> list:
+    """Random scenes of the simulator, one per seed, in parallel and cached on disk.
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        Seeds of :func:`prsr.sim.generate_scene`.
+    options : mapping, optional
+        Simulator options (layout, container, sensor, ...).
+    processes : int, optional
+        Worker processes (default: the number of cores; 1 runs in this process).
+    cache_dir : path, optional
+        Scenes are read from / written to ``cache_dir/scene-<seed>.npz`` (a
+        rerun, or a run after an interruption, simulates only what is missing).
+        Change the directory when you change ``options``.
+    progress : callable, optional
+        Wraps the iterator over finished scenes (e.g. ``functools.partial(tqdm,
+        total=len(seeds))``).
+
+    Returns
+    -------
+    list of prsr.sim.SimulatedScene, in the order of ``seeds``
+    """
+    options = dict(options or {})
+    paths = [None] * len(seeds)
+    if cache_dir is not None:
+        os.makedirs(cache_dir, exist_ok=True)
+        paths = [os.path.join(os.fspath(cache_dir), f"scene-{int(s)}.npz") for s in seeds]
+    jobs = [(int(s), options, p) for s, p in zip(seeds, paths)]
+    processes = (os.cpu_count() or 1) if processes is None else int(processes)
+    if processes <= 1 or len(jobs) <= 1:
+        results = map(_scene_job, jobs)
+        return list(results if progress is None else progress(results))
+    with ProcessPoolExecutor(max_workers=processes) as pool:
+        results = pool.map(_scene_job, jobs)
+        return list(results if progress is None else progress(results))
+
+
+def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.ndarray]:
+    """Distinct random incomplete sets of ``size`` detectable boxes of a scene.
+
+    Parameters
+    ----------
+    scene : prsr.sim.SimulatedScene
+    size : int
+        Boxes per set (the paper: 5).
+    num_sets : int
+        Sets wanted; fewer come back when the scene has fewer distinct sets.
+    random_state : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    list of ndarray of int
+        Sorted scene indices of each set's boxes.
+    """
+    from ._validation import check_positive_int, check_random_state
+
+    size = check_positive_int(size, "size", minimum=1)
+    num_sets = check_positive_int(num_sets, "num_sets", minimum=1)
+    rng = check_random_state(random_state)
+    detectable = np.asarray(scene.detectable)
+    if len(detectable) < size:
+        return []
+    available = math.comb(len(detectable), size)
+    seen, out = set(), []
+    while len(out) < min(num_sets, available):
+        idx = tuple(sorted(rng.choice(detectable, size=size, replace=False).tolist()))
+        if idx not in seen:
+            seen.add(idx)
+            out.append(np.asarray(idx, dtype=np.int64))
+    return out
+
+
+def train_classifier(
+    scenes, *, pairs: str = "all", sets_per_scene: int = 5, random_state=0, **classifier_options
+):
+    """Fit a :class:`prsr.classifier.SupportClassifier` on the labelled pairs of some scenes.
+
+    ``pairs="all"`` takes every ordered pair of detected boxes, the paper's training
+    for its real configuration (section V.A.2); ``pairs="sets"`` the pairs of
+    ``sets_per_scene`` random incomplete sets of 5 detected boxes per scene, as
+    for its simulated configurations (section V.A.1).  The folds of the grid
+    search are grouped by scene.
+
+    Parameters
+    ----------
+    scenes : sequence of prsr.sim.SimulatedScene
+    pairs : {"all", "sets"}, default "all"
+    sets_per_scene : int, default 5
+    random_state : int, default 0
+        Seeds the set draws and the classifier (fold shuffling).
+    **classifier_options
+        Further :class:`SupportClassifier` parameters (``param_grid``, ``cv``, ...).
+
+    Returns
+    -------
+    SupportClassifier
+        Fitted; ``training_`` records the scenes, pairs and SUPP pairs used.
+    """
+    from .classifier import SupportClassifier
+    from .training import training_pairs
+
+    scenes = list(scenes)
+    data = training_pairs(
+        scenes,
+        pairs=pairs,
+        set_size=5,
+        num_sets=sets_per_scene,
+        random_state=random_state,
+        draw_sets=draw_sets,
+    )
+    clf = SupportClassifier(random_state=random_state, **classifier_options)
+    clf.fit(data.X, data.y, groups=data.scene)
+    clf.training_ = {
+        "scenes": len(scenes),
+        "scene_seeds": [int(s.seed) for s in scenes],
+        "pairs": len(data),
+        "supp_pairs": int(data.y.sum()),
+    }
+    return clf
+
+
+def simulated_experiment(
+    scenes: Sequence,
+    classifier=None,
+    *,
+    num_sets: int = 493,
+    set_size: int = 5,
+    random_state=0,
+    progress=None,
+) -> Evaluation:
+    """The paper's simulated evaluation (section V.B.1, Fig. 4).
+
+    ``num_sets`` incomplete sets of ``set_size`` detected boxes, spread evenly over
+    the test scenes (configurations never used to train ``classifier``), scored for
+    every default decision maker.
+
+    Parameters
+    ----------
+    scenes : sequence of prsr.sim.SimulatedScene
+        Test configurations.
+    classifier : fitted classifier, optional
+        None: the default model.
+    num_sets, set_size : int
+        The paper: 493 sets of 5 boxes.
+    random_state : int, default 0
+        Seeds the set draws and the random decision maker.
+    progress : callable, optional
+        Wraps the iterator over sets.
+
+    Returns
+    -------
+    Evaluation
+    """
+    from ._validation import check_positive_int, check_random_state
+
+    num_sets = check_positive_int(num_sets, "num_sets")
+    scenes = list(scenes)
+    if not scenes:
+        raise InvalidInputError("scenes is empty: give the test configurations.")
+    rng = check_random_state(random_state)
+    per_scene = math.ceil(num_sets / len(scenes))
+    sets: list[IncompleteSet] = []
+    for scene in scenes:
+        picks = draw_sets(scene, set_size, per_scene, rng)
+        sets.extend(sets_from_scene(scene, picks, scene_id=scene.seed))
+    if len(sets) < num_sets:
+        raise InvalidInputError(
+            f"the {len(scenes)} scenes hold only {len(sets)} distinct sets of {set_size} "
+            f"detectable boxes; num_sets = {num_sets}. Give more scenes."
+        )
+    sets = sets[:num_sets]
+    makers = default_makers(classifier, random_state=rng)
+    return evaluate_sets(sets, makers, random_state=rng, progress=progress)
+
+
+def real_configuration_experiment(
+    scene, classifier, *, sizes: Sequence[int] = (3, 4, 5), random_state=0
+) -> dict[int, Evaluation]:
+    """The paper's real-configuration experiment (section V.B.2, Fig. 6c), rebuilt.
+
+    Every incomplete set of r boxes of the configuration, for each r in ``sizes``.
+
+    Parameters
+    ----------
+    scene : prsr.sim.SimulatedScene
+        The configuration (:func:`real_configuration_scene`).
+    classifier : fitted classifier
+        Trained on configurations of the same box sizes (:func:`train_classifier`).
+    sizes : sequence of int, default (3, 4, 5)
+    random_state : int, default 0
+        Seed of the random decision maker.
+
+    Returns
+    -------
+    dict of int to Evaluation
+    """
+    from ._validation import check_random_state
+
+    rng = check_random_state(random_state)
+    n = len(scene.boxes)
+    out = {}
+    for r in sizes:
+        if not 1 <= int(r) <= n:
+            raise InvalidInputError(f"set sizes must lie in 1..{n}; got {r}.")
+        sets = sets_from_scene(scene, itertools.combinations(range(n), int(r)), scene.seed)
+        out[int(r)] = evaluate_sets(sets, default_makers(classifier, rng), random_state=rng)
+    return out
+
+
+# ------------------------------------------------------------- the reproduction
+
+#: Settings of :func:`reproduce`: the full run and the reduced one (``small=True``).
+REPRODUCTION_SETTINGS = {
+    "full": {
+        "sim_test_scenes": 50,
+        "sim_num_sets": 493,
+        "sim_train_scenes": 40,
+        "sim_train_sets_per_scene": 5,
+        "real_train_scenes": 20,
+        "classifier_options": {},
+    },
+    "small": {
+        "sim_test_scenes": 4,
+        "sim_num_sets": 40,
+        "sim_train_scenes": 6,
+        "sim_train_sets_per_scene": 5,
+        "real_train_scenes": 6,
+        "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
+    },
+}
+
+_SCENE_STREAMS = {"sim_test": 1, "sim_train": 2, "real_train": 3}
+
+
+def scene_seeds(seed: int, stream: str, count: int) -> list[int]:
+    """Seeds of the scenes of one stream of the reproduction (disjoint streams).
+
+    Derived with :func:`prsr.sim.derive_seed` from (``seed``, stream, k), reduced
+    to 63 bits so that they fit int64 arrays.
+
+    >>> scene_seeds(0, "sim_test", 2) == scene_seeds(0, "sim_test", 2) != scene_seeds(
+    ...     0, "sim_train", 2)
+    True
+    """
+    from .sim import derive_seed
+
+    return [derive_seed(seed, _SCENE_STREAMS[stream], k) % 2**63 for k in range(count)]
+
+
+def _metadata_seeds(meta) -> set[int]:
+    """Every integer listed under a key naming seeds anywhere in a model's metadata."""
+    found: set[int] = set()
+    if isinstance(meta, Mapping):
+        for key, value in meta.items():
+            if "seed" in str(key).lower():
+                values = value if isinstance(value, (list, tuple)) else [value]
+                found.update(int(v) for v in values if isinstance(v, (int, np.integer)))
+            found |= _metadata_seeds(value)
+    elif isinstance(meta, (list, tuple)):
+        for value in meta:
+            found |= _metadata_seeds(value)
+    return found
+
+
+def _progress(quiet: bool, desc: str, total: int | None = None):
+    if quiet:
+        return None
+    from functools import partial
+
+    from tqdm import tqdm
+
+    return partial(tqdm, desc=desc, total=total, leave=False)
+
+
+def _fig4(ev: Evaluation, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        2,
+        3,
+        figsize=(15, 4.8),
+        sharex="col",
+        gridspec_kw={"height_ratios": [3, 1]},
+        layout="constrained",
+    )
+    for col, (criterion, tag) in enumerate(zip(CRITERIA, "abc")):
+        ax_mse, _ = ev.plot(criterion, axes=(axes[0, col], axes[1, col]))
+        ax_mse.set_title(f"({tag}) MSE(cost) by {CRITERIA[criterion][0]}")
+    fig.suptitle(f"Simulated evaluation: {ev.num_sets} incomplete sets of 5 boxes")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig6(scene, results: dict[int, Evaluation], path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_scene
+
+    fig = plt.figure(figsize=(15, 4.6), layout="constrained")
+    ax3d = fig.add_subplot(1, 3, 1, projection="3d")
+    labels = [str(k + 1) for k in range(len(scene.boxes))]
+    plot_scene(scene.boxes, scene.points, scene.point_box, labels=labels, ax=ax3d)
+    ax3d.view_init(elev=15, azim=-95)
+    ax3d.set_title("(a, b) rebuilt configuration and its scan")
+    sizes = sorted(results)
+    makers = results[sizes[0]].makers
+    width = 0.8 / len(makers)
+    ax = fig.add_subplot(1, 3, 2)
+    ax2 = fig.add_subplot(1, 3, 3)
+    for k, name in enumerate(makers):
+        x = np.arange(len(sizes)) + (k - (len(makers) - 1) / 2) * width
+        ax.bar(x, [results[r].mse(name) for r in sizes], width, label=name)
+        ax2.bar(x, [100 * results[r].correct_rate(name) for r in sizes], width, label=name)
+    x = np.arange(len(sizes))
+    ax.plot(
+        x,
+        [results[r].random_expected.mean() for r in sizes],
+        "k_",
+        ms=30,
+        mew=2,
+        label="random (expected)",
+    )
+    paper = PAPER_REAL["correct_rate"]
+    ax2.plot(
+        x,
+        [100 * paper.get(r, np.nan) for r in sizes],
+        "r_",
+        ms=30,
+        mew=2,
+        label="paper, SVM+payoff",
+    )
+    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
+        a.set_xticks(x, [f"r = {r}" for r in sizes])
+        a.set_ylabel(ylabel)
+        a.grid(alpha=0.3, axis="y")
+        a.legend(fontsize=7)
+    ax.set_title("(c) MSE(cost) over all sets of r of the 7 boxes")
+    ax2.set_title("share of sets where the chosen box has minimum true cost")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _markdown(results: dict) -> str:
+    lines = []
+    sim = results["simulated"]
+    lines.append(f"## Simulated evaluation ({sim['summary']['sets']} sets of 5 boxes)\n")
+    lines.append("| decision maker | MSE(cost) | correct selections |")
+    lines.append("|---|---|---|")
+    for name, m in sim["summary"]["makers"].items():
+        lines.append(f"| {name} | {m['mse']:.3f} | {100 * m['correct_rate']:.1f} % |")
+    lines.append(
+        f"| random, closed-form expectation | {sim['summary']['random_expected_mse']:.3f} | |"
+    )
+    c = sim["summary"]["classifier"]
+    if c:
+        lines.append(
+            f"\nClassifier on the {c['pairs']} pairs of these sets: SUPP "
+            f"{100 * c['supp_success']:.1f} %, not-SUPP {100 * c['not_supp_success']:.1f} % "
+            f"correct, pooled BER {c['pooled_balanced_error_rate']:.3f}; per set: mean success "
+            f"rate {c['mean_set_success_rate']:.3f}, mean BER "
+            f"{c['mean_set_balanced_error_rate']:.3f}, mean average entropy "
+            f"{c['mean_set_average_entropy']:.3f} nats."
+        )
+    real = results["real"]
+    lines.append("\n## Real configuration, rebuilt (7 boxes, 4 sizes)\n")
+    makers = list(next(iter(real["per_size"].values()))["summary"]["makers"])
+    lines.append("| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |")
+    lines.append("|---" * (len(makers) + 3) + "|")
+    for r, entry in real["per_size"].items():
+        s = entry["summary"]["makers"]
+        cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
+        paper = PAPER_REAL["correct_rate"].get(int(r))
+        lines.append(
+            f"| {r} | {entry['summary']['sets']} | "
+            + " | ".join(cells)
+            + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
+        )
+    w = real["worst_mse"]
+    lines.append(
+        f"\nWorst-case MSE(cost) over r: SVM+payoff {w['SVM+payoff']:.3f} (paper ~0.5), "
+        f"random {w['random']:.3f} (paper ~3.5; closed-form expectation "
+        f"{w['random_expected']:.3f})."
+    )
+    t = results["timing_s"]
+    lines.append("\nWall time (s): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
+    return "\n".join(lines) + "\n"
+
+
+def reproduce(
+    out_dir,
+    *,
+    small: bool = False,
+    seed: int = 0,
+    classifier: str = "auto",
+    processes: int | None = None,
+    quiet: bool = False,
+) -> dict:
+    """Run the paper's section V.B experiments and write the numbers and figures.
+
+    Steps: (1) the simulated evaluation (Fig. 4): test configurations of 30-40
+    cartons, never used in training, ``sim_num_sets`` incomplete sets of 5; (2)
+    the real configuration rebuilt (Fig. 6): a classifier trained on
+    configurations of 10-20 cartons of its four sizes in the mock-up container,
+    every set of r = 3, 4, 5 of its 7 boxes.
+
+    Parameters
+    ----------
+    out_dir : path
+        Receives ``results.json``, ``results.md``, ``figures/eval_fig4.png``,
+        ``figures/eval_fig6.png``, and the simulated scenes under ``cache/``
+        (a rerun reuses them).
+    small : bool, default False
+        The reduced run of :data:`REPRODUCTION_SETTINGS` (a minute or two).
+    seed : int, default 0
+        Seeds every scene, set draw, classifier and the random decision maker.
+    classifier : {"auto", "default", "train"}, default "auto"
+        Classifier of the simulated evaluation: the shipped default model, one
+        trained here on ``sim_train_scenes`` fresh configurations, or "auto" (the
+        default model where it loads, else train).
+    processes : int, optional
+        Simulation worker processes (default: the number of cores).
+    quiet : bool, default False
+        No progress bars.
+
+    Returns
+    -------
+    dict
+        What ``results.json`` holds.
+    """
+    import json
+    import time
+    from pathlib import Path
+
+    from .exceptions import ModelFileError
+
+    if classifier not in ("auto", "default", "train"):
+        raise InvalidInputError(
+            f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
+        )
+    settings = REPRODUCTION_SETTINGS["small" if small else "full"]
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    timing: dict[str, float] = {}
+
+    def scenes(stream, count, options):
+        seeds = scene_seeds(seed, stream, count)
+        return generate_scenes(
+            seeds,
+            options,
+            processes=processes,
+            cache_dir=out / "cache" / stream,
+            progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
+        )
+
+    # (1) the simulated evaluation
+    t0 = time.perf_counter()
+    clf, source = None, "trained"
+    if classifier in ("auto", "default"):
+        from .classifier import load_default_classifier
+
+        try:
+            clf, source = load_default_classifier(), "default model"
+        except (ModelFileError, FileNotFoundError):
+            if classifier == "default":
+                raise
+    if clf is None:
+        train = scenes("sim_train", settings["sim_train_scenes"], {})
+        clf = train_classifier(
+            train,
+            random_state=seed,
+            pairs="sets",
+            sets_per_scene=settings["sim_train_sets_per_scene"],
+            **settings["classifier_options"],
+        )
+    timing["simulated: classifier"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    test = scenes("sim_test", settings["sim_test_scenes"], {})
+    used = {"metadata": getattr(clf, "metadata_", None), "training": getattr(clf, "training_", None)}
+    overlap = _metadata_seeds(used) & {s.seed for s in test}
+    if overlap:
+        raise InvalidInputError(
+            f"test scenes {sorted(overlap)} were used to train the classifier; pass another "
+            "seed or classifier='train'."
+        )
+    timing["simulated: test scenes"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sim = simulated_experiment(
+        test,
+        clf,
+        num_sets=settings["sim_num_sets"],
+        random_state=seed,
+        progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
+    )
+    _fig4(sim, out / "figures" / "eval_fig4.png")
+    timing["simulated: evaluation"] = time.perf_counter() - t0
+
+    # (2) the real configuration, rebuilt
+    t0 = time.perf_counter()
+    real_train = scenes(
+        "real_train", settings["real_train_scenes"], {**MOCKUP_OPTIONS, **REAL_TRAINING_LAYOUT}
+    )
+    real_clf = train_classifier(real_train, random_state=seed, **settings["classifier_options"])
+    timing["real: classifier"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pile = real_configuration_scene(seed=seed)
+    per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
+    _fig6(pile, per_size, out / "figures" / "eval_fig6.png")
+    full = evaluate_sets(
+        sets_from_scene(pile, [range(len(pile.boxes))], pile.seed),
+        default_makers(real_clf, seed),
+    )
+    timing["real: evaluation"] = time.perf_counter() - t0
+
+    results = {
+        "settings": {"small": small, "seed": seed, **settings},
+        "simulated": {
+            "classifier": {"source": source, **getattr(clf, "training_", {})},
+            "scene_seeds": [s.seed for s in test],
+            "summary": sim.summary(),
+            "binned": {
+                crit: {
+                    name: dict(
+                        zip(
+                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
+                        )
+                    )
+                    for name in sim.makers
+                }
+                for crit in CRITERIA
+            },
+            "sets": sim.to_dict(),
+        },
+        "real": {
+            "classifier": {
+                "training": getattr(real_clf, "training_", {}),
+                "best_params": dict(real_clf.best_params_),
+            },
+            "true_costs": true_costs(pile.support).tolist(),
+            "support": pile.support.astype(int).tolist(),
+            "all_pairs_classifier": full.classifier_summary(),
+            "per_size": {str(r): {"summary": ev.summary()} for r, ev in per_size.items()},
+            "worst_mse": {
+                "SVM+payoff": max(ev.mse("SVM+payoff") for ev in per_size.values()),
+                "random": max(ev.mse("random") for ev in per_size.values()),
+                "random_expected": max(
+                    float(ev.random_expected.mean()) for ev in per_size.values()
+                ),
+            },
+            "paper": PAPER_REAL,
+        },
+        "timing_s": timing,
+    }
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=float))
+    (out / "results.md").write_text(_markdown(results))
+    return results

@@ -1,0 +1,66 @@
+"""``prsr evaluate``: rerun the paper's decision-making experiments (section V.B).
+
+The simulated evaluation (Fig. 4) and the real configuration rebuilt in
+simulation (Fig. 6), for every decision maker of :mod:`prsr.policies`; writes
+``results.json``, ``results.md`` and the figures to ``--out``
+(:func:`prsr.evaluation.reproduce`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+HELP = "reproduce the paper's decision-making results (Fig. 4 and Fig. 6) against baselines"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "evaluate",
+        help=HELP,
+        description=(
+            "Simulate test containers and the rebuilt 7-box real configuration, train the "
+            "classifiers, let every decision maker (SVM+payoff, independent, height, random, "
+            "oracle) choose in every incomplete set, and write results.json, results.md and "
+            "figures/eval_fig4.png, figures/eval_fig6.png to --out. Seeded: the same command "
+            "gives the same numbers. Simulated scenes are cached under OUT/cache."
+        ),
+    )
+    p.add_argument("--out", metavar="DIR", default="prsr-evaluation", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random step (default 0)")
+    p.add_argument(
+        "--small", action="store_true", help="reduced run (a few scenes; a minute or two)"
+    )
+    p.add_argument(
+        "--classifier",
+        choices=("auto", "default", "train"),
+        default="auto",
+        help="classifier of the simulated evaluation: the shipped default model, one trained "
+        "here on fresh scenes, or auto (default model if it loads, else train)",
+    )
+    p.add_argument(
+        "--processes", type=int, default=None, metavar="N", help="simulation worker processes"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..evaluation import _markdown, reproduce
+    from ..exceptions import InvalidInputError
+
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    if args.processes is not None and args.processes < 1:
+        raise InvalidInputError(f"--processes must be >= 1; got {args.processes}.")
+    results = reproduce(
+        args.out,
+        small=args.small,
+        seed=args.seed,
+        classifier=args.classifier,
+        processes=args.processes,
+        quiet=args.quiet,
+    )
+    if not args.quiet:
+        sys.stdout.write(_markdown(results))
+        print(f"\nwritten to {args.out}/ (results.json, results.md, figures/)")
+    return 0
