@@ -844,6 +844,7 @@ REPRODUCTION_SETTINGS = {
         "sim_num_sets": 493,
         "sim_train_scenes": 40,
         "sim_train_sets_per_scene": 5,
+        "sim_layout": {},
         "real_train_scenes": 20,
         "classifier_options": {},
     },
@@ -852,6 +853,7 @@ REPRODUCTION_SETTINGS = {
         "sim_num_sets": 40,
         "sim_train_scenes": 6,
         "sim_train_sets_per_scene": 5,
+        "sim_layout": {},
         "real_train_scenes": 6,
         "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
     },
@@ -888,6 +890,15 @@ def _metadata_seeds(meta) -> set[int]:
         for value in meta:
             found |= _metadata_seeds(value)
     return found
+
+
+def _options_key(options: Mapping) -> str:
+    """A short digest of simulator options: cached scenes are kept per option set."""
+    import hashlib
+    import json
+
+    text = json.dumps(dict(options), sort_keys=True, default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:10]
 
 
 def _progress(quiet: bool, desc: str, total: int | None = None):
@@ -1024,6 +1035,7 @@ def reproduce(
     out_dir,
     *,
     small: bool = False,
+    settings: Mapping | None = None,
     seed: int = 0,
     classifier: str = "auto",
     processes: int | None = None,
@@ -1045,6 +1057,10 @@ def reproduce(
         (a rerun reuses them).
     small : bool, default False
         The reduced run of :data:`REPRODUCTION_SETTINGS` (a minute or two).
+    settings : mapping, optional
+        Overrides of the chosen :data:`REPRODUCTION_SETTINGS` entries (e.g.
+        ``{"sim_test_scenes": 10}``; ``sim_layout`` holds simulator options of the
+        simulated scenes, default the paper's 30-40 cartons of two sizes).
     seed : int, default 0
         Seeds every scene, set draw, classifier and the random decision maker.
     classifier : {"auto", "default", "train"}, default "auto"
@@ -1071,7 +1087,13 @@ def reproduce(
         raise InvalidInputError(
             f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
         )
-    settings = REPRODUCTION_SETTINGS["small" if small else "full"]
+    preset = REPRODUCTION_SETTINGS["small" if small else "full"]
+    unknown = sorted(set(settings or {}) - set(preset))
+    if unknown:
+        raise InvalidInputError(
+            f"unknown settings {unknown}; valid: {sorted(preset)} (REPRODUCTION_SETTINGS)."
+        )
+    settings = {**preset, **(settings or {})}
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     timing: dict[str, float] = {}
@@ -1082,7 +1104,7 @@ def reproduce(
             seeds,
             options,
             processes=processes,
-            cache_dir=out / "cache" / stream,
+            cache_dir=out / "cache" / f"{stream}-{_options_key(options)}",
             progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
         )
 
@@ -1098,7 +1120,7 @@ def reproduce(
             if classifier == "default":
                 raise
     if clf is None:
-        train = scenes("sim_train", settings["sim_train_scenes"], {})
+        train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
         clf = train_classifier(
             train,
             random_state=seed,
@@ -1108,8 +1130,11 @@ def reproduce(
         )
     timing["simulated: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    test = scenes("sim_test", settings["sim_test_scenes"], {})
-    used = {"metadata": getattr(clf, "metadata_", None), "training": getattr(clf, "training_", None)}
+    test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
+    used = {
+        "metadata": getattr(clf, "metadata_", None),
+        "training": getattr(clf, "training_", None),
+    }
     overlap = _metadata_seeds(used) & {s.seed for s in test}
     if overlap:
         raise InvalidInputError(

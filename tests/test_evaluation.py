@@ -240,3 +240,113 @@ def test_evaluate_sets_rejects_bad_input(two_towers):
         ev.mse("random")
     with pytest.raises(InvalidInputError, match="criterion"):
         ev.binned("accuracy", "oracle")
+
+
+# ------------------------------------------------------------ with the simulator
+
+
+def test_real_configuration_has_the_designed_support():
+    """The rebuilt Fig. 6a pile, labelled by removal tests, has the relations it was built for."""
+    from prsr.evaluation import REAL_BOX_TYPES, real_configuration, real_configuration_scene
+
+    boxes = real_configuration()
+    assert {b.size for b in boxes} == {size for size, _ in REAL_BOX_TYPES}
+    scene = real_configuration_scene()
+    # Boxes numbered 1..7 as in the docs: 1 and 2 carry the bridge 3 and the box 4 on it,
+    # 2 carries the carton 6 leaning on its side, 1 and 5 carry the tilted carton 7.
+    designed = {(1, 3), (1, 4), (1, 7), (2, 3), (2, 4), (2, 6), (3, 4), (5, 7)}
+    got = {(int(i) + 1, int(j) + 1) for i, j in np.argwhere(scene.support)}
+    assert got == designed
+    assert scene.detectable.tolist() == list(range(7))
+    # settling barely moves the registered poses (they are at rest)
+    moved = [
+        np.linalg.norm(np.subtract(a.position, b.position)) for a, b in zip(boxes, scene.boxes)
+    ]
+    assert max(moved) < 0.01
+
+
+TINY = {
+    "sim_test_scenes": 3,
+    "sim_num_sets": 24,
+    "sim_train_scenes": 4,
+    "sim_train_sets_per_scene": 10,
+    "sim_layout": {"min_boxes": 10, "max_boxes": 14},
+    "real_train_scenes": 4,
+    "classifier_options": {"param_grid": {"C": [10.0], "gamma": [0.03]}, "cv": 2},
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_reproduction(tmp_path_factory):
+    from prsr.evaluation import reproduce
+
+    out = tmp_path_factory.mktemp("evaluation")
+    return out, reproduce(out, small=True, settings=TINY, classifier="train", quiet=True)
+
+
+def _check_directions(summary, random_expected):
+    makers = summary["makers"]
+    # the oracle is best, and perfect
+    assert makers["oracle"]["mse"] == 0.0 and makers["oracle"]["correct_rate"] == 1.0
+    for m in makers.values():
+        assert m["mse"] >= makers["oracle"]["mse"]
+        assert m["correct_rate"] <= 1.0
+    # the paper's decision maker beats a random choice (its exact expectation)
+    assert makers["SVM+payoff"]["mse"] < random_expected
+
+
+@pytest.mark.slow
+def test_reduced_reproduction_end_to_end(tiny_reproduction):
+    import json
+
+    out, results = tiny_reproduction
+    assert json.loads((out / "results.json").read_text())["settings"]["sim_num_sets"] == 24
+    assert (out / "results.md").read_text().startswith("## Simulated evaluation (24 sets")
+    for name in ("eval_fig4.png", "eval_fig6.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000
+    sim = results["simulated"]["summary"]
+    assert sim["sets"] == 24
+    _check_directions(sim, sim["random_expected_mse"])
+    real = results["real"]
+    assert real["true_costs"] == [3, 3, 1, 0, 1, 0, 0]
+    counts = {}
+    for r, entry in real["per_size"].items():
+        s = entry["summary"]
+        counts[r] = s["sets"]
+        _check_directions(s, s["random_expected_mse"])
+    assert counts == {"3": 35, "4": 35, "5": 21}
+    assert real["worst_mse"]["SVM+payoff"] < real["worst_mse"]["random_expected"]
+
+
+@pytest.mark.slow
+def test_reduced_reproduction_reuses_its_scenes_and_repeats(tiny_reproduction):
+    from prsr.evaluation import reproduce
+
+    out, first = tiny_reproduction
+    again = reproduce(out, small=True, settings=TINY, classifier="train", quiet=True)
+    assert again["simulated"]["summary"] == first["simulated"]["summary"]
+    assert again["real"]["per_size"] == first["real"]["per_size"]
+    # the second run simulated nothing: it read the cached scenes
+    assert again["timing_s"]["simulated: test scenes"] < 0.5 * max(
+        1.0, first["timing_s"]["simulated: test scenes"]
+    )
+
+
+def test_reproduce_rejects_bad_settings(tmp_path):
+    from prsr.evaluation import reproduce
+
+    with pytest.raises(InvalidInputError, match="unknown settings"):
+        reproduce(tmp_path, settings={"scenes": 3}, quiet=True)
+    with pytest.raises(InvalidInputError, match="classifier"):
+        reproduce(tmp_path, classifier="svm", quiet=True)
+
+
+def test_cli_evaluate_bad_input(capsys):
+    from prsr.cli import main
+
+    assert main(["evaluate", "--seed", "-1", "--quiet"]) == 2
+    assert "--seed" in capsys.readouterr().err
+    assert main(["evaluate", "--processes", "0", "--quiet"]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", "--classifier", "svm"])
+    assert exc.value.code == 2
