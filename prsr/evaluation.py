@@ -65,6 +65,7 @@ __all__ = [
     "default_makers",
     "draw_sets",
     "evaluate_sets",
+    "fig4_edges",
     "generate_scenes",
     "real_configuration",
     "real_configuration_experiment",
@@ -74,14 +75,31 @@ __all__ = [
     "train_classifier",
 ]
 
-#: The criteria of Fig. 4 (attribute name, axis label, bin edges).  Per-set success
-#: rates of 20 pairs are multiples of 0.05 and BERs often too, so the edges sit
-#: between those values; entropies (nats) span [0, ln 2].
+#: The criteria of Fig. 4: attribute name -> (axis label, bin-edge grid).  Per-set
+#: success rates of 20 pairs are multiples of 0.05, so those edges sit halfway
+#: between; BERs lie in [0, 1] and entropies (nats) in [0, ln 2].  The figures use
+#: the bins of the grid that the data reach (:func:`fig4_edges`).
 CRITERIA = {
-    "success_rate": ("classifier success rate", np.linspace(0.475, 1.025, 12)),
-    "balanced_error_rate": ("balanced error rate", np.linspace(-0.025, 0.525, 12)),
+    "success_rate": ("classifier success rate", np.linspace(-0.025, 1.025, 22)),
+    "balanced_error_rate": ("balanced error rate", np.linspace(-0.025, 1.025, 22)),
     "average_entropy": ("average entropy (nats)", np.linspace(0.0, 0.7, 15)),
 }
+
+
+def fig4_edges(criterion: str, values) -> np.ndarray:
+    """The bin edges of :data:`CRITERIA` for a criterion, trimmed to the bins the values reach.
+
+    >>> fig4_edges("success_rate", [0.8, 0.95, 1.0]).round(3).tolist()
+    [0.775, 0.825, 0.875, 0.925, 0.975, 1.025]
+    """
+    grid = CRITERIA[criterion][1]
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return grid
+    lo = max(0, int(np.searchsorted(grid, x.min(), side="right")) - 1)
+    hi = min(len(grid) - 1, int(np.searchsorted(grid, x.max(), side="left")))
+    return grid[lo : max(hi, lo + 1) + 1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +324,7 @@ class Evaluation:
         criterion : {"success_rate", "balanced_error_rate", "average_entropy"}
         maker : str
         bins : sequence of float, optional
-            Bin edges; default those of :data:`CRITERIA`.
+            Bin edges; default :func:`fig4_edges`.
 
         Returns
         -------
@@ -318,7 +336,7 @@ class Evaluation:
         from .plotting import binned_mse
 
         x = self._criterion(criterion)
-        edges = CRITERIA[criterion][1] if bins is None else bins
+        edges = fig4_edges(criterion, x) if bins is None else bins
         keep = np.isfinite(x)
         return binned_mse(x[keep], self._costs(maker)[keep], self.min_costs[keep], bins=edges)
 
@@ -339,7 +357,8 @@ class Evaluation:
         x = self._criterion(criterion)
         keep = np.isfinite(x)
         names = list(self.makers if makers is None else makers)
-        label, edges = CRITERIA[criterion]
+        label = CRITERIA[criterion][0]
+        edges = fig4_edges(criterion, x)
         return plot_binned_mse(
             x[keep],
             {name: self._costs(name)[keep] for name in names},

@@ -5,10 +5,10 @@ import pytest
 
 from prsr import Box
 from prsr.evaluation import (
-    CRITERIA,
     IncompleteSet,
     default_makers,
     evaluate_sets,
+    fig4_edges,
     sets_from_scene,
 )
 from prsr.exceptions import InvalidInputError
@@ -209,7 +209,8 @@ def test_binned_mse_matches_a_loop(two_towers, rng):
     fake = ev.subset(np.arange(ev.num_sets))
     object.__setattr__(fake, "average_entropy", rng.uniform(0, 0.69, ev.num_sets))
     edges, mse, counts = fake.binned("average_entropy", "random")
-    np.testing.assert_array_equal(edges, CRITERIA["average_entropy"][1])
+    np.testing.assert_array_equal(edges, fig4_edges("average_entropy", fake.average_entropy))
+    assert edges[0] <= fake.average_entropy.min() and edges[-1] >= fake.average_entropy.max()
     for b in range(len(edges) - 1):
         last = b == len(edges) - 2
         inside = (fake.average_entropy >= edges[b]) & (

@@ -171,3 +171,26 @@ def test_makers_reject_bad_input(maker):
         maker.choose(tower(3), np.zeros((4, 2)))
     with pytest.raises(InvalidInputError, match="finite"):
         maker.choose(tower(3), [[0, 0, np.nan]])
+
+
+class _TopDown:
+    """Stand-in classifier: P(SUPP(X, Y)) = 0.9 when X's bottom is lower than Y's, else 0.1."""
+
+    classes_ = np.array([False, True])
+
+    def predict_proba(self, F):
+        p = np.where(F[:, 3] < -0.1, 0.9, 0.1)  # feature 3: zmin(X) - zmin(Y)
+        return np.column_stack([1 - p, p])
+
+
+@pytest.mark.parametrize("maker_cls", [PayoffDecisionMaker, IndependentDecisionMaker])
+def test_choose_estimates_P_with_the_classifier(maker_cls):
+    from prsr.classifier import support_probabilities
+
+    boxes = tower(3)[::-1]  # top box first
+    points = np.random.default_rng(0).uniform(0, 1, size=(50, 3))
+    maker = maker_cls(_TopDown())
+    choice = maker.choose(boxes, points)
+    P = support_probabilities(boxes, points, _TopDown())
+    np.testing.assert_array_equal(choice.P, P)
+    assert choice.index == maker.choose_from_probabilities(P).index == 0
