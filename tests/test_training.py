@@ -1,0 +1,174 @@
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from sklearn.linear_model import LogisticRegression
+
+from prsr import Box
+from prsr.classifier import SupportClassifier
+from prsr.exceptions import InvalidInputError
+from prsr.features import pair_features
+from prsr.training import (
+    PAPER_FIG5A,
+    classification_report,
+    draw_incomplete_sets,
+    evaluate_protocol,
+    expected_calibration_error,
+    pair_dataset,
+    plot_confusion,
+    plot_reliability,
+    reliability_curve,
+    split_by_configuration,
+    training_pairs,
+)
+
+
+def _fake_scene(rng, n_columns=4, height=3):
+    """Columns of stacked boxes; in a column every box supports all boxes above it."""
+    boxes, column, level = [], [], []
+    for c in range(n_columns):
+        for h in range(height):
+            boxes.append(
+                Box((0.6, 0.4, 0.4), (0.7 * c + rng.uniform(-0.02, 0.02), 2.0, 0.2 + 0.4 * h))
+            )
+            column.append(c)
+            level.append(h)
+    column, level = np.array(column), np.array(level)
+    support = (column[:, None] == column[None, :]) & (level[:, None] < level[None, :])
+    points = np.array([b.position for b in boxes]) - [0.0, 0.2, 0.0]
+    detectable = np.flatnonzero(rng.random(len(boxes)) < 0.8)
+    if len(detectable) < 5:
+        detectable = np.arange(5)
+    return SimpleNamespace(boxes=boxes, points=points, support=support, detectable=detectable)
+
+
+def _draw(scene, size, num_sets, random_state):
+    det = np.asarray(scene.detectable)
+    return [np.sort(random_state.choice(det, size, replace=False)) for _ in range(num_sets)]
+
+
+@pytest.fixture
+def scenes(rng):
+    return [_fake_scene(rng) for _ in range(10)]
+
+
+def test_pair_dataset_matches_the_features_of_each_set(scenes):
+    sets = [[[0, 3, 5], [1, 2]], [[4, 0, 7]]]
+    data = pair_dataset(scenes[:2], sets)
+    assert len(data) == 6 + 2 + 6
+    assert data.X.shape == (14, 19)
+    for row in range(len(data)):
+        scene = scenes[data.scene[row]]
+        i, j = data.pairs[row]
+        assert data.y[row] == scene.support[i, j]
+        members = next(s for s in sets[data.scene[row]] if i in s and j in s)
+        F = pair_features([scene.boxes[b] for b in members], scene.points)
+        a, b = members.index(i), members.index(j)
+        np.testing.assert_allclose(data.X[row], F[a, b], rtol=1e-12)
+    assert sorted(set(data.set_id.tolist())) == [0, 1, 2]
+
+
+def test_all_detected_pairs_and_unique(scenes):
+    scene = scenes[0]
+    k = len(scene.detectable)
+    data = pair_dataset([scene])
+    assert len(data) == k * (k - 1)
+    assert np.all(data.set_id == -1)
+    doubled = pair_dataset([scene], [[scene.detectable, scene.detectable]])
+    assert len(doubled) == 2 * k * (k - 1)
+    assert len(doubled.unique()) == k * (k - 1)
+
+
+def test_pair_dataset_refuses_bad_sets(scenes):
+    with pytest.raises(InvalidInputError, match="outside"):
+        pair_dataset(scenes[:1], [[[0, 99]]])
+    with pytest.raises(InvalidInputError, match="repeated"):
+        pair_dataset(scenes[:1], [[[0, 0, 1]]])
+    with pytest.raises(InvalidInputError, match="each of the 2 scenes"):
+        pair_dataset(scenes[:2], [[[0, 1]]])
+    with pytest.raises(InvalidInputError, match="support"):
+        pair_dataset([SimpleNamespace(boxes=[], points=[], detectable=[])])
+
+
+def test_split_by_configuration():
+    train, test = split_by_configuration(200, 0.3, random_state=4)
+    assert len(train) == 140 and len(test) == 60
+    assert not set(train) & set(test)
+    assert sorted([*train, *test]) == list(range(200))
+    again = split_by_configuration(200, 0.3, random_state=4)
+    np.testing.assert_array_equal(train, again[0])
+    with pytest.raises(InvalidInputError, match="test_fraction"):
+        split_by_configuration(10, 1.0)
+
+
+def test_classification_report_by_hand():
+    y = np.array([1, 1, 1, 0, 0, 0, 0, 0], bool)
+    p = np.array([0.9, 0.6, 0.2, 0.1, 0.1, 0.7, 0.3, 0.0])
+    r = classification_report(y, p)
+    assert r["confusion"] == [[4, 1], [1, 2]]
+    assert r["supp_success"] == pytest.approx(2 / 3)
+    assert r["not_supp_success"] == pytest.approx(4 / 5)
+    assert r["balanced_error_rate"] == pytest.approx(1 - (2 / 3 + 4 / 5) / 2)
+    assert r["accuracy"] == pytest.approx(6 / 8)
+    assert r["brier"] == pytest.approx(np.mean((p - y) ** 2))
+
+
+def test_calibration_error_by_hand():
+    # bins [0.1, 0.2): p = 0.15 twice, one positive; [0.9, 1]: p = 0.95, positive
+    y = [1, 0, 1]
+    p = [0.15, 0.15, 0.95]
+    expected = (2 / 3) * abs(0.5 - 0.15) + (1 / 3) * abs(1 - 0.95)
+    assert expected_calibration_error(y, p) == pytest.approx(expected)
+    curve = reliability_curve(y, p)
+    assert curve["count"].tolist() == [0, 2, 0, 0, 0, 0, 0, 0, 0, 1]
+    assert curve["frequency"][1] == pytest.approx(0.5)
+
+
+def test_draw_incomplete_sets_is_seeded(scenes):
+    a = draw_incomplete_sets(scenes, set_size=4, num_sets=2, random_state=1, draw_sets=_draw)
+    b = draw_incomplete_sets(scenes, set_size=4, num_sets=2, random_state=1, draw_sets=_draw)
+    assert all(np.array_equal(x, y) for sa, sb in zip(a, b) for x, y in zip(sa, sb))
+    assert all(len(s) == 2 and all(len(x) == 4 for x in s) for s in a)
+
+
+def test_training_pairs_modes(scenes):
+    sets = training_pairs(
+        scenes, pairs="sets", set_size=5, num_sets=3, random_state=0, draw_sets=_draw
+    )
+    every = training_pairs(scenes, pairs="all")
+    assert len(sets) <= 10 * 3 * 20
+    assert len(every) == sum(len(s.detectable) * (len(s.detectable) - 1) for s in scenes)
+    with pytest.raises(InvalidInputError, match="pairs"):
+        training_pairs(scenes, pairs="some")
+
+
+def test_protocol_holds_test_scenes_out(scenes, rng):
+    more = scenes + [_fake_scene(rng) for _ in range(10)]
+    clfs = {
+        "svm": SupportClassifier(C=10.0, gamma="scale", cv=3, random_state=0),
+        "logistic": LogisticRegression(max_iter=1000),
+    }
+    r = evaluate_protocol(more, clfs, set_size=5, num_sets=2, random_state=3, draw_sets=_draw)
+    train, test = set(r["split"]["train"]), set(r["split"]["test"])
+    assert len(test) == 6 and len(train) == 14 and not train & test
+    assert r["counts"]["test_pairs"] == 6 * 2 * 20
+    assert r["paper"] == PAPER_FIG5A
+    for name in clfs:
+        res = r["results"][name]
+        assert sum(map(sum, res["confusion"])) == r["counts"]["test_pairs"]
+        assert 0 <= res["balanced_error_rate"] <= 1
+    # the columns are learnable from the bounding-box differences
+    assert r["results"]["svm"]["balanced_error_rate"] < 0.2
+    again = evaluate_protocol(more, clfs, set_size=5, num_sets=2, random_state=3, draw_sets=_draw)
+    assert again["results"]["svm"]["confusion"] == r["results"]["svm"]["confusion"]
+
+
+def test_figures_are_written(tmp_path):
+    r = classification_report([True, False, True, False], [0.8, 0.3, 0.4, 0.1])
+    r["reliability"] = {
+        k: v.tolist() for k, v in reliability_curve([1, 0, 1, 0], [0.8, 0.3, 0.4, 0.1]).items()
+    }
+    plot_confusion(r, tmp_path / "cm.png", title="toy")
+    plot_reliability({"toy": r}, tmp_path / "rel.png")
+    assert (tmp_path / "cm.png").stat().st_size > 1000
+    assert (tmp_path / "rel.png").stat().st_size > 1000
