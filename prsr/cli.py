@@ -15,7 +15,7 @@ import sys
 from .exceptions import InvalidInputError, PrsrError
 
 # Command modules, in the order `prsr --help` lists them.
-COMMANDS = ["demo", "simulate"]
+COMMANDS = ["demo", "simulate", "train"]
 
 
 def build_parser() -> argparse.ArgumentParser:

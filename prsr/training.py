@@ -316,6 +316,15 @@ def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=
     p = positive_probabilities(classifier, test.X)
     predict_s = time.perf_counter() - t0
     report = classification_report(test.y, p)
+    # For calibrated p, "p >= training SUPP rate" is the rule with the least balanced
+    # error (the Bayes rule under equal priors); chosen from training data only.
+    prior = float(train.y.mean())
+    balanced = classification_report(test.y, p, threshold=prior)
+    report["at_prior"] = {
+        key: balanced[key]
+        for key in ("confusion", "supp_success", "not_supp_success", "balanced_error_rate")
+    }
+    report["at_prior"]["threshold"] = prior
     report.update(
         fit_seconds=fit_s,
         predict_seconds_per_pair=predict_s / max(1, len(test)),
@@ -343,13 +352,22 @@ def draw_incomplete_sets(scenes, *, set_size=5, num_sets=1, random_state=None, d
 
     ``draw_sets(scene, size=..., num_sets=..., random_state=...)`` defaults to
     ``prsr.sim.incomplete_sets`` (the simulator's definition of the paper's ISets).
+    A scene with at most ``set_size`` detected boxes has no incomplete set of that
+    size and gets none; one with fewer than ``num_sets`` distinct sets gets them all.
     """
     draw = _default_draw_sets() if draw_sets is None else draw_sets
     rng = check_random_state(random_state)
-    return [
-        [np.asarray(s) for s in draw(scene, size=set_size, num_sets=num_sets, random_state=rng)]
-        for scene in scenes
-    ]
+    out = []
+    for scene in scenes:
+        seen = len(scene.detectable)
+        if seen <= set_size:  # no strict subset of this size: the scene gives no ISet
+            out.append([])
+            continue
+        count = min(num_sets, math.comb(seen, set_size))
+        out.append(
+            [np.asarray(s) for s in draw(scene, size=set_size, num_sets=count, random_state=rng)]
+        )
+    return out
 
 
 def training_pairs(
@@ -528,3 +546,72 @@ def plot_reliability(reports: dict, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def train_support_classifier(
+    scenes: Sequence,
+    classifier=None,
+    *,
+    pairs: str = "sets",
+    set_size: int = 5,
+    num_sets: int = 1,
+    random_state=0,
+    draw_sets=None,
+    progress=None,
+    metadata: dict | None = None,
+    **feature_params,
+):
+    """Fit a support classifier on the pairs of some scenes and record how.
+
+    Parameters
+    ----------
+    scenes : sequence of scenes
+    classifier : unfitted classifier, optional
+        Default: ``SupportClassifier(random_state=<derived from random_state>)``.
+    pairs, set_size, num_sets
+        Which pairs to train on (:func:`training_pairs`).
+    random_state : int or Generator
+        Seeds the incomplete sets (and the default classifier).
+    metadata : dict, optional
+        Extra entries for the model's ``metadata_`` (box types, data seeds, ...).
+
+    Returns
+    -------
+    classifier
+        Fitted, with ``metadata_`` holding the feature parameters, the pair
+        settings, the counts and ``metadata``; :func:`prsr.classifier.save_classifier`
+        writes it all.
+    """
+    from .classifier import SupportClassifier
+
+    params = check_feature_params(**feature_params)
+    rng = check_random_state(random_state)
+    scenes = list(scenes)  # a data set on disk is read once
+    if classifier is None:
+        classifier = SupportClassifier(random_state=int(rng.integers(2**31 - 1)))
+    data = training_pairs(
+        scenes,
+        pairs=pairs,
+        set_size=set_size,
+        num_sets=num_sets,
+        random_state=rng,
+        draw_sets=draw_sets,
+        progress=progress,
+        **params,
+    )
+    if "groups" in inspect.signature(classifier.fit).parameters:
+        classifier.fit(data.X, data.y, groups=data.scene)
+    else:
+        classifier.fit(data.X, data.y)
+    meta = dict(metadata or {})
+    meta["features"] = params
+    meta.setdefault("training", {}).update(
+        pairs=pairs,
+        set_size=set_size,
+        num_sets=num_sets,
+        num_scenes=len(scenes),
+        num_pairs=len(data),
+        num_supp=int(data.y.sum()),
+    )
+    classifier.metadata_ = meta
+    return classifier

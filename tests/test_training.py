@@ -172,3 +172,165 @@ def test_figures_are_written(tmp_path):
     plot_reliability({"toy": r}, tmp_path / "rel.png")
     assert (tmp_path / "cm.png").stat().st_size > 1000
     assert (tmp_path / "rel.png").stat().st_size > 1000
+
+
+# ------------------------------------------------------------------ prsr train (CLI)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """A small simulated data set of the user's own box types, made by `prsr train`."""
+    from prsr.cli import main
+
+    folder = tmp_path_factory.mktemp("train")
+    data = folder / "data"
+    model = folder / "model.skops"
+    code = main(
+        [
+            "train",
+            "--data",
+            str(data),
+            "--scenes",
+            "8",
+            "--seed",
+            "3",
+            "--box-type",
+            "0.5,0.4,0.4,8",
+            "--box-type",
+            "0.4,0.4,0.3,5",
+            "--min-boxes",
+            "14",
+            "--max-boxes",
+            "16",
+            "--workers",
+            "1",
+            "--C",
+            "1",
+            "--gamma",
+            "0.1",
+            "--cv",
+            "3",
+            "--num-sets",
+            "3",
+            "--out",
+            str(model),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    return folder, data, model
+
+
+@pytest.mark.slow
+def test_train_command_writes_a_model_with_its_metadata(simulated):
+    from prsr.classifier import load_classifier, support_probabilities
+    from prsr.sim import load_dataset
+
+    _, data, model = simulated
+    clf = load_classifier(model, feature_params={"d": 1.0, "sigma": 0.5})
+    meta = clf.metadata_
+    assert meta["box_types"] == [[0.5, 0.4, 0.4, 8.0], [0.4, 0.4, 0.3, 5.0]]
+    assert meta["data"]["seed"] == 3 and meta["data"]["num_scenes"] == 8
+    assert meta["training"]["set_size"] == 5 and meta["training"]["num_sets"] == 3
+    assert "--num-sets 3" in meta["training"]["command"]
+    scene = load_dataset(data)[0]
+    P = support_probabilities([scene.boxes[i] for i in scene.detectable[:5]], scene.points, clf)
+    assert P.shape == (5, 5) and np.all(np.diag(P) == 0)
+    assert 0 <= P.min() and P.max() <= 1
+
+
+@pytest.mark.slow
+def test_train_command_is_reproducible(simulated):
+    from prsr.classifier import load_classifier
+    from prsr.cli import main
+
+    folder, data, model = simulated
+    again = folder / "again.skops"
+    args = [
+        "train",
+        "--data",
+        str(data),
+        "--C",
+        "1",
+        "--gamma",
+        "0.1",
+        "--cv",
+        "3",
+        "--num-sets",
+        "3",
+        "--out",
+        str(again),
+        "--quiet",
+    ]
+    assert main(args) == 0
+    X = np.random.default_rng(0).normal(size=(20, 19))
+    np.testing.assert_array_equal(
+        load_classifier(again).predict_proba(X), load_classifier(model).predict_proba(X)
+    )
+
+
+@pytest.mark.slow
+def test_train_command_evaluates_the_protocol(simulated, capsys):
+    import json
+
+    from prsr.cli import main
+
+    folder, data, _ = simulated
+    report = folder / "report"
+    args = [
+        "train",
+        "--data",
+        str(data),
+        "--evaluate",
+        "--C",
+        "1",
+        "--gamma",
+        "0.1",
+        "--cv",
+        "3",
+        "--num-sets",
+        "3",
+        "--report",
+        str(report),
+    ]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "paper, Fig. 5a" in out and "78.4%" in out
+    result = json.loads((report / "report.json").read_text())
+    assert set(result["results"]) == {"svm", "hist-gradient-boosting"}
+    assert not set(result["split"]["train"]) & set(result["split"]["test"])
+    assert len(result["split"]["test"]) == 2  # 30 % of 8 configurations
+    for name in result["results"]:
+        assert (report / f"confusion_{name}.png").exists()
+    assert (report / "reliability.png").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--box-type", "0.5,0.4"],
+        ["--box-type", "0.5,0.4,-0.4,8"],
+        ["--normaliser", "gauss"],
+    ],
+)
+def test_train_command_bad_arguments(tmp_path, argv):
+    from prsr.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["train", "--data", str(tmp_path), *argv])
+    assert info.value.code == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--set-size", "1"], "--set-size"),
+        (["--sigma", "0"], "sigma"),
+        (["--cv", "1"], "--cv"),
+    ],
+)
+def test_train_command_bad_values(tmp_path, argv, message, capsys):
+    from prsr.cli import main
+
+    assert main(["train", "--data", str(tmp_path), *argv]) == 2
+    assert message in capsys.readouterr().err

@@ -1,0 +1,309 @@
+"""``prsr train``: train the support classifier on simulated containers, or evaluate it.
+
+Training data come from a data set folder written by ``prsr simulate`` (or made
+here through the same ``prsr.sim.generate_dataset``, resumably).  ``--evaluate``
+runs the paper's Fig. 5a protocol instead (70/30 split by configuration), for the
+SVM and a gradient-boosting baseline, and writes a JSON report and figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+
+from ..exceptions import InvalidInputError
+
+DEFAULT_OUT = "support_classifier.skops"
+
+
+def _box_type(text: str):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4 or not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"a box type is SX,SY,SZ,MASS: three sizes in m and a mass in kg, all positive "
+            f"(e.g. 0.6,0.4,0.4,10); got {text!r}"
+        )
+    return (tuple(values[:3]), values[3])
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train the support classifier on simulated containers (or --evaluate it)",
+        description="Train P(SUPP(X, Y)) on the ordered pairs of incomplete sets of detected "
+        "boxes in simulated containers (Mojtahedzadeh et al., ICRA 2014, Sections III.A and "
+        "V.A) and save it as a model file for prsr.load_classifier. With --evaluate, run the "
+        "paper's protocol (train on 70 %% of the configurations, validate on the rest) for "
+        "the SVM and a gradient-boosting baseline instead.",
+    )
+    data = p.add_argument_group("training data")
+    data.add_argument(
+        "--data",
+        required=True,
+        metavar="DIR",
+        help="data set folder (prsr simulate). Made or completed there if it is missing "
+        "or --scenes asks for it",
+    )
+    data.add_argument("--scenes", type=int, help="number of scenes to simulate (default 200)")
+    data.add_argument("--seed", type=int, help="data set seed when simulating (default 0)")
+    data.add_argument(
+        "--box-type",
+        type=_box_type,
+        action="append",
+        metavar="SX,SY,SZ,MASS",
+        help="a carton type to simulate, repeat for several (default: the simulator's two)",
+    )
+    data.add_argument("--min-boxes", type=int, help="fewest boxes per simulated scene")
+    data.add_argument("--max-boxes", type=int, help="most boxes per simulated scene")
+    data.add_argument("--workers", type=int, help="simulation processes (default: all cores)")
+    pairs = p.add_argument_group("pairs")
+    pairs.add_argument(
+        "--pairs",
+        choices=["sets", "all"],
+        default="sets",
+        help="train on the pairs of incomplete sets (default) or on all detected pairs",
+    )
+    pairs.add_argument("--set-size", type=int, default=5, help="boxes per incomplete set (5)")
+    pairs.add_argument(
+        "--num-sets", type=int, default=5, help="incomplete sets per training scene (5)"
+    )
+    pairs.add_argument(
+        "--test-sets", type=int, default=1, help="--evaluate: sets per test scene (1)"
+    )
+    pairs.add_argument("--pair-seed", type=int, default=0, help="seed of sets and split (0)")
+    feats = p.add_argument_group("features (Eq. 2-7)")
+    feats.add_argument("--d", type=float, default=1.0, help="interest point offset in m (1.0)")
+    feats.add_argument("--sigma", type=float, default=0.5, help="DBAF Gaussian width (0.5)")
+    feats.add_argument("--normaliser", choices=["density", "paper"], default="density")
+    model = p.add_argument_group("classifier")
+    model.add_argument("--C", type=float, help="fix the SVM's C (default: grid search)")
+    model.add_argument("--gamma", type=float, help="fix the RBF gamma (default: grid search)")
+    model.add_argument("--cv", type=int, default=10, help="cross-validation folds (10)")
+    model.add_argument("--class-weight", choices=["none", "balanced"], default="none")
+    model.add_argument(
+        "--calibration", choices=["sigmoid", "isotonic", "libsvm"], default="sigmoid"
+    )
+    model.add_argument("--scoring", default="roc_auc", help="grid-search score (roc_auc)")
+    model.add_argument("--model-seed", type=int, default=0, help="classifier seed (0)")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", default=DEFAULT_OUT, help=f"model file ({DEFAULT_OUT})")
+    out.add_argument("--evaluate", action="store_true", help="run the Fig. 5a protocol instead")
+    out.add_argument("--report", metavar="DIR", help="--evaluate: folder for JSON and figures")
+    out.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    p.set_defaults(func=run)
+
+
+def make_classifier(args=None):
+    """The SupportClassifier the options describe (defaults without ``args``)."""
+    from ..classifier import SupportClassifier
+
+    if args is None:
+        return SupportClassifier(scoring="roc_auc", random_state=0)
+    return SupportClassifier(
+        C=args.C,
+        gamma=args.gamma,
+        cv=args.cv,
+        class_weight=None if args.class_weight == "none" else "balanced",
+        calibration=args.calibration,
+        scoring=args.scoring,
+        random_state=args.model_seed,
+    )
+
+
+def load_scenes(args, progress: bool):
+    """The data set of ``--data``, simulated first where asked or missing."""
+    from ..sim import generate_dataset, load_dataset
+    from ..sim.dataset import MANIFEST_NAME, default_executor
+
+    directory = Path(args.data)
+    wants_sim = any(
+        v is not None
+        for v in (args.scenes, args.seed, args.box_type, args.min_boxes, args.max_boxes)
+    )
+    if (directory / MANIFEST_NAME).exists() and not wants_sim:
+        dataset = load_dataset(directory)
+        if not dataset.complete:
+            raise InvalidInputError(
+                f"{directory} holds an incomplete data set ({len(dataset)} of "
+                f"{dataset.manifest['num_scenes']} scenes); complete it with the same "
+                "`prsr simulate` command, or pass --scenes/--seed to do it here."
+            )
+        return dataset
+    if args.workers is not None and args.workers < 1:
+        raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
+    options = {}
+    if args.box_type:
+        options["box_types"] = tuple(args.box_type)
+    if args.min_boxes is not None:
+        options["min_boxes"] = args.min_boxes
+    if args.max_boxes is not None:
+        options["max_boxes"] = args.max_boxes
+    executor = default_executor(args.workers) if args.workers else None
+    try:
+        return generate_dataset(
+            directory,
+            200 if args.scenes is None else args.scenes,
+            0 if args.seed is None else args.seed,
+            executor=executor,
+            progress=progress,
+            **options,
+        )
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _box_types(dataset) -> list:
+    types = dataset.params.get("layout", {}).get("box_types", [])
+    return [[*map(float, size), float(mass)] for size, mass in types]
+
+
+def _print_report(result: dict) -> None:
+    counts = result["counts"]
+    print(
+        f"split by configuration: {len(result['split']['train'])} training scenes "
+        f"({counts['train_pairs']} pairs, {counts['train_supp']} SUPP), "
+        f"{len(result['split']['test'])} test scenes ({counts['test_pairs']} pairs of "
+        f"{counts['test_sets']} ISets, {counts['test_supp']} SUPP)"
+    )
+    paper = result["paper"]
+    header = f"{'classifier':<22}{'SUPP':>8}{'not SUPP':>10}{'BER':>8}{'Brier':>8}{'ECE':>8}"
+    print(header)
+    print(
+        f"{'paper, Fig. 5a':<22}{100 * paper['supp_success']:>7.1f}%"
+        f"{100 * paper['not_supp_success']:>9.1f}%"
+        f"{100 * (1 - (paper['supp_success'] + paper['not_supp_success']) / 2):>7.1f}%"
+    )
+    for name, r in result["results"].items():
+        for label, rates in ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"])):
+            extra = f"{r['brier']:>8.4f}{r['ece']:>8.4f}" if rates is r else ""
+            print(
+                f"{label:<22}{100 * rates['supp_success']:>7.1f}%"
+                f"{100 * rates['not_supp_success']:>9.1f}%"
+                f"{100 * rates['balanced_error_rate']:>7.1f}%{extra}"
+            )
+
+
+def _evaluate(args, dataset, params, progress) -> int:
+    from sklearn.ensemble import HistGradientBoostingClassifier
+
+    from ..training import evaluate_protocol, plot_confusion, plot_reliability
+
+    classifiers = {
+        "svm": make_classifier(args),
+        "hist-gradient-boosting": HistGradientBoostingClassifier(random_state=args.model_seed),
+    }
+    result = evaluate_protocol(
+        dataset,
+        classifiers,
+        set_size=args.set_size,
+        num_sets=args.test_sets,
+        train_pairs=args.pairs,
+        train_num_sets=args.num_sets,
+        random_state=args.pair_seed,
+        progress=progress,
+        **params,
+    )
+    result["data"] = {
+        "directory": str(dataset.directory),
+        "seed": dataset.seed,
+        "num_scenes": len(dataset),
+        "box_types": _box_types(dataset),
+    }
+    if not args.quiet:
+        _print_report(result)
+    if args.report:
+        folder = Path(args.report)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "report.json").write_text(json.dumps(result, indent=1, default=float))
+        for name, r in result["results"].items():
+            plot_confusion(
+                r,
+                folder / f"confusion_{name}.png",
+                title=f"{name}, {len(result['split']['test'])} test scenes",
+            )
+        plot_reliability(result["results"], folder / "reliability.png")
+        if not args.quiet:
+            print(f"report and figures in {folder}")
+    return 0
+
+
+def run(args) -> int:
+    from tqdm.auto import tqdm
+
+    from ..classifier import save_classifier
+    from ..features import check_feature_params
+    from ..training import train_support_classifier
+
+    params = check_feature_params(args.d, args.sigma, args.normaliser)
+    for name in ("set_size", "num_sets", "test_sets", "cv"):
+        if getattr(args, name) < (2 if name in ("set_size", "cv") else 1):
+            raise InvalidInputError(
+                f"--{name.replace('_', '-')} must be at least "
+                f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
+            )
+    dataset = load_scenes(args, progress=not args.quiet)
+
+    def progress(it):
+        return tqdm(it, desc="features", unit="scene", disable=args.quiet)
+
+    if args.evaluate:
+        return _evaluate(args, dataset, params, progress)
+    clf = train_support_classifier(
+        dataset,
+        make_classifier(args),
+        pairs=args.pairs,
+        set_size=args.set_size,
+        num_sets=args.num_sets,
+        random_state=args.pair_seed,
+        progress=progress,
+        metadata={
+            "box_types": _box_types(dataset),
+            "data": {"seed": dataset.seed, "num_scenes": len(dataset), "params": dataset.params},
+        },
+        **params,
+    )
+    clf.metadata_["training"].update(pair_seed=args.pair_seed, command=_command_line(args))
+    out = Path(args.out)
+    if out.parent and not out.parent.exists():
+        raise InvalidInputError(f"--out {out}: folder {out.parent} does not exist.")
+    save_classifier(clf, out)
+    if not args.quiet:
+        meta = clf.metadata_["training"]
+        print(
+            f"trained on {meta['num_pairs']} pairs ({meta['num_supp']} SUPP) of "
+            f"{meta['num_scenes']} scenes; C={clf.best_params_['C']}, "
+            f"gamma={clf.best_params_['gamma']}; wrote {out} ({os.path.getsize(out)} bytes)"
+        )
+    return 0
+
+
+def _command_line(args) -> str:
+    """The options that made the model, as a ``prsr train`` line (recorded in the file)."""
+    parts = ["prsr train", f"--data {Path(args.data).name}"]
+    for name in (
+        "pairs",
+        "set_size",
+        "num_sets",
+        "pair_seed",
+        "d",
+        "sigma",
+        "normaliser",
+        "C",
+        "gamma",
+        "cv",
+        "class_weight",
+        "calibration",
+        "scoring",
+        "model_seed",
+    ):
+        value = getattr(args, name)
+        if value is not None:
+            parts.append(f"--{name.replace('_', '-')} {value}")
+    return " ".join(parts)
