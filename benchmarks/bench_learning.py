@@ -55,7 +55,8 @@ def bench_features(rng):
         f"  pair_features (separable DBAF + pairs): {1e3 * fast[0]:7.2f} / {1e3 * fast[1]:7.2f} ms"
     )
     print(
-        f"  DBAF direct (6 exp per box-point)     : {1e3 * direct[0]:7.2f} / {1e3 * direct[1]:7.2f} ms"
+        f"  DBAF direct (6 exp per box-point)     : {1e3 * direct[0]:7.2f} / "
+        f"{1e3 * direct[1]:7.2f} ms"
     )
     print(f"  speed-up of the separable form        : {direct[0] / fast[0]:7.1f} x")
     sep = features._dbaf_separable(centres - points.mean(0), points - points.mean(0), 1.0, 0.5)
