@@ -50,7 +50,7 @@ from .geometry import Box
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
 DEFAULT_PARAM_GRID = {
     "C": [0.1, 1.0, 10.0, 100.0, 1000.0],
-    "gamma": [0.003, 0.01, 0.03, 0.1, 0.3, 1.0],
+    "gamma": [0.001, 0.003, 0.01, 0.03, 0.1, 0.3],
 }
 
 #: File name of the default model inside ``prsr/data``.

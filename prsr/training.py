@@ -488,42 +488,19 @@ def evaluate_protocol(
 
 
 def plot_confusion(report: dict, path, title: str = "") -> None:
-    """Confusion matrix as in the paper's Fig. 5a (row-normalised, counts in brackets)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+    """Save the confusion matrix of a report in the layout of the paper's Fig. 5a."""
     import matplotlib.pyplot as plt
 
-    cm = np.asarray(report["confusion"], dtype=float)
-    rates = cm / cm.sum(axis=1, keepdims=True)
-    fig, ax = plt.subplots(figsize=(3.6, 3.2))
-    ax.imshow(rates, cmap="Blues", vmin=0, vmax=1)
-    labels = ["not SUPP", "SUPP"]
-    for i in range(2):
-        for j in range(2):
-            ax.text(
-                j,
-                i,
-                f"{100 * rates[i, j]:.1f} %\n({int(cm[i, j])})",
-                ha="center",
-                va="center",
-                color="white" if rates[i, j] > 0.5 else "black",
-            )
-    ax.set_xticks([0, 1], labels)
-    ax.set_yticks([0, 1], labels)
-    ax.set_xlabel("predicted")
-    ax.set_ylabel("true")
-    ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    from .plotting import plot_confusion_matrix
+
+    (tn, fp), (fn, tp) = report["confusion"]
+    ax = plot_confusion_matrix([[tp, fn], [fp, tn]], title=title or None)
+    ax.figure.savefig(path, dpi=120)
+    plt.close(ax.figure)
 
 
 def plot_reliability(reports: dict, path) -> None:
     """Reliability diagram: observed SUPP frequency against mean predicted probability."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.2, 4.0))
