@@ -59,27 +59,15 @@ DEFAULT_MODEL_NAME = "support_svm.skops"
 FILE_FORMAT = "prsr.SupportClassifier"
 FILE_FORMAT_VERSION = 1
 
-# Types a prsr model file may contain beyond skops's own trusted defaults.  Loading
-# refuses a file that names anything else.
+# Types a prsr model file may hold beyond those skops trusts by default (its list covers
+# the scikit-learn estimators, numpy arrays and plain Python data).  Loading refuses a
+# file that names any other type.
 TRUSTED_TYPES = frozenset(
     {
         "prsr.classifier.SupportClassifier",
-        "sklearn.pipeline.Pipeline",
-        "sklearn.preprocessing._data.StandardScaler",
-        "sklearn.svm._classes.SVC",
-        "sklearn.calibration.CalibratedClassifierCV",
         "sklearn.calibration._CalibratedClassifier",
         "sklearn.calibration._SigmoidCalibration",
-        "sklearn.frozen._frozen.FrozenEstimator",
-        "sklearn.isotonic.IsotonicRegression",
-        "sklearn.ensemble._hist_gradient_boosting.gradient_boosting.HistGradientBoostingClassifier",
-        "sklearn.ensemble._hist_gradient_boosting.binning._BinMapper",
         "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-        "sklearn._loss.loss.HalfBinomialLoss",
-        "sklearn._loss.link.LogitLink",
-        "sklearn._loss.link.Interval",
-        "sklearn._loss._loss.CyHalfBinomialLoss",
-        "builtins.bool",
     }
 )
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import skops.io as sio
 from sklearn.base import clone
+from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 import prsr.classifier as classifier_module
@@ -203,9 +204,12 @@ def test_support_probabilities_needs_a_binary_classifier(rng):
         support_probabilities(boxes, points, multi)
 
 
-@pytest.mark.parametrize("calibration", ["sigmoid", "isotonic"])
+@pytest.mark.parametrize("calibration", ["sigmoid", "isotonic", "libsvm", "hgb"])
 def test_save_load_round_trip(tmp_path, toy_model, calibration):
-    clf = clone(toy_model).set_params(calibration=calibration)
+    if calibration == "hgb":  # any trusted scikit-learn classifier can be saved too
+        clf = HistGradientBoostingClassifier(max_iter=20, random_state=0)
+    else:
+        clf = clone(toy_model).set_params(calibration=calibration)
     X = np.random.default_rng(1).normal(size=(50, 19))
     clf.fit(np.r_[X, X + 3], np.r_[np.zeros(50, bool), np.ones(50, bool)])
     path = tmp_path / "model.skops"
