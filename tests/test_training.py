@@ -334,3 +334,11 @@ def test_train_command_bad_values(tmp_path, argv, message, capsys):
 
     assert main(["train", "--data", str(tmp_path), *argv]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_train_command_unknown_model(tmp_path, capsys):
+    from prsr.cli import main
+
+    assert main(["train", "--data", str(tmp_path), "--evaluate", "--models", "svm,forest"]) == 2
+    assert "--models" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # refused before simulating anything

@@ -95,6 +95,12 @@ def register(sub) -> None:
     out.add_argument("--out", default=DEFAULT_OUT, help=f"model file ({DEFAULT_OUT})")
     out.add_argument("--evaluate", action="store_true", help="run the Fig. 5a protocol instead")
     out.add_argument("--report", metavar="DIR", help="--evaluate: folder for JSON and figures")
+    out.add_argument(
+        "--models",
+        default="svm,hist-gradient-boosting",
+        help="--evaluate: comma-separated classifiers to compare (svm, svm-libsvm, "
+        "svm-balanced, hist-gradient-boosting)",
+    )
     out.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=run)
 
@@ -190,15 +196,32 @@ def _print_report(result: dict) -> None:
             )
 
 
-def _evaluate(args, dataset, params, progress) -> int:
+def _classifiers(args) -> dict:
+    """The classifiers --evaluate compares, by name (checked before any work starts)."""
     from sklearn.ensemble import HistGradientBoostingClassifier
 
+    available = {
+        "svm": lambda: make_classifier(args),
+        "svm-libsvm": lambda: make_classifier(args).set_params(calibration="libsvm"),
+        "svm-balanced": lambda: make_classifier(args).set_params(class_weight="balanced"),
+        "hist-gradient-boosting": lambda: HistGradientBoostingClassifier(
+            random_state=args.model_seed
+        ),
+    }
+    names = [name.strip() for name in args.models.split(",") if name.strip()]
+    unknown = [name for name in names if name not in available]
+    if unknown or not names:
+        raise InvalidInputError(
+            f"--models must list some of {sorted(available)}; got {args.models!r}."
+        )
+    classifiers = {name: available[name]() for name in names}
+    return classifiers
+
+
+def _evaluate(args, dataset, params, progress) -> int:
     from ..training import evaluate_protocol, plot_confusion, plot_reliability
 
-    classifiers = {
-        "svm": make_classifier(args),
-        "hist-gradient-boosting": HistGradientBoostingClassifier(random_state=args.model_seed),
-    }
+    classifiers = _classifiers(args)
     result = evaluate_protocol(
         dataset,
         classifiers,
@@ -248,6 +271,8 @@ def run(args) -> int:
                 f"--{name.replace('_', '-')} must be at least "
                 f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
             )
+    if args.evaluate:
+        _classifiers(args)
     dataset = load_scenes(args, progress=not args.quiet)
 
     def progress(it):
