@@ -84,6 +84,13 @@ DEFAULT_SIZE_NOISE = 0.01
 #: a flat or negative box).
 MIN_DETECTED_SIZE = 0.01
 
+#: Sampler options of the payoff policy in the loop when none are given: an
+#: eighth of :func:`prsr.sample_posterior`'s default draws per chain.  The
+#: decision needs the argmin of the expected costs only; ``benchmarks/bench_unload.py``
+#: measures how often it agrees with the default draws, and every step records
+#: whether the sampler converged (R-hat).
+SAMPLER_OPTIONS = {"num_samples": 500}
+
 # Sub-streams of a step's seed: each random part draws from its own stream, so
 # that what one part consumes does not shift the draws of another.
 _SENSOR, _DETECT, _POLICY = 0, 1, 2
@@ -325,21 +332,28 @@ def _timed(step: _Step, stage: str, fn, *args, **kwargs):
 
 
 class _MakerPolicy:
-    """A decision maker of :mod:`prsr.policies` that reads P (payoff, independent)."""
+    """A decision maker of :mod:`prsr.policies` that reads P (payoff, independent).
 
-    def __init__(self, name, maker):
-        self.name, self.maker = name, maker
+    ``large``, when given, decides the sets of more than ``AUTO_EXACT_MAX_N`` boxes
+    (the sampler with the loop's settings), ``maker`` the others.
+    """
+
+    def __init__(self, name, maker, large=None):
+        self.name, self.maker, self.large = name, maker, large
 
     def choose(self, step: _Step) -> int:
         from .decision import AUTO_EXACT_MAX_N
 
-        P = _timed(step, "features", self.maker.probabilities, step.detected, step.points)
+        maker = self.maker
+        if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
+            maker = self.large
+        P = _timed(step, "features", maker.probabilities, step.detected, step.points)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConvergenceWarning)
             choice = _timed(
                 step,
                 "inference",
-                self.maker.choose_from_probabilities,
+                maker.choose_from_probabilities,
                 P,
                 random_state=step.random_state,
             )
@@ -349,7 +363,7 @@ class _MakerPolicy:
                 unconverged += 1
             else:  # not ours to swallow
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        method = getattr(self.maker, "method", None)
+        method = getattr(maker, "method", None)
         if method == "auto":
             method = "exact" if len(step.detected) <= AUTO_EXACT_MAX_N else "mcmc"
         step.info.update(
@@ -414,9 +428,21 @@ def _make_policy(name: str, classifier, method: str, decide_options: dict):
             f"policy={name!r}."
         )
     if name == "payoff":
-        return _MakerPolicy(
-            name, policies.PayoffDecisionMaker(classifier, method, **decide_options)
-        )
+        if method not in ("auto", "exact", "mcmc"):
+            raise InvalidInputError(f"method must be one of auto, exact, mcmc; got {method!r}.")
+        options = dict(decide_options) if decide_options else dict(SAMPLER_OPTIONS)
+        if method == "exact":
+            if decide_options:
+                raise InvalidInputError(
+                    f"sampler options {sorted(decide_options)} apply to method 'mcmc' or "
+                    "'auto'; got method='exact'."
+                )
+            return _MakerPolicy(name, policies.PayoffDecisionMaker(classifier, "exact"))
+        sampler = policies.PayoffDecisionMaker(classifier, "mcmc", **options)
+        if method == "mcmc":
+            return _MakerPolicy(name, sampler)
+        # "auto" as prsr.decide picks, with the sampler options for the large sets only
+        return _MakerPolicy(name, policies.PayoffDecisionMaker(classifier, "exact"), sampler)
     if name == "independent":
         return _MakerPolicy(name, policies.IndependentDecisionMaker(classifier))
     if name == "height":
@@ -654,11 +680,13 @@ def unload(
         For "payoff" and "independent"; default
         :func:`prsr.classifier.load_default_classifier`.
     method : {"auto", "exact", "mcmc"}, default "auto"
-        Inference method of "payoff".
+        Inference method of "payoff"; "auto" enumerates the sets of up to 7
+        detected boxes exactly and samples the larger ones, as :func:`prsr.decide`.
     record_frames : bool, default False
         Keep the true boxes before every step (for :func:`plot_unloading`).
     **decide_options
-        Sampler options of :func:`prsr.decide` ("payoff" only).
+        Options of :func:`prsr.sample_posterior` for the sets the sampler decides
+        ("payoff" only; default :data:`SAMPLER_OPTIONS`).
 
     Returns
     -------

@@ -263,10 +263,10 @@ def run(args: argparse.Namespace) -> int:
 #: Policies of the report's table and sweeps (the oracle runs separately: it is slow).
 REPORT_POLICIES = ("payoff", "independent", "height", "random")
 #: Detection rates of the sweep (1.0 is the perfect detection of the table).
-REPORT_RATES = (0.25, 0.5, 0.75, 1.0)
+REPORT_RATES = (0.25, 0.5, 1.0)
 #: Pose-noise levels s of the sweep: position std s metres, yaw std 150 s degrees,
 #: size std s / 2 metres (s = 0.02 is the table's "noisy" detection).
-REPORT_NOISE = (0.0, 0.02, 0.05, 0.1)
+REPORT_NOISE = (0.0, 0.02, 0.05)
 
 
 def _noise_model(s: float, rate: float = 1.0):
@@ -454,6 +454,13 @@ def write_report(
                 for p in REPORT_POLICIES
             ]
             lines.append(f"| {x:g} | " + " | ".join(cells) + " |")
+    sampled = [s for r in combined.select("payoff") for s in r.steps if s.info["method"] == "mcmc"]
+    exact = sum(s.info["method"] == "exact" for r in combined.select("payoff") for s in r.steps)
+    lines += [
+        "",
+        f"Payoff decisions: {exact} exact, {len(sampled)} by the sampler "
+        f"({sum(not s.info['converged'] for s in sampled)} with split R-hat > 1.01 on some edge).",
+    ]
     fails = combined.failures
     lines += ["", f"Runs that failed in the simulator: {len(fails)}."]
     lines += [f"- {f}" for f in fails]
