@@ -313,6 +313,12 @@ def test_command_refuses_bad_options(capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
+def test_command_reports_a_missing_model_file(tmp_path, capsys):
+    missing = tmp_path / "none.skops"
+    assert cli.main(["unload", "--quiet", "--model", str(missing)]) == 1
+    assert f"No model file at {str(missing)!r}" in capsys.readouterr().err
+
+
 def test_command_writes_the_results_it_prints(tmp_path, capsys):
     argv = ["unload", "--containers", "2", "--policy", "height,random", "--detection",
             "incomplete", "--rate", "0.6", "--min-boxes", "4", "--max-boxes", "4", "--seed", "2",
@@ -354,4 +360,4 @@ def test_report_writes_its_tables_and_figures(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "unload_report.md").read_text()
     assert "| perfect | oracle | 1 |" in text
-    assert "| incomplete+noisy (rate 0.5;" in text
+    assert "| noisy (pos 0.02 m, yaw 3 deg, size 0.01 m) | payoff | 2 |" in text

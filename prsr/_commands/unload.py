@@ -96,6 +96,11 @@ def register(subparsers) -> None:
         metavar="N",
         help="with --report: containers the (slow) oracle unloads (default: all)",
     )
+    p.add_argument(
+        "--model",
+        metavar="FILE",
+        help="support classifier file written by `prsr train` (default: the shipped model)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
 
@@ -198,6 +203,11 @@ def run(args: argparse.Namespace) -> int:
     from ..unload import POLICIES, format_table, unload_containers
 
     _check_args(args)
+    classifier = None
+    if args.model is not None:
+        from ..classifier import load_classifier
+
+        classifier = load_classifier(args.model)
     if args.report:
         if args.policy != "payoff" or args.detection != "perfect" or args.rate is not None:
             raise InvalidInputError(
@@ -212,6 +222,7 @@ def run(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             scene_options=_scene_options(args),
             progress=not args.quiet,
+            classifier=classifier,
         )
         print(f"report written to {args.out}")
         return 0
@@ -236,6 +247,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             scene_options=_scene_options(args),
             max_steps=args.max_steps,
+            classifier=classifier,
             method=args.method,
             executor=executor,
             progress=_progress(args, "unloading"),
@@ -269,13 +281,13 @@ REPORT_RATES = (0.25, 0.5, 1.0)
 REPORT_NOISE = (0.0, 0.02, 0.05)
 
 
-def _noise_model(s: float, rate: float = 1.0):
+def _noise_model(s: float):
     from ..unload import DetectionModel
 
-    return DetectionModel(rate=rate, pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
+    return DetectionModel(pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
 
 
-def _sweep_plot(rows, xs, key, xlabel, path, title):
+def _sweep_plot(rows, xs, xlabel, path, title):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -307,6 +319,7 @@ def write_report(
     jobs: int,
     scene_options: dict,
     progress: bool,
+    classifier=None,
 ) -> dict:
     """Run the study of docs/unloading.md and write its tables and figures to ``out``.
 
@@ -350,8 +363,7 @@ def write_report(
         perfect = DetectionModel()
         incomplete = DetectionModel(rate=0.5)
         noisy = _noise_model(0.02)
-        both = _noise_model(0.02, rate=0.5)
-        table_models = [perfect, incomplete, noisy, both]
+        table_models = [perfect, incomplete, noisy]
         runs = [(p, m) for m in table_models for p in REPORT_POLICIES]
         runs += [
             (p, DetectionModel(rate=r))
@@ -370,6 +382,7 @@ def write_report(
             scenes,
             combinations=runs,
             seed=seed,
+            classifier=classifier,
             record_frames=True,
             executor=executor,
             progress=_progress_bar("policies") if progress else None,
@@ -471,7 +484,6 @@ def write_report(
     _sweep_plot(
         rate_rows,
         REPORT_RATES,
-        "damage",
         "detection rate (share of the visible boxes detected)",
         out / "unload_damage_vs_rate.png",
         f"{containers} containers, mean and 95 % CI",
@@ -479,7 +491,6 @@ def write_report(
     _sweep_plot(
         noise_rows,
         REPORT_NOISE,
-        "damage",
         "pose noise s: position std s m, yaw std 150 s deg, size std s/2 m",
         out / "unload_damage_vs_noise.png",
         f"{containers} containers, mean and 95 % CI",
