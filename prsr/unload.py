@@ -394,26 +394,36 @@ class _PlainPolicy:
 
 class _OraclePolicy:
     """Ground truth of the current state: among the detected boxes, the one whose
-    removal moves the fewest boxes of the whole container (removal tests)."""
+    removal moves the fewest boxes of the whole container (removal tests).
+
+    Ties go to the highest box.  The candidates are tested from the highest down
+    and the search stops at the first whose removal moves nothing: no later
+    candidate can beat a cost of 0, so the choice is the same as testing all of
+    them, at a fraction of the cost.
+    """
 
     name = "oracle"
 
     def choose(self, step: _Step) -> int:
-        from .posterior import argmin_cost
         from .sim import removal_test
 
-        def costs():
-            return np.array(
-                [
-                    removal_test(step.boxes, remove=int(i), **step.sim_options).moved.sum()
-                    for i in step.detected_index
-                ],
-                dtype=np.float64,
-            )
+        heights = np.array([step.boxes[int(i)].position[2] for i in step.detected_index])
+        order = np.argsort(-heights, kind="stable")
 
-        c = _timed(step, "inference", costs)
-        k = _timed(step, "decision", argmin_cost, c)
-        step.info.update(method="removal tests", expected_cost=float(c[k]))
+        def search():
+            best, best_cost, tested = -1, math.inf, 0
+            for k in order:
+                i = int(step.detected_index[k])
+                cost = int(removal_test(step.boxes, remove=i, **step.sim_options).moved.sum())
+                tested += 1
+                if cost < best_cost:
+                    best, best_cost = int(k), cost
+                if cost == 0:
+                    break
+            return best, best_cost, tested
+
+        k, cost, tested = _timed(step, "inference", search)
+        step.info.update(method="removal tests", expected_cost=float(cost), tested=tested)
         return k
 
 
@@ -668,7 +678,8 @@ def unload(
         sampler as :func:`prsr.decide` picks); "independent": expected costs as
         row sums of P; "height": highest centre first; "random": uniform;
         "oracle": among the detected boxes, the one whose removal test (on the
-        true current state) moves the fewest boxes of the container.
+        true current state) moves the fewest boxes of the container (ties: the
+        highest box).
     detection : str or DetectionModel, default "perfect"
         See :func:`detection_model`.
     seed : int, default 0

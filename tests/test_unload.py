@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from prsr import Box, cli
 from prsr.exceptions import InvalidInputError
-from prsr.sim import generate_scene, remove_box, simulate_configuration
+from prsr.sim import generate_scene, removal_test, remove_box, simulate_configuration
 from prsr.unload import (
     MIN_DETECTED_SIZE,
     POLICIES,
@@ -102,6 +102,19 @@ def oracle_and_random():
 def test_oracle_does_no_worse_than_random(oracle_and_random, seed):
     oracle, rand = oracle_and_random[seed]
     assert oracle.metrics()["damage"] <= rand.metrics()["damage"]
+
+
+def test_oracle_choice_is_the_minimum_of_all_removal_tests(small_scene):
+    # the oracle stops at the first box (from the top) whose removal moves nothing;
+    # testing every detected box must give the same choice
+    first = unload(small_scene, "oracle", max_steps=1).steps[0]
+    boxes = list(small_scene.boxes)
+    costs = {i: int(removal_test(boxes, remove=i).moved.sum()) for i in first.detected}
+    best = min(costs.values())
+    ties = [i for i in first.detected if costs[i] == best]
+    assert first.chosen == max(ties, key=lambda i: (boxes[i].position[2], -i))
+    assert first.info["expected_cost"] == best
+    assert 1 <= first.info["tested"] <= len(first.detected)
 
 
 def test_random_knocks_boxes_over_in_these_containers(oracle_and_random):
@@ -347,8 +360,8 @@ def test_command_writes_the_results_it_prints(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_report_writes_its_tables_and_figures(tmp_path):
-    argv = ["unload", "--report", "--containers", "2", "--oracle-containers", "1",
-            "--min-boxes", "4", "--max-boxes", "4", "--out", str(tmp_path), "--quiet"]  # fmt: skip
+    argv = ["unload", "--report", "--containers", "2", "--min-boxes", "4", "--max-boxes", "4",
+            "--out", str(tmp_path), "--quiet"]  # fmt: skip
     assert cli.main(argv) == 0
     for name in (
         "unload_report.md",
@@ -359,5 +372,5 @@ def test_report_writes_its_tables_and_figures(tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "unload_report.md").read_text()
-    assert "| perfect | oracle | 1 |" in text
+    assert "| perfect | oracle | 2 |" in text
     assert "| noisy (pos 0.02 m, yaw 3 deg, size 0.01 m) | payoff | 2 |" in text

@@ -90,13 +90,6 @@ def register(subparsers) -> None:
         help="run the study of docs/unloading.md into --out (table, sweeps, figures)",
     )
     p.add_argument(
-        "--oracle-containers",
-        type=int,
-        default=None,
-        metavar="N",
-        help="with --report: containers the (slow) oracle unloads (default: all)",
-    )
-    p.add_argument(
         "--model",
         metavar="FILE",
         help="support classifier file written by `prsr train` (default: the shipped model)",
@@ -161,15 +154,13 @@ def _check_args(args) -> None:
             raise InvalidInputError(f"--{name} must be an integer >= 1; got {value}.")
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
-    for name in ("max_steps", "min_boxes", "max_boxes", "samples", "oracle_containers"):
+    for name in ("max_steps", "min_boxes", "max_boxes", "samples"):
         value = getattr(args, name)
         if value is not None and value < 1:
             flag = "--" + name.replace("_", "-")
             raise InvalidInputError(f"{flag} must be an integer >= 1; got {value}.")
     if args.report and not args.out:
         raise InvalidInputError("--report writes figures and tables: give --out DIR.")
-    if args.oracle_containers is not None and not args.report:
-        raise InvalidInputError("--oracle-containers applies to --report only.")
 
 
 def _scene_options(args) -> dict:
@@ -217,7 +208,6 @@ def run(args: argparse.Namespace) -> int:
         write_report(
             Path(args.out),
             containers=args.containers,
-            oracle_containers=args.oracle_containers,
             seed=args.seed,
             jobs=args.jobs,
             scene_options=_scene_options(args),
@@ -272,9 +262,8 @@ def run(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- the report
 
-#: Policies of the report's table and sweeps (the oracle runs separately: it is slow).
-REPORT_POLICIES = ("payoff", "independent", "height", "random")
-#: Detection rates of the sweep (1.0 is the perfect detection of the table).
+#: Detection rates of the report's sweep (1.0 is perfect detection, 0.5 the table's
+#: incomplete detection).
 REPORT_RATES = (0.25, 0.5, 1.0)
 #: Pose-noise levels s of the sweep: position std s metres, yaw std 150 s degrees,
 #: size std s / 2 metres (s = 0.02 is the table's "noisy" detection).
@@ -287,19 +276,19 @@ def _noise_model(s: float):
     return DetectionModel(pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
 
 
-def _sweep_plot(rows, xs, xlabel, path, title):
+def _sweep_plot(rows, policies, xs, xlabel, path, title):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.5, 3.8), layout="constrained")
-    for k, policy in enumerate(REPORT_POLICIES):
+    for k, policy in enumerate(policies):
         pts = [rows[(policy, x)] for x in xs]
         mean = [p[0] for p in pts]
         err = [[p[0] - p[1] for p in pts], [p[2] - p[0] for p in pts]]
         # small horizontal offsets so the error bars do not hide each other
-        dx = (k - 1.5) * 0.006 * (max(xs) - min(xs))
+        dx = (k - (len(policies) - 1) / 2) * 0.008 * (max(xs) - min(xs))
         ax.errorbar([x + dx for x in xs], mean, yerr=err, marker="o", capsize=3, label=policy)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("damage: boxes moved per container")
@@ -310,11 +299,15 @@ def _sweep_plot(rows, xs, xlabel, path, title):
     plt.close(fig)
 
 
+def _ci(triple, digits=1) -> str:
+    m, lo, hi = triple
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
 def write_report(
     out: Path,
     *,
     containers: int,
-    oracle_containers: int | None,
     seed: int,
     jobs: int,
     scene_options: dict,
@@ -323,22 +316,27 @@ def write_report(
 ) -> dict:
     """Run the study of docs/unloading.md and write its tables and figures to ``out``.
 
-    Files: ``unload_report.md`` (tables), ``unload_report.json`` (every run),
-    ``unload_damage_vs_rate.png``, ``unload_damage_vs_noise.png``,
-    ``unload_frames.png``.  Returns the timings of the parts (seconds).
+    Every policy unloads every container under each detection model of the table
+    (perfect, incomplete, noisy) and of the sweeps (:data:`REPORT_RATES`,
+    :data:`REPORT_NOISE`).  Files: ``unload_report.md`` (tables),
+    ``unload_report.json`` (every run), ``unload_damage_vs_rate.png``,
+    ``unload_damage_vs_noise.png``, ``unload_frames.png``.  Returns the wall-clock
+    seconds of its parts.
     """
+    import os
     import time
 
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from ..io import atomic_write_text
     from ..unload import (
+        POLICIES,
         STAGES,
         DetectionModel,
-        UnloadStudy,
         container_scenes,
         format_table,
         plot_unloading,
@@ -346,13 +344,12 @@ def write_report(
     )
 
     out.mkdir(parents=True, exist_ok=True)
-    oracle_containers = containers if oracle_containers is None else oracle_containers
-    if oracle_containers > containers:
-        raise InvalidInputError(
-            f"--oracle-containers must not exceed --containers ({containers}); got "
-            f"{oracle_containers}."
-        )
     clock = {}
+    load_before = os.getloadavg()
+    perfect, incomplete, noisy = DetectionModel(), DetectionModel(rate=0.5), _noise_model(0.02)
+    table_models = [perfect, incomplete, noisy]
+    sweep_models = [DetectionModel(rate=r) for r in REPORT_RATES if r not in (0.5, 1.0)]
+    sweep_models += [_noise_model(s) for s in REPORT_NOISE if s not in (0.0, 0.02)]
     executor = _executor(jobs)
     try:
         t0 = time.perf_counter()
@@ -360,81 +357,44 @@ def write_report(
             containers, seed=seed, scene_options=scene_options, executor=executor
         )
         clock["containers"] = time.perf_counter() - t0
-        perfect = DetectionModel()
-        incomplete = DetectionModel(rate=0.5)
-        noisy = _noise_model(0.02)
-        table_models = [perfect, incomplete, noisy]
-        runs = [(p, m) for m in table_models for p in REPORT_POLICIES]
-        runs += [
-            (p, DetectionModel(rate=r))
-            for r in REPORT_RATES
-            if r not in (0.5, 1.0)
-            for p in REPORT_POLICIES
-        ]
-        runs += [
-            (p, _noise_model(s))
-            for s in REPORT_NOISE
-            if s not in (0.0, 0.02)
-            for p in REPORT_POLICIES
-        ]
         t0 = time.perf_counter()
         study = unload_containers(
             scenes,
-            combinations=runs,
+            POLICIES,
+            table_models + sweep_models,
             seed=seed,
             classifier=classifier,
             record_frames=True,
             executor=executor,
-            progress=_progress_bar("policies") if progress else None,
+            progress=_progress_bar("unloading") if progress else None,
         )
-        clock["policies"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        oracle = unload_containers(
-            scenes[:oracle_containers],
-            combinations=[("oracle", perfect), ("oracle", incomplete)],
-            seed=seed,
-            executor=executor,
-            progress=_progress_bar("oracle") if progress else None,
-        )
-        clock["oracle"] = time.perf_counter() - t0
+        clock["unloading"] = time.perf_counter() - t0
     finally:
         if executor is not None:
             executor.shutdown()
 
-    combined = UnloadStudy(
-        results=study.results + oracle.results,
-        containers=containers,
-        seed=seed,
-        params={"policies": study.params, "oracle": oracle.params},
-        failures=study.failures + oracle.failures,
-    )
+    summary = study.summary()
     labels = [m.label for m in table_models]
-    summary = combined.summary()
-    table_rows = [r for lab in labels for r in summary if r["detection"] == lab]
+    sizes = [sc.n for sc in scenes]
     lines = [
-        f"Containers: {containers} (oracle: the first {oracle_containers}), seed {seed}, "
-        f"scene options {scene_options or 'default'}.",
+        f"{containers} containers of {min(sizes)}-{max(sizes)} boxes (seed {seed}, scene "
+        f"options {scene_options or 'default'}); every policy unloads every container.",
         "",
-        format_table(table_rows),
+        format_table([r for lab in labels for r in summary if r["detection"] == lab]),
         "",
-        "Paired differences in damage (policy minus baseline, same containers; 95 % CI):",
+        "Paired differences in damage (policy minus baseline on the same containers; "
+        "mean and 95 % CI):",
         "",
-        "| detection | policy | baseline | containers | difference |",
-        "|---|---|---|---|---|",
+        "| detection | policy | baseline | difference |",
+        "|---|---|---|---|",
     ]
     pairs = [("payoff", "random"), ("payoff", "height"), ("payoff", "independent")]
     pairs += [("oracle", "payoff"), ("oracle", "random")]
     for lab in labels:
         for a, b in pairs:
-            if not combined.select(a, lab) or not combined.select(b, lab):
-                continue
-            m, lo, hi = combined.paired_difference("damage", a, b, lab)
-            k = len(
-                {r.scene_seed for r in combined.select(a, lab)}
-                & {r.scene_seed for r in combined.select(b, lab)}
-            )
-            lines.append(f"| {lab} | {a} | {b} | {k} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] |")
-    stage_lines = [
+            m, lo, hi = study.paired_difference("damage", a, b, lab)
+            lines.append(f"| {lab} | {a} | {b} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] |")
+    lines += [
         "",
         "Mean seconds per step by stage (perfect detection):",
         "",
@@ -443,64 +403,62 @@ def write_report(
     ]
     for r in summary:
         if r["detection"] == perfect.label:
-            stage_lines.append(
-                f"| {r['policy']} | " + " | ".join(f"{r['stages'][s]:.3f}" for s in STAGES) + " |"
-            )
-    lines += stage_lines
-    # sweeps
+            cells = " | ".join(f"{r['stages'][s]:.3f}" for s in STAGES)
+            lines.append(f"| {r['policy']} | {cells} |")
     by = {(r["policy"], r["detection"]): r["damage"] for r in summary}
     rate_rows = {
-        (p, x): by[(p, DetectionModel(rate=x).label)] for p in REPORT_POLICIES for x in REPORT_RATES
+        (p, x): by[(p, DetectionModel(rate=x).label)] for p in POLICIES for x in REPORT_RATES
     }
-    noise_rows = {
-        (p, x): by[(p, _noise_model(x).label)] for p in REPORT_POLICIES for x in REPORT_NOISE
-    }
+    noise_rows = {(p, x): by[(p, _noise_model(x).label)] for p in POLICIES for x in REPORT_NOISE}
     for title, rows, xs, name in (
         ("Damage against detection rate", rate_rows, REPORT_RATES, "rate"),
         ("Damage against pose noise s", noise_rows, REPORT_NOISE, "s [m]"),
     ):
-        lines += ["", f"{title}:", "", f"| {name} | " + " | ".join(REPORT_POLICIES) + " |"]
-        lines.append("|---|" + "---|" * len(REPORT_POLICIES))
+        lines += ["", f"{title}:", "", f"| {name} | " + " | ".join(POLICIES) + " |"]
+        lines.append("|---|" + "---|" * len(POLICIES))
         for x in xs:
-            cells = [
-                f"{rows[(p, x)][0]:.1f} [{rows[(p, x)][1]:.1f}, {rows[(p, x)][2]:.1f}]"
-                for p in REPORT_POLICIES
-            ]
-            lines.append(f"| {x:g} | " + " | ".join(cells) + " |")
-    sampled = [s for r in combined.select("payoff") for s in r.steps if s.info["method"] == "mcmc"]
-    exact = sum(s.info["method"] == "exact" for r in combined.select("payoff") for s in r.steps)
+            lines.append(f"| {x:g} | " + " | ".join(_ci(rows[(p, x)]) for p in POLICIES) + " |")
+    payoff_steps = [s for r in study.select("payoff") for s in r.steps]
+    sampled = [s for s in payoff_steps if s.info["method"] == "mcmc"]
+    tested = [s.info["tested"] for r in study.select("oracle") for s in r.steps]
     lines += [
         "",
-        f"Payoff decisions: {exact} exact, {len(sampled)} by the sampler "
-        f"({sum(not s.info['converged'] for s in sampled)} with split R-hat > 1.01 on some edge).",
+        f"Payoff decisions: {len(payoff_steps) - len(sampled)} exact, {len(sampled)} by the "
+        f"sampler ({sum(not s.info['converged'] for s in sampled)} with split R-hat > 1.01 on "
+        f"some edge). Oracle: {np.mean(tested):.2f} removal tests per step on average.",
+        "",
+        f"Runs that failed in the simulator: {len(study.failures)}.",
     ]
-    fails = combined.failures
-    lines += ["", f"Runs that failed in the simulator: {len(fails)}."]
-    lines += [f"- {f}" for f in fails]
+    lines += [f"- {f}" for f in study.failures]
     lines += [
         "",
-        "Wall-clock seconds: " + ", ".join(f"{k} {v:.0f}" for k, v in clock.items()) + ".",
+        "Wall-clock seconds: "
+        + ", ".join(f"{k} {v:.0f}" for k, v in clock.items())
+        + f" ({jobs} processes); load average before {load_before[0]:.2f}, after "
+        f"{os.getloadavg()[0]:.2f}.",
     ]
+    title = f"{containers} containers, mean and 95 % CI"
     _sweep_plot(
         rate_rows,
+        POLICIES,
         REPORT_RATES,
         "detection rate (share of the visible boxes detected)",
         out / "unload_damage_vs_rate.png",
-        f"{containers} containers, mean and 95 % CI",
+        title,
     )
     _sweep_plot(
         noise_rows,
+        POLICIES,
         REPORT_NOISE,
         "pose noise s: position std s m, yaw std 150 s deg, size std s/2 m",
         out / "unload_damage_vs_noise.png",
-        f"{containers} containers, mean and 95 % CI",
+        title,
     )
-    frame_run = combined.select("payoff", perfect.label)[0]
-    fig = plot_unloading(frame_run)
+    fig = plot_unloading(study.select("payoff", perfect.label)[0])
     fig.savefig(out / "unload_frames.png", dpi=110)
     plt.close(fig)
     atomic_write_text(out / "unload_report.md", "\n".join(lines) + "\n")
-    atomic_write_text(out / "unload_report.json", json.dumps(combined.to_dict(), indent=1))
+    atomic_write_text(out / "unload_report.json", json.dumps(study.to_dict(), indent=1))
     return clock
 
 
