@@ -42,19 +42,23 @@ _MAX_FEW = 8  # up to this many distinct values, ranks are found by counting
 
 @njit(cache=True)
 def _ndtri(p):
-    """Inverse standard normal CDF: Abramowitz-Stegun 26.2.23 polished by Halley steps."""
+    """Inverse standard normal CDF: Abramowitz-Stegun 26.2.23 polished by Halley steps.
+
+    Works on the lower tail q = min(p, 1 - p) (1 - p is exact for p >= 1/2), so
+    the residual Phi(z) - q never cancels.
+    """
     q = p if p < 0.5 else 1.0 - p
     t = math.sqrt(-2.0 * math.log(q))
-    z = t - (2.515517 + 0.802853 * t + 0.010328 * t * t) / (
-        1.0 + 1.432788 * t + 0.189269 * t * t + 0.001308 * t * t * t
+    z = -(
+        t
+        - (2.515517 + 0.802853 * t + 0.010328 * t * t)
+        / (1.0 + 1.432788 * t + 0.189269 * t * t + 0.001308 * t * t * t)
     )
-    if p < 0.5:
-        z = -z
     for _ in range(3):
-        e = 0.5 * math.erfc(-z / math.sqrt(2.0)) - p
+        e = 0.5 * math.erfc(-z / math.sqrt(2.0)) - q
         u = e * math.sqrt(2.0 * math.pi) * math.exp(0.5 * z * z)
         z = z - u / (1.0 + 0.5 * z * u)
-    return z
+    return z if p < 0.5 else -z
 
 
 @njit(cache=True)
