@@ -149,10 +149,17 @@ def _z_scale(x):
 @njit(cache=True)
 def _chain_means(z):
     """Per-chain means, exact for a chain that never moved (so its deviations are exactly 0)."""
-    m = z.shape[0]
+    m, n = z.shape
     means = np.empty(m)
     for c in range(m):
-        means[c] = z[c, 0] if z[c].min() == z[c].max() else z[c].mean()
+        first = z[c, 0]
+        total = 0.0
+        moved = False
+        for k in range(n):
+            total += z[c, k]
+            if z[c, k] != first:
+                moved = True
+        means[c] = total / n if moved else first
     return means
 
 
@@ -344,22 +351,169 @@ def _summarize_columns(x):
     return out
 
 
-@njit(cache=True, parallel=True)
-def summarize_codes(codes, table):
-    """Diagnostics from small integer codes: draw value = ``table[q, codes[c, d, q]]``.
+@njit(cache=True)
+def _code_scores(vals, counts, size):
+    """Normal score of each code's value among ``size`` pooled draws with these code counts."""
+    k = vals.size
+    scores = np.zeros(k)
+    order = np.argsort(vals)
+    below = 0.0
+    start = 0
+    while start < k:
+        stop = start + 1
+        while stop < k and vals[order[stop]] == vals[order[start]]:
+            stop += 1
+        tied = 0.0
+        for t in range(start, stop):
+            tied += counts[order[t]]
+        if tied > 0:
+            score = _ndtri((below + (tied + 1.0) / 2.0 - 0.375) / (size + 0.25))
+            for t in range(start, stop):
+                scores[order[t]] = score
+        below += tied
+        start = stop
+    return scores
 
-    ``codes`` (C, D, V) int8, ``table`` (V, K) float64 -> (V, 3) [rhat, ess_bulk, mcse].
-    Saves materialising the (C, D, V) float draws of a sampler run.
-    """
-    c, d, v = codes.shape
+
+@njit(cache=True)
+def _code_median(vals, counts, size):
+    """numpy.median of ``size`` draws taking value vals[c] counts[c] times."""
+    order = np.argsort(vals)
+    lo_pos = (size - 1) // 2
+    hi_pos = size // 2
+    lo = hi = np.nan
+    seen = 0.0
+    for t in range(vals.size):
+        c = order[t]
+        if counts[c] == 0:
+            continue
+        if np.isnan(lo) and seen + counts[c] > lo_pos:
+            lo = vals[c]
+        if seen + counts[c] > hi_pos:
+            hi = vals[c]
+            break
+        seen += counts[c]
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _rhat_counts(chain_counts, score, n):
+    """:func:`_rhat` of split chains given how often each chain takes each score."""
+    m, k = chain_counts.shape
+    means = np.empty(m)
+    within = 0.0
+    for i in range(m):
+        s = 0.0
+        first = np.nan
+        moved = False
+        for q in range(k):
+            if chain_counts[i, q] > 0:
+                s += chain_counts[i, q] * score[q]
+                if np.isnan(first):
+                    first = score[q]
+                elif score[q] != first:
+                    moved = True
+        means[i] = s / n
+        if not moved:  # a chain that never moved: exactly zero variance
+            means[i] = first
+            continue
+        ss = 0.0
+        for q in range(k):
+            ss += chain_counts[i, q] * (score[q] - means[i]) ** 2
+        within += ss / (n - 1)
+    within /= m
+    grand = means.mean()
+    between = 0.0
+    for i in range(m):
+        between += (means[i] - grand) ** 2
+    between = n * between / (m - 1)
+    if within == 0.0:
+        return 1.0 if between == 0.0 else np.inf
+    return math.sqrt((between / within + n - 1.0) / n)
+
+
+@njit(cache=True)
+def _summarize_codes_one(col, vals, out):
+    """As :func:`_summarize_one` for draws ``vals[col]`` given as small integer codes."""
+    c, d = col.shape
+    k = vals.size
+    counts = np.zeros(k)
+    for i in range(c):
+        for t in range(d):
+            counts[col[i, t]] += 1.0
+    total = float(c * d)
+    first = -1.0
+    constant = True
+    mean = 0.0
+    for q in range(k):
+        if counts[q] > 0:
+            mean += counts[q] * vals[q]
+            if first == -1.0:
+                first = vals[q]
+            elif vals[q] != first:
+                constant = False
+    if constant:
+        out[0] = 1.0
+        out[1] = total
+        out[2] = 0.0
+        return
+    if d < 4:
+        out[0] = np.nan
+        out[1] = np.nan
+        out[2] = np.nan
+        return
+    mean /= total
+    ss = 0.0
+    for q in range(k):
+        ss += counts[q] * (vals[q] - mean) ** 2
+    sd = math.sqrt(ss / (total - 1.0))
+    half = d // 2
+    m = 2 * c
+    split = np.empty((m, half), dtype=np.int8)
+    chain_counts = np.zeros((m, k))
+    for i in range(c):
+        for t in range(half):
+            split[2 * i, t] = col[i, t]
+            split[2 * i + 1, t] = col[i, d - half + t]
+    for i in range(m):
+        for t in range(half):
+            chain_counts[i, split[i, t]] += 1.0
+    split_counts = chain_counts.sum(axis=0)
+    size = float(m * half)
+    z_of = _code_scores(vals, split_counts, size)
+    folded = np.abs(vals - _code_median(vals, counts, total))
+    zf_of = _code_scores(folded, split_counts, size)
+    out[0] = max(_rhat_counts(chain_counts, z_of, half), _rhat_counts(chain_counts, zf_of, half))
+    z = np.empty((m, half))
+    raw = np.empty((m, half))
+    for i in range(m):
+        for t in range(half):
+            q = split[i, t]
+            z[i, t] = z_of[q]
+            raw[i, t] = vals[q]
+    out[1] = _ess(z)
+    out[2] = sd / math.sqrt(_ess(raw))
+
+
+@njit(cache=True, parallel=True)
+def _summarize_code_columns(codes_t, table):
+    v = codes_t.shape[0]
     out = np.empty((v, 3))
     for q in prange(v):
-        col = np.empty((c, d))
-        for i in range(c):
-            for k in range(d):
-                col[i, k] = table[q, codes[i, k, q]]
-        _summarize_one(col, out[q])
+        _summarize_codes_one(codes_t[q], table[q], out[q])
     return out
+
+
+def summarize_codes(codes, table) -> np.ndarray:
+    """Diagnostics from small integer codes: draw value = ``table[q, codes[c, d, q]]``.
+
+    ``codes`` (C, D, V) int8, ``table`` (V, K) float64 -> (V, 3) [rhat, ess_bulk, mcse],
+    the same numbers as :func:`summary` of the values.  Ranks, medians and
+    variances come from code counts, so a sampler run's draws are never
+    materialised as floats.
+    """
+    codes_t = np.ascontiguousarray(np.moveaxis(np.asarray(codes, dtype=np.int8), 2, 0))
+    return _summarize_code_columns(codes_t, np.ascontiguousarray(table, dtype=np.float64))
 
 
 def _check_draws(draws) -> np.ndarray:

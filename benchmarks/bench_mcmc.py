@@ -1,0 +1,209 @@
+"""The constrained sampler: ESS per second, accuracy against exact inference, baselines.
+
+Prints, measured side by side in one run:
+
+1. ESS per second at n = 10, 20, 40 (stacked-container P), full kernel and the
+   single-edge ablation, fixed-length runs of 4 chains x 2000 draws;
+2. accuracy against exact inference at n = 7 as the run grows (the adaptive
+   default last);
+3. the rejection sampler's acceptance rate against the exact prior mass of the
+   consistent worlds (n = 3..9);
+4. the single-edge ablation's bias against exact marginals (n = 5..7);
+5. the whole-container decision at n = 40 with the defaults: time and R-hat,
+   warm, and in fresh processes with an empty and a filled numba cache (JIT
+   compilation time);
+6. one thread against two for the 4 chains.
+
+Run:  .venv/bin/python benchmarks/bench_mcmc.py
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+
+import numba
+import numpy as np
+
+from prsr._synthetic import regime_matrix, stacked_scene_matrix
+from prsr.decision import decide
+from prsr.exact import exact_posterior
+from prsr.exceptions import ConvergenceWarning, TooLargeError
+from prsr.mcmc import rejection_posterior, sample_posterior
+
+
+def quiet(fn, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        return fn(*args, **kwargs)
+
+
+def offdiag(a):
+    n = a.shape[0]
+    return a[~np.eye(n, dtype=bool)]
+
+
+def ess_per_second():
+    print("\n1. ESS per second, stacked-container P, 4 chains x 2000 draws (thin 1, 500 warm-up)")
+    print(
+        f"{'n':>3} {'kernel':>12} {'seconds':>8} {'max R-hat':>10} {'min ESS':>8} "
+        f"{'median ESS':>10} {'min ESS/s':>10} {'median ESS/s':>12}"
+    )
+    for n in (10, 20, 40):
+        P, _ = stacked_scene_matrix(n, 0)
+        for kernel in ("full", "single-edge"):
+            t0 = time.perf_counter()
+            post = quiet(sample_posterior, P, num_samples=2000, thin=1, kernel=kernel,
+                         random_state=0)  # fmt: skip
+            dt = time.perf_counter() - t0
+            d = post.diagnostics
+            ess = offdiag(d["ess"])
+            print(
+                f"{n:>3} {kernel:>12} {dt:>8.2f} {d['max_rhat']:>10.4f} {ess.min():>8.0f} "
+                f"{np.median(ess):>10.0f} {ess.min() / dt:>10.0f} {np.median(ess) / dt:>12.0f}"
+            )
+
+
+def accuracy_vs_time():
+    print("\n2. Accuracy against exact inference at n = 7, 4 chains x 4000 draws")
+    print(
+        f"{'regime':>10} {'thin':>6} {'sweeps':>8} {'seconds':>8} {'max|err|':>9} "
+        f"{'max MCSE':>9} {'max R-hat':>10}"
+    )
+    for regime in ("uniform", "confident", "hard"):
+        P = regime_matrix(regime, 7, 107)
+        exact = exact_posterior(P).marginals
+        for thin in (1, 4, 16, None):
+            t0 = time.perf_counter()
+            post = quiet(sample_posterior, P, thin=thin, random_state=0)
+            dt = time.perf_counter() - t0
+            d = post.diagnostics
+            err = np.abs(post.marginals - exact).max()
+            label = "auto" if thin is None else str(thin)
+            print(
+                f"{regime:>10} {label:>6} {d['num_sweeps']:>8} {dt:>8.2f} {err:>9.4f} "
+                f"{d['max_mcse']:>9.4f} {d['max_rhat']:>10.4f}"
+            )
+
+
+def rejection_rates():
+    print(
+        "\n3. Rejection sampler: acceptance rate against the exact prior mass of consistent worlds"
+    )
+    print(f"{'n':>3} {'regime':>8} {'accepted':>9} {'proposed':>10} {'rate':>10} {'exact':>10} "
+          f"{'seconds':>8}")  # fmt: skip
+    for regime in ("sparse", "uniform"):
+        for n in range(3, 10):
+            P = regime_matrix(regime, n, 1)
+            exact = float(np.exp(exact_posterior(P).log_normalizer)) if n <= 8 else float("nan")
+            t0 = time.perf_counter()
+            try:
+                post = rejection_posterior(P, num_samples=2000, random_state=0)
+            except TooLargeError as exc:
+                print(f"{n:>3} {regime:>8}  refused: {str(exc)[:70]}... ({exact:.2e} exact)")
+                continue
+            d = post.diagnostics
+            print(
+                f"{n:>3} {regime:>8} {post.num_worlds:>9} {d['num_proposed']:>10} "
+                f"{d['acceptance_rate']:>10.2e} {exact:>10.2e} {time.perf_counter() - t0:>8.2f}"
+            )
+
+
+def ablation_bias():
+    print("\n4. Single-edge ablation against the full kernel: max |error| vs exact marginals")
+    print(f"{'n':>3} {'regime':>10} {'full':>8} {'single-edge':>12} {'its max R-hat':>14}")
+    for n in (5, 6, 7):
+        for regime in ("dense", "uniform", "confident"):
+            P = regime_matrix(regime, n, 5)
+            exact = exact_posterior(P).marginals
+            full = quiet(sample_posterior, P, random_state=0)
+            single = quiet(sample_posterior, P, kernel="single-edge", random_state=0)
+            print(
+                f"{n:>3} {regime:>10} {np.abs(full.marginals - exact).max():>8.4f} "
+                f"{np.abs(single.marginals - exact).max():>12.4f} "
+                f"{single.diagnostics['max_rhat']:>14.3g}"
+            )
+
+
+_CHILD = """
+import time, warnings
+t0 = time.perf_counter()
+from prsr._synthetic import stacked_scene_matrix
+from prsr.decision import decide
+P, _ = stacked_scene_matrix(40, {seed})
+d = decide(P, method="mcmc", random_state=0)
+print(f"{{time.perf_counter() - t0:.2f}} {{d.diagnostics['max_rhat']:.4f}}")
+"""
+
+
+def whole_container():
+    print("\n5. Whole container, n = 40 stacked-container P, decide(P, method='mcmc') defaults")
+    print(
+        f"{'scene':>5} {'seconds':>8} {'max R-hat':>10} {'sweeps':>7} {'rounds':>6} {'action':>6}"
+    )
+    for seed in range(5):
+        P, _ = stacked_scene_matrix(40, seed)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConvergenceWarning)
+            dec = decide(P, method="mcmc", random_state=0)
+        dt = time.perf_counter() - t0
+        d = dec.diagnostics
+        flag = "  (warned)" if caught else ""
+        print(
+            f"{seed:>5} {dt:>8.2f} {d['max_rhat']:>10.4f} {d['num_sweeps']:>7} "
+            f"{d['rounds']:>6} {dec.action:>6}{flag}"
+        )
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("empty numba cache (compiles)", "filled numba cache"):
+            t0 = time.perf_counter()
+            out = subprocess.run([sys.executable, "-c", _CHILD.format(seed=0)], env=env,
+                                 capture_output=True, text=True, check=True)  # fmt: skip
+            wall = time.perf_counter() - t0
+            inner, rhat = out.stdout.split()
+            print(f"  fresh process, {label}: {wall:.1f} s wall "
+                  f"({inner} s from import to decision), max R-hat {rhat}")  # fmt: skip
+
+
+def threads():
+    print("\n6. Chains in parallel: 4 chains, n = 40, 2000 draws, numba threads 1 vs 2")
+    P, _ = stacked_scene_matrix(40, 0)
+    times = {}
+    default = numba.get_num_threads()
+    for k in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(k)
+        t0 = time.perf_counter()
+        post = quiet(sample_posterior, P, num_samples=2000, thin=1, random_state=0)
+        times[k] = time.perf_counter() - t0
+        print(f"  {k} thread(s): {times[k]:.2f} s, marginal[0, 1] = {post.marginals[0, 1]:.6f}")
+    numba.set_num_threads(default)
+    if len(times) == 2:
+        print(f"  speed-up {times[1] / times[2]:.2f}x (same result: per-chain generators)")
+
+
+def main():
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"numba threads {numba.get_num_threads()}, load {os.getloadavg()[0]:.2f}"
+    )
+    # warm-up: numba compilation (cached on disk after the first run)
+    quiet(sample_posterior, regime_matrix("uniform", 4, 0), num_samples=50, thin=1)
+    rejection_posterior(regime_matrix("uniform", 3, 0), num_samples=10)
+    exact_posterior(regime_matrix("uniform", 4, 0))
+    ess_per_second()
+    accuracy_vs_time()
+    rejection_rates()
+    ablation_bias()
+    whole_container()
+    threads()
+    print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
