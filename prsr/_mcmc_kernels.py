@@ -416,24 +416,8 @@ def record_codes(succ, pred, n, codes):
 
 
 @njit(cache=True)
-def _advance_chain(
-    succ,
-    pred,
-    p_on,
-    p_off,
-    log_odds,
-    n,
-    s,
-    counts,
-    num_sweeps,
-    thin,
-    moves,
-    move_set,
-    record,
-    offset,
-    codes_out,
-    succ_out,
-):
+def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, thin, moves,
+                   move_set, record, offset, codes_out, succ_out):  # fmt: skip
     order = np.empty(n, dtype=np.int64)
     members = np.empty(n, dtype=np.int64)
     full = _ZERO
@@ -456,23 +440,8 @@ def _advance_chain(
 
 
 @njit(cache=True, parallel=True)
-def advance_chains(
-    succ,
-    pred,
-    p_on,
-    p_off,
-    log_odds,
-    rng_states,
-    counts,
-    num_sweeps,
-    thin,
-    moves,
-    move_set,
-    record,
-    offset,
-    codes_out,
-    succ_out,
-):
+def advance_chains(succ, pred, p_on, p_off, log_odds, rng_states, counts, num_sweeps, thin,
+                   moves, move_set, record, offset, codes_out, succ_out):  # fmt: skip
     """Advance every chain by ``num_sweeps`` sweeps, in parallel over chains.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),

@@ -164,6 +164,20 @@ def _chain_means(z):
 
 
 @njit(cache=True)
+def _rhat_from(means, within, n):
+    """R-hat from the chain means and the mean within-chain variance, n draws per chain."""
+    m = means.size
+    grand = means.mean()
+    between = 0.0
+    for c in range(m):
+        between += (means[c] - grand) ** 2
+    between = n * between / (m - 1)
+    if within == 0.0:
+        return 1.0 if between == 0.0 else np.inf
+    return math.sqrt((between / within + n - 1.0) / n)
+
+
+@njit(cache=True)
 def _rhat(z):
     """Gelman-Rubin R-hat of already split chains (M, N)."""
     m, n = z.shape
@@ -174,15 +188,7 @@ def _rhat(z):
         for k in range(n):
             ss += (z[c, k] - means[c]) ** 2
         within += ss / (n - 1)
-    within /= m
-    grand = means.mean()
-    between = 0.0
-    for c in range(m):
-        between += (means[c] - grand) ** 2
-    between = n * between / (m - 1)
-    if within == 0.0:
-        return 1.0 if between == 0.0 else np.inf
-    return math.sqrt((between / within + n - 1.0) / n)
+    return _rhat_from(means, within / m, n)
 
 
 @njit(cache=True)
@@ -313,20 +319,26 @@ def _ess(z):
 
 
 @njit(cache=True)
+def _degenerate(constant, total, d, out):
+    """Fill ``out`` for a constant quantity (R-hat 1, ESS = draws, MCSE 0) or too few draws."""
+    if constant:
+        out[0] = 1.0
+        out[1] = float(total)
+        out[2] = 0.0
+        return True
+    if d < 4:
+        out[:] = np.nan
+        return True
+    return False
+
+
+@njit(cache=True)
 def _summarize_one(x, out):
     """Diagnostics of one quantity, draws ``x`` (C, D) -> out[:] = rhat, ess_bulk, mcse."""
     c, d = x.shape
     lo = x.min()
     hi = x.max()
-    if lo == hi:
-        out[0] = 1.0
-        out[1] = float(c * d)
-        out[2] = 0.0
-        return
-    if d < 4:
-        out[0] = np.nan
-        out[1] = np.nan
-        out[2] = np.nan
+    if _degenerate(lo == hi, c * d, d, out):
         return
     split = _split(x)
     z = _z_scale(split)
@@ -421,15 +433,7 @@ def _rhat_counts(chain_counts, score, n):
         for q in range(k):
             ss += chain_counts[i, q] * (score[q] - means[i]) ** 2
         within += ss / (n - 1)
-    within /= m
-    grand = means.mean()
-    between = 0.0
-    for i in range(m):
-        between += (means[i] - grand) ** 2
-    between = n * between / (m - 1)
-    if within == 0.0:
-        return 1.0 if between == 0.0 else np.inf
-    return math.sqrt((between / within + n - 1.0) / n)
+    return _rhat_from(means, within / m, n)
 
 
 @njit(cache=True)
@@ -452,15 +456,7 @@ def _summarize_codes_one(col, vals, out):
                 first = vals[q]
             elif vals[q] != first:
                 constant = False
-    if constant:
-        out[0] = 1.0
-        out[1] = total
-        out[2] = 0.0
-        return
-    if d < 4:
-        out[0] = np.nan
-        out[1] = np.nan
-        out[2] = np.nan
+    if _degenerate(constant, c * d, d, out):
         return
     mean /= total
     ss = 0.0

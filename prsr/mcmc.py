@@ -454,19 +454,9 @@ def sample_posterior(
     array([[0. , 0.8],
            [0.3, 0. ]])
     """
-    run = _run(
-        P,
-        num_samples=num_samples,
-        num_warmup=num_warmup,
-        num_chains=num_chains,
-        thin=thin,
-        target_mcse=target_mcse,
-        max_sweeps=max_sweeps,
-        random_state=random_state,
-        init=init,
-        kernel=kernel,
-        progress=progress,
-    )
+    run = _run(P, num_samples=num_samples, num_warmup=num_warmup, num_chains=num_chains,
+               thin=thin, target_mcse=target_mcse, max_sweeps=max_sweeps,
+               random_state=random_state, init=init, kernel=kernel, progress=progress)  # fmt: skip
     model = run.model
     n = model.n
     C, D = run.codes.shape[:2]
@@ -558,20 +548,10 @@ def sample_worlds(
     >>> w.shape
     (4, 5, 3, 3)
     """
-    run = _run(
-        P,
-        num_samples=num_samples,
-        num_warmup=num_warmup,
-        num_chains=num_chains,
-        thin=thin,
-        target_mcse=target_mcse,
-        max_sweeps=max_sweeps,
-        random_state=random_state,
-        init=init,
-        kernel=kernel,
-        progress=progress,
-        diagnose=False,
-    )
+    run = _run(P, num_samples=num_samples, num_warmup=num_warmup, num_chains=num_chains,
+               thin=thin, target_mcse=target_mcse, max_sweeps=max_sweeps,
+               random_state=random_state, init=init, kernel=kernel, progress=progress,
+               diagnose=False)  # fmt: skip
     C, D, n = run.succ.shape
     return K.worlds_from_masks(run.succ.reshape(C * D, n), n).reshape(C, D, n, n)
 
