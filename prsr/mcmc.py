@@ -576,7 +576,8 @@ def rejection_posterior(
     P : array_like of shape (n, n)
         ``P[i, j]`` = prior probability that object i supports object j.
     num_samples : int, default 10000
-        Accepted worlds wanted.
+        Accepted worlds wanted; every accepted world of the last batch is kept,
+        so ``num_worlds`` may be larger.
     max_proposals : int, default 10000000
         Most proposals to draw.
     random_state : None, int or numpy.random.Generator
