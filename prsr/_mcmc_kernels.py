@@ -355,6 +355,8 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     """
     x = _below(s, n)
     K = ((succ[x] & pred[x]) | _bit(x)) if whole_class else _bit(x)
+    if whole_class and K == _bit(x):
+        return  # a one-object class: the single-object variant covers it
     outside = full & ~K
     m = 0
     size = 0

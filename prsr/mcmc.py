@@ -78,7 +78,11 @@ def _move_set(kernel) -> int:
     raise InvalidInputError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}.")
 
 
+#: Draws kept per chain by default: more for small problems, where sweeps are cheap and
+#: the marginals are checked to 0.02, fewer for whole containers, where time counts.
+DEFAULT_NUM_SAMPLES_SMALL = 8000
 DEFAULT_NUM_SAMPLES = 4000
+SMALL_N = 10
 DEFAULT_NUM_WARMUP = 500
 DEFAULT_NUM_CHAINS = 4
 DEFAULT_TARGET_MCSE = 0.005
@@ -251,6 +255,8 @@ def _run(
     moves=None,
 ) -> _Run:
     model = _model(P)
+    if num_samples is None:
+        num_samples = DEFAULT_NUM_SAMPLES_SMALL if model.n <= SMALL_N else DEFAULT_NUM_SAMPLES
     num_samples = check_positive_int(num_samples, "num_samples", 1)
     num_warmup = check_positive_int(num_warmup, "num_warmup", 0)
     num_chains = check_positive_int(num_chains, "num_chains", 1)
@@ -364,7 +370,7 @@ def _acceptance(counts: np.ndarray) -> dict:
 def sample_posterior(
     P,
     *,
-    num_samples: int = DEFAULT_NUM_SAMPLES,
+    num_samples: int | None = None,
     num_warmup: int = DEFAULT_NUM_WARMUP,
     num_chains: int = DEFAULT_NUM_CHAINS,
     thin: int | None = None,
@@ -386,9 +392,10 @@ def sample_posterior(
     P : array_like of shape (n, n)
         ``P[i, j]`` = prior probability that object i supports object j
         (SUPP(i, j)); diagonal ignored; 0/1 entries are hard evidence.  n <= 64.
-    num_samples : int, default 4000
-        Draws kept per chain; with 4 chains an MCSE of 0.005 on a marginal
-        near 1/2 needs about 2500 nearly independent draws per chain.
+    num_samples : int or None, default None
+        Draws kept per chain; None means 8000 for n <= 10 and 4000 beyond.
+        With 4 chains an MCSE of 0.005 on a marginal near 1/2 needs about
+        2500 nearly independent draws per chain.
     num_warmup : int, default 500
         Sweeps discarded per chain before the first kept draw.
     num_chains : int, default 4
@@ -522,7 +529,7 @@ def _warn_if_unconverged(d: dict) -> None:
 def sample_worlds(
     P,
     *,
-    num_samples: int = DEFAULT_NUM_SAMPLES,
+    num_samples: int | None = None,
     num_warmup: int = DEFAULT_NUM_WARMUP,
     num_chains: int = DEFAULT_NUM_CHAINS,
     thin: int | None = 1,

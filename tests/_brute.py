@@ -147,8 +147,8 @@ def move_graph(n: int, codes: np.ndarray, moves: set[str]):
     ``codes`` are the worlds of the support (positive probability); a move
     counts only if it lands in the support.  Moves: "flip" (one edge),
     "merge" (two classes into one, and a class split in two parts that are
-    incomparable or one below the other), "class" (a class
-    re-placed with disjoint L and U), "node" (one object re-placed anywhere).
+    incomparable or one below the other), "class" (a class of two or
+    more objects re-placed with disjoint L and U), "node" (one object re-placed anywhere).
     Returns a scipy CSR matrix over the indices of ``codes``.
     """
     from scipy.sparse import csr_matrix
@@ -186,7 +186,7 @@ def move_graph(n: int, codes: np.ndarray, moves: set[str]):
                         xy, yx = _block_bits(n, X, Y), _block_bits(n, Y, X)
                         split += [code & ~(xy | yx), code & ~yx, code & ~xy]
             add(src, np.array(merged + split, dtype=np.int64))
-        blocks = [(K, False) for K in classes] if "class" in moves else []
+        blocks = [(K, False) for K in classes if len(K) > 1] if "class" in moves else []
         if "node" in moves:
             blocks += [(frozenset([x]), True) for x in range(n)]
         for K, joint in blocks:
