@@ -70,7 +70,7 @@ def ess_per_second():
 
 
 def accuracy_vs_time():
-    print("\n2. Accuracy against exact inference at n = 7, 4 chains x 4000 draws")
+    print("\n2. Accuracy against exact inference at n = 7, 4 chains x 8000 draws (n <= 10 default)")
     print(
         f"{'regime':>10} {'thin':>6} {'sweeps':>8} {'seconds':>8} {'max|err|':>9} "
         f"{'max MCSE':>9} {'max R-hat':>10}"
