@@ -20,7 +20,7 @@ _FACES = (
 )
 
 
-def as_boxes(boxes) -> list[Box]:
+def as_boxes(boxes, *, allow_empty: bool = False) -> list[Box]:
     """The boxes as a list of :class:`prsr.Box`; dicts (``Box.to_dict`` form) are accepted."""
     if isinstance(boxes, (str, bytes, Mapping)):
         raise InvalidInputError(
@@ -33,7 +33,7 @@ def as_boxes(boxes) -> list[Box]:
         raise InvalidInputError(
             f"boxes must be a sequence of prsr.Box; got {type(boxes).__name__}."
         ) from None
-    if not items:
+    if not items and not allow_empty:
         raise InvalidInputError("boxes must hold at least one box; got an empty sequence.")
     out = []
     for k, b in enumerate(items):

@@ -162,7 +162,7 @@ def scan(
     [-1, 0]
     """
     opts = make_options(options, ("container", "sensor"), where="scan")
-    boxes = as_boxes(boxes) if len(boxes) else []
+    boxes = as_boxes(boxes, allow_empty=True)
     return _scan(boxes, opts.container, opts.sensor, check_random_state(random_state))
 
 
