@@ -129,21 +129,19 @@ def _scene(seed):
 
 def label_study(num_scenes: int) -> None:
     """How stable the removal-test labels are (the label noise of the ground truth)."""
-    print(f"\nlabel study over {num_scenes} scenes of 30-40 boxes (default options)")
+    print(f"\nlabel study over {num_scenes} scenes of 30-40 boxes (default options)", flush=True)
+    # the reference passed its control test; variants skip theirs (a 2 s control sees creep)
     base = make_options({"early_stop": False})
     variants = {
-        "T = 2 s": make_options({"early_stop": False, "duration": 2.0}),
-        "T = 0.5 s": make_options({"early_stop": False, "duration": 0.5}),
-        "thresholds 1 cm / 2.5 deg": make_options(
-            {"early_stop": False, "position_threshold": 0.01, "rotation_threshold": 2.5}
-        ),
-        "thresholds 4 cm / 10 deg": make_options(
-            {"early_stop": False, "position_threshold": 0.04, "rotation_threshold": 10.0}
-        ),
-        "early_stop (default)": make_options({}),
+        "T = 2 s": {"duration": 2.0},
+        "T = 0.5 s": {"duration": 0.5},
+        "thresholds 1 cm / 2.5 deg": {"position_threshold": 0.01, "rotation_threshold": 2.5},
+        "thresholds 4 cm / 10 deg": {"position_threshold": 0.04, "rotation_threshold": 10.0},
+        "early_stop (default)": {"early_stop": True},
+        "poses jittered 1 mm": {},
     }
-    diffs = {k: [] for k in [*variants, "poses jittered 1 mm"]}
-    positives, nontrans, pairs, jitter_pairs = [], [], 0, 0
+    diffs = {k: 0 for k in variants}
+    positives, nontrans, pairs, creep = [], [], 0, []
     rejected, fell = [], 0
     for s in range(num_scenes):
         scene = generate_scene(1000 + s)
@@ -155,28 +153,38 @@ def label_study(num_scenes: int) -> None:
         pairs += int(off.sum())
         positives.append(ref[off].mean())
         nontrans.append(nontransitive_fraction(ref))
-        for name, opts in variants.items():
-            diffs[name].append(int((_ground_truth(boxes, opts).support != ref)[off].sum()))
-        rng = check_random_state(s)
-        jittered = [
-            b.moved(position=np.asarray(b.position) + np.r_[rng.normal(0, 0.001, 2), 0.0005])
-            for b in boxes
-        ]
-        try:
-            jit = _ground_truth(jittered, base).support
-        except SimulationError as exc:  # the jitter itself made something move
-            print(f"scene {s}: jittered control test failed ({exc})")
-            continue
-        diffs["poses jittered 1 mm"].append(int((jit != ref)[off].sum()))
-        jitter_pairs += int(off.sum())
+        line = []
+        for name, change in variants.items():
+            opts = make_options({"early_stop": False, "control_test": False, **change})
+            test_boxes = boxes
+            if name.startswith("poses"):
+                rng = check_random_state(s)
+                test_boxes = [
+                    b.moved(position=np.asarray(b.position) + np.r_[rng.normal(0, 1e-3, 2), 5e-4])
+                    for b in boxes
+                ]
+            d = int((_ground_truth(test_boxes, opts).support != ref)[off].sum())
+            diffs[name] += d
+            line.append(d)
+        two = _ground_truth(boxes, make_options({"duration": 2.0, "control_test": False}))
+        creep.append((two.control_displacement.max(), two.control_rotation.max()))
+        print(
+            f"scene {s}: n={len(boxes)}, {int(ref[off].sum())} SUPP, changed {line}, "
+            f"non-transitive {100 * nontrans[-1]:.1f}%",
+            flush=True,
+        )
+    control = sum("control test failed" in r for r in rejected)
+    print(
+        f"draws rejected: {len(rejected)} ({control} by the control test, "
+        f"{len(rejected) - control} by boxes outside); {fell} boxes fell out of the door"
+    )
     print(
         f"{pairs} ordered pairs, {100 * np.mean(positives):.1f}% labelled SUPP "
         "(reference: T = 1 s, 2 cm / 5 deg, full duration)"
     )
     print(f"{'variant':>28} {'labels changed':>15}")
     for name, d in diffs.items():
-        total = jitter_pairs if name.startswith("poses") else pairs
-        print(f"{name:>28} {sum(d):8d} of {total} ({100 * sum(d) / max(total, 1):.2f}%)")
+        print(f"{name:>28} {d:8d} of {pairs} ({100 * d / pairs:.2f}%)")
     print(
         f"non-transitive chains i->j->k without i->k: mean {100 * np.nanmean(nontrans):.1f}% "
         f"per scene (min {100 * np.nanmin(nontrans):.1f}%, max {100 * np.nanmax(nontrans):.1f}%)"
