@@ -28,7 +28,7 @@ from prsr.exceptions import SimulationError
 from prsr.sim import generate_scene, nontransitive_fraction
 from prsr.sim._options import make_options
 from prsr.sim.dataset import default_executor
-from prsr.sim.physics import _ground_truth, _settle
+from prsr.sim.physics import _ground_truth, _removal, _settle
 from prsr.sim.scene import derive_seed, draw_layout
 from prsr.sim.sensor import _scan
 
@@ -166,8 +166,10 @@ def label_study(num_scenes: int) -> None:
             d = int((_ground_truth(test_boxes, opts).support != ref)[off].sum())
             diffs[name] += d
             line.append(d)
-        two = _ground_truth(boxes, make_options({"duration": 2.0, "control_test": False}))
-        creep.append((two.control_displacement.max(), two.control_rotation.max()))
+        two = _removal(
+            boxes, (), make_options({"duration": 2.0}), until_settled=False, early_stop=False
+        )
+        creep.append((two.displacement.max(), two.rotation.max()))
         print(
             f"scene {s}: n={len(boxes)}, {int(ref[off].sum())} SUPP, changed {line}, "
             f"non-transitive {100 * nontrans[-1]:.1f}%",
@@ -185,6 +187,12 @@ def label_study(num_scenes: int) -> None:
     print(f"{'variant':>28} {'labels changed':>15}")
     for name, d in diffs.items():
         print(f"{name:>28} {d:8d} of {pairs} ({100 * d / pairs:.2f}%)")
+    creep = np.array(creep)
+    print(
+        f"control test over 2 s (nothing removed): largest motion {100 * creep[:, 0].max():.2f} "
+        f"cm, {creep[:, 1].max():.2f} deg (median over scenes {100 * np.median(creep[:, 0]):.2f}"
+        f" cm, {np.median(creep[:, 1]):.2f} deg)"
+    )
     print(
         f"non-transitive chains i->j->k without i->k: mean {100 * np.nanmean(nontrans):.1f}% "
         f"per scene (min {100 * np.nanmin(nontrans):.1f}%, max {100 * np.nanmax(nontrans):.1f}%)"
