@@ -51,28 +51,33 @@ def _machine() -> str:
     return f"{_cpu()}, {os.cpu_count()} cores, load average {load}"
 
 
+def _clock() -> np.ndarray:
+    """(wall, CPU) seconds: CPU time of this process is what a shared machine cannot inflate."""
+    return np.array([time.perf_counter(), time.process_time()])
+
+
 def _phases(seed: int, opts) -> dict:
-    """Seconds of each phase of generate_scene (rejected draws count as generation)."""
-    generate = 0.0
+    """(wall, CPU) seconds of each phase of generate_scene; rejected draws count as generation."""
+    generate = np.zeros(2)
     for attempt in range(opts.layout.max_attempts):
-        t0 = time.perf_counter()
+        t0 = _clock()
         rng = check_random_state(derive_seed(seed, attempt, 0))
         boxes = draw_layout(rng, opts.container, opts.layout)
         settled = _settle(boxes, opts)
-        t1 = time.perf_counter()
+        t1 = _clock()
         generate += t1 - t0
         if settled.outside.size:
             continue
         try:
             gt = _ground_truth(settled.boxes, opts)
         except SimulationError:
-            generate += time.perf_counter() - t1
+            generate += _clock() - t1
             continue
-        t2 = time.perf_counter()
+        t2 = _clock()
         _scan(settled.boxes, opts.container, opts.sensor, check_random_state(0))
-        t3 = time.perf_counter()
+        t3 = _clock()
         full = _ground_truth(settled.boxes, make_options({"early_stop": False, **BOXES}))
-        t4 = time.perf_counter()
+        t4 = _clock()
         return {
             "generate": generate,
             "sense": t3 - t2,
@@ -89,33 +94,41 @@ def speed(num_scenes: int, workers: int) -> None:
     print(f"machine: {_machine()}")
     print(f"{num_scenes} scenes of 35 boxes, default options (sensor {opts.sensor.resolution})")
     rows = [_phases(s, opts) for s in range(num_scenes)]
-    mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-    print("\none core, seconds per scene")
+    mean = {k: np.mean([r[k] for r in rows], axis=0) for k in rows[0]}
+    print("\none core, seconds per scene        wall      CPU")
+    labels = {
+        "generate": "generate (layout+settle)",
+        "sense": "sense (160x120 rays+noise)",
+        "truth": "ground truth (early_stop)",
+        "truth_full": "ground truth (full T)",
+    }
+    for key, label in labels.items():
+        print(f"{label:>28} {mean[key][0]:8.3f} {mean[key][1]:8.3f}")
     print(
-        f"{'generate (layout+settle)':>28} {mean['generate']:8.3f}"
-        f"   ({mean['attempts']:.2f} draws per scene, rejected draws included)"
-    )
-    print(f"{'sense (160x120 rays+noise)':>28} {mean['sense']:8.3f}")
-    print(f"{'ground truth (early_stop)':>28} {mean['truth']:8.3f}")
-    print(
-        f"{'ground truth (full T)':>28} {mean['truth_full']:8.3f}"
-        f"   early_stop speed-up x{mean['truth_full'] / mean['truth']:.2f},"
-        f" labels agree on {100 * mean['agree']:.2f}% of pairs"
+        f"{mean['attempts']:.2f} draws per scene (rejected draws counted in generate); early_stop"
+        f" speed-up x{mean['truth_full'][1] / mean['truth'][1]:.2f} (CPU), labels agree on "
+        f"{100 * mean['agree']:.2f}% of pairs"
     )
 
     seeds = list(range(100, 100 + 2 * num_scenes))
-    t0 = time.perf_counter()
+    t0 = _clock()
     for s in seeds:
         generate_scene(s, **BOXES)
-    serial = (time.perf_counter() - t0) / len(seeds)
+    serial = (_clock() - t0) / len(seeds)
     with default_executor(workers) as pool:
         list(pool.map(_warm, range(workers)))  # start the workers before timing
         t0 = time.perf_counter()
-        list(pool.map(_scene, seeds))
+        cpu = sum(pool.map(_scene, seeds))
         pooled = (time.perf_counter() - t0) / len(seeds)
-    print(f"\nwhole generate_scene over {len(seeds)} scenes, wall seconds per scene")
-    print(f"{'one core':>12} {'pool of ' + str(workers):>12} {'speed-up':>10}")
-    print(f"{serial:12.3f} {pooled:12.3f} {serial / pooled:10.2f}")
+    print(f"\nwhole generate_scene over {len(seeds)} scenes, seconds per scene")
+    print(
+        f"{'one core wall':>14} {'(CPU)':>8} {'pool of ' + str(workers) + ' wall':>16} "
+        f"{'(CPU)':>8} {'speed-up (wall)':>16}"
+    )
+    print(
+        f"{serial[0]:14.3f} {serial[1]:8.3f} {pooled:16.3f} {cpu / len(seeds):8.3f} "
+        f"{serial[0] / pooled:16.2f}"
+    )
     print(f"machine after: load average {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
@@ -124,7 +137,9 @@ def _warm(_):
 
 
 def _scene(seed):
-    return generate_scene(seed, **BOXES).n
+    start = time.process_time()
+    generate_scene(seed, **BOXES)
+    return time.process_time() - start
 
 
 def label_study(num_scenes: int) -> None:
