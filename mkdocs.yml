@@ -12,6 +12,7 @@ nav:
   - Getting started: getting-started.md
   - Concepts: concepts.md
   - The sampler: sampler.md
+  - Unloading whole containers: unloading.md
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md

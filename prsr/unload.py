@@ -84,11 +84,12 @@ DEFAULT_SIZE_NOISE = 0.01
 #: a flat or negative box).
 MIN_DETECTED_SIZE = 0.01
 
-#: Sampler options of the payoff policy in the loop when none are given: an
-#: eighth of :func:`prsr.sample_posterior`'s default draws per chain.  The
-#: decision needs the argmin of the expected costs only; ``benchmarks/bench_unload.py``
-#: measures how often it agrees with the default draws, and every step records
-#: whether the sampler converged (R-hat).
+#: Sampler options of the payoff policy in the loop when none are given: 500
+#: kept draws per chain instead of :func:`prsr.sample_posterior`'s 4000 (its
+#: adaptive thinning, R-hat and MCSE checks still apply).  The decision needs the
+#: argmin of the expected costs only; ``benchmarks/bench_unload.py`` measures how
+#: often it picks the box the default draws pick, and every step records whether
+#: the sampler converged.
 SAMPLER_OPTIONS = {"num_samples": 500}
 
 # Sub-streams of a step's seed: each random part draws from its own stream, so
