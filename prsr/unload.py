@@ -984,10 +984,35 @@ def container_scenes(
     return list(mapper(_scene_task, tasks))
 
 
+_WARM: set = set()
+
+
+def _warm_up(policies, classifier, decide_options) -> None:
+    """Compile the numba kernels and load the classifier once per process, so that
+    a worker's first step is not timed with them (what the benchmark excludes too)."""
+    needs = {"payoff", "independent"} & set(policies) - _WARM
+    if not needs:
+        return
+    from .decision import decide
+
+    boxes = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6))]
+    points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
+    from . import policies as makers
+
+    makers.IndependentDecisionMaker(classifier).choose(boxes, points)
+    if "payoff" in needs:
+        decide(np.full((4, 4), 0.2), method="exact")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            decide(np.full((9, 9), 0.2), "mcmc", 0, **(decide_options or SAMPLER_OPTIONS))
+    _WARM.update(needs)
+
+
 def _container_task(task: dict) -> tuple[list, list]:
     """Unload one container with every (policy, detection) of the task."""
     from .exceptions import SimulationError
 
+    _warm_up([p for p, _ in task["runs"]], task["classifier"], task["decide_options"])
     scene = task["scene"] if task["scene"] is not None else _scene_task(task)
     results, failures = [], []
     for policy, det in task["runs"]:
@@ -1213,8 +1238,9 @@ def plot_unloading(result: UnloadResult, steps: Sequence[int] | None = None, *, 
     """Frame-by-frame figure of a container being unloaded, seen from the door.
 
     Each panel shows the boxes (front view: x across, z up; nearer boxes drawn
-    over farther ones) before one step: the box about to be taken out in red,
-    the boxes that will move in that step outlined in orange, boxes moved in
+    over farther ones, one patch per box) before one step: the box about to be
+    taken out filled and outlined in red, the boxes that will move in that step
+    outlined in orange (outlines drawn on top of every box), boxes moved in
     earlier steps hatched.
 
     Parameters
@@ -1272,6 +1298,15 @@ def plot_unloading(result: UnloadResult, steps: Sequence[int] | None = None, *, 
                     hatch="///" if i in earlier else None,
                 )
             )
+        # outlines on top, so that boxes in front do not hide the chosen or moving ones
+        if record is not None:
+            for i, colour in [(m, "tab:orange") for m in record.moved] + [
+                (record.chosen, "tab:red")
+            ]:
+                if i in frame:
+                    hull = _hull_2d(frame[i].corners[:, [0, 2]])
+                    ring = np.vstack([hull, hull[:1]])
+                    ax.plot(ring[:, 0], ring[:, 1], color=colour, linewidth=1.8)
         ax.set_xlim(min(lo[0], -1.2), max(hi[0], 1.2))
         ax.set_ylim(min(lo[2], 0.0) - 0.05, hi[2] + 0.1)
         ax.set_aspect("equal")
