@@ -126,6 +126,25 @@ def _normalising_constant(sigma: float, normaliser: str) -> float:
     return (2.0 * math.pi * sigma) ** -1.5
 
 
+def _gaussian_sums(sources, points, sigma, weights=None):
+    """``sum_k exp(-|s - p_k|^2 / (2 sigma^2)) w_k`` for every source s, points in chunks.
+
+    Without ``weights`` the sum is plain, shape (m,); with (N, c) weights it is (m, c).
+    """
+    shape = (len(sources),) if weights is None else (len(sources), weights.shape[1])
+    sums = np.zeros(shape)
+    step = max(1, _CHUNK_ELEMENTS // max(1, len(sources)))
+    sq_s = np.einsum("ij,ij->i", sources, sources)
+    for k in range(0, len(points), step):
+        p = points[k : k + step]
+        g = sq_s[:, None] + np.einsum("ij,ij->i", p, p)[None] - 2.0 * (sources @ p.T)
+        np.maximum(g, 0.0, out=g)  # rounding can make tiny squared distances negative
+        g *= -0.5 / (sigma * sigma)
+        np.exp(g, out=g)
+        sums += g.sum(axis=1) if weights is None else g @ weights[k : k + step]
+    return sums
+
+
 def _dbaf_direct(centres, points, d, sigma):
     """Sum over points of the Gaussian at each interest point, one exp per pair."""
     offsets = np.zeros((6, 3))
@@ -133,17 +152,7 @@ def _dbaf_direct(centres, points, d, sigma):
         offsets[2 * a, a] = d
         offsets[2 * a + 1, a] = -d
     cps = (centres[:, None, :] + offsets[None]).reshape(-1, 3)
-    sums = np.zeros(len(cps))
-    step = max(1, _CHUNK_ELEMENTS // max(1, len(cps)))
-    sq_c = np.einsum("ij,ij->i", cps, cps)
-    for k in range(0, len(points), step):
-        p = points[k : k + step]
-        d2 = sq_c[:, None] + np.einsum("ij,ij->i", p, p)[None] - 2.0 * (cps @ p.T)
-        np.maximum(d2, 0.0, out=d2)
-        d2 *= -0.5 / (sigma * sigma)
-        np.exp(d2, out=d2)
-        sums += d2.sum(axis=1)
-    return sums.reshape(-1, 6)
+    return _gaussian_sums(cps, points, sigma).reshape(-1, 6)
 
 
 def _dbaf_separable(centres, points, d, sigma):
@@ -157,16 +166,7 @@ def _dbaf_separable(centres, points, d, sigma):
     inv = 1.0 / (sigma * sigma)
     u = points * (d * inv)  # (N, 3)
     weights = np.exp(np.concatenate([u, -u], axis=1))  # columns +x, +y, +z, -x, -y, -z
-    sums = np.zeros((len(centres), 6))
-    step = max(1, _CHUNK_ELEMENTS // max(1, len(centres)))
-    sq_c = np.einsum("ij,ij->i", centres, centres)
-    for k in range(0, len(points), step):
-        p = points[k : k + step]
-        g = sq_c[:, None] + np.einsum("ij,ij->i", p, p)[None] - 2.0 * (centres @ p.T)
-        np.maximum(g, 0.0, out=g)
-        g *= -0.5 * inv
-        np.exp(g, out=g)
-        sums += g @ weights[k : k + step]
+    sums = _gaussian_sums(centres, points, sigma, weights)
     v = centres * (d * inv)
     sums *= np.exp(-np.concatenate([v, -v], axis=1) - 0.5 * d * d * inv)
     return sums[:, [0, 3, 1, 4, 2, 5]]

@@ -177,6 +177,10 @@ def test_figures_are_written(tmp_path):
 # ------------------------------------------------------------------ prsr train (CLI)
 
 
+# A fixed SVM (no grid search) and few folds keep the command tests fast.
+_FIXED = ["--C", "1", "--gamma", "0.1", "--cv", "3", "--num-sets", "3"]
+
+
 @pytest.fixture(scope="module")
 def simulated(tmp_path_factory):
     """A small simulated data set of the user's own box types, made by `prsr train`."""
@@ -187,36 +191,12 @@ def simulated(tmp_path_factory):
     model = folder / "model.skops"
     code = main(
         [
-            "train",
-            "--data",
-            str(data),
-            "--scenes",
-            "8",
-            "--seed",
-            "3",
-            "--box-type",
-            "0.5,0.4,0.4,8",
-            "--box-type",
-            "0.4,0.4,0.3,5",
-            "--min-boxes",
-            "14",
-            "--max-boxes",
-            "16",
-            "--workers",
-            "1",
-            "--C",
-            "1",
-            "--gamma",
-            "0.1",
-            "--cv",
-            "3",
-            "--num-sets",
-            "3",
-            "--out",
-            str(model),
-            "--quiet",
+            "train", "--data", str(data), "--scenes", "8", "--seed", "3",
+            "--box-type", "0.5,0.4,0.4,8", "--box-type", "0.4,0.4,0.3,5",
+            "--min-boxes", "14", "--max-boxes", "16", "--workers", "1",
+            *_FIXED, "--out", str(model), "--quiet",
         ]
-    )
+    )  # fmt: skip
     assert code == 0
     return folder, data, model
 
@@ -246,22 +226,7 @@ def test_train_command_is_reproducible(simulated):
 
     folder, data, model = simulated
     again = folder / "again.skops"
-    args = [
-        "train",
-        "--data",
-        str(data),
-        "--C",
-        "1",
-        "--gamma",
-        "0.1",
-        "--cv",
-        "3",
-        "--num-sets",
-        "3",
-        "--out",
-        str(again),
-        "--quiet",
-    ]
+    args = ["train", "--data", str(data), *_FIXED, "--out", str(again), "--quiet"]
     assert main(args) == 0
     X = np.random.default_rng(0).normal(size=(20, 19))
     np.testing.assert_array_equal(
@@ -277,22 +242,7 @@ def test_train_command_evaluates_the_protocol(simulated, capsys):
 
     folder, data, _ = simulated
     report = folder / "report"
-    args = [
-        "train",
-        "--data",
-        str(data),
-        "--evaluate",
-        "--C",
-        "1",
-        "--gamma",
-        "0.1",
-        "--cv",
-        "3",
-        "--num-sets",
-        "3",
-        "--report",
-        str(report),
-    ]
+    args = ["train", "--data", str(data), "--evaluate", *_FIXED, "--report", str(report)]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "paper, Fig. 5a" in out and "78.4%" in out
