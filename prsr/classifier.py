@@ -49,8 +49,8 @@ from .geometry import Box
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
 DEFAULT_PARAM_GRID = {
-    "C": [0.1, 1.0, 10.0, 100.0, 1000.0],
-    "gamma": [0.001, 0.003, 0.01, 0.03, 0.1, 0.3],
+    "C": [1.0, 10.0, 100.0, 1000.0, 10000.0],
+    "gamma": [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03],
 }
 
 #: File name of the default model inside ``prsr/data``.

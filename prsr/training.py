@@ -20,7 +20,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from sklearn.metrics import brier_score_loss, confusion_matrix, log_loss, roc_auc_score
+from sklearn.metrics import (
+    brier_score_loss,
+    confusion_matrix,
+    log_loss,
+    roc_auc_score,
+    roc_curve,
+)
 
 from ._validation import check_random_state
 from .exceptions import InvalidInputError
@@ -335,7 +341,27 @@ def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=
     if hasattr(classifier, "best_params_"):
         report["best_params"] = dict(classifier.best_params_)
     report["reliability"] = {k: v.tolist() for k, v in reliability_curve(test.y, p).items()}
+    report["roc"] = roc_summary(test.y, p)
     return report
+
+
+def roc_summary(y_true, p) -> dict:
+    """ROC curve and the SUPP success rate at the paper's not-SUPP success rate.
+
+    ``supp_success_at_paper_not_supp`` reads the curve at a not-SUPP rate of at least
+    87.5 % (Fig. 5a): a comparison at a matched operating point, whose threshold is
+    read off the test pairs themselves, so it describes the ranking, not a rule.
+    """
+    y_true = np.asarray(y_true, dtype=bool)
+    if y_true.all() or not y_true.any():
+        return {"fpr": [], "tpr": [], "supp_success_at_paper_not_supp": math.nan}
+    fpr, tpr, _ = roc_curve(y_true, p)
+    ok = 1.0 - fpr >= PAPER_FIG5A["not_supp_success"]
+    return {
+        "fpr": fpr.tolist(),
+        "tpr": tpr.tolist(),
+        "supp_success_at_paper_not_supp": float(tpr[ok].max()),
+    }
 
 
 # ------------------------------------------------------------------------ protocol
@@ -592,3 +618,31 @@ def train_support_classifier(
     )
     classifier.metadata_ = meta
     return classifier
+
+
+def plot_roc(reports: dict, path) -> None:
+    """ROC curves of the reports, with the paper's Fig. 5a operating point."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.2, 4.0))
+    for name, report in reports.items():
+        curve = report["roc"]
+        ax.plot(
+            1.0 - np.asarray(curve["fpr"]),
+            curve["tpr"],
+            label=f"{name} (AUC {report['roc_auc']:.3f})",
+        )
+    ax.plot(
+        [PAPER_FIG5A["not_supp_success"]],
+        [PAPER_FIG5A["supp_success"]],
+        "k*",
+        markersize=10,
+        label="paper, Fig. 5a",
+    )
+    ax.set_xlabel("not-SUPP success rate (specificity)")
+    ax.set_ylabel("SUPP success rate (sensitivity)")
+    ax.set_xlim(0.5, 1.0)
+    ax.set_ylim(0.5, 1.0)
+    ax.legend(fontsize=8, loc="lower left")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)

@@ -17,7 +17,9 @@ from prsr.training import (
     pair_dataset,
     plot_confusion,
     plot_reliability,
+    plot_roc,
     reliability_curve,
+    roc_summary,
     split_by_configuration,
     training_pairs,
 )
@@ -124,6 +126,15 @@ def test_calibration_error_by_hand():
     assert curve["frequency"][1] == pytest.approx(0.5)
 
 
+def test_roc_summary_by_hand():
+    # positives at 0.9 and 0.4, negatives at 0.8, 0.3, 0.2, 0.1, 0.05, 0.0 (6):
+    # a not-SUPP rate >= 87.5 % allows no false positive -> only the 0.9 positive
+    y = [True, True, False, False, False, False, False, False]
+    p = [0.9, 0.4, 0.8, 0.3, 0.2, 0.1, 0.05, 0.0]
+    assert roc_summary(y, p)["supp_success_at_paper_not_supp"] == 0.5
+    assert np.isnan(roc_summary([True, True], [0.3, 0.4])["supp_success_at_paper_not_supp"])
+
+
 def test_draw_incomplete_sets_is_seeded(scenes):
     a = draw_incomplete_sets(scenes, set_size=4, num_sets=2, random_state=1, draw_sets=_draw)
     b = draw_incomplete_sets(scenes, set_size=4, num_sets=2, random_state=1, draw_sets=_draw)
@@ -169,7 +180,10 @@ def test_figures_are_written(tmp_path):
         k: v.tolist() for k, v in reliability_curve([1, 0, 1, 0], [0.8, 0.3, 0.4, 0.1]).items()
     }
     plot_confusion(r, tmp_path / "cm.png", title="toy")
+    r["roc"] = roc_summary([True, False, True, False], [0.8, 0.3, 0.4, 0.1])
     plot_reliability({"toy": r}, tmp_path / "rel.png")
+    plot_roc({"toy": r}, tmp_path / "roc.png")
+    assert (tmp_path / "roc.png").stat().st_size > 1000
     assert (tmp_path / "cm.png").stat().st_size > 1000
     assert (tmp_path / "rel.png").stat().st_size > 1000
 
@@ -252,7 +266,8 @@ def test_train_command_evaluates_the_protocol(simulated, capsys):
     assert len(result["split"]["test"]) == 2  # 30 % of 8 configurations
     for name in result["results"]:
         assert (report / f"confusion_{name}.png").exists()
-    assert (report / "reliability.png").exists()
+    assert (report / "reliability.png").exists() and (report / "roc.png").exists()
+    assert 0 <= result["results"]["svm"]["roc"]["supp_success_at_paper_not_supp"] <= 1
 
 
 @pytest.mark.parametrize(

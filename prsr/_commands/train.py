@@ -179,18 +179,23 @@ def _print_report(result: dict) -> None:
         f"{counts['test_sets']} ISets, {counts['test_supp']} SUPP)"
     )
     paper = result["paper"]
-    header = f"{'classifier':<22}{'SUPP':>8}{'not SUPP':>10}{'BER':>8}{'Brier':>8}{'ECE':>8}"
+    header = f"{'classifier':<30}{'SUPP':>8}{'not SUPP':>10}{'BER':>8}{'Brier':>8}{'ECE':>8}"
     print(header)
     print(
-        f"{'paper, Fig. 5a':<22}{100 * paper['supp_success']:>7.1f}%"
+        f"{'paper, Fig. 5a':<30}{100 * paper['supp_success']:>7.1f}%"
         f"{100 * paper['not_supp_success']:>9.1f}%"
         f"{100 * (1 - (paper['supp_success'] + paper['not_supp_success']) / 2):>7.1f}%"
     )
     for name, r in result["results"].items():
+        print(
+            f"{name}: ROC AUC {r['roc_auc']:.4f}; SUPP success at the paper's not-SUPP rate "
+            f"{100 * r['roc']['supp_success_at_paper_not_supp']:.1f}%"
+        )
+    for name, r in result["results"].items():
         for label, rates in ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"])):
             extra = f"{r['brier']:>8.4f}{r['ece']:>8.4f}" if rates is r else ""
             print(
-                f"{label:<22}{100 * rates['supp_success']:>7.1f}%"
+                f"{label:<30}{100 * rates['supp_success']:>7.1f}%"
                 f"{100 * rates['not_supp_success']:>9.1f}%"
                 f"{100 * rates['balanced_error_rate']:>7.1f}%{extra}"
             )
@@ -219,7 +224,7 @@ def _classifiers(args) -> dict:
 
 
 def _evaluate(args, dataset, params, progress) -> int:
-    from ..training import evaluate_protocol, plot_confusion, plot_reliability
+    from ..training import evaluate_protocol, plot_confusion, plot_reliability, plot_roc
 
     classifiers = _classifiers(args)
     result = evaluate_protocol(
@@ -252,6 +257,7 @@ def _evaluate(args, dataset, params, progress) -> int:
                 title=f"{name}, {len(result['split']['test'])} test scenes",
             )
         plot_reliability(result["results"], folder / "reliability.png")
+        plot_roc(result["results"], folder / "roc.png")
         if not args.quiet:
             print(f"report and figures in {folder}")
     return 0
