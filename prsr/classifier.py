@@ -26,6 +26,7 @@ import importlib.resources
 import numbers
 import os
 import warnings
+import zipfile
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,7 +35,12 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.frozen import FrozenEstimator
-from sklearn.model_selection import GridSearchCV, StratifiedGroupKFold, StratifiedKFold
+from sklearn.model_selection import (
+    GridSearchCV,
+    PredefinedSplit,
+    StratifiedGroupKFold,
+    StratifiedKFold,
+)
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
@@ -68,6 +74,7 @@ TRUSTED_TYPES = frozenset(
         "sklearn.calibration._CalibratedClassifier",
         "sklearn.calibration._SigmoidCalibration",
         "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
+        "sklearn.model_selection._split.PredefinedSplit",
     }
 )
 
@@ -335,7 +342,12 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
                 self.estimator_ = self._pipeline(C, gamma, seed, probability=True).fit(X, y)
         else:
             if splits is not None:
-                base, cv = self._pipeline(C, gamma, seed), splits
+                # The folds as one array of fold numbers: the fitted calibrator keeps its
+                # cv, and a list of index arrays would dominate the model file.
+                test_fold = np.empty(len(y), dtype=np.int64)
+                for fold, (_, test) in enumerate(splits):
+                    test_fold[test] = fold
+                base, cv = self._pipeline(C, gamma, seed), PredefinedSplit(test_fold)
             else:
                 # too few samples for folds: calibrate on the training decision values
                 everything = np.arange(len(y))
@@ -506,7 +518,7 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
         "metadata": meta,
         "classifier": classifier,
     }
-    sio.dump(payload, os.fspath(path))
+    sio.dump(payload, os.fspath(path), compression=zipfile.ZIP_DEFLATED)
 
 
 def _major_minor(version: str) -> tuple[str, ...]:

@@ -314,3 +314,55 @@ def test_missing_and_garbage_files_are_refused(tmp_path):
 def test_save_needs_a_fitted_classifier(tmp_path):
     with pytest.raises(NotFittedError):
         save_classifier(SupportClassifier(), tmp_path / "x.skops")
+
+
+def test_shipped_default_model_loads_and_predicts():
+    from prsr.classifier import default_model_path, load_default_classifier
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no version warning for the shipped file
+        clf = load_default_classifier()
+    assert clf is load_default_classifier()  # cached
+    meta = clf.metadata_
+    assert meta["features"] == {"d": 1.0, "sigma": 0.5, "normaliser": "density"}
+    assert meta["box_types"] == [[0.6, 0.4, 0.4, 10.0], [0.4, 0.3, 0.3, 5.0]]
+    assert meta["data"]["num_scenes"] == 200
+    assert {"pair_seed", "num_sets", "command"} <= set(meta["training"])
+    assert default_model_path().stat().st_size < 300_000
+    # a tower of three cartons seen from the door, and one standing apart
+    boxes = [
+        Box((0.6, 0.4, 0.4), (0.0, 3.5, 0.2)),
+        Box((0.6, 0.4, 0.4), (0.0, 3.5, 0.6)),
+        Box((0.6, 0.4, 0.4), (0.0, 3.5, 1.0)),
+        Box((0.4, 0.3, 0.3), (0.9, 3.6, 0.15)),
+    ]
+    rng = np.random.default_rng(0)
+    points = np.concatenate(
+        [
+            b.position
+            + rng.uniform(-0.5, 0.5, (200, 3)) * b.size * [1, 0, 1]
+            - [0, b.size[1] / 2, 0]
+            for b in boxes
+        ]
+    )
+    P = support_probabilities(boxes, points)
+    assert P.shape == (4, 4)
+    assert np.all(np.diag(P) == 0)
+    assert 0.0 <= P.min() and P.max() <= 1.0
+
+
+@pytest.mark.slow
+def test_shipped_default_model_ranks_a_fresh_simulated_scene():
+    """On a container it never saw, SUPP pairs get higher P than the others."""
+    from sklearn.metrics import roc_auc_score
+
+    from prsr.sim import generate_scene
+
+    scene = generate_scene(7)  # training scenes have seeds derive_seed(0, k)
+    seen = scene.detectable
+    P = support_probabilities([scene.boxes[i] for i in seen], scene.points)
+    rows, cols = ordered_pairs(len(seen))
+    truth = scene.support[np.ix_(seen, seen)][rows, cols]
+    assert truth.sum() >= 10
+    # 0.95 on the 60 held-out configurations of docs/learning.md; 0.97 measured here
+    assert roc_auc_score(truth, P[rows, cols]) > 0.9
