@@ -1,13 +1,13 @@
 """Speed of closed-loop unloading: seconds per step by stage, and a whole container.
 
-Run: ``python benchmarks/bench_unload.py [--boxes 35] [--seed 0] [--oracle-steps 5]``.
+Run: ``python benchmarks/bench_unload.py [--boxes 35] [--seed 0] [--oracle-steps K]``.
 
 Pinned to one core (``os.sched_setaffinity``, numba and torch one thread each).
 A 4-box container is unloaded first by every policy so that numba's compilation
 and the imports are excluded; their cost is printed separately.  Then one
 container of ``--boxes`` boxes is unloaded end to end, from the same state, by
 each policy under perfect detection (the oracle for ``--oracle-steps`` steps
-only: it runs a removal test per detected box at every step).  Last, the
+only, if given: it runs removal tests at every step).  Last, the
 payoff policy's sampler decisions are re-run with the sampler's default number
 of draws to measure how often the loop's cheaper setting picks the same box.
 Targets (issue 8): a 35-box container unloaded end to end in under 2 minutes
@@ -39,7 +39,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--boxes", type=int, default=35)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--oracle-steps", type=int, default=5)
+    parser.add_argument("--oracle-steps", type=int, default=None)
     args = parser.parse_args(argv)
     _pin_one_core()
 
@@ -95,7 +95,7 @@ def main(argv=None) -> None:
         f"mean {np.mean([s.times['inference'] for s in sampled]):.2f} s each; damage "
         f"{r.metrics()['damage']} boxes"
     )
-    for p in ("independent", "height", "random"):
+    for p in ("independent", "height", "random", "oracle"):
         print(f"{p:>12}: damage {runs[p].metrics()['damage']} boxes in {len(runs[p].steps)} steps")
 
     # The loop's sampler setting against the sampler's defaults, on the same P.
