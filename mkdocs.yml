@@ -11,6 +11,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Concepts: concepts.md
+  - Simulation: simulation.md
   - The sampler: sampler.md
   - Command line: cli.md
   - JSON schemas: schema.md

@@ -9,6 +9,7 @@ that object i supports object j.
 from .decision import decide
 from .exact import PayoffMatrix, exact_posterior, payoff_matrix
 from .geometry import Box
+from .mcmc import rejection_posterior, sample_posterior, sample_worlds
 from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
 from .posterior import Decision, Posterior
 from .worlds import consistent_worlds, count_consistent_worlds
@@ -29,6 +30,9 @@ __all__ = [
     "is_consistent",
     "log_weight",
     "payoff_matrix",
+    "rejection_posterior",
+    "sample_posterior",
+    "sample_worlds",
     "transitive_closure",
     "world_costs",
 ]
