@@ -1,34 +1,150 @@
-"""``prsr demo``: the main job on built-in defaults."""
+"""``prsr demo``: the whole pipeline on built-in defaults.
+
+Simulate a container (pybullet), scan it from the door, take a random incomplete
+set of the detectable boxes, estimate P with the shipped classifier, infer
+(exact or sampler), decide, and compare with the ground truth of removal tests.
+"""
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
 import numpy as np
 
-from ..decision import decide
-
-# Four boxes after the paper's Fig. 2b: A carries B, B carries D, D carries C.
-_EXAMPLE_LABELS = ["A", "B", "C", "D"]
-_EXAMPLE_P = np.array(
-    [
-        [0.0, 0.85, 0.40, 0.55],
-        [0.10, 0.0, 0.45, 0.80],
-        [0.05, 0.10, 0.0, 0.15],
-        [0.05, 0.20, 0.75, 0.0],
-    ]
-)
+from .._validation import check_random_state
+from ..exceptions import InvalidInputError
 
 
 def register(sub):
-    p = sub.add_parser("demo", help="run the pipeline on built-in defaults")
+    p = sub.add_parser(
+        "demo",
+        help="simulate a container, detect some boxes and decide which to unload first",
+        description=__doc__,
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the scene, set and sampler")
+    p.add_argument(
+        "--set-size",
+        default="5",
+        help="number of detected boxes (the paper uses 5), or 'all' for every detectable box",
+    )
+    p.add_argument("--method", choices=["auto", "exact", "mcmc"], default="auto")
+    p.add_argument("--out", default="out/demo", help="folder for the figure (created)")
+    p.add_argument("--no-figure", action="store_true", help="skip the figure")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=run)
 
 
+def _set_size(value: str, available: int) -> int:
+    if value == "all":
+        return available
+    try:
+        size = int(value)
+    except ValueError:
+        raise InvalidInputError(
+            f"--set-size must be a positive integer or 'all'; got {value!r}."
+        ) from None
+    if not 1 <= size <= available:
+        raise InvalidInputError(
+            f"--set-size must be between 1 and the {available} detectable boxes of this scene; "
+            f"got {size}. Use --set-size all for every detectable box."
+        )
+    return size
+
+
 def run(args) -> int:
-    d = decide(_EXAMPLE_P)
-    print("Support probabilities P[i, j] = P(i supports j) of a built-in 4-box example")
-    print(f"{'box':>4} {'expected cost':>14}")
-    for k, label in enumerate(_EXAMPLE_LABELS):
-        mark = "  <- remove first" if k == d.action else ""
-        print(f"{label:>4} {d.expected_costs[k]:>14.3f}{mark}")
-    print(f"method: {d.method}, {d.posterior.num_worlds} consistent worlds")
+    from ..classifier import support_probabilities
+    from ..decision import decide
+    from ..sim import generate_scene
+
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    times = {}
+    t0 = time.perf_counter()
+    say(f"simulating container (seed {args.seed}): settling, scanning, removal tests ...")
+    scene = generate_scene(args.seed)
+    times["simulation"] = time.perf_counter() - t0
+    size = _set_size(args.set_size, len(scene.detectable))
+    rng = check_random_state(args.seed)
+    subset = np.sort(rng.choice(scene.detectable, size=size, replace=False))
+    boxes = [scene.boxes[i] for i in subset]
+
+    t0 = time.perf_counter()
+    P = support_probabilities(boxes, scene.points)
+    times["features + classifier"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    d = decide(P, method=args.method, random_state=args.seed)
+    times["inference"] = time.perf_counter() - t0
+
+    truth = scene.support[np.ix_(subset, subset)]
+    true_costs = truth.sum(axis=1)
+    best = int(true_costs.min())
+    print(
+        f"\nContainer: {len(scene.boxes)} boxes, {len(scene.detectable)} detectable, "
+        f"{len(scene.points)} points; detected set of {size}: boxes {subset.tolist()}"
+    )
+    print(f"{'box':>5} {'height [m]':>10} {'expected cost':>14} {'true cost':>10}")
+    for k, i in enumerate(subset):
+        marks = []
+        if k == d.action:
+            marks.append("<- chosen")
+        if true_costs[k] == best:
+            marks.append("(a best choice)")
+        print(
+            f"{int(i):>5} {scene.boxes[i].position[2]:>10.2f} {d.expected_costs[k]:>14.3f} "
+            f"{int(true_costs[k]):>10d}  {' '.join(marks)}"
+        )
+    chosen_cost = int(true_costs[d.action])
+    verdict = "optimal" if chosen_cost == best else f"{chosen_cost - best} more than the best"
+    print(
+        f"\nremove box {int(subset[d.action])}: true cost {chosen_cost} ({verdict}); "
+        f"method {d.method}"
+    )
+    if d.method == "mcmc":
+        print(
+            f"sampler: max R-hat {d.diagnostics['max_rhat']:.4f}, "
+            f"min ESS {d.diagnostics['min_ess']:.0f}"
+        )
+    print("time: " + ", ".join(f"{k} {v:.2f} s" for k, v in times.items()))
+
+    if not args.no_figure:
+        path = _figure(scene, subset, boxes, P, d, truth, Path(args.out))
+        print(f"figure: {path}")
     return 0
+
+
+def _figure(scene, subset, boxes, P, d, truth, out: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..plotting import plot_scene, plot_support_graph
+
+    out.mkdir(parents=True, exist_ok=True)
+    labels = [str(int(i)) for i in subset]
+    fig = plt.figure(figsize=(15, 5.5))
+    ax3d = fig.add_subplot(1, 3, 1, projection="3d")
+    plot_scene(
+        boxes,
+        scene.points,
+        scene.point_box,
+        costs=d.expected_costs,
+        chosen=d.action,
+        labels=labels,
+        ax=ax3d,
+    )
+    ax3d.set_title("detected boxes, coloured by expected cost")
+    pos = {k: (b.position[0], b.position[2]) for k, b in enumerate(boxes)}
+    ax = fig.add_subplot(1, 3, 2)
+    plot_support_graph(d.posterior.marginals, labels=labels, pos=pos, ax=ax)
+    ax.set_title("posterior support relations (front view)")
+    ax = fig.add_subplot(1, 3, 3)
+    plot_support_graph(truth.astype(float), labels=labels, pos=pos, ax=ax)
+    ax.set_title("ground truth (removal tests)")
+    fig.tight_layout()
+    path = out / "demo.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
