@@ -14,6 +14,7 @@ nav:
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md
+  - Simulation: simulation.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 
