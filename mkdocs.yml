@@ -11,10 +11,11 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Concepts: concepts.md
+  - Simulation: simulation.md
+  - The sampler: sampler.md
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md
-  - Simulation: simulation.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 
