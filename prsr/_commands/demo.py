@@ -28,6 +28,12 @@ def register(sub):
         default="5",
         help="number of detected boxes (the paper uses 5), or 'all' for every detectable box",
     )
+    p.add_argument(
+        "--boxes",
+        type=int,
+        default=None,
+        help="number of boxes in the container (default: 30-40 at random, as in the paper)",
+    )
     p.add_argument("--method", choices=["auto", "exact", "mcmc"], default="auto")
     p.add_argument("--out", default="out/demo", help="folder for the figure (created)")
     p.add_argument("--no-figure", action="store_true", help="skip the figure")
@@ -60,10 +66,15 @@ def run(args) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    options = {}
+    if args.boxes is not None:
+        if args.boxes < 2:
+            raise InvalidInputError(f"--boxes must be an integer >= 2; got {args.boxes}.")
+        options = {"min_boxes": args.boxes, "max_boxes": args.boxes}
     times = {}
     t0 = time.perf_counter()
     say(f"simulating container (seed {args.seed}): settling, scanning, removal tests ...")
-    scene = generate_scene(args.seed)
+    scene = generate_scene(args.seed, **options)
     times["simulation"] = time.perf_counter() - t0
     size = _set_size(args.set_size, len(scene.detectable))
     rng = check_random_state(args.seed)
