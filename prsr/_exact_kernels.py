@@ -111,8 +111,7 @@ def expand_level(states, weights, x, tin, tout, lowidx, out_states, out_weights,
     return count
 
 
-@njit(parallel=True, cache=True)
-def final_pass(states, weights, n, tin, tout, lowidx):
+def _final_pass(states, weights, n, tin, tout, lowidx):
     """Insert the last two objects into every world on n - 2 objects, summing as we go.
 
     Returns ``(Z, M)``: the total weight of all consistent worlds and, for each
@@ -242,6 +241,19 @@ def final_pass(states, weights, n, tin, tout, lowidx):
         Z += zacc[c]
         M += acc[c]
     return Z, M
+
+
+# Threads pay off only when there are many partial worlds; for small n the serial
+# build avoids thread start-up, which dominates (and suffers most) on a loaded machine.
+final_pass_parallel = njit(parallel=True, cache=True)(_final_pass)
+final_pass_serial = njit(cache=True)(_final_pass)
+PARALLEL_MIN_STATES = 5000
+
+
+def final_pass(states, weights, n, tin, tout, lowidx):
+    """:func:`_final_pass` on threads when there are enough partial worlds, else serially."""
+    kernel = final_pass_parallel if states.shape[0] >= PARALLEL_MIN_STATES else final_pass_serial
+    return kernel(states, weights, n, tin, tout, lowidx)
 
 
 @njit(cache=True)
