@@ -14,6 +14,7 @@ nav:
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md
+  - Reproduction: reproduction.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 

@@ -805,17 +805,33 @@ def simulated_experiment(
     if not scenes:
         raise InvalidInputError("scenes is empty: give the test configurations.")
     rng = check_random_state(random_state)
+    # Sets spread evenly; scenes with few detectable boxes hold fewer distinct sets, so
+    # the others give more until num_sets are drawn.
+    seed = int(rng.integers(2**63 - 1))
     per_scene = math.ceil(num_sets / len(scenes))
-    sets: list[IncompleteSet] = []
-    for scene in scenes:
-        picks = draw_sets(scene, set_size, per_scene, rng)
-        sets.extend(sets_from_scene(scene, picks, scene_id=scene.seed))
-    if len(sets) < num_sets:
+    while True:
+        draws = check_random_state(seed)
+        picks = [draw_sets(scene, set_size, per_scene, draws) for scene in scenes]
+        total = sum(len(p) for p in picks)
+        capacity = sum(
+            math.comb(len(scene.detectable), set_size) if len(scene.detectable) >= set_size else 0
+            for scene in scenes
+        )
+        if total >= num_sets or total >= capacity:
+            break
+        per_scene += 1
+    if total < num_sets:
         raise InvalidInputError(
-            f"the {len(scenes)} scenes hold only {len(sets)} distinct sets of {set_size} "
+            f"the {len(scenes)} scenes hold only {total} distinct sets of {set_size} "
             f"detectable boxes; num_sets = {num_sets}. Give more scenes."
         )
-    sets = sets[:num_sets]
+    # keep num_sets: round-robin over the scenes (every scene's first sets first)
+    ranked = []
+    for scene, p in zip(scenes, picks):
+        for rank, one in enumerate(sets_from_scene(scene, p, scene_id=scene.seed)):
+            ranked.append((rank, len(ranked), one))
+    keep = sorted(ranked, key=lambda t: (t[0], t[1]))[:num_sets]
+    sets = [one for _, _, one in sorted(keep, key=lambda t: t[1])]
     makers = default_makers(classifier, random_state=rng)
     return evaluate_sets(sets, makers, random_state=rng, progress=progress)
 

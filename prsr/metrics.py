@@ -294,11 +294,8 @@ def success_rate(P, support, threshold: float = 0.5) -> float:
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
-        ``P[i, j]`` = probability that object i supports object j.
-    support : array_like of bool, shape (n, n)
-        Ground truth of the set.
-    threshold : float, default 0.5
+    P, support, threshold
+        As in :func:`balanced_error_rate`.
 
     Returns
     -------

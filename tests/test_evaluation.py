@@ -351,3 +351,27 @@ def test_cli_evaluate_bad_input(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["evaluate", "--classifier", "svm"])
     assert exc.value.code == 2
+
+
+def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
+    from types import SimpleNamespace
+
+    from prsr.evaluation import simulated_experiment
+
+    def scene(seed, n_detectable):
+        boxes = [Box(CARTON, (0.5 * k, 1.0, 0.2)) for k in range(10)]
+        return SimpleNamespace(
+            boxes=boxes,
+            points=np.zeros((0, 3)),
+            support=np.zeros((10, 10), bool),
+            seed=seed,
+            detectable=np.arange(n_detectable),
+        )
+
+    # 1, 6 and 56 distinct sets of 5: twelve sets need 1 + 6 + 5
+    scenes = [scene(10, 5), scene(11, 6), scene(12, 8)]
+    ev = simulated_experiment(scenes, LowerSupportsHigher(), num_sets=12, random_state=0)
+    assert ev.num_sets == 12
+    assert np.bincount(ev.scene - 10).tolist() == [1, 6, 5]
+    with pytest.raises(InvalidInputError, match="only 63 distinct sets"):
+        simulated_experiment(scenes, LowerSupportsHigher(), num_sets=64)
