@@ -42,6 +42,7 @@ from .metrics import (
     success_rate,
     true_costs,
 )
+from .model import is_consistent
 from .policies import (
     DecisionMaker,
     HeightDecisionMaker,
@@ -70,6 +71,7 @@ __all__ = [
     "real_configuration",
     "real_configuration_experiment",
     "real_configuration_scene",
+    "registration_errors",
     "sets_from_scene",
     "simulated_experiment",
     "train_classifier",
@@ -236,6 +238,12 @@ class Evaluation:
         The classifier's criteria on each set (NaN without a maker reading ``P``).
     set_size : ndarray of int, shape (s,)
     scene : ndarray of int, shape (s,)
+        The scene (seed) each set came from.
+    indices : tuple of tuple of int
+        Positions of each set's boxes in its scene.
+    transitive_truth : ndarray of bool, shape (s,)
+        Whether the set's ground truth is transitive (a consistent world).  Removal
+        tests need not be: X may shift Y enough to count while Y's load stays put.
     pair_counts : dict
         Pairs pooled over all sets: ``tp``, ``fn``, ``fp``, ``tn`` (SUPP positive).
     """
@@ -250,6 +258,8 @@ class Evaluation:
     average_entropy: np.ndarray
     set_size: np.ndarray
     scene: np.ndarray
+    indices: tuple = ()
+    transitive_truth: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     pair_counts: dict = field(default_factory=dict)
 
     @property
@@ -297,20 +307,24 @@ class Evaluation:
         Returns
         -------
         dict
-            ``sets``; ``makers``: name -> ``mse``, ``correct_rate``,
-            ``mean_cost_gap``; ``random_expected_mse``; ``classifier``
-            (:meth:`classifier_summary`).
+            ``sets``; ``transitive_truth_share``; ``makers``: name -> ``mse``,
+            ``correct_rate``, ``mean_cost_gap``, ``mse_transitive_truth`` (over the
+            sets whose ground truth is transitive); ``random_expected_mse``;
+            ``classifier`` (:meth:`classifier_summary`).
         """
         makers = {}
+        t = self.transitive_truth
         for name in self.makers:
             gap = self.chosen_costs[name] - self.min_costs
             makers[name] = {
                 "mse": self.mse(name),
                 "correct_rate": self.correct_rate(name),
                 "mean_cost_gap": float(gap.mean()),
+                "mse_transitive_truth": float(np.mean(gap[t] ** 2)) if t.any() else float("nan"),
             }
         return {
             "sets": self.num_sets,
+            "transitive_truth_share": float(t.mean()) if t.size else float("nan"),
             "makers": makers,
             "random_expected_mse": float(self.random_expected.mean()),
             "classifier": self.classifier_summary(),
@@ -382,6 +396,8 @@ class Evaluation:
             average_entropy=self.average_entropy[mask],
             set_size=self.set_size[mask],
             scene=self.scene[mask],
+            indices=tuple(self.indices[k] for k in np.arange(self.num_sets)[mask]),
+            transitive_truth=self.transitive_truth[mask],
             pair_counts={},
         )
 
@@ -398,6 +414,8 @@ class Evaluation:
             "average_entropy": self.average_entropy.tolist(),
             "set_size": self.set_size.tolist(),
             "scene": self.scene.tolist(),
+            "indices": [list(i) for i in self.indices],
+            "transitive_truth": self.transitive_truth.tolist(),
             "pair_counts": dict(self.pair_counts),
         }
 
@@ -471,7 +489,7 @@ def evaluate_sets(
     prob_names = [k for k in names if isinstance(makers[k], ProbabilityDecisionMaker)]
     chosen = {k: [] for k in names}
     costs = {k: [] for k in names}
-    mpc, rand, sr, ber, ae, size, scene = [], [], [], [], [], [], []
+    mpc, rand, sr, ber, ae, size, scene, indices, transitive = ([] for _ in range(9))
     counts = {"tp": 0, "fn": 0, "fp": 0, "tn": 0}
     iterator = sets if progress is None else progress(sets)
     for s in iterator:
@@ -500,6 +518,8 @@ def evaluate_sets(
         rand.append(random_expected_mse(s.support))
         size.append(len(s.boxes))
         scene.append(s.scene)
+        indices.append(s.indices)
+        transitive.append(is_consistent(s.support))
         if P_ref is not None and len(s.boxes) >= 2:
             sr.append(success_rate(P_ref, s.support))
             ber.append(balanced_error_rate(P_ref, s.support))
@@ -527,6 +547,8 @@ def evaluate_sets(
         average_entropy=np.asarray(ae, dtype=np.float64),
         set_size=np.asarray(size, dtype=np.int64),
         scene=np.asarray(scene, dtype=np.int64),
+        indices=tuple(indices),
+        transitive_truth=np.asarray(transitive, dtype=bool),
         pair_counts=counts if prob_names else {},
     )
 
@@ -836,8 +858,59 @@ def simulated_experiment(
     return evaluate_sets(sets, makers, random_state=rng, progress=progress)
 
 
+def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_state=None):
+    """The boxes as a registration from a real scan might give them: poses with errors.
+
+    Each centre moves by a Gaussian of ``position_sigma`` metres along every axis
+    and each box turns about the vertical by a Gaussian of ``yaw_sigma`` degrees;
+    sizes are kept.  Models the cuboid fitting of the paper's Fig. 6b, which the
+    simulated pile does not have.
+
+    Parameters
+    ----------
+    boxes : sequence of Box
+    position_sigma : float
+        Standard deviation (m) of the centre error per axis.
+    yaw_sigma : float
+        Standard deviation (degrees) of the yaw error.
+    random_state : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    list of Box
+
+    Examples
+    --------
+    >>> b = [Box((0.4, 0.4, 0.4), (0.0, 1.0, 0.2))]
+    >>> registration_errors(b, 0.0, 0.0, random_state=0)[0].position == b[0].position
+    True
+    """
+    from scipy.spatial.transform import Rotation
+
+    from ._validation import check_random_state
+
+    for name, value in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
+        if not (np.isfinite(value) and value >= 0):
+            raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
+    rng = check_random_state(random_state)
+    out = []
+    for b in _check_boxes(boxes):
+        shift = rng.normal(0.0, position_sigma, 3) if position_sigma > 0 else np.zeros(3)
+        yaw = rng.normal(0.0, yaw_sigma) if yaw_sigma > 0 else 0.0
+        q = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(b.orientation)
+        out.append(
+            b.moved(position=tuple(np.add(b.position, shift)), orientation=tuple(q.as_quat()))
+        )
+    return out
+
+
 def real_configuration_experiment(
-    scene, classifier, *, sizes: Sequence[int] = (3, 4, 5), random_state=0
+    scene,
+    classifier,
+    *,
+    sizes: Sequence[int] = (3, 4, 5),
+    registration_noise: tuple[float, float] = (0.0, 0.0),
+    random_state=0,
 ) -> dict[int, Evaluation]:
     """The paper's real-configuration experiment (section V.B.2, Fig. 6c), rebuilt.
 
@@ -850,17 +923,28 @@ def real_configuration_experiment(
     classifier : fitted classifier
         Trained on configurations of the same box sizes (:func:`train_classifier`).
     sizes : sequence of int, default (3, 4, 5)
+    registration_noise : (float, float), default (0, 0)
+        Position (m) and yaw (degrees) standard deviations of the pose errors the
+        decision makers see (:func:`registration_errors`, one draw for all sets, as
+        one registration of one scan); the ground truth stays that of the true poses.
     random_state : int, default 0
-        Seed of the random decision maker.
+        Seeds the random decision maker and the registration errors.
 
     Returns
     -------
     dict of int to Evaluation
     """
+    from types import SimpleNamespace
+
     from ._validation import check_random_state
 
     rng = check_random_state(random_state)
     n = len(scene.boxes)
+    if any(registration_noise):
+        seen = registration_errors(scene.boxes, *registration_noise, random_state=rng)
+        scene = SimpleNamespace(
+            boxes=seen, points=scene.points, support=scene.support, seed=scene.seed
+        )
     out = {}
     for r in sizes:
         if not 1 <= int(r) <= n:
@@ -881,6 +965,8 @@ REPRODUCTION_SETTINGS = {
         "sim_train_sets_per_scene": 5,
         "sim_layout": {},
         "real_train_scenes": 20,
+        "registration_noise": [[0.01, 2.0], [0.02, 5.0], [0.04, 10.0]],
+        "registration_draws": 10,
         "classifier_options": {},
     },
     "small": {
@@ -890,6 +976,8 @@ REPRODUCTION_SETTINGS = {
         "sim_train_sets_per_scene": 5,
         "sim_layout": {},
         "real_train_scenes": 6,
+        "registration_noise": [[0.02, 5.0]],
+        "registration_draws": 2,
         "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
     },
 }
@@ -1013,9 +1101,11 @@ def _fig6(scene, results: dict[int, Evaluation], path) -> None:
         a.set_xticks(x, [f"r = {r}" for r in sizes])
         a.set_ylabel(ylabel)
         a.grid(alpha=0.3, axis="y")
-        a.legend(fontsize=7)
-    ax.set_title("(c) MSE(cost) over all sets of r of the 7 boxes")
-    ax2.set_title("share of sets where the chosen box has minimum true cost")
+    ax.legend(fontsize=7, loc="upper left")
+    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax2.set_ylim(0, 105)
+    ax.set_title("(c) MSE(cost), all sets of r of the 7 boxes")
+    ax2.set_title("correct selections (minimum true cost)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -1024,12 +1114,19 @@ def _markdown(results: dict) -> str:
     lines = []
     sim = results["simulated"]
     lines.append(f"## Simulated evaluation ({sim['summary']['sets']} sets of 5 boxes)\n")
-    lines.append("| decision maker | MSE(cost) | correct selections |")
-    lines.append("|---|---|---|")
-    for name, m in sim["summary"]["makers"].items():
-        lines.append(f"| {name} | {m['mse']:.3f} | {100 * m['correct_rate']:.1f} % |")
+    share = sim["summary"]["transitive_truth_share"]
     lines.append(
-        f"| random, closed-form expectation | {sim['summary']['random_expected_mse']:.3f} | |"
+        "| decision maker | MSE(cost) | correct selections | MSE(cost), the "
+        f"{100 * share:.1f} % of sets with transitive ground truth |"
+    )
+    lines.append("|---|---|---|---|")
+    for name, m in sim["summary"]["makers"].items():
+        lines.append(
+            f"| {name} | {m['mse']:.3f} | {100 * m['correct_rate']:.1f} % | "
+            f"{m['mse_transitive_truth']:.3f} |"
+        )
+    lines.append(
+        f"| random, closed-form expectation | {sim['summary']['random_expected_mse']:.3f} | | |"
     )
     c = sim["summary"]["classifier"]
     if c:
@@ -1061,6 +1158,21 @@ def _markdown(results: dict) -> str:
         f"random {w['random']:.3f} (paper ~3.5; closed-form expectation "
         f"{w['random_expected']:.3f})."
     )
+    if real.get("registration_errors"):
+        lines.append(
+            "\nWith registration errors (the boxes the makers see are perturbed; truth "
+            "unchanged), mean correct selections over the draws:\n"
+        )
+        names = ("SVM+payoff", "independent", "height")
+        lines.append("| position / yaw error (sd) | draws | r | " + " | ".join(names) + " |")
+        lines.append("|---" * (len(names) + 3) + "|")
+        for entry in real["registration_errors"]:
+            for r, per in entry["per_size"].items():
+                cells = [f"{100 * per[m]['correct_rate']:.1f} %" for m in names]
+                lines.append(
+                    f"| {100 * entry['position_sigma']:.0f} cm / {entry['yaw_sigma']:.0f} deg | "
+                    f"{entry['draws']} | {r} | " + " | ".join(cells) + " |"
+                )
     t = results["timing_s"]
     lines.append("\nWall time (s): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
     return "\n".join(lines) + "\n"
@@ -1116,6 +1228,8 @@ def reproduce(
     import time
     from pathlib import Path
 
+    from ._validation import check_random_state
+    from .classifier import save_classifier
     from .exceptions import ModelFileError
 
     if classifier not in ("auto", "default", "train"):
@@ -1163,6 +1277,9 @@ def reproduce(
             sets_per_scene=settings["sim_train_sets_per_scene"],
             **settings["classifier_options"],
         )
+        save_classifier(
+            clf, out / "classifier-simulated.skops", metadata={"training": clf.training_}
+        )
     timing["simulated: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
@@ -1194,6 +1311,11 @@ def reproduce(
         "real_train", settings["real_train_scenes"], {**MOCKUP_OPTIONS, **REAL_TRAINING_LAYOUT}
     )
     real_clf = train_classifier(real_train, random_state=seed, **settings["classifier_options"])
+    save_classifier(
+        real_clf,
+        out / "classifier-real.skops",
+        metadata={"training": real_clf.training_, "box_types": [list(t) for t in REAL_BOX_TYPES]},
+    )
     timing["real: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pile = real_configuration_scene(seed=seed)
@@ -1204,6 +1326,39 @@ def reproduce(
         default_makers(real_clf, seed),
     )
     timing["real: evaluation"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    registration = []
+    draws = check_random_state(seed)
+    for position_sigma, yaw_sigma in settings["registration_noise"]:
+        runs = [
+            real_configuration_experiment(
+                pile,
+                real_clf,
+                registration_noise=(position_sigma, yaw_sigma),
+                random_state=draws,
+            )
+            for _ in range(settings["registration_draws"])
+        ]
+        registration.append(
+            {
+                "position_sigma": position_sigma,
+                "yaw_sigma": yaw_sigma,
+                "draws": len(runs),
+                "per_size": {
+                    str(r): {
+                        name: {
+                            "mse": float(np.mean([run[r].mse(name) for run in runs])),
+                            "correct_rate": float(
+                                np.mean([run[r].correct_rate(name) for run in runs])
+                            ),
+                        }
+                        for name in runs[0][r].makers
+                    }
+                    for r in runs[0]
+                },
+            }
+        )
+    timing["real: registration errors"] = time.perf_counter() - t0
 
     results = {
         "settings": {"small": small, "seed": seed, **settings},
@@ -1240,6 +1395,7 @@ def reproduce(
                     float(ev.random_expected.mean()) for ev in per_size.values()
                 ),
             },
+            "registration_errors": registration,
             "paper": PAPER_REAL,
         },
         "timing_s": timing,

@@ -375,3 +375,34 @@ def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
     assert np.bincount(ev.scene - 10).tolist() == [1, 6, 5]
     with pytest.raises(InvalidInputError, match="only 63 distinct sets"):
         simulated_experiment(scenes, LowerSupportsHigher(), num_sets=64)
+
+
+def test_transitive_truth_is_recorded():
+    boxes, _ = tower_scene(3)
+    chain = np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], bool)  # 0 moves 1, 1 moves 2, 0 not 2
+    sets = [
+        IncompleteSet(boxes, np.zeros((0, 3)), chain),
+        IncompleteSet(boxes, np.zeros((0, 3)), np.triu(np.ones((3, 3), bool), 1)),
+    ]
+    ev = evaluate_sets(sets, {"height": HeightDecisionMaker(), "oracle": OracleDecisionMaker()})
+    assert ev.transitive_truth.tolist() == [False, True]
+    summary = ev.summary()
+    assert summary["transitive_truth_share"] == 0.5
+    # height takes the top box in both: cost 0 in each
+    assert summary["makers"]["height"]["mse_transitive_truth"] == 0.0
+
+
+def test_registration_errors_have_the_requested_spread():
+    from prsr.evaluation import registration_errors
+
+    boxes = [Box(CARTON, (0.0, 1.0, 0.2))] * 2000
+    seen = registration_errors(boxes, 0.02, 5.0, random_state=1)
+    shift = np.array([b.position for b in seen]) - [0.0, 1.0, 0.2]
+    # sd of 2000 draws is within 5 % of 0.02 (its relative standard error is 1.6 %)
+    np.testing.assert_allclose(shift.std(axis=0), 0.02, rtol=0.05)
+    yaw = np.degrees([2 * np.arctan2(b.orientation[2], b.orientation[3]) for b in seen])
+    np.testing.assert_allclose(yaw.std(), 5.0, rtol=0.05)
+    assert all(b.size == CARTON for b in seen)
+    assert registration_errors(boxes[:3], 0.0, 0.0, random_state=0) == boxes[:3]
+    with pytest.raises(InvalidInputError, match="position_sigma"):
+        registration_errors(boxes, -1.0, 0.0)
