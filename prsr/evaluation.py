@@ -26,6 +26,7 @@ import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -1034,6 +1035,25 @@ def _progress(quiet: bool, desc: str, total: int | None = None):
     return partial(tqdm, desc=desc, total=total, leave=False)
 
 
+@contextmanager
+def _serial_numba():
+    """Run numba's parallel kernels on one thread for the duration (restored after).
+
+    The sets hold at most 7 boxes, where exact inference takes well under a
+    millisecond serially; its parallel kernel then costs more in thread start-up
+    than it saves, hundreds of times more on a loaded machine (measured 0.27 s
+    against 0.5 ms per 5-box set at load average 8 on 2 cores).
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
 def _fig4(ev: Evaluation, path) -> None:
     import matplotlib
 
@@ -1295,13 +1315,14 @@ def reproduce(
         )
     timing["simulated: test scenes"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sim = simulated_experiment(
-        test,
-        clf,
-        num_sets=settings["sim_num_sets"],
-        random_state=seed,
-        progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
-    )
+    with _serial_numba():
+        sim = simulated_experiment(
+            test,
+            clf,
+            num_sets=settings["sim_num_sets"],
+            random_state=seed,
+            progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
+        )
     _fig4(sim, out / "figures" / "eval_fig4.png")
     timing["simulated: evaluation"] = time.perf_counter() - t0
 
@@ -1319,26 +1340,28 @@ def reproduce(
     timing["real: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pile = real_configuration_scene(seed=seed)
-    per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
+    with _serial_numba():
+        per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
+        full = evaluate_sets(
+            sets_from_scene(pile, [range(len(pile.boxes))], pile.seed),
+            default_makers(real_clf, seed),
+        )
     _fig6(pile, per_size, out / "figures" / "eval_fig6.png")
-    full = evaluate_sets(
-        sets_from_scene(pile, [range(len(pile.boxes))], pile.seed),
-        default_makers(real_clf, seed),
-    )
     timing["real: evaluation"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     registration = []
     draws = check_random_state(seed)
     for position_sigma, yaw_sigma in settings["registration_noise"]:
-        runs = [
-            real_configuration_experiment(
-                pile,
-                real_clf,
-                registration_noise=(position_sigma, yaw_sigma),
-                random_state=draws,
-            )
-            for _ in range(settings["registration_draws"])
-        ]
+        with _serial_numba():
+            runs = [
+                real_configuration_experiment(
+                    pile,
+                    real_clf,
+                    registration_noise=(position_sigma, yaw_sigma),
+                    random_state=draws,
+                )
+                for _ in range(settings["registration_draws"])
+            ]
         registration.append(
             {
                 "position_sigma": position_sigma,
