@@ -338,7 +338,7 @@ def _read_text(path: Path, what: str) -> str:
     if path.is_dir():
         raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         raise InvalidInputError(f"{path}: could not read the {what} file ({exc}).") from None
 
@@ -400,6 +400,26 @@ def save_scene(path, scene: Scene | tuple) -> Path:
     return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
 
 
+@contextlib.contextmanager
+def _atomic_target(path: Path, suffix: str = ".tmp"):
+    """Yield a temporary path next to ``path``; on success rename it over ``path``.
+
+    On any error the temporary file is removed and ``path`` is left as it was.
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`.
 
@@ -407,26 +427,27 @@ def atomic_write_text(path, text: str) -> Path:
     write; on error the temporary file is removed and ``path`` is untouched.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
     return path
 
 
 # --------------------------------------------------------------------------- point clouds
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply")
+
+
+def _point_file(path) -> tuple[Path, str]:
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _POINT_SUFFIXES:
+        raise InvalidInputError(
+            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
+            f"{', '.join(_POINT_SUFFIXES)}."
+        )
+    return path, suffix
 
 
 def load_points(path) -> np.ndarray:
@@ -451,13 +472,7 @@ def load_points(path) -> np.ndarray:
         Missing file, unknown extension, an array not of shape (N, 3), or a
         non-finite coordinate; the message names the file and the problem.
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in _POINT_SUFFIXES:
-        raise InvalidInputError(
-            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
-            f"{', '.join(_POINT_SUFFIXES)}."
-        )
+    path, suffix = _point_file(path)
     if not path.exists():
         raise InvalidInputError(f"{path}: point-cloud file not found.")
     if path.is_dir():
@@ -554,18 +569,9 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     -------
     Path
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in _POINT_SUFFIXES:
-        raise InvalidInputError(
-            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
-            f"{', '.join(_POINT_SUFFIXES)}."
-        )
+    path, suffix = _point_file(path)
     pts = _check_points(np.asarray(points, dtype=np.float64), Path("points"))
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
-    try:
+    with _atomic_target(path, suffix=suffix) as tmp:
         if suffix == ".npy":
             np.save(tmp, pts)
         elif suffix == ".npz":
@@ -576,11 +582,6 @@ def save_points(path, points, *, binary: bool = True) -> Path:
             vertex = np.empty(len(pts), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
             vertex["x"], vertex["y"], vertex["z"] = pts.T
             PlyData([PlyElement.describe(vertex, "vertex")], text=not binary).write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
     return path
 
 
@@ -636,17 +637,17 @@ def load_probabilities(path, n: int | None = None) -> np.ndarray:
 
 
 def _json_value(value, ids: Sequence[str]):
-    """JSON form of a diagnostic: (n, n) arrays keyed by id pairs, (n,) by id, NaN -> null."""
+    """JSON form of a diagnostic: (n, n) arrays keyed by id, other arrays as lists, NaN null."""
     n = len(ids)
     if isinstance(value, np.ndarray) or (
         isinstance(value, (list, tuple)) and value and isinstance(value[0], (list, tuple))
     ):
         arr = np.asarray(value)
         if arr.dtype.kind in "biuf":
+            # Only (n, n) arrays are keyed by id: a 1-D array of length n may just as
+            # well be per chain, so it stays a list.
             if arr.shape == (n, n):
                 return _pair_dict(arr, ids)
-            if arr.shape == (n,):
-                return {i: _json_scalar(v) for i, v in zip(ids, arr.tolist())}
         return _nan_to_none(arr.tolist())
     if isinstance(value, Mapping):
         return {str(k): _json_value(v, ids) for k, v in value.items()}
