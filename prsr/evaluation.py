@@ -705,8 +705,18 @@ def generate_scenes(
         return list(results if progress is None else progress(results))
 
 
+def _num_sets(scene, size: int) -> int:
+    """Distinct incomplete sets of ``size`` boxes (strict subsets of the detectable ones)."""
+    c = len(scene.detectable)
+    return math.comb(c, size) if size < c else 0
+
+
 def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.ndarray]:
-    """Distinct random incomplete sets of ``size`` detectable boxes of a scene.
+    """Up to ``num_sets`` distinct incomplete sets of ``size`` detectable boxes of a scene.
+
+    :func:`prsr.sim.incomplete_sets` (the simulator's definition of the paper's
+    ISets: random strict subsets of the detectable boxes), capped at the number of
+    distinct sets the scene holds instead of refusing more.
 
     Parameters
     ----------
@@ -722,22 +732,14 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     list of ndarray of int
         Sorted scene indices of each set's boxes.
     """
-    from ._validation import check_positive_int, check_random_state
+    from ._validation import check_positive_int
+    from .sim import incomplete_sets
 
     size = check_positive_int(size, "size", minimum=1)
-    num_sets = check_positive_int(num_sets, "num_sets", minimum=1)
-    rng = check_random_state(random_state)
-    detectable = np.asarray(scene.detectable)
-    if len(detectable) < size:
+    num_sets = min(check_positive_int(num_sets, "num_sets", minimum=1), _num_sets(scene, size))
+    if num_sets == 0:
         return []
-    available = math.comb(len(detectable), size)
-    seen, out = set(), []
-    while len(out) < min(num_sets, available):
-        idx = tuple(sorted(rng.choice(detectable, size=size, replace=False).tolist()))
-        if idx not in seen:
-            seen.add(idx)
-            out.append(np.asarray(idx, dtype=np.int64))
-    return out
+    return incomplete_sets(scene, size=size, num_sets=num_sets, random_state=random_state)
 
 
 def train_classifier(
@@ -836,10 +838,7 @@ def simulated_experiment(
         draws = check_random_state(seed)
         picks = [draw_sets(scene, set_size, per_scene, draws) for scene in scenes]
         total = sum(len(p) for p in picks)
-        capacity = sum(
-            math.comb(len(scene.detectable), set_size) if len(scene.detectable) >= set_size else 0
-            for scene in scenes
-        )
+        capacity = sum(_num_sets(scene, set_size) for scene in scenes)
         if total >= num_sets or total >= capacity:
             break
         per_scene += 1

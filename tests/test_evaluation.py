@@ -368,13 +368,14 @@ def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
             detectable=np.arange(n_detectable),
         )
 
-    # 1, 6 and 56 distinct sets of 5: twelve sets need 1 + 6 + 5
-    scenes = [scene(10, 5), scene(11, 6), scene(12, 8)]
-    ev = simulated_experiment(scenes, LowerSupportsHigher(), num_sets=12, random_state=0)
-    assert ev.num_sets == 12
-    assert np.bincount(ev.scene - 10).tolist() == [1, 6, 5]
-    with pytest.raises(InvalidInputError, match="only 63 distinct sets"):
-        simulated_experiment(scenes, LowerSupportsHigher(), num_sets=64)
+    # 6, 21 and 56 distinct sets of 5 (strict subsets): thirty sets need 6 + 12 + 12
+    scenes = [scene(10, 6), scene(11, 7), scene(12, 8)]
+    ev = simulated_experiment(scenes, LowerSupportsHigher(), num_sets=30, random_state=0)
+    assert ev.num_sets == 30
+    assert np.bincount(ev.scene - 10).tolist() == [6, 12, 12]
+    assert len(set(zip(ev.scene.tolist(), ev.indices))) == 30  # all distinct
+    with pytest.raises(InvalidInputError, match="only 83 distinct sets"):
+        simulated_experiment(scenes, LowerSupportsHigher(), num_sets=84)
 
 
 def test_transitive_truth_is_recorded():
