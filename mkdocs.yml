@@ -13,6 +13,7 @@ nav:
   - Concepts: concepts.md
   - Command line: cli.md
   - JSON schemas: schema.md
+  - Learning support relations: learning.md
   - Architecture: architecture.md
   - Benchmarks: benchmarks.md
   - API reference: api.md

@@ -74,11 +74,8 @@ def bench_prediction(rng):
     batch = _best(lambda: clf.predict_proba(X))
     iset = boxes[:5]
     whole = _best(lambda: support_probabilities(iset, points, clf))
-    n_sv = (
-        int(clf.estimator_.estimator.named_steps["svc"].support_vectors_.shape[0])
-        if hasattr(clf.estimator_, "estimator")
-        else -1
-    )
+    svc = clf.estimator_.calibrated_classifiers_[0].estimator.named_steps["svc"]
+    n_sv = len(svc.support_vectors_)
     print(f"prediction, default model ({n_sv} support vectors)")
     print(f"  predict_proba, {len(X)} pairs at once  : {1e6 * batch[0] / len(X):7.1f} us per pair")
     print(f"  support_probabilities, 5-box ISet     : {1e3 * whole[0]:7.2f} ms (30 000 points)")
@@ -93,7 +90,7 @@ def bench_training(data_dir):
     scenes = list(load_dataset(data_dir))
     t_load = time.perf_counter() - t0
     t0 = time.perf_counter()
-    clf = train_support_classifier(scenes, make_classifier(), num_sets=5, random_state=0)
+    clf = train_support_classifier(scenes, make_classifier(), num_sets=1, random_state=0)
     t_fit = time.perf_counter() - t0
     meta = clf.metadata_["training"]
     print(
@@ -102,6 +99,9 @@ def bench_training(data_dir):
     )
     print(f"  load the data set                     : {t_load:7.1f} s")
     print(f"  features + grid search + calibration  : {t_fit:7.1f} s  (best {clf.best_params_})")
+    X = np.random.default_rng(1).normal(size=(1000, 19)) * 0.5
+    same = np.array_equal(clf.predict_proba(X), load_default_classifier().predict_proba(X))
+    print(f"  same probabilities as the shipped model: {same}")
 
 
 def main(argv=None):

@@ -252,9 +252,14 @@ def _evaluate(args, dataset, params, progress) -> int:
         (folder / "report.json").write_text(json.dumps(result, indent=1, default=float))
         for name, r in result["results"].items():
             plot_confusion(
+                r["at_prior"],
+                folder / f"confusion_{name}_prior.png",
+                title=f"{name}, P >= {r['at_prior']['threshold']:.3f} (training SUPP rate)",
+            )
+            plot_confusion(
                 r,
                 folder / f"confusion_{name}.png",
-                title=f"{name}, {len(result['split']['test'])} test scenes",
+                title=f"{name}, P >= 0.5, {len(result['split']['test'])} test scenes",
             )
         plot_reliability(result["results"], folder / "reliability.png")
         plot_roc(result["results"], folder / "roc.png")
