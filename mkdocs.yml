@@ -11,9 +11,11 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Concepts: concepts.md
+  - Simulation: simulation.md
+  - Learning support relations: learning.md
+  - The sampler: sampler.md
   - Command line: cli.md
   - JSON schemas: schema.md
-  - Learning support relations: learning.md
   - Architecture: architecture.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
