@@ -249,6 +249,24 @@ def test_train_command_is_reproducible(simulated):
 
 
 @pytest.mark.slow
+def test_train_command_writes_a_gradient_boosting_model(simulated):
+    from sklearn.ensemble import HistGradientBoostingClassifier
+
+    from prsr.classifier import load_classifier
+    from prsr.cli import main
+
+    folder, data, _ = simulated
+    path = folder / "hgb.skops"
+    args = ["train", "--data", str(data), "--classifier", "hist-gradient-boosting",
+            "--pairs", "all", "--out", str(path), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    clf = load_classifier(path)
+    assert isinstance(clf, HistGradientBoostingClassifier)
+    assert clf.metadata_["training"]["pairs"] == "all"
+    assert "--classifier hist-gradient-boosting" in clf.metadata_["training"]["command"]
+
+
+@pytest.mark.slow
 def test_train_command_evaluates_the_protocol(simulated, capsys):
     import json
 

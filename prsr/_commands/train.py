@@ -82,6 +82,13 @@ def register(sub) -> None:
     feats.add_argument("--sigma", type=float, default=0.5, help="DBAF Gaussian width (0.5)")
     feats.add_argument("--normaliser", choices=["density", "paper"], default="density")
     model = p.add_argument_group("classifier")
+    model.add_argument(
+        "--classifier",
+        choices=["svm", "hist-gradient-boosting"],
+        default="svm",
+        help="model to train: the paper's SVM (default) or scikit-learn's "
+        "HistGradientBoostingClassifier (better with --pairs all, see docs/learning.md)",
+    )
     model.add_argument("--C", type=float, help="fix the SVM's C (default: grid search)")
     model.add_argument("--gamma", type=float, help="fix the RBF gamma (default: grid search)")
     model.add_argument("--cv", type=int, default=10, help="cross-validation folds (10)")
@@ -291,9 +298,15 @@ def run(args) -> int:
 
     if args.evaluate:
         return _evaluate(args, dataset, params, progress)
+    if args.classifier == "svm":
+        classifier = make_classifier(args)
+    else:
+        from sklearn.ensemble import HistGradientBoostingClassifier
+
+        classifier = HistGradientBoostingClassifier(random_state=args.model_seed)
     clf = train_support_classifier(
         dataset,
-        make_classifier(args),
+        classifier,
         pairs=args.pairs,
         set_size=args.set_size,
         num_sets=args.num_sets,
@@ -312,10 +325,12 @@ def run(args) -> int:
     save_classifier(clf, out)
     if not args.quiet:
         meta = clf.metadata_["training"]
+        chosen = getattr(clf, "best_params_", None)
         print(
-            f"trained on {meta['num_pairs']} pairs ({meta['num_supp']} SUPP) of "
-            f"{meta['num_scenes']} scenes; C={clf.best_params_['C']}, "
-            f"gamma={clf.best_params_['gamma']}; wrote {out} ({os.path.getsize(out)} bytes)"
+            f"trained {args.classifier} on {meta['num_pairs']} pairs ({meta['num_supp']} SUPP) "
+            f"of {meta['num_scenes']} scenes"
+            + (f"; {chosen}" if chosen else "")
+            + f"; wrote {out} ({os.path.getsize(out)} bytes)"
         )
     return 0
 
@@ -324,6 +339,7 @@ def _command_line(args) -> str:
     """The options that made the model, as a ``prsr train`` line (recorded in the file)."""
     parts = ["prsr train", f"--data {Path(args.data).name}"]
     for name in (
+        "classifier",
         "pairs",
         "set_size",
         "num_sets",
