@@ -12,6 +12,7 @@ nav:
   - Getting started: getting-started.md
   - Concepts: concepts.md
   - Simulation: simulation.md
+  - Learning support relations: learning.md
   - The sampler: sampler.md
   - Command line: cli.md
   - JSON schemas: schema.md
