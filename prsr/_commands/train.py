@@ -39,7 +39,7 @@ def register(sub) -> None:
         description="Train P(SUPP(X, Y)) on the ordered pairs of incomplete sets of detected "
         "boxes in simulated containers (Mojtahedzadeh et al., ICRA 2014, Sections III.A and "
         "V.A) and save it as a model file for prsr.load_classifier. With --evaluate, run the "
-        "paper's protocol (train on 70 %% of the configurations, validate on the rest) for "
+        "paper's protocol (train on 70 % of the configurations, validate on the rest) for "
         "the SVM and a gradient-boosting baseline instead.",
     )
     data = p.add_argument_group("training data")
