@@ -14,6 +14,7 @@ nav:
   - Simulation: simulation.md
   - Learning support relations: learning.md
   - The sampler: sampler.md
+  - Unloading whole containers: unloading.md
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md
