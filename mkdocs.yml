@@ -11,11 +11,14 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Concepts: concepts.md
+  - Simulation: simulation.md
+  - Learning support relations: learning.md
   - The sampler: sampler.md
   - Unloading whole containers: unloading.md
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md
+  - Reproduction: reproduction.md
   - Benchmarks: benchmarks.md
   - API reference: api.md
 

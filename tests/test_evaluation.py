@@ -351,3 +351,59 @@ def test_cli_evaluate_bad_input(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["evaluate", "--classifier", "svm"])
     assert exc.value.code == 2
+
+
+def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
+    from types import SimpleNamespace
+
+    from prsr.evaluation import simulated_experiment
+
+    def scene(seed, n_detectable):
+        boxes = [Box(CARTON, (0.5 * k, 1.0, 0.2)) for k in range(10)]
+        return SimpleNamespace(
+            boxes=boxes,
+            points=np.zeros((0, 3)),
+            support=np.zeros((10, 10), bool),
+            seed=seed,
+            detectable=np.arange(n_detectable),
+        )
+
+    # 6, 21 and 56 distinct sets of 5 (strict subsets): thirty sets need 6 + 12 + 12
+    scenes = [scene(10, 6), scene(11, 7), scene(12, 8)]
+    ev = simulated_experiment(scenes, LowerSupportsHigher(), num_sets=30, random_state=0)
+    assert ev.num_sets == 30
+    assert np.bincount(ev.scene - 10).tolist() == [6, 12, 12]
+    assert len(set(zip(ev.scene.tolist(), ev.indices))) == 30  # all distinct
+    with pytest.raises(InvalidInputError, match="only 83 distinct sets"):
+        simulated_experiment(scenes, LowerSupportsHigher(), num_sets=84)
+
+
+def test_transitive_truth_is_recorded():
+    boxes, _ = tower_scene(3)
+    chain = np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], bool)  # 0 moves 1, 1 moves 2, 0 not 2
+    sets = [
+        IncompleteSet(boxes, np.zeros((0, 3)), chain),
+        IncompleteSet(boxes, np.zeros((0, 3)), np.triu(np.ones((3, 3), bool), 1)),
+    ]
+    ev = evaluate_sets(sets, {"height": HeightDecisionMaker(), "oracle": OracleDecisionMaker()})
+    assert ev.transitive_truth.tolist() == [False, True]
+    summary = ev.summary()
+    assert summary["transitive_truth_share"] == 0.5
+    # height takes the top box in both: cost 0 in each
+    assert summary["makers"]["height"]["mse_transitive_truth"] == 0.0
+
+
+def test_registration_errors_have_the_requested_spread():
+    from prsr.evaluation import registration_errors
+
+    boxes = [Box(CARTON, (0.0, 1.0, 0.2))] * 2000
+    seen = registration_errors(boxes, 0.02, 5.0, random_state=1)
+    shift = np.array([b.position for b in seen]) - [0.0, 1.0, 0.2]
+    # sd of 2000 draws is within 5 % of 0.02 (its relative standard error is 1.6 %)
+    np.testing.assert_allclose(shift.std(axis=0), 0.02, rtol=0.05)
+    yaw = np.degrees([2 * np.arctan2(b.orientation[2], b.orientation[3]) for b in seen])
+    np.testing.assert_allclose(yaw.std(), 5.0, rtol=0.05)
+    assert all(b.size == CARTON for b in seen)
+    assert registration_errors(boxes[:3], 0.0, 0.0, random_state=0) == boxes[:3]
+    with pytest.raises(InvalidInputError, match="position_sigma"):
+        registration_errors(boxes, -1.0, 0.0)
