@@ -27,6 +27,8 @@ def decide(P, method: str = "auto", random_state=None, **sampler_options) -> Dec
         Seed of the sampler; ignored by exact inference.
     **sampler_options
         Passed to :func:`prsr.sample_posterior` (num_samples, num_chains, ...).
+        With ``method="auto"`` they apply only when the sampler is chosen; with
+        ``method="exact"`` they are an error.
 
     Returns
     -------
@@ -46,10 +48,22 @@ def decide(P, method: str = "auto", random_state=None, **sampler_options) -> Dec
         raise InvalidInputError(f"method must be one of {METHODS}; got {method!r}.")
     P = check_probability_matrix(P)
     n = P.shape[0]
+    if sampler_options:
+        import inspect
+
+        from .mcmc import sample_posterior
+
+        valid = set(inspect.signature(sample_posterior).parameters) - {"P", "random_state"}
+        unknown = sorted(set(sampler_options) - valid)
+        if unknown:
+            raise InvalidInputError(
+                f"unknown sampler options {unknown}; sample_posterior takes {sorted(valid)}."
+            )
+    chosen = method
     if method == "auto":
-        method = "exact" if n <= AUTO_EXACT_MAX_N else "mcmc"
-    if method == "exact":
-        if sampler_options:
+        chosen = "exact" if n <= AUTO_EXACT_MAX_N else "mcmc"
+    if chosen == "exact":
+        if sampler_options and method == "exact":
             raise InvalidInputError(
                 f"sampler options {sorted(sampler_options)} apply to method='mcmc' only; "
                 "exact inference takes none."

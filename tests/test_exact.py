@@ -212,3 +212,12 @@ def test_decide_rejects_unknown_method_and_options():
 def test_payoff_too_large():
     with pytest.raises(TooLargeError, match="n = 7"):
         payoff_matrix(np.full((8, 8), 0.5))
+
+
+def test_auto_ignores_valid_sampler_options_when_exact_and_rejects_unknown(rng):
+    P = rng.uniform(0.05, 0.95, (4, 4))
+    d = decide(P, method="auto", num_samples=100)
+    assert d.method == "exact"
+    np.testing.assert_array_equal(d.expected_costs, exact_posterior(P).expected_costs)
+    with pytest.raises(InvalidInputError, match="unknown sampler options"):
+        decide(P, method="auto", num_sample=100)
