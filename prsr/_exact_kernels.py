@@ -15,6 +15,8 @@ whether a subset is down- or up-closed is one table lookup.
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 from numba import njit, prange
 
@@ -243,10 +245,22 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
     return Z, M
 
 
+def _renamed(func, name: str):
+    """A copy of ``func`` under another name.
+
+    numba's on-disk cache is keyed by the function's qualified name, not by the
+    compile options, so the serial and parallel builds of one function need two names
+    (else one build's cached machine code is loaded for the other).
+    """
+    copy = types.FunctionType(func.__code__, func.__globals__, name, func.__defaults__)
+    copy.__qualname__ = name
+    return copy
+
+
 # Threads pay off only when there are many partial worlds; for small n the serial
 # build avoids thread start-up, which dominates (and suffers most) on a loaded machine.
-final_pass_parallel = njit(parallel=True, cache=True)(_final_pass)
-final_pass_serial = njit(cache=True)(_final_pass)
+final_pass_parallel = njit(parallel=True, cache=True)(_renamed(_final_pass, "final_pass_parallel"))
+final_pass_serial = njit(cache=True)(_renamed(_final_pass, "final_pass_serial"))
 PARALLEL_MIN_STATES = 5000
 
 
