@@ -264,7 +264,7 @@ def test_subprocess_exit_codes_and_clean_stdout(tmp_path, scene_file):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
 
     def prsr_decide(*args):
-        cmd = [sys.executable, "-m", "prsr.cli", "decide", str(scene_file), *args]
+        cmd = [sys.executable, "-m", "prsr", "decide", str(scene_file), *args]
         return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
 
     ok = prsr_decide("--probabilities", str(tmp_path / "P.npy"))
@@ -276,7 +276,6 @@ def test_subprocess_exit_codes_and_clean_stdout(tmp_path, scene_file):
 
 
 def test_sampler_path(tmp_path, capsys, rng):
-    pytest.importorskip("prsr.mcmc", reason="the sampler lands with the MCMC issue")
     n = 9  # past the exact limit of method="auto"
     scene = {
         "schema": "prsr.scene/1",
@@ -305,7 +304,7 @@ def test_sampler_path(tmp_path, capsys, rng):
 
 
 def test_default_classifier_end_to_end(tmp_path, capsys, scene_file, cloud):
-    classifier = pytest.importorskip("prsr.classifier", reason="lands with the learning issue")
+    from prsr import classifier
     from prsr.io import load_scene
 
     cloud_file = write_cloud(tmp_path, cloud, "binary")

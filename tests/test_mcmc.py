@@ -23,6 +23,7 @@ from scipy.sparse.csgraph import connected_components
 
 from prsr import _mcmc_kernels as K
 from prsr._synthetic import REGIMES, regime_matrix, stacked_scene_matrix
+from prsr.exact import exact_posterior
 from prsr.exceptions import (
     ConvergenceWarning,
     InconsistentEvidenceError,
@@ -206,10 +207,9 @@ def test_defaults_match_exact_marginals(n, regime):
 @pytest.mark.slow
 @pytest.mark.parametrize("regime", REGIMES)
 def test_defaults_match_exact_marginals_n7(regime):
-    exact_mod = pytest.importorskip("prsr.exact")
     P = regime_matrix(regime, 7, 107)
     post = sample_posterior(P, random_state=7)
-    _check_against_exact(P, post, exact_mod.exact_posterior(P).marginals)
+    _check_against_exact(P, post, exact_posterior(P).marginals)  # 9.5 M worlds: numba
 
 
 @pytest.mark.parametrize(

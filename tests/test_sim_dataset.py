@@ -63,7 +63,8 @@ def test_default_process_pool_gives_the_same_scenes(serial_dataset, tmp_path):
 
 
 def test_dask_local_cluster_executor(serial_dataset, tmp_path):
-    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    import distributed  # a dev dependency: the Dask executor path must be exercised
+
     with (
         distributed.LocalCluster(
             n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
