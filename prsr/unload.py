@@ -294,8 +294,9 @@ def detection_model(
     stray = [k for k, v in given.items() if v is not None]
     if stray and not noisy:
         raise InvalidInputError(
-            f"{', '.join(stray)} apply to detection 'noisy' or 'incomplete+noisy'; got "
-            f"detection={name!r}. Drop them or choose a noisy detection."
+            f"{', '.join(stray)} {'applies' if len(stray) == 1 else 'apply'} to detection "
+            f"'noisy' or 'incomplete+noisy'; got detection={name!r}. Drop "
+            f"{'it' if len(stray) == 1 else 'them'} or choose a noisy detection."
         )
     defaults = {
         "pos_noise": DEFAULT_POS_NOISE,

@@ -130,8 +130,9 @@ def _detections(args, names: list[str]):
     if given and not noisy:
         flags = ", ".join("--" + k.replace("_", "-") for k in given)
         raise InvalidInputError(
-            f"{flags} apply to --detection noisy or incomplete+noisy; got --detection "
-            f"{','.join(names)}. Drop them or add a noisy detection."
+            f"{flags} {'applies' if len(given) == 1 else 'apply'} to --detection noisy or "
+            f"incomplete+noisy; got --detection {','.join(names)}. Drop "
+            f"{'it' if len(given) == 1 else 'them'} or add a noisy detection."
         )
     models = []
     for n in names:
