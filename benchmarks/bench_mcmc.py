@@ -9,9 +9,10 @@ Prints, measured side by side in one run:
 3. the rejection sampler's acceptance rate against the exact prior mass of the
    consistent worlds (n = 3..9);
 4. the single-edge ablation's bias against exact marginals (n = 5..7);
-5. the whole-container decision at n = 40 with the defaults: time and R-hat,
-   warm, and in fresh processes with an empty and a filled numba cache (JIT
-   compilation time);
+5. the whole-container decision at n = 40 with the defaults: time (and the part
+   spent in the convergence diagnostics) and R-hat, on stacked-container P and on
+   a harder P with random support chains, warm, and in fresh processes with an
+   empty and a filled numba cache (JIT compilation time);
 6. one thread against two for the 4 chains.
 
 Run:  .venv/bin/python benchmarks/bench_mcmc.py
@@ -30,6 +31,7 @@ import warnings
 import numba
 import numpy as np
 
+from prsr import mcmc
 from prsr._synthetic import regime_matrix, stacked_scene_matrix
 from prsr.decision import decide
 from prsr.exact import exact_posterior
@@ -141,24 +143,60 @@ print(f"{{time.perf_counter() - t0:.2f}} {{d.diagnostics['max_rhat']:.4f}}")
 """
 
 
-def whole_container():
-    print("\n5. Whole container, n = 40 stacked-container P, decide(P, method='mcmc') defaults")
-    print(
-        f"{'scene':>5} {'seconds':>8} {'max R-hat':>10} {'sweeps':>7} {'rounds':>6} {'action':>6}"
-    )
-    for seed in range(5):
-        P, _ = stacked_scene_matrix(40, seed)
+def random_parents_matrix(n, seed):
+    """A harder P than a stacked wall: every box rests on two random lower-numbered
+    boxes (long support chains, dense transitive closures), background U(0.01, 0.1)."""
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(0.01, 0.1, (n, n))
+    for j in range(1, n):
+        for i in rng.choice(j, size=min(j, 2), replace=False):
+            P[i, j] = rng.uniform(0.6, 0.95)
+    np.fill_diagonal(P, 0.0)
+    return P
+
+
+def _timed_diagnostics():
+    """Wrap the sampler's diagnostics to time them; returns (list of seconds, undo)."""
+    spent = []
+    original = mcmc.summarize_codes
+
+    def timed(*args):
         t0 = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", ConvergenceWarning)
-            dec = decide(P, method="mcmc", random_state=0)
-        dt = time.perf_counter() - t0
-        d = dec.diagnostics
-        flag = "  (warned)" if caught else ""
+        out = original(*args)
+        spent.append(time.perf_counter() - t0)
+        return out
+
+    mcmc.summarize_codes = timed
+    return spent, lambda: setattr(mcmc, "summarize_codes", original)
+
+
+def whole_container():
+    for label, make in (
+        ("stacked-container P", lambda seed: stacked_scene_matrix(40, seed)[0]),
+        ("random-parents P (harder)", lambda seed: random_parents_matrix(40, seed)),
+    ):
+        print(f"\n5. Whole container, n = 40 {label}, decide(P, method='mcmc') defaults")
         print(
-            f"{seed:>5} {dt:>8.2f} {d['max_rhat']:>10.4f} {d['num_sweeps']:>7} "
-            f"{d['rounds']:>6} {dec.action:>6}{flag}"
+            f"{'scene':>5} {'seconds':>8} {'diagnostics':>11} {'max R-hat':>10} "
+            f"{'sweeps':>7} {'rounds':>6} {'action':>6}"
         )
+        for seed in range(5):
+            P = make(seed)
+            spent, undo = _timed_diagnostics()
+            t0 = time.perf_counter()
+            try:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", ConvergenceWarning)
+                    dec = decide(P, method="mcmc", random_state=0)
+            finally:
+                undo()
+            dt = time.perf_counter() - t0
+            d = dec.diagnostics
+            flag = "  (warned)" if caught else ""
+            print(
+                f"{seed:>5} {dt:>8.2f} {sum(spent):>11.2f} {d['max_rhat']:>10.4f} "
+                f"{d['num_sweeps']:>7} {d['rounds']:>6} {dec.action:>6}{flag}"
+            )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("empty numba cache (compiles)", "filled numba cache"):

@@ -191,7 +191,13 @@ def _rhat(z):
     return _rhat_from(means, within / m, n)
 
 
-@njit(cache=True)
+# Reassociation lets LLVM vectorise the long sums; the strict left-to-right order is
+# latency-bound.  The sums move in the last bits only (4e-14 relative on a 40-box
+# run) and are the same from run to run on one machine.
+_SUM_FLAGS = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=_SUM_FLAGS)
 def _mean_autocov(z, means, lag):
     """Chain-averaged biased autocovariance at ``lag`` of (M, N) chains."""
     m, n = z.shape
@@ -257,7 +263,11 @@ def _all_mean_autocov(z, means):
     return out / m
 
 
-_LAZY_LAGS = 40  # lags summed directly before switching to one FFT per chain
+# Lags summed directly before switching to one FFT per chain.  With the vectorised
+# sums, direct lags beat the FFT up to about this many for chains of a few thousand
+# draws: diagnostics of a 40-box run (1560 edges, 4 x 4000 draws) took 0.49 s,
+# against 1.29 s with 40 lags and strict sums.
+_LAZY_LAGS = 200
 
 
 @njit(cache=True)
