@@ -37,7 +37,7 @@ from prsr.exact import exact_posterior, payoff_matrix
 from prsr.reference import filtered_worlds
 from prsr.worlds import consistent_worlds, count_consistent_worlds
 
-SMOKE = os.environ.get("PRSR_SMOKE", "") not in ("", "0")
+SMOKE = os.environ.get("PRSR_SMOKE") == "1"
 MAX_N = 5 if SMOKE else 7
 
 # %% [markdown]
