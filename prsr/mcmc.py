@@ -292,7 +292,9 @@ def _run(
 
     def advance(sweeps, every, record, offset):
         # Blocks of at most ~0.1 s keep the progress bar alive.
-        step = max(every, (200_000 // max(n * n, 1)) // every * every) if bar else sweeps
+        step = (
+            max(every, (200_000 // max(n * n, 1)) // every * every) if bar is not None else sweeps
+        )
         done = 0
         while done < sweeps:
             todo = min(step, sweeps - done)

@@ -448,3 +448,12 @@ def test_bad_probability_matrices(P, error, match):
         sample_posterior(P)
     with pytest.raises(error, match=match):
         rejection_posterior(P)
+
+
+def test_progress_bar_does_not_crash(capsys):
+    # A tqdm bar without a total has no truth value; the sampler used to test it with
+    # ``if bar`` and crash whenever progress was on.
+    P = np.full((9, 9), 0.3)
+    post = sample_posterior(P, progress=True, random_state=0)
+    assert post.marginals.shape == (9, 9)
+    assert "mcmc sweeps per chain" in capsys.readouterr().err
