@@ -167,3 +167,91 @@ def box_arrays(boxes) -> tuple[np.ndarray, np.ndarray]:
     centres = np.array([b.position for b in boxes], dtype=np.float64)
     aabbs = np.array([b.aabb for b in boxes], dtype=np.float64)
     return centres, aabbs
+
+
+def obb_penetration(a: Box, b: Box) -> tuple[float, np.ndarray]:
+    """Penetration depth of two oriented boxes and the unit axis pushing b away from a.
+
+    Separating-axis test over the 15 candidate axes (the three face normals of
+    each box and their nine cross products): the depth is the smallest overlap of
+    the two projections.  A negative depth means the boxes are apart, by at least
+    that gap.  The simulator refuses, and ``prsr decide`` reports, overlaps by
+    this depth.
+
+    Parameters
+    ----------
+    a, b : Box
+
+    Returns
+    -------
+    depth : float
+        Metres; > 0 when the boxes interpenetrate.
+    axis : ndarray of shape (3,)
+        Unit vector along which moving ``b`` by ``depth`` separates the two.
+
+    Examples
+    --------
+    Two unit cubes whose centres are 0.9 m apart along x overlap by 0.1 m:
+
+    >>> depth, axis = obb_penetration(Box((1, 1, 1), (0, 0, 0.5)), Box((1, 1, 1), (0.9, 0, 0.5)))
+    >>> round(depth, 12), axis.tolist()
+    (0.1, [1.0, 0.0, 0.0])
+    """
+    ra, rb = a.rotation, b.rotation
+    ha, hb = 0.5 * np.asarray(a.size), 0.5 * np.asarray(b.size)
+    d = np.asarray(b.position) - np.asarray(a.position)
+    axes = [ra[:, i] for i in range(3)] + [rb[:, i] for i in range(3)]
+    for i in range(3):
+        for j in range(3):
+            c = np.cross(ra[:, i], rb[:, j])
+            norm = np.linalg.norm(c)
+            if norm > 1e-6:
+                axes.append(c / norm)
+    axes = np.array(axes)
+    proj_a = np.abs(axes @ ra) @ ha
+    proj_b = np.abs(axes @ rb) @ hb
+    dist = axes @ d
+    overlap = proj_a + proj_b - np.abs(dist)
+    k = int(np.argmin(overlap))
+    direction = axes[k] if dist[k] >= 0 else -axes[k]
+    return float(overlap[k]), direction
+
+
+def overlapping_pairs(boxes, tol: float = 0.0) -> list[tuple[int, int, float, np.ndarray]]:
+    """Pairs of boxes that interpenetrate by more than ``tol`` metres.
+
+    Axis-aligned bounding boxes prune the pairs; the depth is then the exact one of
+    :func:`obb_penetration`.
+
+    Parameters
+    ----------
+    boxes : sequence of Box
+    tol : float, default 0
+        Pairs whose penetration depth is at most this are left out.
+
+    Returns
+    -------
+    list of (i, j, depth, axis)
+        ``i < j`` index ``boxes``; ``depth`` and ``axis`` as in :func:`obb_penetration`.
+
+    Examples
+    --------
+    >>> boxes = [Box((1, 1, 1), (0, 0, 0.5)), Box((1, 1, 1), (0, 0, 1.47)),
+    ...          Box((1, 1, 1), (3, 0, 0.5))]
+    >>> [(i, j, round(d, 12)) for i, j, d, _ in overlapping_pairs(boxes)]
+    [(0, 1, 0.03)]
+    """
+    boxes = list(boxes)
+    if len(boxes) < 2:
+        return []
+    aabbs = np.array([b.aabb for b in boxes])
+    lo, hi = aabbs[:, :3], aabbs[:, 3:]
+    touching = np.all(
+        (lo[:, None, :] < hi[None, :, :] - tol) & (lo[None, :, :] < hi[:, None, :] - tol), axis=2
+    )
+    out = []
+    for i, j in zip(*np.nonzero(np.triu(touching, 1)), strict=True):
+        depth, axis = obb_penetration(boxes[i], boxes[j])
+        if depth > tol:
+            out.append((int(i), int(j), depth, axis))
+    return out

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..exceptions import InvalidInputError, SceneError
-from ..geometry import Box
+from ..geometry import Box, overlapping_pairs
 from ._options import Container
 
 _FACES = (
@@ -60,48 +60,6 @@ def as_boxes(boxes, *, allow_empty: bool = False) -> list[Box]:
     return out
 
 
-def obb_penetration(a: Box, b: Box) -> tuple[float, np.ndarray]:
-    """Penetration depth of two boxes and the unit axis pushing b away from a.
-
-    Separating-axis test over the 15 candidate axes: the depth is the smallest
-    overlap of the two projections; a negative depth means the boxes are apart
-    (by at least that gap).
-    """
-    ra, rb = a.rotation, b.rotation
-    ha, hb = 0.5 * np.asarray(a.size), 0.5 * np.asarray(b.size)
-    d = np.asarray(b.position) - np.asarray(a.position)
-    axes = [ra[:, i] for i in range(3)] + [rb[:, i] for i in range(3)]
-    for i in range(3):
-        for j in range(3):
-            c = np.cross(ra[:, i], rb[:, j])
-            norm = np.linalg.norm(c)
-            if norm > 1e-6:
-                axes.append(c / norm)
-    axes = np.array(axes)
-    proj_a = np.abs(axes @ ra) @ ha
-    proj_b = np.abs(axes @ rb) @ hb
-    dist = axes @ d
-    overlap = proj_a + proj_b - np.abs(dist)
-    k = int(np.argmin(overlap))
-    direction = axes[k] if dist[k] >= 0 else -axes[k]
-    return float(overlap[k]), direction
-
-
-def _overlapping_pairs(boxes: list[Box], tol: float):
-    """(i, j, depth, axis) for pairs whose penetration depth exceeds ``tol``."""
-    aabbs = np.array([b.aabb for b in boxes])
-    lo, hi = aabbs[:, :3], aabbs[:, 3:]
-    touching = np.all(
-        (lo[:, None, :] < hi[None, :, :] - tol) & (lo[None, :, :] < hi[:, None, :] - tol), axis=2
-    )
-    out = []
-    for i, j in zip(*np.nonzero(np.triu(touching, 1)), strict=True):
-        depth, axis = obb_penetration(boxes[i], boxes[j])
-        if depth > tol:
-            out.append((int(i), int(j), depth, axis))
-    return out
-
-
 def _wall_excess(boxes: list[Box], container: Container) -> np.ndarray:
     """(n, 6) how far each box pokes beyond each face of the interior (>0: outside)."""
     bounds = np.asarray(container.bounds)
@@ -135,7 +93,7 @@ def check_configuration(boxes: list[Box], container: Container, tol: float) -> N
                 f"(tolerance {_cm(tol)}). Move it inside, or pass separate=True to push "
                 "registered boxes back in."
             )
-    pairs = _overlapping_pairs(boxes, tol)
+    pairs = overlapping_pairs(boxes, tol)
     if pairs:
         i, j, depth, _ = max(pairs, key=lambda t: t[2])
         raise SceneError(
@@ -166,7 +124,7 @@ def separate_boxes(
     current = list(boxes)
     bounds = np.asarray(container.bounds)
     for _ in range(max_iterations):
-        pairs = _overlapping_pairs(current, 0.0)
+        pairs = overlapping_pairs(current, 0.0)
         excess = _wall_excess(current, container)
         if not pairs and np.all(excess <= 1e-9):
             break
@@ -181,7 +139,7 @@ def separate_boxes(
         pos = np.clip(pos, bounds[:3] + half, np.maximum(bounds[3:] - half, bounds[:3] + half))
         current = [b.moved(position=x) for b, x in zip(current, pos, strict=True)]
     else:
-        pairs = _overlapping_pairs(current, 1e-4)
+        pairs = overlapping_pairs(current, 1e-4)
         if pairs:
             i, j, depth, _ = pairs[0]
             raise SceneError(
