@@ -10,7 +10,7 @@ that frame, so these checks look for the marks a wrong frame or unit leaves:
 - two boxes that interpenetrate by more than :data:`OVERLAP_TOLERANCE`: an error
   naming the pair and the depth (``allow_overlap`` opts out); every overlap
   deeper than :data:`OVERLAP_REPORT` is reported;
-- a quaternion that looks like (w, x, y, z): a warning;
+- quaternions that look like (w, x, y, z): a warning;
 - no box within :data:`FLOATING_HEIGHT` of the floor: a warning;
 - a cloud of which fewer than :data:`MIN_NEAR_FRACTION` of the points lie near a
   box or inside the container: a warning (wrong units or frame?);
@@ -51,6 +51,10 @@ NEAR_DISTANCE = 0.1
 
 #: Warn when fewer than this fraction of the cloud's points are near the scene.
 MIN_NEAR_FRACTION = 0.2
+
+#: Without a ``frame``, the container is taken at least this wide and high (metres; the
+#: inside of a 20-ft ISO container, the simulator's default) and as deep as the boxes reach.
+DEFAULT_WIDTH, DEFAULT_HEIGHT = 2.35, 2.39
 
 #: The near fraction is estimated on at most this many points (every k-th).
 MAX_CHECKED_POINTS = 50_000
@@ -142,10 +146,23 @@ def _outside(scene, tol: float) -> list[tuple[int, float, str]]:
 
 
 def _looks_wxyz(q) -> bool:
-    """True for (x, y, z, w) that turn a box upside down about x but read as (w, x, y, z)
+    """True for (x, y, z, w) that turn a box upside down about x, but read as (w, x, y, z)
     are a yaw of less than ~50 degrees with little tilt."""
     x, y, z, _ = q
     return abs(x) > 0.9 and abs(y) < 0.1 and abs(z) < 0.1
+
+
+def _wxyz_suspects(boxes) -> list[int]:
+    """Boxes whose orientation looks like (w, x, y, z), when that is the likely reading.
+
+    A half turn about x (w ~ 0, x ~ 1) is how a (w, x, y, z) identity reads; nobody
+    writes an upright box that way, so one such box suffices.  A turn of 130-170
+    degrees about x can be a real box leaning on another (pybullet writes those), so
+    those count only when they are at least half the boxes.
+    """
+    weak = [k for k, b in enumerate(boxes) if _looks_wxyz(b.orientation)]
+    strong = [k for k in weak if abs(boxes[k].orientation[3]) < 0.1]
+    return weak if strong or 2 * len(weak) >= len(boxes) else []
 
 
 def check_scene(
@@ -195,8 +212,8 @@ def check_scene(
     Traceback (most recent call last):
     ...
     prsr.exceptions.SceneError: box 'A' (boxes[0]) and box 'B' (boxes[1]) interpenetrate by \
-1.0 cm, more than the tolerance of 0.5 cm (separating-axis depth of the oriented boxes). Fix the poses, \
-or pass --allow-overlap (allow_overlap=True) to decide anyway.
+1.0 cm, more than the tolerance of 0.5 cm (separating-axis depth of the oriented boxes). \
+Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
     """
     prefix = f"{source}: " if source else ""
     warnings: list[str] = []
@@ -239,7 +256,7 @@ or pass --allow-overlap (allow_overlap=True) to decide anyway.
             )
         warnings.append(f"boxes overlap: {what} (the report's input.overlaps lists them).")
 
-    wxyz = [k for k, b in enumerate(scene.boxes) if _looks_wxyz(b.orientation)]
+    wxyz = _wxyz_suspects(scene.boxes)
     if wxyz:
         k = wxyz[0]
         x, y, z, w = scene.boxes[k].orientation
@@ -265,10 +282,11 @@ def _near_fraction(scene, points: np.ndarray) -> float:
     step = max(1, math.ceil(len(points) / MAX_CHECKED_POINTS))
     p = points[::step]
     lo, hi = container_bounds(scene.frame)
-    # Without a frame the container's open sides end at the boxes' extent.
+    # Sizes the frame leaves open: a 20-ft container's, or the boxes' extent if larger.
     aabbs = np.array([b.aabb for b in scene.boxes])
-    lo = np.where(np.isfinite(lo), lo, aabbs[:, :3].min(axis=0))
-    hi = np.where(np.isfinite(hi), hi, aabbs[:, 3:].max(axis=0))
+    default = np.array([DEFAULT_WIDTH / 2, 0.0, DEFAULT_HEIGHT])
+    lo = np.where(np.isfinite(lo), lo, np.minimum(aabbs[:, :3].min(axis=0), -default))
+    hi = np.where(np.isfinite(hi), hi, np.maximum(aabbs[:, 3:].max(axis=0), default))
     near = np.all((p >= lo - NEAR_DISTANCE) & (p <= hi + NEAR_DISTANCE), axis=1)
     for b in scene.boxes:
         rest = ~near

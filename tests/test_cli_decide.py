@@ -183,8 +183,10 @@ def test_bad_scene_exit_2_and_nothing_written(
     [
         (lambda d: d / "missing.npy", "point-cloud file not found"),
         (lambda d: (np.save(d / "c.npy", np.zeros((5, 2))), d / "c.npy")[1], "got shape (5, 2)"),
-        (lambda d: (np.save(d / "c.npy", np.full((5, 3), np.nan)), d / "c.npy")[1], "not finite"),
-        (lambda d: (d / "c.xyz").touch() or d / "c.xyz", "unknown point-cloud format"),
+        (lambda d: (np.save(d / "c.npy", np.zeros((2, 3, 4))), d / "c.npy")[1], "(H, W, 3)"),
+        (lambda d: (d / "c.las").touch() or d / "c.las", "unknown point-cloud format"),
+        (lambda d: (d / "c.csv").write_text("x,y,z\n1,2,3\n1,2\n") and d / "c.csv", "c.csv"),
+        (lambda d: (d / "c.pcd").write_bytes(b"VERSION 0.7\nnonsense\n") and d / "c.pcd", "PCD"),
     ],
 )
 def test_bad_cloud_exit_2(tmp_path, capsys, scene_file, fake_classifier, make_cloud, fragment):
@@ -228,9 +230,6 @@ def test_bad_arguments_exit_2(tmp_path, capsys, scene_file):
 
 
 def test_usage_errors_exit_2(capsys, scene_file):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["decide", str(scene_file)])  # neither --points nor --probabilities
-    assert exc.value.code == 2
     with pytest.raises(SystemExit) as exc:
         cli.main(["decide", str(scene_file), "--probabilities", "a.npy", "--points", "b.npy"])
     assert exc.value.code == 2
@@ -329,3 +328,201 @@ def test_single_box_and_bom(tmp_path, capsys):
     report = json.loads(out)
     assert report["chosen"] == "base" and report["expected_costs"] == {"base": 0.0}
     assert report["marginals"] == {"base": {}}
+
+
+# --------------------------------------------------------------------------- input checks
+
+
+@pytest.fixture
+def sized_classifier(monkeypatch):
+    """Stand-in for prsr.classifier for any number of boxes: P = 0.3 off the diagonal."""
+    calls = []
+
+    def support_probabilities(boxes, points, classifier=None):
+        calls.append((list(boxes), np.array(points)))
+        n = len(boxes)
+        return 0.3 * (1 - np.eye(n))
+
+    module = types.ModuleType("prsr.classifier")
+    module.support_probabilities = support_probabilities
+    monkeypatch.setitem(sys.modules, "prsr.classifier", module)
+    return calls
+
+
+def _scene_with(tmp_path, boxes, frame=None, name="s.json"):
+    doc = {"schema": "prsr.scene/1", "boxes": boxes}
+    if frame is not None:
+        doc["frame"] = frame
+    path = tmp_path / name
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_decide_without_cloud(tmp_path, capsys, scene_file, fake_classifier):
+    code, out, err = run_cli(capsys, scene_file)
+    assert code == 0
+    report = json.loads(out)
+    assert report["input"]["points"] == 0 and report["input"]["dropped_points"] == 0
+    (warning,) = report["input"]["warnings"]
+    assert "no point cloud given" in warning and "geometry only" in warning
+    assert f"prsr decide: warning: {warning}" in err
+    ((boxes, points),) = fake_classifier
+    assert points.shape == (0, 3) and len(boxes) == 3
+
+
+def test_decide_with_probabilities_carries_no_cloud_fields(tmp_path, capsys, scene_file):
+    np.save(tmp_path / "P.npy", P_TEST)
+    code, out, _ = run_cli(capsys, scene_file, "--probabilities", tmp_path / "P.npy", "--quiet")
+    assert code == 0
+    assert json.loads(out)["input"] == {
+        "points": None,
+        "dropped_points": 0,
+        "overlaps": [],
+        "warnings": [],
+    }
+
+
+def test_nan_rows_dropped_and_counted(tmp_path, capsys, scene_file, cloud, fake_classifier):
+    noisy = cloud.copy()
+    noisy[[3, 50, 51]] = np.nan
+    noisy[7, 2] = np.inf
+    np.save(tmp_path / "c.npy", noisy)
+    code, out, err = run_cli(capsys, scene_file, "--points", tmp_path / "c.npy")
+    assert code == 0, err
+    report = json.loads(out)
+    assert report["input"]["dropped_points"] == 4
+    assert report["input"]["points"] == len(cloud) - 4
+    assert report["input"]["warnings"] == []  # the cloud lies on the boxes
+    keep = np.ones(len(cloud), bool)
+    keep[[3, 7, 50, 51]] = False
+    np.testing.assert_array_equal(fake_classifier[0][1], cloud[keep])
+
+
+def test_organised_cloud(tmp_path, capsys, scene_file, cloud, fake_classifier):
+    grid = cloud.reshape(10, 20, 3).copy()
+    grid[0, :5] = np.nan  # pixels without a return
+    np.save(tmp_path / "organised.npy", grid)
+    code, out, _ = run_cli(capsys, scene_file, "--points", tmp_path / "organised.npy", "--quiet")
+    assert code == 0
+    assert json.loads(out)["input"]["dropped_points"] == 5
+    np.testing.assert_array_equal(fake_classifier[0][1], cloud[5:])
+
+
+@pytest.mark.parametrize(
+    ("transform", "fragment"),
+    [
+        (lambda c: 1000 * c, "millimetres (divide by 1000)?"),
+        (lambda c: c + np.array([5.0, 0.0, 0.0]), "shifted or in another frame?"),
+        (lambda c: c + np.array([0.0, 0.0, -5.0]), "shifted or in another frame?"),
+    ],
+)
+def test_cloud_in_wrong_units_or_frame_warns(
+    tmp_path, capsys, scene_file, cloud, fake_classifier, transform, fragment
+):
+    np.save(tmp_path / "c.npy", transform(cloud))
+    code, out, err = run_cli(capsys, scene_file, "--points", tmp_path / "c.npy")
+    assert code == 0
+    (warning,) = json.loads(out)["input"]["warnings"]
+    assert "wrong units or frame?" in warning and fragment in warning
+    assert "only 0% of the 200 cloud points" in warning
+    assert f"prsr decide: warning: {warning}" in err
+
+
+def test_box_below_the_floor_refused(tmp_path, capsys, cloud, sized_classifier):
+    boxes = [
+        {"id": "ok", "size": [0.6, 0.4, 0.4], "position": [0.0, 1.0, 0.2]},
+        {"id": "far", "size": [0.6, 0.4, 0.4], "position": [5, 20, -3]},
+    ]
+    path = _scene_with(tmp_path, boxes)
+    np.save(tmp_path / "c.npy", cloud)
+    code, out, err = run_cli(capsys, path, "--points", tmp_path / "c.npy")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "box 'far' (boxes[1]) pokes 320.0 cm through the container's floor (z = 0)" in err
+    assert "--allow-outside" in err
+    assert not sized_classifier
+    code, out, err = run_cli(capsys, path, "--points", tmp_path / "c.npy", "--allow-outside")
+    assert code == 0
+    warnings = json.loads(out)["input"]["warnings"]
+    assert any("box 'far'" in w and "Allowed by --allow-outside" in w for w in warnings)
+
+
+def test_camera_frame_poses_refused(tmp_path, capsys, sized_classifier):
+    # A stack in the container frame, then the same poses in a camera frame at the door
+    # (0, -0.3, 1.2): x right, y down, z forward.  The upper boxes come out in front of
+    # the door (y < 0) and the whole stack floats.
+    world = [(0.0, 2.0, 0.2), (0.0, 2.0, 0.6), (0.0, 2.0, 1.0), (0.0, 2.0, 1.4)]
+    camera = [(x, -(z - 1.2), y + 0.3) for x, y, z in world]
+    boxes = [{"id": f"b{k}", "size": [0.6, 0.4, 0.4], "position": p} for k, p in enumerate(camera)]
+    code, _, err = run_cli(capsys, _scene_with(tmp_path, boxes), "--quiet")
+    assert code == 2
+    assert "box 'b3' (boxes[3]) pokes 40.0 cm through the container's door plane (y = 0)" in err
+    assert "camera's, y down" in err
+
+
+def test_frame_is_used(tmp_path, capsys, sized_classifier):
+    boxes = [{"id": "A", "size": [0.6, 0.4, 0.4], "position": [1.1, 1.0, 0.2]}]
+    frame = {"width": 2.35, "length": 5.9, "height": 2.39}
+    # x in [0.8, 1.4] pokes 22.5 cm through the right wall at x = 1.175.
+    code, _, err = run_cli(capsys, _scene_with(tmp_path, boxes, frame), "--quiet")
+    assert (
+        code == 2 and "box 'A' (boxes[0]) pokes 22.5 cm through the container's right wall" in err
+    )
+    # Without a frame, only the floor and the door bound the scene.
+    code, _, err = run_cli(capsys, _scene_with(tmp_path, boxes), "--quiet")
+    assert code == 0, err
+    tall = [{"id": "T", "size": [0.4, 0.4, 0.4], "position": [0.0, 1.0, 2.3]}]
+    code, _, err = run_cli(capsys, _scene_with(tmp_path, tall, frame), "--quiet")
+    assert code == 2 and "roof (z = height)" in err
+
+
+def test_overlapping_boxes_refused_then_allowed(tmp_path, capsys, sized_classifier):
+    # B is A moved 0.5 m along x: same 0.6 m wide boxes overlap by 0.6 - 0.5 = 0.1 m.
+    # C is a unit-ish cube yawed 45 degrees, 1.2 m from D along x: D's half width 0.5
+    # plus C's half diagonal sqrt(2)/2 minus 1.2 = 0.00711 m (reported, under 2 cm).
+    boxes = [
+        {"id": "A", "size": [0.6, 0.4, 0.4], "position": [0.0, 1.0, 0.2]},
+        {"id": "B", "size": [0.6, 0.4, 0.4], "position": [0.5, 1.0, 0.2]},
+        {"id": "D", "size": [1, 1, 1], "position": [-0.5, 3.0, 0.5]},
+        {
+            "id": "C",
+            "size": [1, 1, 1],
+            "position": [0.7, 3.0, 0.5],
+            "orientation": [0, 0, np.sin(np.pi / 8), np.cos(np.pi / 8)],
+        },
+    ]
+    path = _scene_with(tmp_path, boxes)
+    code, out, err = run_cli(capsys, path)
+    assert code == 2 and out == ""
+    assert "box 'A' (boxes[0]) and box 'B' (boxes[1]) interpenetrate by 10.0 cm; 2 pairs" in err
+    assert "--allow-overlap" in err and not sized_classifier
+    code, out, err = run_cli(capsys, path, "--allow-overlap")
+    assert code == 0
+    overlaps = json.loads(out)["input"]["overlaps"]
+    assert [o["boxes"] for o in overlaps] == [["A", "B"], ["D", "C"]]
+    assert overlaps[0]["depth"] == pytest.approx(0.1, abs=1e-6)
+    assert overlaps[1]["depth"] == pytest.approx(0.5 + np.sqrt(2) / 2 - 1.2, abs=1e-6)
+    assert "interpenetrate" in err
+    # Under the tolerance: reported, not refused.
+    code, out, _ = run_cli(capsys, _scene_with(tmp_path, boxes[2:], name="t.json"), "--quiet")
+    assert code == 0
+    (o,) = json.loads(out)["input"]["overlaps"]
+    assert o["boxes"] == ["D", "C"]
+
+
+def test_wxyz_quaternions_get_a_hint(tmp_path, capsys, fake_classifier):
+    yaws = [0.05, 0.3, -0.2]
+    xyzw = [[0, 0, np.sin(a / 2), np.cos(a / 2)] for a in yaws]
+    boxes = [
+        {"id": f"b{k}", "size": [0.4, 0.3, 0.3], "position": [0.6 * k - 0.6, 1.0, 0.15]}
+        for k in range(3)
+    ]
+    right = [{**b, "orientation": q} for b, q in zip(boxes, xyzw)]
+    code, out, _ = run_cli(capsys, _scene_with(tmp_path, right), "--quiet")
+    assert code == 0 and json.loads(out)["input"]["warnings"][1:] == []
+    wrong = [{**b, "orientation": [q[3], *q[:3]]} for b, q in zip(boxes, xyzw)]
+    code, out, err = run_cli(capsys, _scene_with(tmp_path, wrong))
+    assert code == 0
+    hints = [w for w in json.loads(out)["input"]["warnings"] if "did you give w, x, y, z?" in w]
+    assert len(hints) == 1 and "box 'b0' (boxes[0]) and 2 more" in hints[0]
+    assert "did you give w, x, y, z?" in err

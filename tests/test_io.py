@@ -306,9 +306,7 @@ def test_empty_cloud_allowed(tmp_path, suffix):
     [
         (np.zeros((10, 4)), "shape (N, 3) (x, y, z per row); got shape (10, 4). Keep the first"),
         (np.zeros(9), "got shape (9,)"),
-        (np.zeros((3, 3, 3)), "got shape (3, 3, 3)"),
-        (np.array([[0.0, 0.0, 0.0], [1.0, np.nan, 0.0]]), "point 1 is not finite"),
-        (np.array([[0.0, 0.0, np.inf]]), "point 0 is not finite"),
+        (np.zeros((3, 3, 4)), "or (H, W, 3) (an organised cloud); got shape (3, 3, 4)"),
         (np.array([["a", "b", "c"]]), "dtype <U1"),
     ],
 )
@@ -324,8 +322,8 @@ def test_bad_cloud(tmp_path, array, fragment):
 def test_bad_cloud_files(tmp_path, cloud):
     with pytest.raises(InvalidInputError, match="point-cloud file not found"):
         io.load_points(tmp_path / "missing.ply")
-    with pytest.raises(InvalidInputError, match=r"unknown point-cloud format '\.xyz'; use one of"):
-        io.load_points(tmp_path / "cloud.xyz")
+    with pytest.raises(InvalidInputError, match=r"unknown point-cloud format '\.las'; use one of"):
+        io.load_points(tmp_path / "cloud.las")
     np.savez(tmp_path / "two.npz", a=cloud, b=cloud)
     with pytest.raises(InvalidInputError, match=r"holds \['a', 'b'\]; store the point-cloud"):
         io.load_points(tmp_path / "two.npz")

@@ -1,7 +1,9 @@
 """``prsr decide``: which box of the user's own scene to unload first.
 
-Reads a ``prsr.scene/1`` file and a point cloud, estimates the support
-probabilities P with the default classifier (or reads P from ``--probabilities``),
+Reads a ``prsr.scene/1`` file and, optionally, a point cloud, checks both for the
+marks of a wrong frame or unit and for overlapping boxes (``prsr._scene_checks``),
+estimates the support probabilities P with the default classifier (or reads P from
+``--probabilities``),
 infers the posterior over consistent worlds and writes a ``prsr.decision/1``
 report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
 """
@@ -24,18 +26,19 @@ def register(subparsers) -> None:
         "decide",
         help=HELP,
         description=(
-            "Decide which box to unload first from a scene file (prsr.scene/1) and the scene's "
-            "point cloud. Prints a prsr.decision/1 JSON report (see docs/schema.md). "
+            "Decide which box to unload first from a scene file (prsr.scene/1) and, optionally, "
+            "the scene's point cloud. Prints a prsr.decision/1 JSON report (see docs/schema.md). "
             "Exit status: 0 ok, 2 bad input, 1 failure."
         ),
     )
     p.add_argument("scene", metavar="SCENE.json", help="boxes: id, size, position, orientation")
-    src = p.add_mutually_exclusive_group(required=True)
+    src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--points",
         metavar="CLOUD",
-        help="point cloud (.npy, .npz or .ply, N x 3, metres, world frame); P is then "
-        "estimated by the default classifier",
+        help="point cloud (.npy, .npz, .ply, .pcd, .xyz, .csv or .txt; N x 3 or H x W x 3, "
+        "metres, the scene's frame; NaN rows dropped). Without it (and without "
+        "--probabilities) the default classifier sees no points",
     )
     src.add_argument(
         "--probabilities",
@@ -52,14 +55,22 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="decide even if a box lies below the floor, in front of the door or outside the "
+        "scene's frame (a warning instead of an error)",
+    )
+    p.add_argument(
+        "--allow-overlap",
+        action="store_true",
+        help="decide even if two boxes interpenetrate by more than 2 cm (a warning instead)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary on stderr")
     p.set_defaults(func=run)
 
 
-def _probabilities_from_points(boxes, points_path: str):
-    from ..io import load_points
-
-    points = load_points(points_path)
+def _probabilities_from_points(boxes, points):
     try:
         from ..classifier import support_probabilities
     except ImportError as exc:
@@ -71,8 +82,17 @@ def _probabilities_from_points(boxes, points_path: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .._scene_checks import InputCheck, check_cloud, check_scene
     from ..decision import decide
-    from ..io import atomic_write_text, decision_to_dict, load_probabilities, load_scene
+    from ..io import (
+        atomic_write_text,
+        decision_to_dict,
+        load_points,
+        load_probabilities,
+        load_scene,
+    )
 
     # Check everything the user typed before any work, so bad input fails fast and
     # nothing is written.
@@ -91,22 +111,39 @@ def run(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene)
     options = _sampler_options(args, len(scene))
+    overlaps, warnings = check_scene(
+        scene,
+        allow_outside=args.allow_outside,
+        allow_overlap=args.allow_overlap,
+        source=args.scene,
+    )
+    num_points, dropped = None, 0
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
     else:
-        P = _probabilities_from_points(scene.boxes, args.points)
+        points = None
+        if args.points is not None:
+            points, dropped = load_points(args.points, return_dropped=True)
+        warnings += check_cloud(scene, points, dropped)
+        points = np.zeros((0, 3)) if points is None else points
+        num_points = len(points)
+        P = _probabilities_from_points(scene.boxes, points)
         source = "classifier"
+    checks = InputCheck(num_points, dropped, overlaps, tuple(warnings))
 
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
     report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
+    report["input"] = checks.to_dict()
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
     else:
         atomic_write_text(args.out, text)
     if not args.quiet:
+        for warning in checks.warnings:
+            print(f"prsr decide: warning: {warning}", file=sys.stderr)
         chosen = report["chosen"]
         print(
             f"prsr decide: remove {chosen!r} first (expected cost "
