@@ -304,7 +304,7 @@ def test_empty_cloud_allowed(tmp_path, suffix):
 @pytest.mark.parametrize(
     ("array", "fragment"),
     [
-        (np.zeros((10, 4)), "shape (N, 3) (x, y, z per row); got shape (10, 4). Keep the first"),
+        (np.zeros((10, 4)), "organised cloud); got shape (10, 4). Keep the first three columns"),
         (np.zeros(9), "got shape (9,)"),
         (np.zeros((3, 3, 4)), "or (H, W, 3) (an organised cloud); got shape (3, 3, 4)"),
         (np.array([["a", "b", "c"]]), "dtype <U1"),
@@ -346,6 +346,123 @@ def test_ply_without_xyz(tmp_path):
     PlyData([PlyElement.describe(v, "point")]).write(str(tmp_path / "pt.ply"))
     with pytest.raises(InvalidInputError, match="no 'vertex' element"):
         io.load_points(tmp_path / "pt.ply")
+
+
+@pytest.mark.parametrize("encoding", ["ascii", "binary", "binary_compressed"])
+def test_load_pcd(tmp_path, cloud, encoding):
+    from pypcd4 import Encoding, PointCloud
+
+    # Repeated rows, so that binary_compressed does compress (pypcd4 falls back to binary
+    # when LZF would not shrink the data).
+    xyz = np.tile(cloud[:10], (5, 1)).astype(np.float32)
+    path = tmp_path / f"c_{encoding}.pcd"
+    PointCloud.from_xyz_points(xyz).save(path, encoding=Encoding(encoding))
+    assert f"DATA {encoding}".encode() in path.read_bytes()[:400]
+    got = io.load_points(path)
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got, xyz)
+    # Extra fields (intensity) are ignored; NaN points of an organised cloud dropped.
+    xyzi = np.column_stack([xyz, np.arange(len(xyz), dtype=np.float32)])
+    xyzi[[0, 9], :3] = np.nan
+    PointCloud.from_xyzi_points(xyzi).save(path, encoding=Encoding(encoding))
+    points, dropped = io.load_points(path, return_dropped=True)
+    assert dropped == 2
+    np.testing.assert_array_equal(points, np.delete(xyz, [0, 9], axis=0))
+
+
+def test_bad_pcd(tmp_path):
+    from pypcd4 import PointCloud
+
+    (tmp_path / "junk.pcd").write_bytes(b"VERSION 0.7\nFIELDS x y z\ngarbage\n")
+    with pytest.raises(InvalidInputError, match=r"junk\.pcd: could not read the PCD file"):
+        io.load_points(tmp_path / "junk.pcd")
+    fields = ("u", "v")
+    arr = np.zeros((4, 2), dtype=np.float32)
+    PointCloud.from_points(arr, fields, (np.float32, np.float32)).save(tmp_path / "uv.pcd")
+    with pytest.raises(InvalidInputError, match=r"lacks fields \['x', 'y', 'z'\]"):
+        io.load_points(tmp_path / "uv.pcd")
+
+
+def _table(points, sep, header=(), extra=False):
+    rows = [sep.join(repr(float(v)) for v in p) + (f"{sep}255" if extra else "") for p in points]
+    return "\n".join([*header, *rows]) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("name", "sep", "header", "extra"),
+    [
+        ("c.xyz", " ", (), False),
+        ("c.xyz", "  ", ("//X Y Z R",), True),  # CloudCompare's header, extra column
+        ("c.csv", ",", ("x,y,z,intensity",), True),
+        ("c.csv", ", ", ("# exported", "X, Y, Z"), False),
+        ("c.csv", ";", ("x;y;z",), False),
+        ("c.txt", "\t", ("50", "points in metres"), True),  # a count line, then a title
+    ],
+)
+def test_load_text_tables(tmp_path, cloud, name, sep, header, extra):
+    path = tmp_path / name
+    path.write_text(_table(cloud, sep, header, extra))
+    got = io.load_points(path)
+    np.testing.assert_array_equal(got, cloud)  # repr round-trips floats exactly
+
+
+def test_text_table_nan_rows_and_errors(tmp_path, cloud):
+    text = _table(cloud[:3], ",", ("x,y,z",)) + "nan,nan,nan\n1,inf,0\n" + _table(cloud[3:5], ",")
+    (tmp_path / "n.csv").write_text(text)
+    points, dropped = io.load_points(tmp_path / "n.csv", return_dropped=True)
+    assert dropped == 2
+    np.testing.assert_array_equal(points, cloud[:5])
+    (tmp_path / "h.csv").write_text("x,y,z\n")
+    assert io.load_points(tmp_path / "h.csv").shape == (0, 3)
+    (tmp_path / "short.csv").write_text("x,y,z\n1,2,3\n4,5\n")
+    with pytest.raises(
+        InvalidInputError, match=r"short\.csv: could not read the point-cloud table"
+    ):
+        io.load_points(tmp_path / "short.csv")
+    (tmp_path / "word.xyz").write_text("1 2 3\n4 five 6\n")
+    with pytest.raises(InvalidInputError, match="first three columns"):
+        io.load_points(tmp_path / "word.xyz")
+    (tmp_path / "prose.txt").write_text("not a cloud\n" * 200)
+    with pytest.raises(InvalidInputError, match=r"no row of three numbers \(x, y, z\)"):
+        io.load_points(tmp_path / "prose.txt")
+
+
+def test_nan_rows_dropped_and_counted(tmp_path, cloud):
+    noisy = cloud.copy()
+    noisy[[1, 4]] = np.nan
+    noisy[7, 0] = -np.inf
+    keep = np.setdiff1d(np.arange(len(cloud)), [1, 4, 7])
+    np.save(tmp_path / "n.npy", noisy)
+    points, dropped = io.load_points(tmp_path / "n.npy", return_dropped=True)
+    assert dropped == 3
+    np.testing.assert_array_equal(points, cloud[keep])
+    np.testing.assert_array_equal(io.load_points(tmp_path / "n.npy"), cloud[keep])
+    vertex = np.empty(len(noisy), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
+    vertex["x"], vertex["y"], vertex["z"] = noisy.T
+    PlyData([PlyElement.describe(vertex, "vertex")]).write(str(tmp_path / "n.ply"))
+    points, dropped = io.load_points(tmp_path / "n.ply", return_dropped=True)
+    assert dropped == 3
+    np.testing.assert_array_equal(points, cloud[keep])
+    np.save(tmp_path / "all.npy", np.full((6, 3), np.nan))
+    points, dropped = io.load_points(tmp_path / "all.npy", return_dropped=True)
+    assert points.shape == (0, 3) and dropped == 6
+    with pytest.raises(InvalidInputError, match="point 1 is not finite"):
+        io.save_points(tmp_path / "out.npy", noisy)  # writing still refuses them
+
+
+def test_organised_cloud_with_nans(tmp_path, rng):
+    grid = rng.normal(size=(6, 8, 3))
+    holes = rng.uniform(size=(6, 8)) < 0.3
+    grid[holes] = np.nan
+    np.save(tmp_path / "o.npy", grid)
+    np.savez(tmp_path / "o.npz", points=grid.astype(np.float32))
+    points, dropped = io.load_points(tmp_path / "o.npy", return_dropped=True)
+    assert dropped == int(holes.sum()) > 0
+    # Row-major pixel order, holes left out.
+    expected = np.array([grid[r, c] for r in range(6) for c in range(8) if not holes[r, c]])
+    np.testing.assert_array_equal(points, expected)
+    points32 = io.load_points(tmp_path / "o.npz")
+    np.testing.assert_array_equal(points32, expected.astype(np.float32))
 
 
 # --------------------------------------------------------------------------- probabilities
