@@ -99,7 +99,9 @@ class Scene:
     boxes : tuple of Box
     frame : dict or None
         Optional container interior dimensions ``{"width", "length", "height"}``
-        in metres (the world frame of :mod:`prsr.sim`).
+        in metres (the world frame of :mod:`prsr.sim`: x in [-width/2, width/2],
+        y in [0, length] from the door, z in [0, height] from the floor).
+        ``prsr decide`` refuses boxes outside it (``docs/schema.md``).
     metadata : dict
         Free-form JSON object carried along unchanged (e.g. the sensor, a time stamp).
 
