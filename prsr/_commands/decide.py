@@ -3,9 +3,8 @@
 Reads a ``prsr.scene/1`` file and, optionally, a point cloud, checks both for the
 marks of a wrong frame or unit and for overlapping boxes (``prsr._scene_checks``),
 estimates the support probabilities P with the default classifier (or reads P from
-``--probabilities``),
-infers the posterior over consistent worlds and writes a ``prsr.decision/1``
-report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
+``--probabilities``), infers the posterior over consistent worlds and writes a
+``prsr.decision/1`` report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
 """
 
 from __future__ import annotations
@@ -131,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
         P = _probabilities_from_points(scene.boxes, points)
         source = "classifier"
     checks = InputCheck(num_points, dropped, overlaps, tuple(warnings))
+    if not args.quiet:  # before inference, which may take a while
+        for warning in checks.warnings:
+            print(f"prsr decide: warning: {warning}", file=sys.stderr)
 
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
@@ -142,8 +144,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         atomic_write_text(args.out, text)
     if not args.quiet:
-        for warning in checks.warnings:
-            print(f"prsr decide: warning: {warning}", file=sys.stderr)
         chosen = report["chosen"]
         print(
             f"prsr decide: remove {chosen!r} first (expected cost "
