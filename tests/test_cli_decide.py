@@ -93,6 +93,17 @@ def write_cloud(tmp_path, cloud, fmt):
     elif fmt == "npz":
         path = tmp_path / "cloud.npz"
         np.savez(path, points=cloud)
+    elif fmt in ("pcd-ascii", "pcd-binary"):
+        from pypcd4 import Encoding, PointCloud
+
+        path = tmp_path / f"cloud_{fmt}.pcd"
+        pc = PointCloud.from_points(cloud, ("x", "y", "z"), (np.float64,) * 3)
+        pc.save(path, encoding=Encoding.ASCII if fmt == "pcd-ascii" else Encoding.BINARY)
+    elif fmt in ("csv", "xyz"):
+        path = tmp_path / f"cloud.{fmt}"
+        sep = "," if fmt == "csv" else " "
+        rows = [sep.join(repr(float(v)) for v in p) for p in cloud]
+        path.write_text("\n".join([sep.join("xyz"), *rows]) + "\n")
     else:
         path = tmp_path / f"cloud_{fmt}.ply"
         vertex = np.empty(len(cloud), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8")])
@@ -101,13 +112,17 @@ def write_cloud(tmp_path, cloud, fmt):
     return path
 
 
-@pytest.mark.parametrize("fmt", ["npy", "npz", "ascii", "binary"])
+@pytest.mark.parametrize(
+    "fmt", ["npy", "npz", "ascii", "binary", "pcd-ascii", "pcd-binary", "csv", "xyz"]
+)
 def test_decide_from_points(tmp_path, capsys, scene_file, cloud, fake_classifier, fmt):
     cloud_file = write_cloud(tmp_path, cloud, fmt)
     code, out, err = run_cli(capsys, scene_file, "--points", cloud_file)
     assert code == 0, err
     ((boxes, points),) = fake_classifier
-    np.testing.assert_allclose(points, cloud, rtol=1e-12 if fmt != "ascii" else 1e-7)
+    # ASCII PLY and PCD print a fixed number of digits.
+    ascii_ = fmt in ("ascii", "pcd-ascii")
+    np.testing.assert_allclose(points, cloud, rtol=1e-7 if ascii_ else 1e-12, atol=1e-9)
     assert [b.position for b in boxes] == [tuple(map(float, b["position"])) for b in SCENE["boxes"]]
     report = json.loads(out)
     assert report["schema"] == "prsr.decision/1"
