@@ -59,10 +59,12 @@ DEFAULT_WIDTH, DEFAULT_HEIGHT = 2.35, 2.39
 #: The near fraction is estimated on at most this many points (every k-th).
 MAX_CHECKED_POINTS = 50_000
 
+_GEOMETRY_ONLY = (
+    "the DBAF features see no points (they are 0), so the support probabilities and the "
+    "decision rest on the boxes' geometry only (centroid distances and bounding boxes)"
+)
 NO_CLOUD_WARNING = (
-    "no point cloud given: the DBAF features see no points (they are 0), so the support "
-    "probabilities and the decision rest on the boxes' geometry only (centroid distances and "
-    "bounding boxes); pass --points CLOUD for the density features."
+    f"no point cloud given: {_GEOMETRY_ONLY}; pass --points CLOUD for the density features."
 )
 
 
@@ -327,7 +329,7 @@ def check_cloud(scene, points: np.ndarray | None, dropped: int = 0) -> list[str]
         return [NO_CLOUD_WARNING]
     if len(points) == 0:
         why = f" ({dropped} were NaN or infinite and were dropped)" if dropped else ""
-        return [f"the point cloud has no points{why}: " + NO_CLOUD_WARNING.split(": ", 1)[1]]
+        return [f"the point cloud has no points{why}: {_GEOMETRY_ONLY}."]
     fraction = _near_fraction(scene, points)
     if fraction >= MIN_NEAR_FRACTION:
         return []

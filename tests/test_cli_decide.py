@@ -541,3 +541,14 @@ def test_wxyz_quaternions_get_a_hint(tmp_path, capsys, fake_classifier):
     hints = [w for w in json.loads(out)["input"]["warnings"] if "did you give w, x, y, z?" in w]
     assert len(hints) == 1 and "box 'b0' (boxes[0]) and 2 more" in hints[0]
     assert "did you give w, x, y, z?" in err
+
+
+def test_all_nan_cloud_is_an_empty_one(tmp_path, capsys, scene_file, fake_classifier):
+    np.save(tmp_path / "c.npy", np.full((5, 3), np.nan))
+    code, out, _ = run_cli(capsys, scene_file, "--points", tmp_path / "c.npy", "--quiet")
+    assert code == 0
+    checked = json.loads(out)["input"]
+    assert checked["points"] == 0 and checked["dropped_points"] == 5
+    (warning,) = checked["warnings"]
+    assert warning.startswith("the point cloud has no points (5 were NaN or infinite")
+    assert fake_classifier[0][1].shape == (0, 3)
