@@ -24,7 +24,8 @@ import json
 import math
 import numbers
 import os
-import tempfile
+import secrets
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,10 @@ from .geometry import Box
 
 SCENE_SCHEMA = "prsr.scene/1"
 DECISION_SCHEMA = "prsr.decision/1"
+
+#: Largest magnitude (m) of a box coordinate or size in a scene file: far beyond any
+#: container, small enough that squared distances stay finite in float64.
+MAX_COORDINATE = 1e4
 
 #: Quaternions whose norm is within this of 1 are renormalised on load (files
 #: written from float32 or with few digits); anything further off is an error.
@@ -51,6 +56,8 @@ __all__ = [
     "SCENE_SCHEMA",
     "Scene",
     "atomic_write_text",
+    "check_output_folder",
+    "check_writable",
     "decision_to_dict",
     "json_schema",
     "load_points",
@@ -184,10 +191,19 @@ class _Reader:
             if key not in obj:
                 self.fail(where, f"missing required field {key!r}")
 
-    def vector(self, value, where: str, length: int) -> list[float]:
-        ok = isinstance(value, list) and len(value) == length and all(_is_number(v) for v in value)
+    def vector(self, value, where: str, length: int, bounded: bool = False) -> list[float]:
+        check = _is_real if bounded else _is_number
+        ok = isinstance(value, list) and len(value) == length and all(check(v) for v in value)
         if not ok:
             self.fail(where, f"must be a list of {length} numbers; got {_fmt(value)}")
+        for k, v in enumerate(value if bounded else ()):
+            # abs() of an int is exact: a 400-digit integer is out of range, not an overflow
+            if not abs(v) <= MAX_COORDINATE:
+                self.fail(
+                    f"{where}[{k}]",
+                    f"out of range: coordinates and sizes must lie within +/-{MAX_COORDINATE:g} "
+                    f"m; got {_fmt(v)}. Are the units metres?",
+                )
         return [float(v) for v in value]
 
     def positive(self, value, where: str) -> float:
@@ -196,12 +212,17 @@ class _Reader:
         return float(value)
 
 
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _is_number(value) -> bool:
-    return (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(float(value))
-    )
+    if not _is_real(value):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond float range
+        return False
 
 
 def scene_from_dict(data, source: str | None = None) -> Scene:
@@ -276,10 +297,10 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
             )
         seen[box_id] = k
 
-        size = r.vector(entry["size"], f"{where}.size", 3)
+        size = r.vector(entry["size"], f"{where}.size", 3, bounded=True)
         if min(size) <= 0:
             r.fail(f"{where}.size", f"must be positive along every axis; got {_fmt(entry['size'])}")
-        position = r.vector(entry["position"], f"{where}.position", 3)
+        position = r.vector(entry["position"], f"{where}.position", 3, bounded=True)
         q = [0.0, 0.0, 0.0, 1.0]
         if "orientation" in entry:
             q = r.vector(entry["orientation"], f"{where}.orientation", 4)
@@ -378,6 +399,11 @@ def load_scene(path) -> Scene:
         ) from None
     except ValueError as exc:
         raise InvalidInputError(f"{path}: not valid JSON: {exc}.") from None
+    except RecursionError:
+        raise InvalidInputError(
+            f"{path}: JSON nested too deeply for this reader (more than about "
+            f"{sys.getrecursionlimit()} levels of arrays or objects); flatten the data."
+        ) from None
     return scene_from_dict(data, source=str(path))
 
 
@@ -400,19 +426,118 @@ def save_scene(path, scene: Scene | tuple) -> Path:
     return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
 
 
+# The temporary file's name keeps at most this many characters of the target's, so
+# that it stays within the file system's name limit whenever the target's name does.
+_TMP_NAME_CHARS = 200
+
+
+def _create_temporary(folder: Path, name: str, suffix: str) -> Path:
+    """Create an empty new file next to the target, with mode 0o666 less the umask.
+
+    ``tempfile.mkstemp`` creates 0o600 files, and :func:`os.replace` keeps that mode;
+    opening with 0o666 lets the kernel apply the umask (and a folder's default ACL)
+    exactly as for a file the user's shell would create.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = folder / f".{name[:_TMP_NAME_CHARS]}.{secrets.token_hex(4)}{suffix}"
+        try:
+            os.close(os.open(tmp, flags, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(f"no free temporary name next to {folder / name}")  # pragma: no cover
+
+
+def check_writable(path, option: str = "--out") -> Path:
+    """Check, before any work, that a file can be written (atomically) at ``path``.
+
+    Creates and removes a temporary file in the target folder, the way
+    :func:`atomic_write_text` will, so that a read-only file system, a folder
+    without write permission, a name too long or a path the system refuses is
+    reported now rather than after the work.  ``path`` itself is not touched.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming ``option``, the path and the reason.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        _check_writable(path, folder, option)
+    except OSError as exc:  # a stat the system refuses (name too long, loop, ...)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write there ({exc.strerror or exc}); choose another path."
+        ) from None
+    return path
+
+
+def _check_writable(path: Path, folder: Path, option: str) -> None:
+    size = len(os.fsencode(path.name))
+    try:
+        name_max = os.pathconf(folder if folder.is_dir() else "/", "PC_NAME_MAX")
+    except (OSError, ValueError):  # pragma: no cover - no limit reported
+        name_max = None
+    if name_max and size > name_max:
+        raise InvalidInputError(
+            f"{option} {path.name[:40]}...: the file name has {size} bytes; this file system "
+            f"allows {name_max}. Give a shorter name."
+        )
+    if path.is_dir():
+        raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise InvalidInputError(f"{option} {path}: the folder {folder} {what}; create it first.")
+    try:
+        os.unlink(_create_temporary(folder, path.name, ".tmp"))
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write in {folder} ({reason}); choose another path."
+        ) from None
+
+
+def check_output_folder(path, option: str = "--out") -> Path:
+    """Create the output folder ``path`` now (parents too) and check a file can be written in it.
+
+    Raises
+    ------
+    InvalidInputError
+        ``path`` is a file, lies below a file, or cannot be created or written.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(
+            f"{option} {path}: is a file, not a folder; give a folder name (it is created)."
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        if isinstance(exc, (FileExistsError, NotADirectoryError)):
+            reason = "a part of the path is a file"
+        raise InvalidInputError(
+            f"{option} {path}: cannot create the folder ({reason}); choose another path."
+        ) from None
+    check_writable(path / "prsr-write-test", option=option)
+    return path
+
+
 @contextlib.contextmanager
 def _atomic_target(path: Path, suffix: str = ".tmp"):
     """Yield a temporary path next to ``path``; on success rename it over ``path``.
 
     On any error the temporary file is removed and ``path`` is left as it was.
+    The new file has mode ``0o666`` less the umask, also when it replaces an
+    existing file (whose own mode is not kept).
     """
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
+    tmp = _create_temporary(folder, path.name, suffix)
     try:
-        yield tmp
+        yield os.fspath(tmp)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -425,6 +550,8 @@ def atomic_write_text(path, text: str) -> Path:
 
     Readers see either the old file or the complete new one, never a partial
     write; on error the temporary file is removed and ``path`` is untouched.
+    The file gets mode ``0o666`` less the process's umask (``0o644`` with the
+    usual umask 022), whether it is new or replaces one (its old mode is not kept).
     """
     path = Path(path)
     with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
@@ -509,7 +636,7 @@ def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
 
 
 def _read_ply(path: Path) -> np.ndarray:
-    from plyfile import PlyData
+    from plyfile import PlyData, PlyListProperty
 
     try:
         ply = PlyData.read(str(path))
@@ -526,6 +653,16 @@ def _read_ply(path: Path) -> np.ndarray:
     if missing:
         raise InvalidInputError(
             f"{path}: the PLY vertex element lacks {missing} (properties: {props})."
+        )
+    lists = [
+        p.name
+        for p in vertex.properties
+        if p.name in ("x", "y", "z") and isinstance(p, PlyListProperty)
+    ]
+    if lists:
+        raise InvalidInputError(
+            f"{path}: the PLY vertex properties {lists} are lists; x, y and z must be scalar "
+            "properties (e.g. 'property float x'), one value per vertex."
         )
     data = vertex.data
     return np.column_stack([np.asarray(data[c], dtype=np.float64) for c in "xyz"]).reshape(-1, 3)
