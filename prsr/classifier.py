@@ -28,6 +28,7 @@ import os
 import warnings
 import zipfile
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import sklearn
@@ -50,7 +51,13 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._validation import check_random_state
 from .exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
-from .features import check_feature_params, ordered_pairs, pair_features
+from .features import (
+    FEATURE_NAMES,
+    FEATURE_SET_VERSION,
+    check_feature_params,
+    ordered_pairs,
+    pair_features,
+)
 from .geometry import Box
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
@@ -63,7 +70,8 @@ DEFAULT_PARAM_GRID = {
 DEFAULT_MODEL_NAME = "support_svm.skops"
 
 FILE_FORMAT = "prsr.SupportClassifier"
-FILE_FORMAT_VERSION = 1
+#: Version 2 added the feature definition (``metadata["feature_set"]``).
+FILE_FORMAT_VERSION = 2
 
 # Types a prsr model file may hold beyond those skops trusts by default (its list covers
 # the scikit-learn estimators, numpy arrays and plain Python data).  Loading refuses a
@@ -489,28 +497,58 @@ def _versions() -> dict:
     return {"prsr": __version__, "scikit-learn": sklearn.__version__}
 
 
+def feature_set() -> dict:
+    """The feature definition a model file records besides d, sigma and normaliser.
+
+    ``version`` is :data:`prsr.features.FEATURE_SET_VERSION` and ``names`` the
+    columns of a pair feature vector in order (:data:`prsr.features.FEATURE_NAMES`).
+
+    >>> fs = feature_set()
+    >>> fs["version"], len(fs["names"]), fs["names"][0]
+    (1, 19, 'dcc')
+    """
+    return {"version": FEATURE_SET_VERSION, "names": list(FEATURE_NAMES)}
+
+
 def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
-    """Write a fitted classifier and its metadata to a skops file.
+    """Write a fitted classifier and its metadata to a skops file, atomically.
 
     Parameters
     ----------
     classifier : fitted SupportClassifier (or another trusted scikit-learn classifier)
+        Trained on pair feature vectors: ``n_features_in_`` must be the
+        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.
     path : str or path-like
     metadata : dict, optional
         Plain data (str, numbers, lists, dicts) recorded with the model, e.g.
         ``box_types`` and ``training`` seeds.  ``features`` (d, sigma, normaliser)
-        defaults to the classifier's recorded ones or the paper's; the prsr and
-        scikit-learn versions are always added.
+        defaults to the classifier's recorded ones or the paper's; ``feature_set``
+        (version and column names, :func:`feature_set`) and the prsr and
+        scikit-learn versions are always set.
+
+    The file is written through a temporary file and renamed over ``path``
+    (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
     """
     import skops.io as sio
+
+    from .io import _atomic_target
 
     try:
         check_is_fitted(classifier)
     except SklearnNotFittedError:
         raise NotFittedError("save_classifier needs a fitted classifier; call fit first.") from None
+    definition = feature_set()
+    n_in = getattr(classifier, "n_features_in_", None)
+    if n_in is not None and n_in != len(definition["names"]):
+        raise InvalidInputError(
+            f"classifier was fitted on {n_in} features; a prsr model takes the "
+            f"{len(definition['names'])} pair features of feature set version "
+            f"{definition['version']} (prsr.features.FEATURE_NAMES). Fit it on pair_features."
+        )
     meta = dict(getattr(classifier, "metadata_", None) or {})
     meta.update(metadata or {})
     meta["features"] = check_feature_params(**meta.get("features", check_feature_params()))
+    meta["feature_set"] = definition
     meta["versions"] = _versions()
     payload = {
         "format": FILE_FORMAT,
@@ -518,7 +556,33 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
         "metadata": meta,
         "classifier": classifier,
     }
-    sio.dump(payload, os.fspath(path), compression=zipfile.ZIP_DEFLATED)
+    path = Path(path)
+    with _atomic_target(path, suffix=".skops") as tmp:
+        sio.dump(payload, os.fspath(tmp), compression=zipfile.ZIP_DEFLATED)
+
+
+def _feature_set_mismatch(recorded, n_in) -> str | None:
+    """Why a model's recorded feature definition is not the one prsr computes, or None."""
+    current = feature_set()
+    if not isinstance(recorded, dict) or not isinstance(recorded.get("names"), list):
+        return f"records no feature definition (expected {{'version', 'names'}}); got {recorded!r}"
+    if recorded.get("version") != current["version"]:
+        return (
+            f"has feature set version {recorded.get('version')!r}; this prsr computes version "
+            f"{current['version']}"
+        )
+    names, want = recorded["names"], current["names"]
+    if names != want:
+        if len(names) != len(want):
+            return f"was trained on {len(names)} features; this prsr computes {len(want)}"
+        k = next(k for k, (a, b) in enumerate(zip(names, want)) if a != b)
+        return f"names feature {k} {names[k]!r}; this prsr computes {want[k]!r} there"
+    if n_in is not None and n_in != len(want):
+        return (
+            f"holds a classifier fitted on {n_in} features; the feature set has {len(want)} "
+            f"({want[0]}, ..., {want[-1]})"
+        )
+    return None
 
 
 def _major_minor(version: str) -> tuple[str, ...]:
@@ -544,7 +608,9 @@ def load_classifier(path, *, feature_params: dict | None = None):
     ------
     ModelFileError
         Missing or unreadable file, a type outside the trusted list, another file
-        format version, invalid or mismatched feature parameters.
+        format version, invalid or mismatched feature parameters, or a feature
+        definition (``metadata["feature_set"]``: version and column names) other
+        than the one this prsr computes; the message names what differs.
 
     Warns
     -----
@@ -575,9 +641,14 @@ def load_classifier(path, *, feature_params: dict | None = None):
     if not isinstance(payload, dict) or payload.get("format") != FILE_FORMAT:
         raise ModelFileError(f"{path!r} is not a prsr classifier file (format {FILE_FORMAT!r}).")
     if payload.get("format_version") != FILE_FORMAT_VERSION:
+        why = (
+            " (version 1 files do not record their feature definition)"
+            if payload.get("format_version") == 1
+            else ""
+        )
         raise ModelFileError(
             f"{path!r} has file format version {payload.get('format_version')!r}; this prsr "
-            f"reads version {FILE_FORMAT_VERSION}. Retrain it with `prsr train`."
+            f"reads version {FILE_FORMAT_VERSION}{why}. Retrain it with `prsr train`."
         )
     meta = payload.get("metadata")
     classifier = payload.get("classifier")
@@ -589,6 +660,14 @@ def load_classifier(path, *, feature_params: dict | None = None):
         raise ModelFileError(
             f"{path!r} records invalid feature parameters {meta.get('features')!r} ({exc})."
         ) from None
+    mismatch = _feature_set_mismatch(
+        meta.get("feature_set"), getattr(classifier, "n_features_in_", None)
+    )
+    if mismatch:
+        raise ModelFileError(
+            f"{path!r} {mismatch}. It was made for other features; retrain it with "
+            "`prsr train` (or use the prsr version that wrote it)."
+        )
     if feature_params is not None:
         wanted = check_feature_params(**feature_params)
         if wanted != features:

@@ -57,6 +57,11 @@ FEATURE_NAMES = (
 
 NUM_FEATURES = len(FEATURE_NAMES)
 
+#: Version of the feature definition: what the columns of :data:`FEATURE_NAMES` mean and
+#: how they are computed.  Bump it whenever a change alters the features of a pair, so
+#: that model files trained on the old ones are refused instead of mispredicting.
+FEATURE_SET_VERSION = 1
+
 # Above this many elements the points are processed in chunks (bounded memory).
 _CHUNK_ELEMENTS = 1 << 22
 # Largest |exponent| of the separable fast path; beyond it float64 exp could overflow.

@@ -270,9 +270,13 @@ class Untrusted:
         ({"format": "something else"}, "not a prsr classifier file"),
         ({"format": classifier_module.FILE_FORMAT, "format_version": 99}, "format version 99"),
         (
+            {"format": classifier_module.FILE_FORMAT, "format_version": 1},
+            "version 1 files do not record their feature definition",
+        ),
+        (
             {
                 "format": classifier_module.FILE_FORMAT,
-                "format_version": 1,
+                "format_version": classifier_module.FILE_FORMAT_VERSION,
                 "metadata": {},
                 "classifier": None,
             },
@@ -292,13 +296,75 @@ def test_bad_feature_parameters_in_file_are_refused(tmp_path, toy_model):
     _dump(
         {
             "format": classifier_module.FILE_FORMAT,
-            "format_version": 1,
+            "format_version": classifier_module.FILE_FORMAT_VERSION,
             "metadata": {"features": {"d": -1.0, "sigma": 0.5, "normaliser": "density"}},
             "classifier": toy_model,
         },
         path,
     )
     with pytest.raises(ModelFileError, match="invalid feature parameters"):
+        load_classifier(path)
+
+
+def _model_file(path, classifier, **feature_set):
+    """A model file as another prsr version (or another tool) might have written it."""
+    definition = {**classifier_module.feature_set(), **feature_set}
+    return _dump(
+        {
+            "format": classifier_module.FILE_FORMAT,
+            "format_version": classifier_module.FILE_FORMAT_VERSION,
+            "metadata": {
+                "features": {"d": 1.0, "sigma": 0.5, "normaliser": "density"},
+                "feature_set": definition,
+                "versions": classifier_module._versions(),
+            },
+            "classifier": classifier,
+        },
+        path,
+    )
+
+
+def test_save_records_the_feature_definition(tmp_path, toy_model):
+    from prsr.features import FEATURE_NAMES, FEATURE_SET_VERSION
+
+    path = tmp_path / "m.skops"
+    save_classifier(toy_model, path)
+    meta = load_classifier(path).metadata_
+    assert meta["feature_set"] == {"version": FEATURE_SET_VERSION, "names": list(FEATURE_NAMES)}
+    assert meta["features"] == {"d": 1.0, "sigma": 0.5, "normaliser": "density"}
+    # the file written by hand with the same definition loads the same
+    same = _model_file(tmp_path / "same.skops", toy_model)
+    assert load_classifier(same).metadata_["feature_set"] == meta["feature_set"]
+
+
+def test_save_refuses_a_classifier_of_other_features(tmp_path, rng):
+    X, y = _blobs(rng, dim=20)
+    clf = SupportClassifier(C=1.0, gamma="scale", cv=3).fit(X, y)
+    with pytest.raises(InvalidInputError, match="fitted on 20 features"):
+        save_classifier(clf, tmp_path / "x.skops")
+    assert not list(tmp_path.iterdir())  # nothing written, no temporary file left
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"version": 2}, "feature set version 2; this prsr computes version 1"),
+        ({"names": ["dcc"] * 19}, "names feature 1 'dcc'; this prsr computes 'bb_x_min'"),
+        ({"names": [f"f{k}" for k in range(20)]}, "trained on 20 features; this prsr computes 19"),
+        ({"names": None}, "records no feature definition"),
+    ],
+)
+def test_another_feature_definition_is_refused(tmp_path, toy_model, change, match):
+    path = _model_file(tmp_path / "other.skops", toy_model, **change)
+    with pytest.raises(ModelFileError, match=match):
+        load_classifier(path)
+
+
+def test_a_classifier_of_another_feature_count_is_refused(tmp_path, rng):
+    X, y = _blobs(rng, dim=20)
+    clf = SupportClassifier(C=1.0, gamma="scale", cv=3).fit(X, y)
+    path = _model_file(tmp_path / "wide.skops", clf)
+    with pytest.raises(ModelFileError, match="fitted on 20 features; the feature set has 19"):
         load_classifier(path)
 
 
@@ -325,6 +391,8 @@ def test_shipped_default_model_loads_and_predicts():
     assert clf is load_default_classifier()  # cached
     meta = clf.metadata_
     assert meta["features"] == {"d": 1.0, "sigma": 0.5, "normaliser": "density"}
+    assert meta["feature_set"] == classifier_module.feature_set()
+    assert clf.n_features_in_ == len(meta["feature_set"]["names"])
     assert meta["box_types"] == [[0.6, 0.4, 0.4, 10.0], [0.4, 0.3, 0.3, 5.0]]
     assert meta["data"]["num_scenes"] == 200
     assert {"pair_seed", "num_sets", "command"} <= set(meta["training"])
