@@ -410,6 +410,22 @@ class SimulationOptions:
     sensor: SensorOptions = field(default_factory=SensorOptions)
     ground_truth: GroundTruthOptions = field(default_factory=GroundTruthOptions)
 
+    def __post_init__(self):
+        # Checked here, before any simulation: a scene that cannot hold min_boxes
+        # cartons would otherwise fail only after max_attempts full draws.
+        c, layout = self.container, self.layout
+        volume = c.width * c.length * c.height
+        smallest = min(sx * sy * sz for (sx, sy, sz), _ in layout.box_types)
+        most = int(volume // smallest)
+        if layout.min_boxes > most:
+            raise InvalidInputError(
+                f"min_boxes={layout.min_boxes} cartons cannot fit in the container: it holds "
+                f"{volume:.3g} m^3 ({c.width:g} x {c.length:g} x {c.height:g} m) and the "
+                f"smallest box type has {smallest:.3g} m^3, so at most {most} would fit even "
+                "packed without gaps (a random stack holds far fewer). Ask for fewer boxes or "
+                "a larger container."
+            )
+
     def to_dict(self) -> dict:
         return {g: getattr(self, g).to_dict() for g in _GROUPS}
 

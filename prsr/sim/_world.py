@@ -12,11 +12,11 @@ from collections.abc import Sequence
 from contextlib import contextmanager
 
 import numpy as np
-import pybullet as p
 
 from ..exceptions import SimulationError
 from ..geometry import Box
 from ._options import Container, PhysicsOptions
+from ._pybullet import pybullet as p
 
 # Outside the door, a ground this far below the floor catches boxes that fall out,
 # so that they come to rest instead of falling for ever.

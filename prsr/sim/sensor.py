@@ -6,13 +6,13 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-import pybullet as p
 
 from .._validation import check_random_state
 from ..geometry import Box
 from . import _world
 from ._checks import as_boxes
 from ._options import Container, SensorOptions, make_options
+from ._pybullet import pybullet as p
 
 # pybullet's rayTestBatch handles at most this many rays per call reliably
 # (a batch of 16384 silently loses one ray).
