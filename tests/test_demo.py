@@ -56,7 +56,8 @@ def test_demo_every_detectable_box_uses_the_sampler(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--set-size", "0"], "--set-size must be between 1"),
+        (["--set-size", "0"], "--set-size must be a positive integer"),
+        (["--set-size", "99"], "--set-size must be between 1"),
         (["--set-size", "many"], "--set-size must be a positive integer"),
         (["--boxes", "1"], "--boxes must be an integer >= 2"),
         (["--seed", "-3"], "--seed must be a non-negative"),

@@ -12,7 +12,6 @@ import argparse
 import inspect
 import json
 import sys
-from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError
 
@@ -56,10 +55,33 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _probabilities_from_points(boxes, points_path: str):
+def _check_size(n: int, method: str) -> None:
+    """Refuse a scene too large for the chosen inference, before any features are computed."""
+    from ..decision import AUTO_EXACT_MAX_N
+    from ..exact import MAX_EXACT_N
+    from ..mcmc import MAX_N
+
+    if method == "exact" and n > MAX_EXACT_N:
+        raise InvalidInputError(
+            f"--method exact enumerates every world and takes at most {MAX_EXACT_N} boxes; the "
+            f"scene has {n}. Use --method mcmc (or auto) for up to {MAX_N} boxes."
+        )
+    if n > MAX_N:
+        raise InvalidInputError(
+            f"the scene has {n} boxes; inference takes at most {MAX_N} (exact up to "
+            f"{MAX_EXACT_N}, auto samples beyond {AUTO_EXACT_MAX_N}). Split the scene into "
+            f"groups of at most {MAX_N} boxes that cannot support each other."
+        )
+
+
+def _probabilities_from_points(boxes, points_path: str, say):
     from ..io import load_points
 
     points = load_points(points_path)
+    say(
+        f"prsr decide: features and support probabilities of {len(boxes)} boxes from "
+        f"{len(points)} points ..."
+    )
     try:
         from ..classifier import support_probabilities
     except ImportError as exc:
@@ -72,7 +94,13 @@ def _probabilities_from_points(boxes, points_path: str):
 
 def run(args: argparse.Namespace) -> int:
     from ..decision import decide
-    from ..io import atomic_write_text, decision_to_dict, load_probabilities, load_scene
+    from ..io import (
+        atomic_write_text,
+        check_writable,
+        decision_to_dict,
+        load_probabilities,
+        load_scene,
+    )
 
     # Check everything the user typed before any work, so bad input fails fast and
     # nothing is written.
@@ -81,23 +109,21 @@ def run(args: argparse.Namespace) -> int:
     if args.samples is not None and args.samples < 1:
         raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
     if args.out is not None:
-        out = Path(args.out)
-        if out.is_dir():
-            raise InvalidInputError(f"--out {out}: is a folder; give a file name.")
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise InvalidInputError(
-                f"--out {out}: the folder {out.parent} does not exist; create it first."
-            )
+        check_writable(args.out, "--out")
 
     scene = load_scene(args.scene)
+    _check_size(len(scene), args.method)
     options = _sampler_options(args, len(scene))
+    say = (lambda _: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
     else:
-        P = _probabilities_from_points(scene.boxes, args.points)
+        P = _probabilities_from_points(scene.boxes, args.points, say)
         source = "classifier"
 
+    if "progress" not in options:  # the sampler draws its own bar
+        say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
     report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)

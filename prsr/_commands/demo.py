@@ -7,13 +7,16 @@ set of the detectable boxes, estimate P with the shipped classifier, infer
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from .._validation import check_random_state
+from ..decision import AUTO_EXACT_MAX_N
 from ..exceptions import InvalidInputError
+from ..io import check_output_folder
 
 
 def register(sub):
@@ -41,16 +44,25 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _set_size(value: str, available: int) -> int:
+def _parse_set_size(value: str) -> int | None:
+    """--set-size as a number (None for 'all'), checked before anything is simulated."""
     if value == "all":
-        return available
+        return None
     try:
         size = int(value)
     except ValueError:
+        size = 0
+    if size < 1:
         raise InvalidInputError(
             f"--set-size must be a positive integer or 'all'; got {value!r}."
         ) from None
-    if not 1 <= size <= available:
+    return size
+
+
+def _set_size(size: int | None, available: int) -> int:
+    if size is None:
+        return available
+    if size > available:
         raise InvalidInputError(
             f"--set-size must be between 1 and the {available} detectable boxes of this scene; "
             f"got {size}. Use --set-size all for every detectable box."
@@ -59,33 +71,50 @@ def _set_size(value: str, available: int) -> int:
 
 
 def run(args) -> int:
-    from ..classifier import support_probabilities
-    from ..decision import decide
-    from ..sim import generate_scene
-
-    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    # Every option is checked before the simulation starts.
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    wanted = _parse_set_size(args.set_size)
     options = {}
     if args.boxes is not None:
         if args.boxes < 2:
             raise InvalidInputError(f"--boxes must be an integer >= 2; got {args.boxes}.")
         options = {"min_boxes": args.boxes, "max_boxes": args.boxes}
+    from ..sim._options import make_options
+
+    try:
+        make_options(options)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--boxes {args.boxes}: {exc}") from None
+    if not args.no_figure:
+        check_output_folder(args.out, "--out")
+
+    from ..classifier import load_default_classifier, support_probabilities
+    from ..decision import decide
+    from ..sim import generate_scene
+
+    load_default_classifier()  # a broken installation fails now, not after the simulation
     times = {}
     t0 = time.perf_counter()
     say(f"simulating container (seed {args.seed}): settling, scanning, removal tests ...")
     scene = generate_scene(args.seed, **options)
     times["simulation"] = time.perf_counter() - t0
-    size = _set_size(args.set_size, len(scene.detectable))
+    size = _set_size(wanted, len(scene.detectable))
     rng = check_random_state(args.seed)
     subset = np.sort(rng.choice(scene.detectable, size=size, replace=False))
     boxes = [scene.boxes[i] for i in subset]
 
     t0 = time.perf_counter()
+    say(f"features and support probabilities of {size} boxes from {len(scene.points)} points ...")
     P = support_probabilities(boxes, scene.points)
     times["features + classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    d = decide(P, method=args.method, random_state=args.seed)
+    sampler = args.method == "mcmc" or (args.method == "auto" and size > AUTO_EXACT_MAX_N)
+    if not sampler:
+        say(f"exact inference over the consistent worlds of {size} boxes ...")
+    extra = {"progress": not args.quiet} if sampler else {}
+    d = decide(P, method=args.method, random_state=args.seed, **extra)
     times["inference"] = time.perf_counter() - t0
 
     truth = scene.support[np.ix_(subset, subset)]

@@ -52,6 +52,9 @@ def run(args) -> int:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
     if args.processes is not None and args.processes < 1:
         raise InvalidInputError(f"--processes must be >= 1; got {args.processes}.")
+    from ..io import check_output_folder
+
+    check_output_folder(args.out, "--out")
     results = reproduce(
         args.out,
         small=args.small,

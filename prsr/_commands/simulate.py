@@ -82,6 +82,16 @@ def run(args) -> int:
         "position_threshold": args.position_threshold,
         "rotation_threshold": args.rotation_threshold,
     }
+    # Checked before any scene is simulated (and before worker processes start).
+    if args.scenes < 1:
+        raise InvalidInputError(f"--scenes must be at least 1; got {args.scenes}.")
+    if args.seed < 0:
+        raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+    from ..io import check_output_folder
+    from ..sim._options import make_options
+
+    make_options(options)
+    check_output_folder(args.out, "--out")
     executor = default_executor(args.workers) if args.workers else None
     try:
         ds = generate_dataset(

@@ -150,13 +150,7 @@ def load_scenes(args, progress: bool):
         return dataset
     if args.workers is not None and args.workers < 1:
         raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
-    options = {}
-    if args.box_type:
-        options["box_types"] = tuple(args.box_type)
-    if args.min_boxes is not None:
-        options["min_boxes"] = args.min_boxes
-    if args.max_boxes is not None:
-        options["max_boxes"] = args.max_boxes
+    options = _sim_options(args)
     executor = default_executor(args.workers) if args.workers else None
     try:
         return generate_dataset(
@@ -170,6 +164,17 @@ def load_scenes(args, progress: bool):
     finally:
         if executor is not None:
             executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _sim_options(args) -> dict:
+    options = {}
+    if args.box_type:
+        options["box_types"] = tuple(args.box_type)
+    if args.min_boxes is not None:
+        options["min_boxes"] = args.min_boxes
+    if args.max_boxes is not None:
+        options["max_boxes"] = args.max_boxes
+    return options
 
 
 def _box_types(dataset) -> list:
@@ -275,6 +280,56 @@ def _evaluate(args, dataset, params, progress) -> int:
     return 0
 
 
+def _check_before_work(args) -> None:
+    """Everything that can be checked before scenes are simulated or read."""
+    from ..io import check_output_folder, check_writable
+    from ..sim.dataset import MANIFEST_NAME
+
+    for name in ("C", "gamma"):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InvalidInputError(
+                f"--{name} must be a finite number > 0; got {value}. Leave it out to search it "
+                "by cross-validation."
+            )
+    given = [f"--{k}" for k in ("C", "gamma") if getattr(args, k) is not None]
+    if given and not args.evaluate and args.classifier != "svm":
+        raise InvalidInputError(
+            f"{' and '.join(given)} set the SVM; --classifier {args.classifier} has no such "
+            "parameter. Drop them or use --classifier svm."
+        )
+    make_classifier(args)._validate_params()
+    if args.evaluate:
+        _classifiers(args)
+    data = Path(args.data)
+    if data.exists() and not data.is_dir():
+        raise InvalidInputError(
+            f"--data {data}: is a file; give the data set folder that `prsr simulate --out` "
+            "wrote (or a new folder to simulate into)."
+        )
+    wants_sim = not (data / MANIFEST_NAME).exists() or any(
+        v is not None
+        for v in (args.scenes, args.seed, args.box_type, args.min_boxes, args.max_boxes)
+    )
+    if wants_sim:
+        if args.scenes is not None and args.scenes < 1:
+            raise InvalidInputError(f"--scenes must be at least 1; got {args.scenes}.")
+        if args.seed is not None and args.seed < 0:
+            raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+        if args.workers is not None and args.workers < 1:
+            raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
+        from ..sim._options import make_options
+
+        make_options(_sim_options(args))
+    if args.evaluate:
+        if args.report:
+            check_output_folder(args.report, "--report")
+    else:
+        check_writable(args.out, "--out")
+    if wants_sim:
+        check_output_folder(data, "--data")
+
+
 def run(args) -> int:
     from tqdm.auto import tqdm
 
@@ -289,8 +344,7 @@ def run(args) -> int:
                 f"--{name.replace('_', '-')} must be at least "
                 f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
             )
-    if args.evaluate:
-        _classifiers(args)
+    _check_before_work(args)
     dataset = load_scenes(args, progress=not args.quiet)
 
     def progress(it):
@@ -320,8 +374,6 @@ def run(args) -> int:
     )
     clf.metadata_["training"].update(pair_seed=args.pair_seed, command=_command_line(args))
     out = Path(args.out)
-    if out.parent and not out.parent.exists():
-        raise InvalidInputError(f"--out {out}: folder {out.parent} does not exist.")
     save_classifier(clf, out)
     if not args.quiet:
         meta = clf.metadata_["training"]

@@ -162,6 +162,27 @@ def _check_args(args) -> None:
             raise InvalidInputError(f"{flag} must be an integer >= 1; got {value}.")
     if args.report and not args.out:
         raise InvalidInputError("--report writes figures and tables: give --out DIR.")
+    from ..sim._options import make_options
+
+    try:
+        make_options(_scene_options(args))
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--min-boxes/--max-boxes: {exc}") from None
+    if args.out:
+        from ..io import check_output_folder
+
+        check_output_folder(args.out, "--out")
+
+
+def load_model_option(path: str):
+    """The classifier of ``--model``; a missing or unusable file is bad input (exit 2)."""
+    from ..classifier import load_classifier
+    from ..exceptions import ModelFileError
+
+    try:
+        return load_classifier(path)
+    except ModelFileError as exc:
+        raise InvalidInputError(f"--model {path}: {exc}") from None
 
 
 def _scene_options(args) -> dict:
@@ -197,9 +218,7 @@ def run(args: argparse.Namespace) -> int:
     _check_args(args)
     classifier = None
     if args.model is not None:
-        from ..classifier import load_classifier
-
-        classifier = load_classifier(args.model)
+        classifier = load_model_option(args.model)
     if args.report:
         if args.policy != "payoff" or args.detection != "perfect" or args.rate is not None:
             raise InvalidInputError(
@@ -227,8 +246,6 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidInputError("--samples applies to --policy payoff only.")
         decide_options["num_samples"] = args.samples
     out = Path(args.out) if args.out else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
     executor = _executor(args.jobs)
     try:
         study = unload_containers(
