@@ -503,8 +503,8 @@ def feature_set() -> dict:
     ``version`` is :data:`prsr.features.FEATURE_SET_VERSION` and ``names`` the
     columns of a pair feature vector in order (:data:`prsr.features.FEATURE_NAMES`).
 
-    >>> fs = feature_set()
-    >>> fs["version"], len(fs["names"]), fs["names"][0]
+    >>> version, names = feature_set().values()
+    >>> version, len(names), names[0]
     (1, 19, 'dcc')
     """
     return {"version": FEATURE_SET_VERSION, "names": list(FEATURE_NAMES)}
@@ -526,6 +526,8 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
         (version and column names, :func:`feature_set`) and the prsr and
         scikit-learn versions are always set.
 
+    Notes
+    -----
     The file is written through a temporary file and renamed over ``path``
     (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
     """
