@@ -386,6 +386,29 @@ def test_atomic_write_keeps_old_file_on_error(tmp_path):
     assert path.read_text() == "new"
 
 
+def test_atomic_write_of_a_name_near_the_file_system_limit(tmp_path):
+    path = tmp_path / ("n" * 250)  # the temporary file's name must stay under 255 bytes
+    io.atomic_write_text(path, "x")
+    assert path.read_text() == "x"
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def test_check_writable_and_output_folder(tmp_path):
+    assert io.check_writable(tmp_path / "r.json") == tmp_path / "r.json"
+    assert list(tmp_path.iterdir()) == []  # the probe leaves nothing behind
+    with pytest.raises(InvalidInputError, match=r"--out .*: is a folder"):
+        io.check_writable(tmp_path)
+    (tmp_path / "f").write_text("")
+    with pytest.raises(InvalidInputError, match=r"the folder .*f is not a folder"):
+        io.check_writable(tmp_path / "f" / "r.json")
+    with pytest.raises(InvalidInputError, match=r"--report .*: is a file, not a folder"):
+        io.check_output_folder(tmp_path / "f", "--report")
+    with pytest.raises(InvalidInputError, match="cannot create the folder"):
+        io.check_output_folder(tmp_path / "f" / "sub")
+    made = io.check_output_folder(tmp_path / "a" / "b")
+    assert made.is_dir() and list(made.iterdir()) == []
+
+
 def test_atomic_write_missing_folder(tmp_path):
     with pytest.raises(InvalidInputError, match="does not exist"):
         io.atomic_write_text(tmp_path / "no" / "out.json", "x")

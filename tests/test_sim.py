@@ -393,6 +393,18 @@ def test_invalid_option_values(factory, match):
         factory()
 
 
+def test_more_boxes_than_fit_by_volume_are_refused_before_any_draw():
+    from prsr.sim._options import make_options
+
+    # 1 m^3 container, 0.125 m^3 cartons: at most 8 fit without gaps
+    small = {"width": 1.0, "length": 1.0, "height": 1.0, "box_types": [((0.5, 0.5, 0.5), 1.0)]}
+    assert make_options({**small, "min_boxes": 8, "max_boxes": 8}).layout.min_boxes == 8
+    with pytest.raises(InvalidInputError, match=r"min_boxes=9 cartons cannot fit.*at most 8"):
+        make_options({**small, "min_boxes": 9, "max_boxes": 9})
+    with pytest.raises(InvalidInputError, match="at most 624"):  # 22.47 m^3 / 0.036 m^3
+        generate_scene(0, min_boxes=1000, max_boxes=1000)
+
+
 def test_option_objects_and_flat_keywords_combine():
     s = generate_scene(1, layout=LayoutOptions(min_boxes=3, max_boxes=3), resolution=(16, 12))
     assert s.n == 3 and s.params["sensor"]["resolution"] == [16, 12]
