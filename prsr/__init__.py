@@ -6,15 +6,63 @@ Manipulation Tasks" (ICRA 2014).  ``P[i, j]`` is everywhere the probability
 that object i supports object j.
 """
 
-from .classifier import SupportClassifier, load_default_classifier, support_probabilities
-from .decision import decide
-from .exact import PayoffMatrix, exact_posterior, payoff_matrix
-from .features import pair_features
-from .geometry import Box
-from .mcmc import rejection_posterior, sample_posterior, sample_worlds
-from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
-from .posterior import Decision, Posterior
-from .worlds import consistent_worlds, count_consistent_worlds
+import importlib
+import importlib.util
+from typing import TYPE_CHECKING
+
+# The public names are imported on first use (PEP 562), so that ``import prsr`` and the
+# command line start without scikit-learn, scipy and numba: a bad argument is then
+# refused before those load.
+_EXPORTS = {
+    "SupportClassifier": "classifier",
+    "load_default_classifier": "classifier",
+    "support_probabilities": "classifier",
+    "decide": "decision",
+    "PayoffMatrix": "exact",
+    "exact_posterior": "exact",
+    "payoff_matrix": "exact",
+    "pair_features": "features",
+    "Box": "geometry",
+    "rejection_posterior": "mcmc",
+    "sample_posterior": "mcmc",
+    "sample_worlds": "mcmc",
+    "edge_log_factors": "model",
+    "is_consistent": "model",
+    "log_weight": "model",
+    "transitive_closure": "model",
+    "world_costs": "model",
+    "Decision": "posterior",
+    "Posterior": "posterior",
+    "consistent_worlds": "worlds",
+    "count_consistent_worlds": "worlds",
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
+    from .classifier import SupportClassifier, load_default_classifier, support_probabilities
+    from .decision import decide
+    from .exact import PayoffMatrix, exact_posterior, payoff_matrix
+    from .features import pair_features
+    from .geometry import Box
+    from .mcmc import rejection_posterior, sample_posterior, sample_worlds
+    from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
+    from .posterior import Decision, Posterior
+    from .worlds import consistent_worlds, count_consistent_worlds
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    elif importlib.util.find_spec(f"{__name__}.{name}") is not None:
+        value = importlib.import_module(f".{name}", __name__)  # prsr.sim, prsr.io, ...
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
 
 __version__ = "0.1.0"
 

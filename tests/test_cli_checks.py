@@ -303,3 +303,24 @@ def test_reports_honour_the_umask(tmp_path, capfd, umask):
     assert _mode(out) == 0o666 & ~umask
     assert _mode(tmp_path / "new.txt") == 0o666 & ~umask
     assert json.loads(out.read_text())["chosen"] == "B"
+
+
+def test_the_command_line_starts_without_the_heavy_libraries():
+    """Argument errors are found before scikit-learn, scipy, numba or pybullet load."""
+    import subprocess
+    import sys
+
+    heavy = ("sklearn", "scipy", "numba", "pybullet", "matplotlib")
+    code = (
+        "import sys, prsr, prsr.cli; prsr.cli.build_parser();"
+        f"print([m for m in {heavy!r} if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+    bad = subprocess.run(
+        [sys.executable, "-m", "prsr", "unload", "--min-boxes", "1000", "--max-boxes", "1000"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert len(bad.stderr.splitlines()) == 1 and "cannot fit" in bad.stderr
