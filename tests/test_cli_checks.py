@@ -234,7 +234,7 @@ CASES = {
     ),
     "unload: --model file missing": (
         lambda t: ["unload", "--containers", "1", "--model", str(t / "missing.skops")],
-        ["--model", "missing.skops", "No model file"],
+        ["--model", "missing.skops", "does not exist", "prsr train"],
     ),
     "unload: --out below a file": (
         lambda t: ["unload", "--containers", "1", "--out", os.path.join(_a_file(t), "sub")],

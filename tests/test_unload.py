@@ -333,7 +333,7 @@ def test_command_refuses_bad_options(capsys, argv, message):
 def test_command_reports_a_missing_model_file(tmp_path, capsys):
     missing = tmp_path / "none.skops"
     assert cli.main(["unload", "--quiet", "--model", str(missing)]) == 2  # bad input
-    assert f"No model file at {str(missing)!r}" in capsys.readouterr().err
+    assert f"--model {missing}: does not exist" in capsys.readouterr().err
 
 
 def test_command_writes_the_results_it_prints(tmp_path, capsys):

@@ -298,9 +298,6 @@ def _check_before_work(args) -> None:
             f"{' and '.join(given)} set the SVM; --classifier {args.classifier} has no such "
             "parameter. Drop them or use --classifier svm."
         )
-    make_classifier(args)._validate_params()
-    if args.evaluate:
-        _classifiers(args)
     data = Path(args.data)
     if data.exists() and not data.is_dir():
         raise InvalidInputError(
@@ -326,16 +323,15 @@ def _check_before_work(args) -> None:
             check_output_folder(args.report, "--report")
     else:
         check_writable(args.out, "--out")
+    make_classifier(args)._validate_params()  # imports scikit-learn: after the cheap checks
+    if args.evaluate:
+        _classifiers(args)
     if wants_sim:
         check_output_folder(data, "--data")
 
 
 def run(args) -> int:
-    from tqdm.auto import tqdm
-
-    from ..classifier import save_classifier
     from ..features import check_feature_params
-    from ..training import train_support_classifier
 
     params = check_feature_params(args.d, args.sigma, args.normaliser)
     for name in ("set_size", "num_sets", "test_sets", "cv"):
@@ -345,6 +341,12 @@ def run(args) -> int:
                 f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
             )
     _check_before_work(args)
+
+    from tqdm.auto import tqdm
+
+    from ..classifier import save_classifier
+    from ..training import train_support_classifier
+
     dataset = load_scenes(args, progress=not args.quiet)
 
     def progress(it):

@@ -176,6 +176,13 @@ def _check_args(args) -> None:
 
 def load_model_option(path: str):
     """The classifier of ``--model``; a missing or unusable file is bad input (exit 2)."""
+    import os
+
+    if not os.path.isfile(path):  # before scikit-learn and skops load
+        what = "is a folder" if os.path.isdir(path) else "does not exist"
+        raise InvalidInputError(
+            f"--model {path}: {what}; give a model file written by `prsr train --out FILE`."
+        )
     from ..classifier import load_classifier
     from ..exceptions import ModelFileError
 
