@@ -484,7 +484,18 @@ def support_probabilities(
     if n >= 2:
         rows, cols = ordered_pairs(n)
         column = _positive_column(classifier)
-        P[rows, cols] = classifier.predict_proba(F[rows, cols])[:, column]
+        X = F[rows, cols]
+        bad = ~np.isfinite(X).all(axis=1)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            i, j = int(rows[k]), int(cols[k])
+            raise InvalidInputError(
+                f"the features of boxes[{i}] and boxes[{j}] are not finite (positions "
+                f"{list(boxes[i].position)} and {list(boxes[j].position)}, sizes "
+                f"{list(boxes[i].size)} and {list(boxes[j].size)}); coordinates that large are "
+                "out of range. Give them in metres in the container's frame."
+            )
+        P[rows, cols] = classifier.predict_proba(X)[:, column]
     return P
 
 

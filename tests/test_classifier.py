@@ -196,6 +196,12 @@ def test_support_probabilities_small_cases(toy_model):
     np.testing.assert_array_equal(one, [[0.0]])
 
 
+def test_support_probabilities_refuse_coordinates_out_of_range(toy_model):
+    boxes = [Box((0.6, 0.4, 0.4), (0, 3, 0.2)), Box((0.6, 0.4, 0.4), (0, 1e300, 0.6))]
+    with pytest.raises(InvalidInputError, match=r"boxes\[0\] and boxes\[1\] are not finite"):
+        support_probabilities(boxes, [[0, 2.8, 0.2]], toy_model)
+
+
 def test_support_probabilities_needs_a_binary_classifier(rng):
     X, _ = _blobs(rng, dim=19)
     multi = SupportClassifier(C=1.0, gamma="scale", cv=3).fit(X, np.arange(len(X)) % 3)
