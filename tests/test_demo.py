@@ -57,10 +57,13 @@ def test_demo_every_detectable_box_uses_the_sampler(tmp_path, capsys):
     "argv, message",
     [
         (["--set-size", "0"], "--set-size must be a positive integer"),
-        (["--set-size", "99"], "--set-size must be between 1"),
+        (["--set-size", "20"], "--set-size must be between 1"),  # known after simulating
         (["--set-size", "many"], "--set-size must be a positive integer"),
         (["--boxes", "1"], "--boxes must be an integer >= 2"),
         (["--seed", "-3"], "--seed must be a non-negative"),
+        (["--set-size", "9", "--method", "exact"], "--method exact takes at most 8 boxes"),
+        (["--set-size", "65"], "--method auto takes at most 64 boxes"),
+        (["--boxes", "1000"], "--boxes 1000: min_boxes=1000 cartons cannot fit"),
     ],
 )
 def test_demo_bad_options(argv, message, tmp_path, capsys):

@@ -76,6 +76,15 @@ def run(args) -> int:
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
     wanted = _parse_set_size(args.set_size)
+    from ..exact import MAX_EXACT_N
+    from ..mcmc import MAX_N
+
+    limit = MAX_EXACT_N if args.method == "exact" else MAX_N
+    if wanted is not None and wanted > limit:
+        raise InvalidInputError(
+            f"--set-size {wanted}: --method {args.method} takes at most {limit} boxes"
+            + (" (use --method mcmc or auto)." if args.method == "exact" else ".")
+        )
     options = {}
     if args.boxes is not None:
         if args.boxes < 2:
