@@ -168,6 +168,10 @@ def _check_args(args) -> None:
         make_options(_scene_options(args))
     except InvalidInputError as exc:
         raise InvalidInputError(f"--min-boxes/--max-boxes: {exc}") from None
+
+
+def _check_out(args) -> None:
+    """Create --out now (after the other checks, before any simulation)."""
     if args.out:
         from ..io import check_output_folder
 
@@ -224,14 +228,15 @@ def run(args: argparse.Namespace) -> int:
 
     _check_args(args)
     classifier = None
-    if args.model is not None:
-        classifier = load_model_option(args.model)
     if args.report:
         if args.policy != "payoff" or args.detection != "perfect" or args.rate is not None:
             raise InvalidInputError(
                 "--report runs every policy under every detection model; drop --policy, "
                 "--detection and the noise options."
             )
+        if args.model is not None:
+            classifier = load_model_option(args.model)
+        _check_out(args)
         write_report(
             Path(args.out),
             containers=args.containers,
@@ -252,6 +257,9 @@ def run(args: argparse.Namespace) -> int:
         if "payoff" not in policies:
             raise InvalidInputError("--samples applies to --policy payoff only.")
         decide_options["num_samples"] = args.samples
+    if args.model is not None:
+        classifier = load_model_option(args.model)
+    _check_out(args)
     out = Path(args.out) if args.out else None
     executor = _executor(args.jobs)
     try:
