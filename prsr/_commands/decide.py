@@ -13,7 +13,6 @@ import argparse
 import inspect
 import json
 import sys
-from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError
 
@@ -69,7 +68,30 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _probabilities_from_points(boxes, points):
+def _check_size(n: int, method: str) -> None:
+    """Refuse a scene too large for the chosen inference, before any features are computed."""
+    from ..decision import AUTO_EXACT_MAX_N
+    from ..exact import MAX_EXACT_N
+    from ..mcmc import MAX_N
+
+    if method == "exact" and n > MAX_EXACT_N:
+        raise InvalidInputError(
+            f"--method exact enumerates every world and takes at most {MAX_EXACT_N} boxes; the "
+            f"scene has {n}. Use --method mcmc (or auto) for up to {MAX_N} boxes."
+        )
+    if n > MAX_N:
+        raise InvalidInputError(
+            f"the scene has {n} boxes; inference takes at most {MAX_N} (exact up to "
+            f"{MAX_EXACT_N}, auto samples beyond {AUTO_EXACT_MAX_N}). Split the scene into "
+            f"groups of at most {MAX_N} boxes that cannot support each other."
+        )
+
+
+def _probabilities_from_points(boxes, points, say):
+    say(
+        f"prsr decide: features and support probabilities of {len(boxes)} boxes from "
+        f"{len(points)} points ..."
+    )
     try:
         from ..classifier import support_probabilities
     except ImportError as exc:
@@ -87,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     from ..decision import decide
     from ..io import (
         atomic_write_text,
+        check_writable,
         decision_to_dict,
         load_points,
         load_probabilities,
@@ -100,15 +123,10 @@ def run(args: argparse.Namespace) -> int:
     if args.samples is not None and args.samples < 1:
         raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
     if args.out is not None:
-        out = Path(args.out)
-        if out.is_dir():
-            raise InvalidInputError(f"--out {out}: is a folder; give a file name.")
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise InvalidInputError(
-                f"--out {out}: the folder {out.parent} does not exist; create it first."
-            )
+        check_writable(args.out, "--out")
 
     scene = load_scene(args.scene)
+    _check_size(len(scene), args.method)
     options = _sampler_options(args, len(scene))
     overlaps, warnings = check_scene(
         scene,
@@ -117,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
         source=args.scene,
     )
     num_points, dropped = None, 0
+    say = (lambda _: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
@@ -127,13 +146,15 @@ def run(args: argparse.Namespace) -> int:
         warnings += check_cloud(scene, points, dropped)
         points = np.zeros((0, 3)) if points is None else points
         num_points = len(points)
-        P = _probabilities_from_points(scene.boxes, points)
+        P = _probabilities_from_points(scene.boxes, points, say)
         source = "classifier"
     checks = InputCheck(num_points, dropped, overlaps, tuple(warnings))
     if not args.quiet:  # before inference, which may take a while
         for warning in checks.warnings:
             print(f"prsr decide: warning: {warning}", file=sys.stderr)
 
+    if "progress" not in options:  # the sampler draws its own bar
+        say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
     report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)

@@ -162,6 +162,38 @@ def _check_args(args) -> None:
             raise InvalidInputError(f"{flag} must be an integer >= 1; got {value}.")
     if args.report and not args.out:
         raise InvalidInputError("--report writes figures and tables: give --out DIR.")
+    from ..sim._options import make_options
+
+    try:
+        make_options(_scene_options(args))
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--min-boxes/--max-boxes: {exc}") from None
+
+
+def _check_out(args) -> None:
+    """Create --out now (after the other checks, before any simulation)."""
+    if args.out:
+        from ..io import check_output_folder
+
+        check_output_folder(args.out, "--out")
+
+
+def load_model_option(path: str):
+    """The classifier of ``--model``; a missing or unusable file is bad input (exit 2)."""
+    import os
+
+    if not os.path.isfile(path):  # before scikit-learn and skops load
+        what = "is a folder" if os.path.isdir(path) else "does not exist"
+        raise InvalidInputError(
+            f"--model {path}: {what}; give a model file written by `prsr train --out FILE`."
+        )
+    from ..classifier import load_classifier
+    from ..exceptions import ModelFileError
+
+    try:
+        return load_classifier(path)
+    except ModelFileError as exc:
+        raise InvalidInputError(f"--model {path}: {exc}") from None
 
 
 def _scene_options(args) -> dict:
@@ -196,16 +228,15 @@ def run(args: argparse.Namespace) -> int:
 
     _check_args(args)
     classifier = None
-    if args.model is not None:
-        from ..classifier import load_classifier
-
-        classifier = load_classifier(args.model)
     if args.report:
         if args.policy != "payoff" or args.detection != "perfect" or args.rate is not None:
             raise InvalidInputError(
                 "--report runs every policy under every detection model; drop --policy, "
                 "--detection and the noise options."
             )
+        if args.model is not None:
+            classifier = load_model_option(args.model)
+        _check_out(args)
         write_report(
             Path(args.out),
             containers=args.containers,
@@ -226,9 +257,10 @@ def run(args: argparse.Namespace) -> int:
         if "payoff" not in policies:
             raise InvalidInputError("--samples applies to --policy payoff only.")
         decide_options["num_samples"] = args.samples
+    if args.model is not None:
+        classifier = load_model_option(args.model)
+    _check_out(args)
     out = Path(args.out) if args.out else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
     executor = _executor(args.jobs)
     try:
         study = unload_containers(
