@@ -113,13 +113,30 @@ def expand_level(states, weights, x, tin, tout, lowidx, out_states, out_weights,
     return count
 
 
+@njit(cache=True)
+def _popcount(x):
+    c = 0
+    while x:
+        x &= x - 1
+        c += 1
+    return c
+
+
 def _final_pass(states, weights, n, tin, tout, lowidx):
     """Insert the last two objects into every world on n - 2 objects, summing as we go.
 
-    Returns ``(Z, M)``: the total weight of all consistent worlds and, for each
-    edge (i, j), the total weight of the worlds containing it.  Edges present in
-    a partial world get that world's weight times the total of its completions;
-    no per-world arrays are allocated in the loop.
+    Returns ``(Z, M, B, Z0)``: the total weight of all consistent worlds; for each
+    edge (i, j), the total weight of the worlds containing it; for each object j,
+    the total weight of the worlds in which j's cost (the number of objects it
+    supports) is the minimum over all objects, ties counting for every tied
+    object (``B``), and of those in which j's cost is 0 (``Z0``).  Edges present
+    in a partial world get that world's weight times the total of its
+    completions; no per-world arrays are allocated in the loop.
+
+    For the costs, the last object x2 placed by (L2, U2) adds 1 to the cost of
+    every object in L2 and has cost |U2|, so for a fixed L2 only the weight of the
+    U2 of each size matters (``wb``): the minimum over the other objects depends
+    on L2 alone.
     """
     k = n - 2
     x1 = n - 2
@@ -127,6 +144,8 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
     num = states.shape[0]
     acc = np.zeros((NUM_CHUNKS, n, n))
     zacc = np.zeros(NUM_CHUNKS)
+    bacc = np.zeros((NUM_CHUNKS, n))
+    z0acc = np.zeros((NUM_CHUNKS, n))
     for c in prange(NUM_CHUNKS):
         lo = (num * c) // NUM_CHUNKS
         hi = (num * (c + 1)) // NUM_CHUNKS
@@ -142,6 +161,10 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
         common2 = np.zeros(size2, dtype=np.int64)
         in2 = np.zeros(n)
         out2 = np.zeros(n)
+        best2 = np.zeros(n)
+        zero2 = np.zeros(n)
+        cost1 = np.zeros(n, dtype=np.int64)
+        wb = np.zeros(n)
         z = 0.0
         for s in range(lo, hi):
             R = states[s]
@@ -150,6 +173,8 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
             _closure_tables(k, succ, pred, lowidx, predU1, succU1, common1)
             in2[:] = 0.0
             out2[:] = 0.0
+            best2[:] = 0.0
+            zero2[:] = 0.0
             T = 0.0
             for L1 in range(size1):
                 if predU1[L1] & ~L1:
@@ -164,6 +189,19 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
                         f1 = fa1 * tout[x1, U1]
                         R1 = _place(R, L1, U1, x1)
                         _masks(R1, k + 1, succ, pred)
+                        # costs in R1; the objects of minimum cost and of the next one
+                        minc = n
+                        for i in range(k + 1):
+                            cost1[i] = _popcount(succ[i])
+                            if cost1[i] < minc:
+                                minc = cost1[i]
+                        mmin = 0
+                        mnext = 0
+                        for i in range(k + 1):
+                            if cost1[i] == minc:
+                                mmin |= 1 << i
+                            elif cost1[i] == minc + 1:
+                                mnext |= 1 << i
                         _closure_tables(k + 1, succ, pred, lowidx, predU2, succU2, common2)
                         S2 = 0.0
                         for L2 in range(size2):
@@ -175,6 +213,7 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
                             C2 = common2[L2]
                             U2 = C2
                             sb = 0.0
+                            wb[:] = 0.0
                             while True:
                                 if (succU2[U2] & ~U2) == 0:
                                     fb2 = tout[x2, U2]
@@ -183,11 +222,14 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
                                         g = f1 * fa2 * fb2
                                         m = U2
                                         u = 0
+                                        size = 0
                                         while m:
                                             if m & 1:
                                                 out2[u] += g
+                                                size += 1
                                             m >>= 1
                                             u += 1
+                                        wb[size] += fb2
                                 if U2 == 0:
                                     break
                                 U2 = (U2 - 1) & C2
@@ -199,6 +241,30 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
                                 while m:
                                     if m & 1:
                                         in2[i] += g
+                                    m >>= 1
+                                    i += 1
+                                # costs: c_i + [i in L2] for the old objects, |U2| for x2;
+                                # tied the old objects of the lowest of them (low)
+                                if mmin & ~L2:
+                                    low = minc
+                                    tied = mmin & ~L2
+                                else:
+                                    low = minc + 1
+                                    tied = mmin | (mnext & ~L2)
+                                below = 0.0  # weight of the U2 with |U2| <= low
+                                for size in range(low + 1):
+                                    below += wb[size]
+                                gf = f1 * fa2
+                                best2[x2] += gf * below
+                                zero2[x2] += gf * wb[0]
+                                above = sb - below + wb[low]  # weight of |U2| >= low
+                                m = tied
+                                i = 0
+                                while m:
+                                    if m & 1:
+                                        best2[i] += gf * above
+                                        if low == 0:
+                                            zero2[i] += g
                                     m >>= 1
                                     i += 1
                         c1 = f1 * S2
@@ -236,13 +302,19 @@ def _final_pass(states, weights, n, tin, tout, lowidx):
                 for i in range(n):
                     acc[c, i, x2] += W * in2[i]
                     acc[c, x2, i] += W * out2[i]
+                    bacc[c, i] += W * best2[i]
+                    z0acc[c, i] += W * zero2[i]
         zacc[c] = z
     Z = 0.0
     M = np.zeros((n, n))
+    B = np.zeros(n)
+    Z0 = np.zeros(n)
     for c in range(NUM_CHUNKS):
         Z += zacc[c]
         M += acc[c]
-    return Z, M
+        B += bacc[c]
+        Z0 += z0acc[c]
+    return Z, M, B, Z0
 
 
 def _renamed(func, name: str):

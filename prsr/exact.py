@@ -65,7 +65,10 @@ def exact_posterior(P) -> Posterior:
     Posterior
         ``marginals[i, j]`` = P(SUPP(i, j) | transitivity), ``expected_costs``
         (Eq. 13), ``log_normalizer`` = log of the sum of Eq. 8 over consistent
-        worlds (1 / alpha of Eq. 9), ``num_worlds`` = number of consistent worlds.
+        worlds (1 / alpha of Eq. 9), ``num_worlds`` = number of consistent worlds,
+        and, summed over the same worlds, ``prob_best`` (P(the cost of j is the
+        minimum over all objects), ties counting for every tied object) and
+        ``prob_zero_cost`` (P(j supports nothing)).
 
     Raises
     ------
@@ -100,12 +103,17 @@ def exact_posterior(P) -> Posterior:
     check_hard_evidence(P)
     if n == 1:
         return Posterior(
-            marginals=np.zeros((1, 1)), method="exact", log_normalizer=0.0, num_worlds=1
+            marginals=np.zeros((1, 1)),
+            method="exact",
+            log_normalizer=0.0,
+            num_worlds=1,
+            prob_best=np.ones(1),
+            prob_zero_cost=np.ones(1),
         )
     on, off, log_scale = _scaled_factors(P)
     tin, tout = factor_tables(on, off)
     states, weights = enumerate_states(n - 2, tin, tout)
-    Z, M = K.final_pass(states, weights, n, tin, tout, _LOWBIT)
+    Z, M, B, Z0 = K.final_pass(states, weights, n, tin, tout, _LOWBIT)
     if not Z > 0.0:
         raise PrsrError(
             "exact inference underflowed: every consistent world has probability below 1e-308 "
@@ -120,6 +128,8 @@ def exact_posterior(P) -> Posterior:
         method="exact",
         log_normalizer=float(np.log(Z) + log_scale),
         num_worlds=count_consistent_worlds(n),
+        prob_best=np.clip(B / Z, 0.0, 1.0),
+        prob_zero_cost=np.clip(Z0 / Z, 0.0, 1.0),
     )
 
 

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _mcmc_kernels as K
+from ._cost_draws import sampled_cost_summaries
 from ._validation import check_positive_int, check_probability_matrix, check_random_state
 from .diagnostics import summarize_codes
 from .exceptions import ConvergenceWarning, InvalidInputError, TooLargeError
@@ -442,7 +443,9 @@ def sample_posterior(
         ``"max_rhat"``, ``"min_ess"``, ``"max_mcse"``, ``"acceptance"`` (rates
         of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
         ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
-        ``"seconds"``.
+        ``"seconds"``; ``prob_best``, ``prob_zero_cost``, ``expected_cost_mcse`` and
+        ``margin_mcse`` from the kept draws (their MCSEs in ``"prob_best_mcse"``,
+        ``"prob_zero_cost_mcse"``).
 
     Warns
     -----
@@ -490,7 +493,9 @@ def sample_posterior(
         "seconds": run.seconds,
     }
     _warn_if_unconverged(diagnostics)
-    return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics)
+    costs = sampled_cost_summaries(run.codes, run.succ, model.p_on, marginals.sum(axis=1))
+    diagnostics.update(costs.pop("diagnostics"))
+    return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics, **costs)
 
 
 def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:

@@ -102,7 +102,7 @@ def count_consistent_worlds(n: int) -> int:
         return 1
     tin, tout = _unit_tables(n)
     states, weights = enumerate_states(n - 2, tin, tout)
-    Z, _ = K.final_pass(states, weights, n, tin, tout, _LOWBIT)
+    Z, _, _, _ = K.final_pass(states, weights, n, tin, tout, _LOWBIT)
     return round(Z)
 
 

@@ -221,3 +221,78 @@ def test_auto_ignores_valid_sampler_options_when_exact_and_rejects_unknown(rng):
     np.testing.assert_array_equal(d.expected_costs, exact_posterior(P).expected_costs)
     with pytest.raises(InvalidInputError, match="unknown sampler options"):
         decide(P, method="auto", num_sample=100)
+
+
+def brute_force_cost_probabilities(P):
+    """P(cost of j is the minimum over all objects) and P(cost of j is 0), by brute force.
+
+    Loops over all 2^m assignments, keeps the transitive ones (Eq. 8-9 weights); the
+    cost of j in a world is the number of objects it supports; ties count for every
+    tied object.
+    """
+    P = np.asarray(P, dtype=float)
+    n = len(P)
+    pairs = list(itertools.permutations(range(n), 2))
+    Z = 0.0
+    best = np.zeros(n)
+    zero = np.zeros(n)
+    for bits in itertools.product([0, 1], repeat=len(pairs)):
+        W = np.zeros((n, n), dtype=bool)
+        w = 1.0
+        for (i, j), b in zip(pairs, bits):
+            W[i, j] = b
+            w *= P[i, j] if b else 1.0 - P[i, j]
+        if w == 0.0 or not is_consistent(W):
+            continue
+        cost = W.sum(axis=1)
+        Z += w
+        best += w * (cost == cost.min())
+        zero += w * (cost == 0)
+    return best / Z, zero / Z
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_prob_best_and_zero_cost_against_brute_force(n, rng):
+    for name, P in regimes(max(n, 3), rng).items():
+        P = P[:n, :n]
+        if name == "hard_evidence" and n < 3:
+            continue
+        post = exact_posterior(P)
+        best, zero = brute_force_cost_probabilities(P)
+        np.testing.assert_allclose(post.prob_best, best, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(post.prob_zero_cost, zero, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("n", [5, 6])
+def test_prob_best_and_zero_cost_against_enumerated_worlds(n, rng):
+    from _brute import inserted_worlds
+
+    worlds = inserted_worlds(n)  # every preorder, built independently of prsr
+    off = ~np.eye(n, dtype=bool)
+    for name, P in regimes(n, rng).items():
+        post = exact_posterior(P)
+        w = np.where(worlds, P, 1.0 - P)[:, off].prod(axis=1)
+        w /= w.sum()
+        cost = worlds.sum(axis=2)
+        best = w @ (cost == cost.min(axis=1, keepdims=True))
+        zero = w @ (cost == 0)
+        np.testing.assert_allclose(post.prob_best, best, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(post.prob_zero_cost, zero, atol=1e-12, err_msg=name)
+        # a world always has a best object; a cost-0 object is always best
+        assert post.prob_best.sum() >= 1.0 - 1e-12
+        assert np.all(post.prob_zero_cost <= post.prob_best + 1e-12)
+        assert post.expected_cost_mcse is None and post.margin_mcse is None
+
+
+def test_prob_best_counts_ties_for_every_tied_object():
+    # Nothing supports anything: every object has cost 0 in the only world.
+    post = exact_posterior(np.zeros((3, 3)))
+    np.testing.assert_array_equal(post.prob_best, [1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(post.prob_zero_cost, [1.0, 1.0, 1.0])
+    # Fig. 2b's world (costs 3, 2, 0, 1): only C is best.
+    W = np.zeros((4, 4))
+    for i, j in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (3, 2)]:
+        W[i, j] = 1.0
+    post = exact_posterior(W)
+    np.testing.assert_array_equal(post.prob_best, [0.0, 0.0, 1.0, 0.0])
+    assert post.margin == 1.0 and post.best_two == (2, 3)
