@@ -434,6 +434,16 @@ def atomic_write_text(path, text: str) -> Path:
     return path
 
 
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """:func:`atomic_write_text` for bytes (a figure, say)."""
+    path = Path(path)
+    with _atomic_target(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return path
+
+
 # --------------------------------------------------------------------------- point clouds
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply")
@@ -680,7 +690,15 @@ def _pair_dict(arr: np.ndarray, ids: Sequence[str]) -> dict:
     }
 
 
-def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: str) -> dict:
+def _per_box(values, ids: Sequence[str]) -> dict | None:
+    if values is None:
+        return None
+    return {i: _json_scalar(float(v)) for i, v in zip(ids, np.asarray(values, dtype=np.float64))}
+
+
+def decision_to_dict(
+    decision, ids: Sequence[str], P, *, probabilities_source: str, domain_warnings=()
+) -> dict:
     """The ``prsr.decision/1`` report of a :class:`~prsr.posterior.Decision`.
 
     Parameters
@@ -693,6 +711,9 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         P(i supports j).
     probabilities_source : str
         Where ``P`` came from (``"classifier"`` or the file it was read from).
+    domain_warnings : sequence of DomainWarning, optional
+        What in the scene lies outside the classifier's training data
+        (``prsr._domain.domain_warnings``); box indices are written as ids.
 
     Returns
     -------
@@ -708,6 +729,8 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         diagnostics.setdefault("num_worlds", int(post.num_worlds))
     if post.log_normalizer is not None:
         diagnostics.setdefault("log_normalizer", _json_scalar(float(post.log_normalizer)))
+    runner_up = decision.runner_up
+    prob_chosen = decision.prob_chosen_best
     return {
         "schema": DECISION_SCHEMA,
         "prsr_version": __version__,
@@ -717,6 +740,22 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         "expected_costs": {
             i: _json_scalar(float(c)) for i, c in zip(ids, np.asarray(decision.expected_costs))
         },
+        "expected_cost_mcse": _per_box(decision.expected_cost_mcse, ids),
+        "prob_best": _per_box(decision.prob_best, ids),
+        "prob_zero_cost": _per_box(decision.prob_zero_cost, ids),
+        "choice": {
+            "runner_up": None if runner_up is None else ids[int(runner_up)],
+            "margin": None if decision.margin is None else _json_scalar(float(decision.margin)),
+            "margin_mcse": None
+            if decision.margin_mcse is None
+            else _json_scalar(float(decision.margin_mcse)),
+            "prob_chosen_best": None if prob_chosen is None else _json_scalar(prob_chosen),
+            "close_call": bool(decision.is_close_call),
+        },
+        "domain_warnings": [
+            {"kind": w.kind, "boxes": [ids[int(k)] for k in w.boxes], "message": w.message}
+            for w in domain_warnings
+        ],
         "marginals": _pair_dict(np.asarray(post.marginals, dtype=np.float64), ids),
         "probabilities": _pair_dict(np.asarray(P, dtype=np.float64), ids),
         "probabilities_source": probabilities_source,

@@ -20,6 +20,7 @@ __all__ = [
     "binned_mse",
     "plot_binned_mse",
     "plot_confusion_matrix",
+    "plot_decision",
     "plot_marginals",
     "plot_payoff_matrix",
     "plot_scene",
@@ -299,6 +300,96 @@ def plot_support_graph(
     ax.set_axis_off()
     ax.support_graph = graph
     return ax
+
+
+def oblique_layout(boxes, depth: float = 0.35) -> dict:
+    """2D node positions from box centres: the view from the door, depth receding.
+
+    x across and z up as seen from the door, with the depth y drawn receding up
+    and to the right (a cabinet projection: ``depth`` x y at 30 degrees), so boxes
+    one behind the other do not land on the same spot.
+
+    >>> from prsr import Box
+    >>> pos = oblique_layout([Box((1, 1, 1), (0, 0, 0.5)), Box((1, 1, 1), (0, 2, 0.5))])
+    >>> tuple(round(float(v), 3) for v in pos[0]), tuple(round(float(v), 3) for v in pos[1])
+    ((0.0, 0.5), (0.606, 0.85))
+    """
+    c, s = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+    return {
+        k: (b.position[0] + depth * c * b.position[1], b.position[2] + depth * s * b.position[1])
+        for k, b in enumerate(boxes)
+    }
+
+
+def plot_decision(boxes, decision, points=None, labels=None, threshold: float = 0.5, fig=None):
+    """A decision in two panels: the scene in 3D and the support graph, same box names.
+
+    Left, :func:`plot_scene`: the boxes coloured by expected cost, the chosen one
+    outlined in red, the cloud if given.  Right, :func:`plot_support_graph` of the
+    posterior marginals laid out by box position (x across, z up: the view from
+    the door, depth receding: :func:`oblique_layout`), solid where the marginal is
+    at least ``threshold``.
+
+    Parameters
+    ----------
+    boxes : sequence of Box, length n
+    decision : prsr.Decision
+        Its ``expected_costs``, ``action`` and ``posterior.marginals``
+        (``marginals[i, j]`` = P(i supports j)) are drawn; P(best) goes in the title
+        when known.
+    points : array_like of shape (N, 3), optional
+    labels : sequence of str, optional
+        Box names, written in both panels (default: indices).
+    threshold : float, default 0.5
+    fig : matplotlib Figure, optional
+        Drawn on (default: a new 14 x 6 inch figure).
+
+    Returns
+    -------
+    Figure
+        With the 3D axes first and the graph's axes second in ``fig.axes`` (then
+        the colour bar).  Save it with ``fig.savefig(path)``: PNG, PDF or SVG by
+        the path's extension.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from prsr import Box, decide
+    >>> boxes = [Box((0.6, 0.4, 0.4), (0, 1, 0.2)), Box((0.6, 0.4, 0.4), (0, 1, 0.6))]
+    >>> fig = plot_decision(boxes, decide([[0, 0.9], [0.05, 0]]), labels=["A", "B"])
+    >>> [t.get_text() for t in fig.axes[1].texts if t.get_text() in ("A", "B")]
+    ['A', 'B']
+    """
+    import matplotlib.pyplot as plt
+
+    boxes = list(boxes)
+    names = _labels(labels, len(boxes))
+    if fig is None:
+        fig = plt.figure(figsize=(14, 6))
+    ax3d = fig.add_subplot(1, 2, 1, projection="3d")
+    plot_scene(
+        boxes, points, costs=decision.expected_costs, chosen=decision.action, labels=names, ax=ax3d
+    )
+    chosen = names[int(decision.action)]
+    title = f"remove {chosen} first (expected cost {decision.expected_costs[decision.action]:.3f}"
+    prob = getattr(decision, "prob_chosen_best", None)
+    if prob is not None:
+        title += f", P(best) {prob:.2f}"
+    ax3d.set_title(title + ")", fontsize=10)
+    ax = fig.add_subplot(1, 2, 2)
+    plot_support_graph(
+        decision.posterior.marginals,
+        labels=names,
+        pos=oblique_layout(boxes),
+        threshold=threshold,
+        ax=ax,
+    )
+    ax.set_title(
+        f"posterior support relations, seen from the door (solid: p ≥ {threshold:g})",
+        fontsize=10,
+    )
+    return fig
 
 
 def _heatmap(ax, data, row_labels, col_labels, fmt, cmap, vmin, vmax, annotate, cbar_label):

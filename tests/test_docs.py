@@ -86,7 +86,16 @@ def test_decision_example_is_what_decide_prints(tmp_path, capsys):
     assert cli.main([*args, "--quiet"]) == 0
     real = json.loads(capsys.readouterr().out)
     assert real["chosen"] == shown["chosen"] and real["ids"] == shown["ids"]
-    for key in ("expected_costs", "marginals", "probabilities"):
+    for key in (
+        "expected_costs",
+        "expected_cost_mcse",
+        "prob_best",
+        "prob_zero_cost",
+        "choice",
+        "domain_warnings",
+        "marginals",
+        "probabilities",
+    ):
         assert _rounded(real[key]) == shown[key], key
     assert _rounded(real["diagnostics"]) == shown["diagnostics"]
 

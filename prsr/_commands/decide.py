@@ -52,11 +52,32 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument(
+        "--figure",
+        metavar="FILE",
+        help="also draw the scene in 3D coloured by expected cost and the support graph laid "
+        "out by box position (.png, .pdf or .svg)",
+    )
+    p.add_argument(
+        "--html",
+        metavar="FILE",
+        help="also write an interactive 3D view (.html, self-contained: plotly.js embedded)",
+    )
+    p.add_argument(
+        "--edge-threshold",
+        type=float,
+        default=0.5,
+        metavar="P",
+        help="support relations with a posterior marginal of at least P are drawn solid in "
+        "--figure and drawn at all in --html (default 0.5)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary on stderr")
     p.set_defaults(func=run)
 
 
-def _probabilities_from_points(boxes, points_path: str):
+def _probabilities_from_points(boxes, points_path: str, ids):
+    """P from the default classifier, the cloud, and what lies outside its training data."""
+    from .._domain import domain_warnings, training_domain
     from ..io import load_points
 
     points = load_points(points_path)
@@ -67,7 +88,14 @@ def _probabilities_from_points(boxes, points_path: str):
             f"the default support classifier is not available in this installation ({exc}); "
             "pass your own matrix with --probabilities P.npy instead."
         ) from None
-    return support_probabilities(list(boxes), points)
+    P = support_probabilities(list(boxes), points)
+    try:
+        from ..classifier import load_default_classifier  # the model support_probabilities used
+    except ImportError:
+        domain = None  # nothing known about the model: domain_warnings says so
+    else:
+        domain = training_domain(getattr(load_default_classifier(), "metadata_", None))
+    return P, points, domain_warnings(boxes, points, domain, ids)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,23 +117,29 @@ def run(args: argparse.Namespace) -> int:
                 f"--out {out}: the folder {out.parent} does not exist; create it first."
             )
 
+    _check_views(args)
+
     scene = load_scene(args.scene)
     options = _sampler_options(args, len(scene))
+    points, outside = None, []
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
     else:
-        P = _probabilities_from_points(scene.boxes, args.points)
+        P, points, outside = _probabilities_from_points(scene.boxes, args.points, scene.ids)
         source = "classifier"
 
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
-    report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
+    report = decision_to_dict(
+        decision, scene.ids, P, probabilities_source=source, domain_warnings=outside
+    )
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
     else:
         atomic_write_text(args.out, text)
+    _write_views(args, scene, points, decision)
     if not args.quiet:
         chosen = report["chosen"]
         print(
@@ -114,7 +148,89 @@ def run(args: argparse.Namespace) -> int:
             + (f"; report written to {args.out}" if args.out else ""),
             file=sys.stderr,
         )
+        for line in _choice_lines(report):
+            print(f"prsr decide: {line}", file=sys.stderr)
+        for warning in report["domain_warnings"]:
+            print(f"prsr decide: warning: {warning['message']}", file=sys.stderr)
     return 0
+
+
+def _choice_lines(report: dict) -> list:
+    """The close-call note for stderr (the report's ``choice`` says the same)."""
+    choice = report["choice"]
+    if not choice["close_call"]:
+        return []
+    chosen, other = report["chosen"], choice["runner_up"]
+    mcse = choice["margin_mcse"]
+    prob = choice["prob_chosen_best"]
+    return [
+        f"close call: {chosen!r} and {other!r} are nearly equal (expected costs differ by "
+        f"{choice['margin']:.3f}"
+        + (f", Monte Carlo error {mcse:.3f}" if mcse is not None else "")
+        + ")"
+        + (f"; P({chosen!r} is best) = {prob:.2f}" if prob is not None else "")
+    ]
+
+
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+_HTML_SUFFIXES = (".html", ".htm")
+
+
+def _check_views(args: argparse.Namespace) -> None:
+    """--figure, --html and --edge-threshold, checked before any work."""
+    import math
+
+    t = args.edge_threshold
+    if not (math.isfinite(t) and 0.0 <= t <= 1.0):
+        raise InvalidInputError(f"--edge-threshold must be a probability in [0, 1]; got {t}.")
+    for option, value, suffixes in (
+        ("--figure", args.figure, _FIGURE_SUFFIXES),
+        ("--html", args.html, _HTML_SUFFIXES),
+    ):
+        if value is None:
+            continue
+        path = Path(value)
+        if path.suffix.lower() not in suffixes:
+            raise InvalidInputError(
+                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
+                f"(got {path.suffix or 'none'!r}); e.g. {option} decision{suffixes[0]}."
+            )
+        if path.is_dir():
+            raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise InvalidInputError(
+                f"{option} {path}: the folder {folder} does not exist; create it first."
+            )
+
+
+def _write_views(args: argparse.Namespace, scene, points, decision) -> None:
+    from ..io import atomic_write_bytes, atomic_write_text
+
+    if args.figure is not None:
+        import io
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..plotting import plot_decision
+
+        fig = plot_decision(
+            scene.boxes, decision, points, labels=scene.ids, threshold=args.edge_threshold
+        )
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=Path(args.figure).suffix.lower()[1:], dpi=110)
+        plt.close(fig)
+        atomic_write_bytes(args.figure, buffer.getvalue())
+    if args.html is not None:
+        from ..interactive import decision_html
+
+        page = decision_html(
+            scene.boxes, decision, labels=scene.ids, points=points, threshold=args.edge_threshold
+        )
+        atomic_write_text(args.html, page)
 
 
 def _sampler_options(args: argparse.Namespace, n: int) -> dict:
