@@ -347,9 +347,9 @@ def plot_decision(boxes, decision, points=None, labels=None, threshold: float = 
     Returns
     -------
     Figure
-        With the 3D axes first and the graph's axes second in ``fig.axes`` (then
-        the colour bar).  Save it with ``fig.savefig(path)``: PNG, PDF or SVG by
-        the path's extension.
+        ``fig.axes`` holds the 3D axes, its colour bar, then the graph's axes
+        (whose ``support_graph`` is the drawn ``networkx.DiGraph``).  Save it with
+        ``fig.savefig(path)``: PNG, PDF or SVG by the path's extension.
 
     Examples
     --------
@@ -357,9 +357,11 @@ def plot_decision(boxes, decision, points=None, labels=None, threshold: float = 
     >>> matplotlib.use("Agg")
     >>> from prsr import Box, decide
     >>> boxes = [Box((0.6, 0.4, 0.4), (0, 1, 0.2)), Box((0.6, 0.4, 0.4), (0, 1, 0.6))]
-    >>> fig = plot_decision(boxes, decide([[0, 0.9], [0.05, 0]]), labels=["A", "B"])
-    >>> [t.get_text() for t in fig.axes[1].texts if t.get_text() in ("A", "B")]
+    >>> fig = plot_decision(boxes, decide([[0, 0.9], [0.01, 0]]), labels=["A", "B"])
+    >>> sorted(t.get_text() for t in fig.axes[-1].texts if t.get_text() in ("A", "B"))
     ['A', 'B']
+    >>> list(fig.axes[-1].support_graph.edges)
+    [(0, 1)]
     """
     import matplotlib.pyplot as plt
 

@@ -190,13 +190,14 @@ def _check_views(args: argparse.Namespace) -> None:
         if value is None:
             continue
         path = Path(value)
-        if path.suffix.lower() not in suffixes:
-            raise InvalidInputError(
-                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
-                f"(got {path.suffix or 'none'!r}); e.g. {option} decision{suffixes[0]}."
-            )
         if path.is_dir():
             raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+        if path.suffix.lower() not in suffixes:
+            got = repr(path.suffix) if path.suffix else "no extension"
+            raise InvalidInputError(
+                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
+                f"(got {got}); e.g. {option} decision{suffixes[0]}."
+            )
         folder = path.parent if str(path.parent) else Path(".")
         if not folder.is_dir():
             raise InvalidInputError(

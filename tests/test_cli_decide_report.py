@@ -1,0 +1,194 @@
+"""prsr decide's planner report: P(best), P(cost 0), MCSE, margin, domain warnings, views."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from _brute import inserted_worlds
+
+from prsr import cli
+from prsr.sim import scan
+
+SCENE = {
+    "schema": "prsr.scene/1",
+    "boxes": [
+        {"id": "base", "size": [0.6, 0.4, 0.4], "position": [0.0, 3.0, 0.2]},
+        {"id": "top", "size": [0.6, 0.4, 0.4], "position": [0.0, 3.0, 0.6]},
+        {"id": "side", "size": [0.4, 0.3, 0.3], "position": [0.7, 3.0, 0.15]},
+    ],
+}
+IDS = ["base", "top", "side"]
+P_TEST = np.array([[0.0, 0.9, 0.2], [0.1, 0.0, 0.05], [0.3, 0.4, 0.0]])
+
+
+def brute(P):
+    """Expected costs, P(best) (ties count for every tied box) and P(cost 0) over all worlds."""
+    n = len(P)
+    worlds = inserted_worlds(n)
+    off = ~np.eye(n, dtype=bool)
+    w = np.where(worlds, P, 1 - P)[:, off].prod(axis=1)
+    w /= w.sum()
+    cost = worlds.sum(axis=2)
+    return w @ cost, w @ (cost == cost.min(axis=1, keepdims=True)), w @ (cost == 0)
+
+
+def run_cli(capsys, *args):
+    code = cli.main(["decide", *map(str, args)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def files(tmp_path):
+    scene = tmp_path / "scene.json"
+    scene.write_text(json.dumps(SCENE))
+    np.save(tmp_path / "P.npy", P_TEST)
+    return scene, tmp_path / "P.npy"
+
+
+def test_exact_report_has_the_planner_fields(capsys, files):
+    scene, P = files
+    code, out, err = run_cli(capsys, scene, "--probabilities", P)
+    assert code == 0, err
+    report = json.loads(out)
+    ec, best, zero = brute(P_TEST)
+    for k, box in enumerate(IDS):
+        assert report["prob_best"][box] == pytest.approx(best[k], abs=1e-12)
+        assert report["prob_zero_cost"][box] == pytest.approx(zero[k], abs=1e-12)
+    assert report["expected_cost_mcse"] is None
+    order = np.argsort(ec, kind="stable")
+    choice = report["choice"]
+    assert report["chosen"] == IDS[order[0]] and choice["runner_up"] == IDS[order[1]]
+    assert choice["margin"] == pytest.approx(ec[order[1]] - ec[order[0]], abs=1e-12)
+    assert choice["margin_mcse"] is None
+    assert choice["prob_chosen_best"] == pytest.approx(best[order[0]], abs=1e-12)
+    assert choice["close_call"] is False  # margin 0.1 > 0.05
+    assert report["domain_warnings"] == []  # no classifier ran
+    assert "close call" not in err
+
+
+def test_sampled_report_has_monte_carlo_errors(capsys, files):
+    scene, P = files
+    code, out, err = run_cli(capsys, scene, "--probabilities", P, "--method", "mcmc", "--quiet")
+    assert code == 0, err
+    report = json.loads(out)
+    ec, best, zero = brute(P_TEST)
+    mcse = report["expected_cost_mcse"]
+    for k, box in enumerate(IDS):
+        assert 0 < mcse[box] < 0.02
+        assert abs(report["expected_costs"][box] - ec[k]) <= 5 * mcse[box] + 1e-3
+        pb_mcse = report["diagnostics"]["prob_best_mcse"][k]
+        assert abs(report["prob_best"][box] - best[k]) <= 5 * pb_mcse + 1e-3
+        pz_mcse = report["diagnostics"]["prob_zero_cost_mcse"][k]
+        assert abs(report["prob_zero_cost"][box] - zero[k]) <= 5 * pz_mcse + 1e-3
+    assert 0 < report["choice"]["margin_mcse"] < 0.02
+
+
+def test_close_call_is_said_on_stderr(capsys, tmp_path, files):
+    scene, _ = files
+    # base and side nearly equal: expected costs differ by about 0.01 boxes
+    P = np.array([[0.0, 0.02, 0.1], [0.5, 0.0, 0.5], [0.11, 0.02, 0.0]])
+    np.save(tmp_path / "close.npy", P)
+    code, out, err = run_cli(capsys, scene, "--probabilities", tmp_path / "close.npy")
+    assert code == 0, err
+    report = json.loads(out)
+    ec, _, _ = brute(P)
+    assert report["choice"]["close_call"] is True
+    assert report["choice"]["margin"] == pytest.approx(abs(ec[2] - ec[0]), abs=1e-12)
+    assert {report["chosen"], report["choice"]["runner_up"]} == {"base", "side"}
+    (line,) = [x for x in err.splitlines() if "close call" in x]
+    assert "'base' and 'side'" in line or "'side' and 'base'" in line
+    p = report["choice"]["prob_chosen_best"]
+    assert f"is best) = {p:.2f}" in line
+
+
+def _cloud(boxes_json, resolution=(160, 120)):
+    from prsr import Box
+
+    boxes = [Box(b["size"], b["position"], b.get("orientation", (0, 0, 0, 1))) for b in boxes_json]
+    points, _ = scan(boxes, random_state=0, resolution=resolution)
+    return points
+
+
+def test_domain_warnings_in_report_and_on_stderr(capsys, tmp_path):
+    odd = json.loads(json.dumps(SCENE))
+    odd["boxes"][2]["size"] = [0.5, 0.35, 0.25]  # a carton unlike the training types
+    scene = tmp_path / "odd.json"
+    scene.write_text(json.dumps(odd))
+    np.save(tmp_path / "sparse.npy", _cloud(odd["boxes"], resolution=(51, 38)))
+    code, out, err = run_cli(capsys, scene, "--points", tmp_path / "sparse.npy")
+    assert code == 0, err
+    report = json.loads(out)
+    found = {w["kind"]: w for w in report["domain_warnings"]}
+    assert set(found) == {"box_size", "cloud_density"}
+    assert found["box_size"]["boxes"] == ["side"]
+    assert found["cloud_density"]["boxes"] == [] and "sparser" in found["cloud_density"]["message"]
+    warned = [x for x in err.splitlines() if x.startswith("prsr decide: warning: ")]
+    assert [w["message"] for w in report["domain_warnings"]] == [
+        x.removeprefix("prsr decide: warning: ") for x in warned
+    ]
+    # the same scene with training cartons and a training-like cloud: no warning
+    scene.write_text(json.dumps(SCENE))
+    np.save(tmp_path / "cloud.npy", _cloud(SCENE["boxes"]))
+    code, out, err = run_cli(capsys, scene, "--points", tmp_path / "cloud.npy")
+    assert code == 0, err
+    assert json.loads(out)["domain_warnings"] == [] and "warning" not in err
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg", ".pdf"])
+def test_figure_by_extension(capsys, tmp_path, files, suffix):
+    scene, P = files
+    path = tmp_path / f"decision{suffix}"
+    code, _, err = run_cli(capsys, scene, "--probabilities", P, "--figure", path, "--quiet")
+    assert code == 0, err
+    head = path.read_bytes()[:16]
+    magic = {".png": b"\x89PNG", ".pdf": b"%PDF"}.get(suffix)
+    if magic is not None:
+        assert head.startswith(magic)
+    else:
+        text = path.read_text()
+        assert "<svg" in text
+        # the same box ids in both panels: each id is drawn twice (3D label, graph node)
+        for box in IDS:
+            assert text.count(f"<!-- {box} -->") >= 2, box
+
+
+def test_html_is_written_and_self_contained(capsys, tmp_path, files):
+    scene, P = files
+    path = tmp_path / "decision.html"
+    code, out, err = run_cli(capsys, scene, "--probabilities", P, "--html", path)
+    assert code == 0, err
+    page = path.read_text()
+    assert 'id="prsr-decision"' in page and "<script src=" not in page
+    report = json.loads(out)
+    for box in IDS:
+        assert f"\\u003cb\\u003e{box}\\u003c\\u002fb\\u003e" in page  # hover title
+        assert f"P(best) {report['prob_best'][box]:.3f}" in page
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "fragment"),
+    [
+        ("--figure", "decision.jpg", "--figure decision.jpg: the extension must be one of"),
+        ("--figure", "no/such/folder/d.png", "does not exist"),
+        ("--html", "decision.txt", "--html decision.txt: the extension must be one of .html"),
+        ("--html", "decision", "(got no extension); e.g. --html decision.html."),
+        ("--html", ".", "is a folder"),
+        ("--edge-threshold", "1.5", "--edge-threshold must be a probability in [0, 1]; got 1.5"),
+        ("--edge-threshold", "nan", "--edge-threshold must be a probability"),
+    ],
+)
+def test_bad_view_options_exit_2_before_any_work(
+    capsys, tmp_path, files, monkeypatch, option, value, fragment
+):
+    scene, P = files
+    monkeypatch.chdir(tmp_path)
+    start = time.perf_counter()
+    code, out, err = run_cli(capsys, scene, "--probabilities", P, option, value)
+    assert time.perf_counter() - start < 1.0
+    assert code == 2 and out == ""
+    assert err.startswith("prsr decide: error: ") and fragment in err
+    assert len(err.strip().splitlines()) == 1
