@@ -179,7 +179,7 @@ def decision_html(boxes, decision, labels=None, points=None, threshold: float = 
 
     >>> from prsr import Box, decide
     >>> page = decision_html([Box((1, 1, 1), (0, 1, 0.5))], decide([[0.0]]), labels=["A"])
-    >>> 'id="prsr-decision"' in page and "<script src=" not in page
+    >>> 'id="prsr-decision"' in page and "<script src=" not in page  # no script fetched
     True
     """
     fig = decision_figure(boxes, decision, labels=labels, points=points, threshold=threshold)
