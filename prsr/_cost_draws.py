@@ -9,21 +9,48 @@ Rao-Blackwell code of every edge (:mod:`prsr.mcmc`).  From them:
   tied object) and ``prob_zero_cost[j]`` the fraction in which it is 0;
 - the Rao-Blackwellised cost of j in a draw is the sum over y of the conditional
   probability of SUPP(j, y) given the rest of that world; its mean over the draws
-  is the expected cost (the row sum of the sampler's marginals), and its MCSE,
-  from :func:`prsr.diagnostics.summary`, is the expected cost's;
+  is the expected cost (the row sum of the sampler's marginals), and its MCSE
+  (:func:`mcse_columns`, the estimator of :func:`prsr.diagnostics.summary`) is the
+  expected cost's;
 - the margin's MCSE is that of the per-draw difference of the Rao-Blackwellised
   costs of the runner-up and the best object, so their correlation counts.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from .diagnostics import summary
+import numpy as np
+from numba import njit, prange
+
+from .diagnostics import _ess, _split
 from .posterior import best_two
 
 # Draws per block when turning int8 codes into float costs (bounds the memory).
 _BLOCK = 512
+
+
+@njit(cache=True, parallel=True)
+def mcse_columns(x):
+    """MCSE of the mean of every column of (C, D, V) draws, as :func:`prsr.diagnostics.summary`.
+
+    The same estimator (standard deviation over the square root of the ESS of the
+    raw split chains) without the R-hat and the rank-normalised bulk ESS, which
+    the decision quantities do not need and which cost three times as much.
+    Constant columns have MCSE 0; fewer than 4 draws per chain give NaN.
+    """
+    v = x.shape[2]
+    out = np.empty(v)
+    for q in prange(v):
+        col = np.ascontiguousarray(x[:, :, q])
+        if col.min() == col.max():
+            out[q] = 0.0
+        elif col.shape[1] < 4:
+            out[q] = np.nan
+        else:
+            sd = math.sqrt(np.var(col) * col.size / (col.size - 1.0))
+            out[q] = sd / math.sqrt(_ess(_split(col)))
+    return out
 
 
 def _rb_costs(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
@@ -88,7 +115,7 @@ def sampled_cost_summaries(
     columns = [rb, best, zero]
     if second is not None:
         columns.append((rb[:, :, second] - rb[:, :, first])[:, :, None])
-    mcse = summary(np.concatenate(columns, axis=2))["mcse"]
+    mcse = mcse_columns(np.ascontiguousarray(np.concatenate(columns, axis=2)))
     return {
         "prob_best": best.mean(axis=(0, 1)),
         "prob_zero_cost": zero.mean(axis=(0, 1)),

@@ -56,3 +56,18 @@ def test_summaries_equal_direct_counts_over_the_worlds():
     )
     np.testing.assert_array_equal(s["prob_zero_cost"], (cost == 0).mean(axis=(0, 1)))
     assert s["expected_cost_mcse"].shape == (4,) and s["margin_mcse"] >= 0
+
+
+def test_mcse_columns_is_the_diagnostics_estimator():
+    from prsr._cost_draws import mcse_columns
+    from prsr.diagnostics import summary
+
+    rng = np.random.default_rng(1)
+    ar = np.zeros((4, 500, 3))
+    for t in range(1, 500):  # autocorrelated chains, a binary and a constant column
+        ar[:, t, 0] = 0.9 * ar[:, t - 1, 0] + rng.normal(size=4)
+    ar[:, :, 1] = rng.random((4, 500)) < 0.3
+    ar[:, :, 2] = 2.0
+    np.testing.assert_allclose(mcse_columns(ar), summary(ar)["mcse"], rtol=1e-12)
+    assert mcse_columns(ar)[2] == 0.0
+    assert np.isnan(mcse_columns(ar[:, :3])[0])
