@@ -5,7 +5,8 @@ kernel before they were added (marginals only; the previous revision of the file
 given as ``--old FILE``), alternating the two on the same partial worlds.  Best of
 ``--repeat`` runs; compilation excluded.
 
-    .venv/bin/python benchmarks/bench_exact_costs.py --old old_exact_kernels.py
+    git show 2d0021f:prsr/_exact_kernels.py > /tmp/old_exact_kernels.py
+    .venv/bin/python benchmarks/bench_exact_costs.py --old /tmp/old_exact_kernels.py
 """
 
 from __future__ import annotations
