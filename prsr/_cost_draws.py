@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .diagnostics import _ess, _split
 from .posterior import best_two
@@ -30,7 +30,7 @@ from .posterior import best_two
 _BLOCK = 512
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def mcse_columns(x):
     """MCSE of the mean of every column of (C, D, V) draws, as :func:`prsr.diagnostics.summary`.
 
@@ -41,7 +41,7 @@ def mcse_columns(x):
     """
     v = x.shape[2]
     out = np.empty(v)
-    for q in prange(v):
+    for q in range(v):
         col = np.ascontiguousarray(x[:, :, q])
         if col.min() == col.max():
             out[q] = 0.0
