@@ -13,6 +13,7 @@ import argparse
 import inspect
 import json
 import sys
+from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError
 
@@ -64,6 +65,25 @@ def register(subparsers) -> None:
         action="store_true",
         help="decide even if two boxes interpenetrate by more than 2 cm (a warning instead)",
     )
+    p.add_argument(
+        "--figure",
+        metavar="FILE",
+        help="also draw the scene in 3D coloured by expected cost and the support graph laid "
+        "out by box position (.png, .pdf or .svg)",
+    )
+    p.add_argument(
+        "--html",
+        metavar="FILE",
+        help="also write an interactive 3D view (.html, self-contained: plotly.js embedded)",
+    )
+    p.add_argument(
+        "--edge-threshold",
+        type=float,
+        default=0.5,
+        metavar="P",
+        help="support relations with a posterior marginal of at least P are drawn solid in "
+        "--figure and drawn at all in --html (default 0.5)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary on stderr")
     p.set_defaults(func=run)
 
@@ -88,6 +108,7 @@ def _check_size(n: int, method: str) -> None:
 
 
 def _probabilities_from_points(boxes, points, say):
+    """P from the default classifier on ``points`` (possibly empty)."""
     say(
         f"prsr decide: features and support probabilities of {len(boxes)} boxes from "
         f"{len(points)} points ..."
@@ -100,6 +121,19 @@ def _probabilities_from_points(boxes, points, say):
             "pass your own matrix with --probabilities P.npy instead."
         ) from None
     return support_probabilities(list(boxes), points)
+
+
+def _domain_warnings(boxes, points, ids) -> list:
+    """Where the scene lies outside the default classifier's training data."""
+    from .._domain import domain_warnings, training_domain
+
+    try:
+        from ..classifier import load_default_classifier  # the model support_probabilities used
+    except ImportError:
+        domain = None  # nothing known about the model: domain_warnings says so
+    else:
+        domain = training_domain(getattr(load_default_classifier(), "metadata_", None))
+    return domain_warnings(boxes, points, domain, ids)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
     if args.out is not None:
         check_writable(args.out, "--out")
+    _check_views(args)
 
     scene = load_scene(args.scene)
     _check_size(len(scene), args.method)
@@ -134,16 +169,17 @@ def run(args: argparse.Namespace) -> int:
         allow_overlap=args.allow_overlap,
         source=args.scene,
     )
-    num_points, dropped = None, 0
+    num_points, dropped, points, outside = None, 0, None, []
     say = (lambda _: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
     else:
-        points = None
         if args.points is not None:
             points, dropped = load_points(args.points, return_dropped=True)
         warnings += check_cloud(scene, points, dropped)
+        if points is not None:  # without a cloud check_cloud has said all there is
+            outside = _domain_warnings(scene.boxes, points, scene.ids)
         points = np.zeros((0, 3)) if points is None else points
         num_points = len(points)
         P = _probabilities_from_points(scene.boxes, points, say)
@@ -152,18 +188,23 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:  # before inference, which may take a while
         for warning in checks.warnings:
             print(f"prsr decide: warning: {warning}", file=sys.stderr)
+        for warning in outside:
+            print(f"prsr decide: warning: {warning['message']}", file=sys.stderr)
 
     if "progress" not in options:  # the sampler draws its own bar
         say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
-    report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
+    report = decision_to_dict(
+        decision, scene.ids, P, probabilities_source=source, domain_warnings=outside
+    )
     report["input"] = checks.to_dict()
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
     else:
         atomic_write_text(args.out, text)
+    _write_views(args, scene, points, decision)
     if not args.quiet:
         chosen = report["chosen"]
         print(
@@ -172,7 +213,86 @@ def run(args: argparse.Namespace) -> int:
             + (f"; report written to {args.out}" if args.out else ""),
             file=sys.stderr,
         )
+        for line in _choice_lines(report):
+            print(f"prsr decide: {line}", file=sys.stderr)
     return 0
+
+
+def _choice_lines(report: dict) -> list:
+    """The close-call note for stderr (the report's ``choice`` says the same)."""
+    choice = report["choice"]
+    if not choice["close_call"]:
+        return []
+    chosen, other = report["chosen"], choice["runner_up"]
+    mcse = choice["margin_mcse"]
+    prob = choice["prob_chosen_best"]
+    return [
+        f"close call: {chosen!r} and {other!r} are nearly equal (expected costs differ by "
+        f"{choice['margin']:.3f}"
+        + (f", Monte Carlo error {mcse:.3f}" if mcse is not None else "")
+        + ")"
+        + (f"; P({chosen!r} is best) = {prob:.2f}" if prob is not None else "")
+    ]
+
+
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+_HTML_SUFFIXES = (".html", ".htm")
+
+
+def _check_views(args: argparse.Namespace) -> None:
+    """--figure, --html and --edge-threshold, checked before any work."""
+    import math
+
+    from ..io import check_writable
+
+    t = args.edge_threshold
+    if not (math.isfinite(t) and 0.0 <= t <= 1.0):
+        raise InvalidInputError(f"--edge-threshold must be a probability in [0, 1]; got {t}.")
+    for option, value, suffixes in (
+        ("--figure", args.figure, _FIGURE_SUFFIXES),
+        ("--html", args.html, _HTML_SUFFIXES),
+    ):
+        if value is None:
+            continue
+        path = Path(value)
+        if path.is_dir():
+            raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+        if path.suffix.lower() not in suffixes:
+            got = repr(path.suffix) if path.suffix else "no extension"
+            raise InvalidInputError(
+                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
+                f"(got {got}); e.g. {option} decision{suffixes[0]}."
+            )
+        check_writable(path, option)
+
+
+def _write_views(args: argparse.Namespace, scene, points, decision) -> None:
+    from ..io import atomic_write_bytes, atomic_write_text
+
+    if args.figure is not None:
+        import io
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..plotting import plot_decision
+
+        fig = plot_decision(
+            scene.boxes, decision, points, labels=scene.ids, threshold=args.edge_threshold
+        )
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=Path(args.figure).suffix.lower()[1:], dpi=110)
+        plt.close(fig)
+        atomic_write_bytes(args.figure, buffer.getvalue())
+    if args.html is not None:
+        from ..interactive import decision_html
+
+        page = decision_html(
+            scene.boxes, decision, labels=scene.ids, points=points, threshold=args.edge_threshold
+        )
+        atomic_write_text(args.html, page)
 
 
 def _sampler_options(args: argparse.Namespace, n: int) -> dict:
