@@ -189,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
         for warning in checks.warnings:
             print(f"prsr decide: warning: {warning}", file=sys.stderr)
         for warning in outside:
-            print(f"prsr decide: warning: {warning['message']}", file=sys.stderr)
+            print(f"prsr decide: warning: {warning.message}", file=sys.stderr)
 
     if "progress" not in options:  # the sampler draws its own bar
         say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
