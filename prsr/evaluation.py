@@ -649,15 +649,10 @@ def real_configuration_scene(seed: int = 0):
 
 
 def _scene_job(job):
-    seed, options, path = job
-    from .sim import SimulatedScene, generate_scene
+    seed, options = job
+    from .sim import generate_scene
 
-    if path is not None and os.path.exists(path):
-        return SimulatedScene.from_npz(path)
-    scene = generate_scene(seed, **options)
-    if path is not None:
-        scene.to_npz(path)
-    return scene
+    return generate_scene(seed, **options)
 
 
 def generate_scenes(
@@ -667,6 +662,7 @@ def generate_scenes(
     processes: int | None = None,
     cache_dir=None,
     progress=None,
+    executor=None,
 ) -> list:
     """Random scenes of the simulator, one per seed, in parallel and cached on disk.
 
@@ -681,28 +677,56 @@ def generate_scenes(
     cache_dir : path, optional
         Scenes are read from / written to ``cache_dir/scene-<seed>.npz`` (a
         rerun, or a run after an interruption, simulates only what is missing).
-        Change the directory when you change ``options``.
+        Change the directory when you change ``options``.  The files are read and
+        written by this process, so that remote workers need no access to them.
     progress : callable, optional
         Wraps the iterator over finished scenes (e.g. ``functools.partial(tqdm,
         total=len(seeds))``).
+    executor : concurrent.futures.Executor, optional
+        Makes the scenes instead of a process pool (e.g. a Dask cluster's
+        ``client.get_executor()``); ``processes`` must then be None.
 
     Returns
     -------
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
+    from .sim import SimulatedScene
+
+    if executor is not None and processes is not None:
+        raise InvalidInputError(
+            f"give processes or executor, not both; got processes={processes} and an executor."
+        )
     options = dict(options or {})
     paths = [None] * len(seeds)
     if cache_dir is not None:
         os.makedirs(cache_dir, exist_ok=True)
         paths = [os.path.join(os.fspath(cache_dir), f"scene-{int(s)}.npz") for s in seeds]
-    jobs = [(int(s), options, p) for s, p in zip(seeds, paths)]
+    todo = [k for k, path in enumerate(paths) if path is None or not os.path.exists(path)]
+    jobs = [(int(seeds[k]), options) for k in todo]
+
+    def in_order(fresh):
+        fresh = iter(fresh)
+        missing = set(todo)
+        for k, path in enumerate(paths):
+            if k in missing:
+                scene = next(fresh)
+                if path is not None:
+                    scene.to_npz(path)
+            else:
+                scene = SimulatedScene.from_npz(path)
+            yield scene
+
+    def collect(fresh):
+        results = in_order(fresh)
+        return list(results if progress is None else progress(results))
+
+    if executor is not None:
+        return collect(executor.map(_scene_job, jobs))
     processes = (os.cpu_count() or 1) if processes is None else int(processes)
     if processes <= 1 or len(jobs) <= 1:
-        results = map(_scene_job, jobs)
-        return list(results if progress is None else progress(results))
+        return collect(map(_scene_job, jobs))
     with ProcessPoolExecutor(max_workers=processes) as pool:
-        results = pool.map(_scene_job, jobs)
-        return list(results if progress is None else progress(results))
+        return collect(pool.map(_scene_job, jobs))
 
 
 def _num_sets(scene, size: int) -> int:
@@ -1206,6 +1230,7 @@ def reproduce(
     classifier: str = "auto",
     processes: int | None = None,
     quiet: bool = False,
+    executor=None,
 ) -> dict:
     """Run the paper's section V.B experiments and write the numbers and figures.
 
@@ -1237,6 +1262,9 @@ def reproduce(
         Simulation worker processes (default: the number of cores).
     quiet : bool, default False
         No progress bars.
+    executor : concurrent.futures.Executor, optional
+        Simulates the scenes instead of a process pool (e.g. a Dask cluster's
+        ``client.get_executor()``); ``processes`` must then be None.
 
     Returns
     -------
@@ -1272,6 +1300,7 @@ def reproduce(
             seeds,
             options,
             processes=processes,
+            executor=executor,
             cache_dir=out / "cache" / f"{stream}-{_options_key(options)}",
             progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
         )

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import sys
 
+from . import _cluster
+
 HELP = "reproduce the paper's decision-making results (Fig. 4 and Fig. 6) against baselines"
 
 
@@ -40,6 +42,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--processes", type=int, default=None, metavar="N", help="simulation worker processes"
     )
+    _cluster.add_option(p, "simulations")
     p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
     p.set_defaults(func=run)
 
@@ -52,14 +55,18 @@ def run(args) -> int:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
     if args.processes is not None and args.processes < 1:
         raise InvalidInputError(f"--processes must be >= 1; got {args.processes}.")
-    results = reproduce(
-        args.out,
-        small=args.small,
-        seed=args.seed,
-        classifier=args.classifier,
-        processes=args.processes,
-        quiet=args.quiet,
-    )
+    _cluster.check_options(args, "--processes")
+    client = _cluster.connect(args.scheduler) if args.scheduler else None
+    with _cluster.executor(client) as cluster:
+        results = reproduce(
+            args.out,
+            small=args.small,
+            seed=args.seed,
+            classifier=args.classifier,
+            processes=args.processes,
+            quiet=args.quiet,
+            executor=cluster,
+        )
     if not args.quiet:
         sys.stdout.write(_markdown(results))
         print(f"\nwritten to {args.out}/ (results.json, results.md, figures/)")

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 from ..exceptions import InvalidInputError
+from . import _cluster
 
 DEFAULT_OUT = "support_classifier.skops"
 
@@ -62,6 +63,7 @@ def register(sub) -> None:
     data.add_argument("--min-boxes", type=int, help="fewest boxes per simulated scene")
     data.add_argument("--max-boxes", type=int, help="most boxes per simulated scene")
     data.add_argument("--workers", type=int, help="simulation processes (default: all cores)")
+    _cluster.add_option(data, "simulation of the data set")
     pairs = p.add_argument_group("pairs")
     pairs.add_argument(
         "--pairs",
@@ -129,8 +131,9 @@ def make_classifier(args=None):
     )
 
 
-def load_scenes(args, progress: bool):
-    """The data set of ``--data``, simulated first where asked or missing."""
+def load_scenes(args, progress: bool, executor=None):
+    """The data set of ``--data``, simulated first where asked or missing (through
+    ``executor`` when given, e.g. a Dask cluster's)."""
     from ..sim import generate_dataset, load_dataset
     from ..sim.dataset import MANIFEST_NAME, default_executor
 
@@ -157,19 +160,19 @@ def load_scenes(args, progress: bool):
         options["min_boxes"] = args.min_boxes
     if args.max_boxes is not None:
         options["max_boxes"] = args.max_boxes
-    executor = default_executor(args.workers) if args.workers else None
+    own = default_executor(args.workers) if args.workers and executor is None else None
     try:
         return generate_dataset(
             directory,
             200 if args.scenes is None else args.scenes,
             0 if args.seed is None else args.seed,
-            executor=executor,
+            executor=executor or own,
             progress=progress,
             **options,
         )
     finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
+        if own is not None:
+            own.shutdown(wait=True, cancel_futures=True)
 
 
 def _box_types(dataset) -> list:
@@ -291,7 +294,10 @@ def run(args) -> int:
             )
     if args.evaluate:
         _classifiers(args)
-    dataset = load_scenes(args, progress=not args.quiet)
+    _cluster.check_options(args, "--workers")
+    client = _cluster.connect(args.scheduler) if args.scheduler else None
+    with _cluster.executor(client) as cluster:
+        dataset = load_scenes(args, progress=not args.quiet, executor=cluster)
 
     def progress(it):
         return tqdm(it, desc="features", unit="scene", disable=args.quiet)

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from ..exceptions import InvalidInputError
+from . import _cluster, _user_scene
 
 HELP = "unload simulated containers box by box with a policy and count the boxes knocked over"
 
@@ -34,7 +35,19 @@ def register(subparsers) -> None:
             "Exit status: 0 ok, 2 bad input, 1 failure."
         ),
     )
-    p.add_argument("--containers", type=int, default=10, metavar="N", help="containers (10)")
+    p.add_argument(
+        "--containers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="containers (10); with --scene, runs on your scene (1)",
+    )
+    p.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="unload your own scene file (prsr.scene/1), settled in the simulator, instead of "
+        "random containers",
+    )
     p.add_argument(
         "--policy",
         default="payoff",
@@ -94,6 +107,8 @@ def register(subparsers) -> None:
         metavar="FILE",
         help="support classifier file written by `prsr train` (default: the shipped model)",
     )
+    _user_scene.add_options(p)
+    _cluster.add_option(p, "containers")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
 
@@ -187,6 +202,53 @@ def _executor(jobs: int):
     return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"))
 
 
+def _connect(args):
+    """The Dask client of ``--scheduler`` (checked), or None."""
+    return _cluster.connect(args.scheduler) if args.scheduler else None
+
+
+def _scene_input(args):
+    """``--scene``: (scene, simulator options) read and checked, nothing simulated yet."""
+    if args.scene is None:
+        if args.separate:
+            raise InvalidInputError("--separate applies to --scene FILE; drop it or give --scene.")
+        return None
+    for flag, value in (("--min-boxes", args.min_boxes), ("--max-boxes", args.max_boxes)):
+        if value is not None:
+            raise InvalidInputError(
+                f"{flag} applies to random containers; --scene unloads the boxes of "
+                f"{args.scene}. Drop {flag}."
+            )
+    if args.report:
+        raise InvalidInputError(
+            "--report runs the study of random containers; with --scene, drop --report "
+            "(--out DIR writes the runs on your scene)."
+        )
+    return _user_scene.load(args.scene, extra={"separate": args.separate})
+
+
+def _simulate_scene(args, user) -> list:
+    """The user's scene settled and labelled, once per run (``--containers``)."""
+    scene, options = user
+    simulated = _user_scene.simulate(scene, args.scene, options, args.seed)
+    _user_scene.warn(
+        _user_scene.settling_warning(_user_scene.settling(scene, simulated), simulated, "unload")
+    )
+    return [simulated] * args.containers
+
+
+def _print_orders(study, ids) -> None:
+    """Per run on the user's scene: the boxes in the order taken, and what moved."""
+    for r in study.results:
+        moved = sorted({ids[m] for s in r.steps for m in s.moved})
+        order = ", ".join(repr(ids[s.chosen]) for s in r.steps)
+        left = f"; left: {', '.join(repr(ids[k]) for k in r.remaining)}" if r.remaining else ""
+        print(
+            f"{r.policy}, {r.detection['name']}: took {order or 'nothing'} "
+            f"({r.stop_reason}){left}; moved: {', '.join(map(repr, moved)) or 'none'}"
+        )
+
+
 def _progress(args, desc: str):
     return None if args.quiet else _progress_bar(desc)
 
@@ -194,7 +256,11 @@ def _progress(args, desc: str):
 def run(args: argparse.Namespace) -> int:
     from ..unload import POLICIES, format_table, unload_containers
 
+    if args.containers is None:
+        args.containers = 1 if args.scene is not None else 10
     _check_args(args)
+    _cluster.check_options(args, "--jobs")
+    user = _scene_input(args)
     classifier = None
     if args.model is not None:
         from ..classifier import load_classifier
@@ -206,15 +272,17 @@ def run(args: argparse.Namespace) -> int:
                 "--report runs every policy under every detection model; drop --policy, "
                 "--detection and the noise options."
             )
-        write_report(
-            Path(args.out),
-            containers=args.containers,
-            seed=args.seed,
-            jobs=args.jobs,
-            scene_options=_scene_options(args),
-            progress=not args.quiet,
-            classifier=classifier,
-        )
+        with _cluster.executor(_connect(args)) as cluster:
+            write_report(
+                Path(args.out),
+                containers=args.containers,
+                seed=args.seed,
+                jobs=args.jobs,
+                scene_options=_scene_options(args),
+                progress=not args.quiet,
+                classifier=classifier,
+                executor=cluster,
+            )
         print(f"report written to {args.out}")
         return 0
     policies = _names(args.policy, POLICIES, "--policy")
@@ -229,26 +297,33 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+    client = _connect(args)
+    containers, scene_options = args.containers, _scene_options(args)
+    if user is not None:
+        containers, scene_options = _simulate_scene(args, user), {}
     executor = _executor(args.jobs)
     try:
-        study = unload_containers(
-            args.containers,
-            policies,
-            models,
-            seed=args.seed,
-            scene_options=_scene_options(args),
-            max_steps=args.max_steps,
-            classifier=classifier,
-            method=args.method,
-            executor=executor,
-            progress=_progress(args, "unloading"),
-            **decide_options,
-        )
+        with _cluster.executor(client) as cluster:
+            study = unload_containers(
+                containers,
+                policies,
+                models,
+                seed=args.seed,
+                scene_options=scene_options,
+                max_steps=args.max_steps,
+                classifier=classifier,
+                method=args.method,
+                executor=cluster or executor,
+                progress=_progress(args, "unloading"),
+                **decide_options,
+            )
     finally:
         if executor is not None:
             executor.shutdown()
     table = format_table(study.summary())
     print(table)
+    if user is not None:
+        _print_orders(study, user[0].ids)
     if study.failures:
         print(f"{len(study.failures)} run(s) failed in the simulator:", file=sys.stderr)
         for f in study.failures:
@@ -256,7 +331,10 @@ def run(args: argparse.Namespace) -> int:
     if out is not None:
         from ..io import atomic_write_text
 
-        atomic_write_text(out / "unload_results.json", json.dumps(study.to_dict(), indent=1))
+        results = study.to_dict()
+        if user is not None:
+            results["scene"] = {"file": str(args.scene), "ids": list(user[0].ids)}
+        atomic_write_text(out / "unload_results.json", json.dumps(results, indent=1))
         atomic_write_text(out / "unload_summary.md", table + "\n")
     return 0
 
@@ -314,6 +392,7 @@ def write_report(
     scene_options: dict,
     progress: bool,
     classifier=None,
+    executor=None,
 ) -> dict:
     """Run the study of docs/unloading.md and write its tables and figures to ``out``.
 
@@ -351,7 +430,8 @@ def write_report(
     table_models = [perfect, incomplete, noisy]
     sweep_models = [DetectionModel(rate=r) for r in REPORT_RATES if r not in (0.5, 1.0)]
     sweep_models += [_noise_model(s) for s in REPORT_NOISE if s not in (0.0, 0.02)]
-    executor = _executor(jobs)
+    own = executor is None
+    executor = _executor(jobs) if own else executor
     try:
         t0 = time.perf_counter()
         scenes = container_scenes(
@@ -371,7 +451,7 @@ def write_report(
         )
         clock["unloading"] = time.perf_counter() - t0
     finally:
-        if executor is not None:
+        if own and executor is not None:
             executor.shutdown()
 
     summary = study.summary()

@@ -35,6 +35,7 @@ from .scene import (
     SCENE_FORMAT,
     SCENE_FORMAT_VERSION,
     SimulatedScene,
+    _write_bytes,
     derive_seed,
     generate_scene,
     versions,
@@ -68,12 +69,13 @@ def _summary(index: int, scene: SimulatedScene, seconds: float | None) -> dict:
     }
 
 
-def _generate_one(index: int, seed: int, params: dict, path: str) -> dict:
-    """Make and write one scene (runs in a worker; module level so it pickles)."""
+def _generate_one(index: int, seed: int, params: dict) -> tuple[dict, bytes]:
+    """Make one scene: its summary and its file's bytes (runs in a worker; module level
+    so it pickles).  The caller writes the file, so that workers on other machines
+    need no access to the caller's file system."""
     start = time.perf_counter()
     scene = generate_scene(seed, **params)
-    scene.to_npz(path)
-    return _summary(index, scene, time.perf_counter() - start)
+    return _summary(index, scene, time.perf_counter() - start), scene._npz_bytes()
 
 
 def _existing(path: Path, seed: int, params: dict) -> dict | None:
@@ -129,7 +131,8 @@ def generate_dataset(
     seed : int
         Seed of the data set; scene k has seed ``derive_seed(seed, k)``.
     executor : concurrent.futures.Executor, optional
-        Where scenes are made: any Executor, e.g. a Dask ``client.get_executor()``.
+        Where scenes are made: any Executor, e.g. a Dask ``client.get_executor()``
+        (the workers send each scene back; this process writes the files).
         Default: a process pool over the cores (shut down afterwards; a given
         executor is left running).
     progress : bool, default True
@@ -211,16 +214,16 @@ def generate_dataset(
             desc="simulating",
         )
         try:
-            futures = {
-                pool.submit(_generate_one, k, seeds[k], params, str(out / scene_file_name(k))): k
-                for k in todo
-            }
+            futures = {pool.submit(_generate_one, k, seeds[k], params): k for k in todo}
             for fut in concurrent.futures.as_completed(futures):
                 k = futures[fut]
                 try:
-                    done[k] = fut.result()
+                    summary, data = fut.result()
                 except PrsrError as exc:
                     failures[k] = str(exc)
+                else:
+                    _write_bytes(out / scene_file_name(k), data)
+                    done[k] = summary
                 bar.update(1)
                 if len(done) % 10 == 0:
                     save(False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -128,8 +129,11 @@ class SimulatedScene:
         The file is written to a temporary name and renamed, so a reader never sees a
         half-written file.
         """
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
+        return _write_bytes(path, self._npz_bytes())
+
+    def _npz_bytes(self) -> bytes:
+        """The content of the ``.npz`` file (made where the scene was made, e.g. on a
+        cluster worker, and written where the caller's files are)."""
         arrays = {
             "format": np.array(SCENE_FORMAT),
             "format_version": np.array(SCENE_FORMAT_VERSION),
@@ -148,10 +152,9 @@ class SimulatedScene:
             "rotation": self.rotation,
             "separation": self.separation,
         }
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-        return path
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        return buffer.getvalue()
 
     @classmethod
     def from_npz(cls, path) -> SimulatedScene:
@@ -200,6 +203,16 @@ class SimulatedScene:
             kind=str(arrays["kind"]),
             diagnostics=json.loads(str(arrays["diagnostics_json"])),
         )
+
+
+def _write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to a temporary name next to ``path`` and rename it over ``path``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+    return path
 
 
 def _quat_mul(a, b) -> tuple[float, float, float, float]:
@@ -454,6 +467,9 @@ def simulate_configuration(
         diagnostics.update(
             settle_time=settled.simulated_time,
             settle_max_displacement=float(settled.displacement.max()),
+            # per box, in input order: how far the given poses were from rest
+            settle_displacement=[float(v) for v in settled.displacement],
+            settle_rotation=[float(v) for v in settled.rotation],
         )
     return _build_scene(
         boxes, separation, seed, opts, "given", diagnostics, check_random_state(seed)
