@@ -99,6 +99,28 @@ def _unreachable(address: str, exc: BaseException) -> InvalidInputError:
     )
 
 
+def _refused(address: str) -> None:
+    """A TCP address where nothing listens fails at once (Dask retries until its timeout,
+    as a scheduler may be starting)."""
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme != "tcp":
+            return
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError):
+        return  # the Client's own parser says what is wrong
+    try:
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+    except ConnectionRefusedError as exc:
+        raise _unreachable(address, exc) from None
+    except OSError:
+        return  # unreachable, unknown host, ...: Dask's connect reports it
+
+
 def _probe(address: str) -> None:
     """Ask ``address`` who it is before a Client is made: a Client that fails to start
     leaves a half-open object behind that blocks the exit for seconds and prints
@@ -111,6 +133,8 @@ def _probe(address: str) -> None:
             f"--scheduler must be an address such as tcp://HOST:8786; got {address!r}."
         )
 
+    _refused(address.strip())
+
     async def identity():
         from distributed.comm import connect
 
@@ -121,8 +145,12 @@ def _probe(address: str) -> None:
         finally:
             comm.abort()
 
+    async def bounded():
+        # the whole exchange: a server that accepts and stays silent must not hang us
+        return await asyncio.wait_for(identity(), 2 * CONNECT_TIMEOUT)
+
     try:
-        reply = asyncio.run(identity())
+        reply = asyncio.run(bounded())
     except Exception as exc:  # refused, timed out, bad scheme, garbage on the wire, ...
         raise _unreachable(address, exc) from None
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
