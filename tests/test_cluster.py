@@ -244,3 +244,28 @@ def test_a_cluster_without_workers(tmp_path, capsys, monkeypatch):
         assert main(argv) == 2
     line = _one_error_line(capsys, "simulate")
     assert "the cluster has no worker after 1 s; start one with `dask worker" in line
+
+
+@pytest.mark.slow
+def test_reproduction_on_the_cluster_is_bit_identical_to_serial(scheduler, tmp_path):
+    """``prsr evaluate --scheduler``'s path: reproduce() with the cluster's executor."""
+    from prsr.evaluation import reproduce
+
+    tiny = {  # the reduced settings of tests/test_evaluation.py
+        "sim_test_scenes": 3,
+        "sim_num_sets": 24,
+        "sim_train_scenes": 4,
+        "sim_train_sets_per_scene": 10,
+        "sim_layout": {"min_boxes": 10, "max_boxes": 14},
+        "real_train_scenes": 4,
+        "classifier_options": {"param_grid": {"C": [10.0], "gamma": [0.03]}, "cv": 2},
+    }
+    options = {"small": True, "settings": tiny, "classifier": "train", "quiet": True}
+    serial = reproduce(tmp_path / "serial", processes=1, **options)
+    with distributed.Client(scheduler, set_as_default=False) as client:
+        dask = reproduce(tmp_path / "dask", executor=client.get_executor(pure=False), **options)
+    for part in ("simulated", "real"):  # as text: NaN (empty bins) equals NaN there
+        assert json.dumps(dask[part], sort_keys=True) == json.dumps(serial[part], sort_keys=True)
+    cached = sorted(p.name for p in (tmp_path / "dask" / "cache").rglob("*.npz"))
+    assert cached == sorted(p.name for p in (tmp_path / "serial" / "cache").rglob("*.npz"))
+    assert len(cached) == 3 + 4 + 4
