@@ -241,3 +241,12 @@ def test_simulate_scene_separate_pushes_registered_boxes_apart(tmp_path, capsys)
     assert moves["east"]["separation"] == pytest.approx(0.00525, abs=5e-4)
     assert moves["bottom"]["separation"] == pytest.approx(0.00525, abs=5e-4)
     assert moves["side"]["separation"] == 0.0
+
+
+def test_simulate_needs_scenes_or_scene(tmp_path, capsys):
+    assert main(["simulate", "--out", str(tmp_path / "o")]) == 2
+    assert "give --scenes N (random containers) or --scene FILE" in capsys.readouterr().err
+    argv = ["simulate", "--scenes", "1", "--out", str(tmp_path / "o"), "--separate"]
+    assert main(argv) == 2
+    assert "--separate applies to --scene FILE" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -400,8 +400,9 @@ def write_report(
     (perfect, incomplete, noisy) and of the sweeps (:data:`REPORT_RATES`,
     :data:`REPORT_NOISE`).  Files: ``unload_report.md`` (tables),
     ``unload_report.json`` (every run), ``unload_damage_vs_rate.png``,
-    ``unload_damage_vs_noise.png``, ``unload_frames.png``.  Returns the wall-clock
-    seconds of its parts.
+    ``unload_damage_vs_noise.png``, ``unload_frames.png``.  The containers run on
+    ``executor`` when given (e.g. a Dask cluster's), else on ``jobs`` processes.
+    Returns the wall-clock seconds of its parts.
     """
     import os
     import time
