@@ -294,16 +294,17 @@ def run(args: argparse.Namespace) -> int:
         if "payoff" not in policies:
             raise InvalidInputError("--samples applies to --policy payoff only.")
         decide_options["num_samples"] = args.samples
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
     client = _connect(args)
-    containers, scene_options = args.containers, _scene_options(args)
-    if user is not None:
-        containers, scene_options = _simulate_scene(args, user), {}
-    executor = _executor(args.jobs)
+    out = Path(args.out) if args.out else None
+    executor = None
     try:
         with _cluster.executor(client) as cluster:
+            if out is not None:
+                out.mkdir(parents=True, exist_ok=True)
+            containers, scene_options = args.containers, _scene_options(args)
+            if user is not None:
+                containers, scene_options = _simulate_scene(args, user), {}
+            executor = _executor(args.jobs)
             study = unload_containers(
                 containers,
                 policies,
