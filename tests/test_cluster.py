@@ -152,7 +152,7 @@ def test_unreachable_scheduler_is_one_line_exit_2(command, closed_port, tmp_path
     assert main(_argv(command, tmp_path, "--scheduler", closed_port)) == 2
     assert time.perf_counter() - start < 2  # refused at once, not after the 3 s timeout
     line = _one_error_line(capsys, command)
-    assert f"--scheduler {closed_port}: no Dask scheduler answered" in line
+    assert f"--scheduler {closed_port}: no Dask scheduler answered: nothing listens" in line
     assert "Connection refused" in line
     assert "dask scheduler" in line
     assert not (tmp_path / "ds").exists() and not (tmp_path / "ev").exists()

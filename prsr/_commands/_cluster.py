@@ -87,7 +87,9 @@ def connect(address: str):
 
 def _unreachable(address: str, exc: BaseException) -> InvalidInputError:
     reason = " ".join(str(exc).split()) or type(exc).__name__
-    if isinstance(exc, (OSError, TimeoutError)):
+    if isinstance(exc, ConnectionRefusedError):
+        problem = f"no Dask scheduler answered: nothing listens there ({reason})"
+    elif isinstance(exc, (OSError, TimeoutError)):
         problem = f"no Dask scheduler answered within {CONNECT_TIMEOUT:g} s ({reason})"
     elif isinstance(exc, ValueError):
         problem = f"not an address of a Dask scheduler ({reason})"

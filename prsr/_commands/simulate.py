@@ -169,8 +169,8 @@ def run_scene(args) -> int:
     ):
         if value is not None:
             raise InvalidInputError(
-                f"{flag} applies to random containers (--scenes); --scene simulates the one "
-                f"scene of {args.scene} here. Drop {flag}."
+                f"{flag} applies to random containers; --scene simulates the one scene of "
+                f"{args.scene} here. Drop {flag}."
             )
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
