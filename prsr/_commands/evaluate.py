@@ -57,9 +57,9 @@ def run(args) -> int:
         raise InvalidInputError(f"--processes must be >= 1; got {args.processes}.")
     from ..io import check_output_folder
 
-    check_output_folder(args.out, "--out")
     _cluster.check_options(args, "--processes")
     client = _cluster.connect(args.scheduler) if args.scheduler else None
+    check_output_folder(args.out, "--out")  # after the scheduler answered: nothing made in vain
     with _cluster.executor(client) as cluster:
         results = reproduce(
             args.out,

@@ -110,8 +110,8 @@ def run(args) -> int:
     from ..io import check_output_folder
 
     make_options(options, where="prsr simulate")  # bad options fail before connecting
-    check_output_folder(args.out, "--out")
     client = _cluster.connect(args.scheduler) if args.scheduler else None
+    check_output_folder(args.out, "--out")  # after the scheduler answered: nothing made in vain
     executor = default_executor(args.workers) if args.workers else None
     try:
         with _cluster.executor(client) as cluster:

@@ -283,8 +283,11 @@ def _evaluate(args, dataset, params, progress) -> int:
     return 0
 
 
-def _check_before_work(args) -> None:
-    """Everything that can be checked before scenes are simulated or read."""
+def _check_before_work(args) -> bool:
+    """Everything that can be checked before scenes are simulated or read.
+
+    Returns whether the data set is to be simulated (its folder is made by the caller).
+    """
     from ..io import check_output_folder, check_writable
     from ..sim.dataset import MANIFEST_NAME
 
@@ -329,8 +332,7 @@ def _check_before_work(args) -> None:
     make_classifier(args)._validate_params()  # imports scikit-learn: after the cheap checks
     if args.evaluate:
         _classifiers(args)
-    if wants_sim:
-        check_output_folder(data, "--data")
+    return wants_sim
 
 
 def run(args) -> int:
@@ -343,15 +345,18 @@ def run(args) -> int:
                 f"--{name.replace('_', '-')} must be at least "
                 f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
             )
-    _check_before_work(args)
+    wants_sim = _check_before_work(args)
     _cluster.check_options(args, "--workers")
 
     from tqdm.auto import tqdm
 
     from ..classifier import save_classifier
+    from ..io import check_output_folder
     from ..training import train_support_classifier
 
     client = _cluster.connect(args.scheduler) if args.scheduler else None
+    if wants_sim:  # after the scheduler answered: nothing made in vain
+        check_output_folder(Path(args.data), "--data")
     with _cluster.executor(client) as cluster:
         dataset = load_scenes(args, progress=not args.quiet, executor=cluster)
 
