@@ -25,7 +25,7 @@ import numpy as np
 
 from prsr._validation import check_random_state
 from prsr.exceptions import SimulationError
-from prsr.sim import generate_scene, nontransitive_fraction
+from prsr.sim import GroundTruthOptions, generate_scene, nontransitive_fraction
 from prsr.sim._options import make_options
 from prsr.sim.dataset import default_executor
 from prsr.sim.physics import _ground_truth, _removal, _settle
@@ -214,6 +214,156 @@ def label_study(num_scenes: int) -> None:
     )
 
 
+def _label_properties(support: np.ndarray, boxes) -> dict:
+    """Counts behind the label-study figures of one scene."""
+    s = np.asarray(support, dtype=bool)
+    chains = s.astype(np.int64) @ s.astype(np.int64)
+    np.fill_diagonal(chains, 0)
+    top = np.array([b.aabb[5] for b in boxes])
+    bottom = np.array([b.aabb[2] for b in boxes])
+    below = s & (top[None, :] < bottom[:, None] + 0.01)  # j's top under i's bottom + 1 cm
+    return {
+        "edges": int(s.sum()),
+        "chains": int(chains.sum()),
+        "open_chains": int(chains[~s].sum()),
+        "mutual": int((s & s.T).sum()),
+        "below": int(below.sum()),
+        "below_matrix": below,
+    }
+
+
+def _removal_causes(old, new, props) -> dict:
+    """Attribute each removal-test SUPP edge i -> j (``old``) that the contact rule lacks.
+
+    ``new`` is the contact labeller's GroundTruth of the same settled boxes: where i
+    and j touch at rest (a contact force), j moved because the contact went: a small
+    motion (under twice the thresholds) is released contact (penetration, friction
+    let go), a larger one a pinned box that really moves; where they do not touch,
+    j was moved by others (impact cascade).
+    """
+    gt = GroundTruthOptions()
+    s, d, r = old.support, old.displacement, old.rotation
+    touch = (np.abs(new.load) > 1e-9) | (new.push > 1e-9)
+    extra = s & ~new.support
+    big = (d > 2 * gt.position_threshold) | (r > 2 * gt.rotation_threshold)
+    causes = {
+        "resting support (also a contact label)": int((s & new.support).sum()),
+        "contact released, small motion": int((extra & touch & ~big).sum()),
+        "pinned / held box really moves": int((extra & touch & big).sum()),
+        "impact cascade (no contact with the removed box)": int((extra & ~touch).sum()),
+    }
+    # open chains i -> j -> k without i -> k
+    n = len(s)
+    rider = down = other = 0
+    below = props["below_matrix"]
+    for i in range(n):
+        for j in np.flatnonzero(s[i]):
+            for k in np.flatnonzero(s[j]):
+                if k == i or s[i, k]:
+                    continue
+                near = (d[i, k] > gt.position_threshold / 4) or (
+                    r[i, k] > gt.rotation_threshold / 4
+                )
+                if near:
+                    rider += 1
+                elif below[i, j] or below[j, k]:
+                    down += 1
+                else:
+                    other += 1
+    causes["open chain: sub-threshold rider (k moved > 1/4 of a threshold)"] = rider
+    causes["open chain: a wholly-below edge in it"] = down
+    causes["open chain: other"] = other
+    return causes
+
+
+def _pct(a: int, b: int) -> str:
+    return f"{100 * a / b:.1f}%" if b else "n/a"
+
+
+def label_rules(num_scenes: int) -> None:
+    """The labelling rules side by side on the same settled scenes, and on hand-built cases."""
+    from prsr.sim import settle
+    from prsr.sim._cases import hand_built_cases
+
+    print(
+        f"\nlabelling rules on {num_scenes} scenes of 30-40 boxes (default options, seeds "
+        f"2000-{2000 + num_scenes - 1}); machine: {_machine()}",
+        flush=True,
+    )
+    rules = ("removal", "contact")
+    totals = {rule: {} for rule in rules}
+    causes: dict[str, int] = {}
+    seconds = {rule: [] for rule in rules}
+    worst = {rule: 1.0 for rule in rules}
+    agree = np.zeros(3, dtype=np.int64)
+    for s in range(num_scenes):
+        scene = generate_scene(2000 + s, labeller="removal")
+        boxes = list(scene.boxes)
+        labels = {}
+        for rule in rules:
+            t0 = time.process_time()
+            labels[rule] = _ground_truth(boxes, make_options({"labeller": rule}))
+            seconds[rule].append(time.process_time() - t0)
+        line = [f"scene {s}: n={len(boxes)}"]
+        for rule in rules:
+            props = _label_properties(labels[rule].support, boxes)
+            for k, v in props.items():
+                if k != "below_matrix":
+                    totals[rule][k] = totals[rule].get(k, 0) + v
+            worst[rule] = min(worst[rule], props["edges"] / len(boxes))
+            if rule == "removal":
+                for k, v in _removal_causes(labels["removal"], labels["contact"], props).items():
+                    causes[k] = causes.get(k, 0) + v
+            line.append(
+                f"{rule}: {props['edges']} SUPP, open chains {props['open_chains']}/"
+                f"{props['chains']}, mutual {props['mutual']}, below {props['below']}"
+            )
+        old, new = labels["removal"].support, labels["contact"].support
+        agree += [int((old & new).sum()), int(old.sum()), int(new.sum())]
+        print("; ".join(line), flush=True)
+    print("\n| label property | removal (old) | contact (new) |")
+    print("| --- | ---: | ---: |")
+    rows = {
+        "SUPP edges": lambda t: f"{t['edges']}",
+        "chains i->j->k without i->k": lambda t: _pct(t["open_chains"], t["chains"]),
+        "mutual SUPP edges": lambda t: _pct(t["mutual"], t["edges"]),
+        "wholly-below SUPP edges": lambda t: _pct(t["below"], t["edges"]),
+    }
+    for name, fmt in rows.items():
+        print(f"| {name} | {fmt(totals['removal'])} | {fmt(totals['contact'])} |")
+    print(
+        f"| fewest SUPP edges per box in a scene | {worst['removal']:.2f} | "
+        f"{worst['contact']:.2f} |"
+    )
+    print(
+        f"| CPU s per scene (mean, max) | {np.mean(seconds['removal']):.2f}, "
+        f"{np.max(seconds['removal']):.2f} | {np.mean(seconds['contact']):.2f}, "
+        f"{np.max(seconds['contact']):.2f} |"
+    )
+    print(
+        f"\nboth rules: {agree[0]} edges; {_pct(agree[0], agree[2])} of the contact edges "
+        f"are removal edges, {_pct(agree[0], agree[1])} of the removal edges contact edges"
+    )
+    print("\n| removal-test edges and open chains, by cause | count |")
+    print("| --- | ---: |")
+    for k, v in causes.items():
+        print(f"| {k} | {v} |")
+    print("\n| hand-built case | a person | removal | contact |")
+    print("| --- | --- | --- | --- |")
+    for name, (boxes, want, _) in hand_built_cases().items():
+        settled = settle(boxes).boxes
+        cells = [name, _edges(want)]
+        for rule in rules:
+            got = _ground_truth(settled, make_options({"labeller": rule})).support
+            cells.append(_edges(got) + ("" if np.array_equal(got, want) else " (differs)"))
+        print("| " + " | ".join(cells) + " |")
+
+
+def _edges(support) -> str:
+    pairs = [f"{i}->{j}" for i, j in np.argwhere(support)]
+    return ", ".join(pairs) if pairs else "none"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=4, help="scenes timed per phase")
@@ -225,12 +375,21 @@ def main() -> None:
         metavar="N",
         help="also measure label noise on N scenes",
     )
+    parser.add_argument(
+        "--label-rules",
+        type=int,
+        default=0,
+        metavar="N",
+        help="compare the labelling rules on N scenes and the hand-built cases",
+    )
     parser.add_argument("--no-speed", action="store_true", help="skip the speed part")
     args = parser.parse_args()
     if not args.no_speed:
         speed(args.scenes, args.workers)
     if args.label_study:
         label_study(args.label_study)
+    if args.label_rules:
+        label_rules(args.label_rules)
 
 
 if __name__ == "__main__":

@@ -58,6 +58,13 @@ def register(sub) -> None:
         help="rotation in degrees that counts as moved (5)",
     )
     p.add_argument(
+        "--labeller",
+        default=None,
+        metavar="NAME",
+        help="labelling rule: removal or contact (docs/simulation.md; default: "
+        "GroundTruthOptions' default)",
+    )
+    p.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: all cores)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -82,6 +89,8 @@ def run(args) -> int:
         "position_threshold": args.position_threshold,
         "rotation_threshold": args.rotation_threshold,
     }
+    if args.labeller is not None:
+        options["labeller"] = args.labeller
     executor = default_executor(args.workers) if args.workers else None
     try:
         ds = generate_dataset(

@@ -50,6 +50,11 @@ def register(sub) -> None:
         help="data set folder (prsr simulate). Made or completed there if it is missing "
         "or --scenes asks for it",
     )
+    data.add_argument(
+        "--accept-labeller",
+        metavar="NAME",
+        help="use a data set labelled by another rule than the default labeller",
+    )
     data.add_argument("--scenes", type=int, help="number of scenes to simulate (default 200)")
     data.add_argument("--seed", type=int, help="data set seed when simulating (default 0)")
     data.add_argument(
@@ -140,7 +145,7 @@ def load_scenes(args, progress: bool):
         for v in (args.scenes, args.seed, args.box_type, args.min_boxes, args.max_boxes)
     )
     if (directory / MANIFEST_NAME).exists() and not wants_sim:
-        dataset = load_dataset(directory)
+        dataset = load_dataset(directory, accept_labeller=args.accept_labeller)
         if not dataset.complete:
             raise InvalidInputError(
                 f"{directory} holds an incomplete data set ({len(dataset)} of "

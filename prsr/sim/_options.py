@@ -346,6 +346,11 @@ class SensorOptions(_Options):
         object.__setattr__(self, "min_points", _integer(o, "min_points", self.min_points, low=1))
 
 
+LABELLERS = ("contact", "removal")
+# the rule of every file written before the labeller was recorded
+LEGACY_LABELLER = "removal"
+
+
 @dataclass(frozen=True)
 class GroundTruthOptions(_Options):
     """The removal test that labels support relations (the paper's definition).
@@ -372,6 +377,24 @@ class GroundTruthOptions(_Options):
         accelerating from rest so slowly that the test passes would move less than
         the thresholds within ``duration`` too (argument and measured agreement in
         ``docs/simulation.md``).
+    labeller : str
+        The labelling rule (recorded in every scene file and data set manifest):
+
+        - ``"removal"``: one removal test per box X; ``support[X, Y]`` when Y moved
+          beyond the thresholds (the paper's test taken literally; not transitive,
+          and it labels knock-on impacts and contact release as support);
+        - ``"contact"``: X *directly* supports Y when, in the resting state (the
+          control test's world), the contact force of X on Y carries at least
+          ``support_fraction`` of Y's weight upwards, or when it pushes Y sideways
+          by ``push_fraction`` of its weight and, in the removal test of X, Y moves
+          beyond the thresholds into X's place (a box leaning on X);
+          ``support`` is the transitive closure of direct support.
+    support_fraction : float
+        In (0, 1]: the share of a box's weight a contact must carry upwards to count
+        as direct support under ``labeller="contact"``.
+    push_fraction : float
+        In (0, 1]: the sideways push, as a share of the pushed box's weight, above
+        which ``labeller="contact"`` checks a contact by a removal test.
     """
 
     duration: float = 1.0
@@ -379,6 +402,9 @@ class GroundTruthOptions(_Options):
     rotation_threshold: float = 5.0
     control_test: bool = True
     early_stop: bool = True
+    labeller: str = "removal"
+    support_fraction: float = 0.05
+    push_fraction: float = 0.02
 
     def __post_init__(self):
         o = "GroundTruthOptions"
@@ -388,6 +414,15 @@ class GroundTruthOptions(_Options):
             )
         _flag(o, "control_test", self.control_test)
         _flag(o, "early_stop", self.early_stop)
+        if not isinstance(self.labeller, str) or self.labeller not in LABELLERS:
+            raise InvalidInputError(
+                f"{o}.labeller must be one of {', '.join(map(repr, LABELLERS))}; "
+                f"got {self.labeller!r}."
+            )
+        for name in ("support_fraction", "push_fraction"):
+            object.__setattr__(
+                self, name, _number(o, name, getattr(self, name), low=0, low_open=True, high=1)
+            )
 
 
 _GROUPS = {
@@ -421,6 +456,24 @@ class SimulationOptions:
                 f"unknown option group(s) {unknown}; valid ones are {sorted(_GROUPS)}."
             )
         return cls(**{g: _GROUPS[g].from_dict(v) for g, v in data.items()})
+
+
+def with_labeller(params: dict) -> dict:
+    """``params`` (a :meth:`SimulationOptions.to_dict`) with the labelling rule filled in.
+
+    Files written before the rule was recorded were all labelled by
+    ``LEGACY_LABELLER``; their missing labeller options get that rule and the
+    defaults of its other options, so that they read as what made them.
+    """
+    params = dict(params)
+    gt = dict(params.get("ground_truth", {}))
+    if "labeller" not in gt:
+        gt["labeller"] = LEGACY_LABELLER
+        for f in fields(GroundTruthOptions):
+            if f.name.endswith("_fraction"):
+                gt.setdefault(f.name, f.default)
+        params["ground_truth"] = gt
+    return params
 
 
 def valid_option_names(groups=tuple(_GROUPS)) -> list[str]:

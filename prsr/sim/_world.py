@@ -172,6 +172,16 @@ def step_for(
     return steps, calm
 
 
+def step(cid: int) -> None:
+    """One fixed time step."""
+    p.stepSimulation(physicsClientId=cid)
+
+
+def contact_points(cid: int) -> tuple:
+    """All contact points of the last step (pybullet's ``getContactPoints`` tuples)."""
+    return p.getContactPoints(physicsClientId=cid)
+
+
 def rotation_angles(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     """Angle (degrees) of the rotation taking each quaternion of q0 to q1."""
     dot = np.abs(np.sum(q0 * q1, axis=1))

@@ -30,7 +30,7 @@ from tqdm.auto import tqdm
 
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, PrsrError, SimulationError
-from ._options import make_options
+from ._options import GroundTruthOptions, make_options, with_labeller
 from .scene import (
     SCENE_FORMAT,
     SCENE_FORMAT_VERSION,
@@ -168,6 +168,12 @@ def generate_dataset(
     manifest_path = out / MANIFEST_NAME
     if manifest_path.exists():
         old = _read_manifest(out)
+        if old["labeller"] != params["ground_truth"]["labeller"]:
+            raise InvalidInputError(
+                f"{out} holds a data set labelled with labeller={old['labeller']!r}; this run "
+                f"labels with labeller={params['ground_truth']['labeller']!r}. Resume it with "
+                f"labeller={old['labeller']!r}, or use another directory."
+            )
         if old["seed"] != seed or old["params"] != params:
             raise InvalidInputError(
                 f"{out} holds a data set made with seed={old['seed']} and other parameters; "
@@ -187,6 +193,7 @@ def generate_dataset(
         "seed": seed,
         "num_scenes": num_scenes,
         "params": params,
+        "labeller": params["ground_truth"]["labeller"],
         "versions": versions(),
         "scenes": [],
         "complete": False,
@@ -235,7 +242,7 @@ def generate_dataset(
             f"{len(failures)} of {num_scenes} scenes could not be made (the others are in "
             f"{out}): {listed}"
         )
-    return load_dataset(out)
+    return load_dataset(out, accept_labeller=params["ground_truth"]["labeller"])
 
 
 def _read_manifest(directory: Path) -> dict:
@@ -256,6 +263,8 @@ def _read_manifest(directory: Path) -> dict:
             f"{path} has data set format version {manifest['format_version']}; this prsr "
             f"reads up to {DATASET_FORMAT_VERSION}. Upgrade prsr."
         )
+    manifest["params"] = with_labeller(manifest.get("params", {}))
+    manifest["labeller"] = manifest["params"]["ground_truth"]["labeller"]
     return manifest
 
 
@@ -283,6 +292,11 @@ class SimulatedDataset(Sequence):
         return self.manifest["params"]
 
     @property
+    def labeller(self) -> str:
+        """The rule that labelled the scenes' support relations."""
+        return str(self.manifest["labeller"])
+
+    @property
     def complete(self) -> bool:
         return bool(self.manifest["complete"])
 
@@ -302,13 +316,33 @@ class SimulatedDataset(Sequence):
         )
 
 
-def load_dataset(directory) -> SimulatedDataset:
+def load_dataset(directory, *, accept_labeller: str | None = None) -> SimulatedDataset:
     """Open a data set written by :func:`generate_dataset`.
 
-    Raises :class:`InvalidInputError` when the directory has no valid manifest.
+    Parameters
+    ----------
+    directory : path
+    accept_labeller : str, optional
+        Labels made by another rule than the default ``labeller`` of
+        :class:`GroundTruthOptions` are refused unless this names that rule: mixing
+        rules is an explicit choice.
+
+    Raises :class:`InvalidInputError` when the directory has no valid manifest, or
+    its labels were made by another rule than the default and ``accept_labeller``.
     """
     directory = Path(directory)
-    return SimulatedDataset(directory, _read_manifest(directory))
+    manifest = _read_manifest(directory)
+    default = GroundTruthOptions().labeller
+    if accept_labeller is not None:
+        GroundTruthOptions(labeller=accept_labeller)  # an unknown name is refused
+    if manifest["labeller"] not in (default, accept_labeller):
+        raise InvalidInputError(
+            f"{directory} was labelled with labeller={manifest['labeller']!r}, but this prsr "
+            f"labels with labeller={default!r}; pass accept_labeller="
+            f"{manifest['labeller']!r} (command line: --accept-labeller "
+            f"{manifest['labeller']}) to use it, or simulate it again."
+        )
+    return SimulatedDataset(directory, manifest)
 
 
 def incomplete_sets(

@@ -29,6 +29,8 @@ from ._options import (
 )
 
 _PHYSICS_GROUPS = ("container", "physics")
+# a box held sideways must move within 60 degrees of the direction the push held back
+_LATERAL_COS = 0.5
 _GT_GROUPS = ("container", "physics", "ground_truth")
 
 
@@ -109,6 +111,18 @@ class GroundTruth:
         Same, for the rotation in degrees.
     control_displacement, control_rotation : ndarray of shape (n,)
         Motion of each box in the control test (nothing removed).
+    labeller : str
+        The rule that made ``support`` (:class:`GroundTruthOptions` ``labeller``).
+    direct : ndarray of bool, shape (n, n) or None
+        ``labeller="contact"``: ``direct[i, j]``, box i directly supports box j
+        (``support`` is its transitive closure); None for ``"removal"``.
+    load, push : ndarray of shape (n, n) or None
+        ``labeller="contact"``: the mean contact force of box i on box j in the
+        resting state, upwards (``load``) and sideways (``push``), as fractions of
+        box j's weight; None for ``"removal"``.
+
+    With ``labeller="contact"``, ``displacement`` and ``rotation`` hold the removal
+    tests that checked sideways contacts; rows of boxes not removal-tested are NaN.
     """
 
     support: np.ndarray
@@ -116,6 +130,10 @@ class GroundTruth:
     rotation: np.ndarray
     control_displacement: np.ndarray
     control_rotation: np.ndarray
+    labeller: str = "removal"
+    direct: np.ndarray | None = None
+    load: np.ndarray | None = None
+    push: np.ndarray | None = None
 
 
 def _prepare(boxes, container: Container, physics: PhysicsOptions):
@@ -345,6 +363,8 @@ def remove_box(boxes: Sequence[Box], index, **options) -> RemovalResult:
 def _ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTruth:
     n = len(boxes)
     gt = opts.ground_truth
+    if gt.labeller == "contact":
+        return _contact_ground_truth(boxes, opts)
     control_d = np.zeros(n)
     control_r = np.zeros(n)
     if gt.control_test:
@@ -354,12 +374,7 @@ def _ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTruth:
         bad = (control_d > gt.position_threshold / 2) | (control_r > gt.rotation_threshold / 2)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise SimulationError(
-                f"control test failed: with nothing removed, box {k} moved "
-                f"{100 * control_d[k]:.1f} cm / {control_r[k]:.1f} deg in {gt.duration} s "
-                f"(limits: half of position_threshold={gt.position_threshold} m and "
-                f"rotation_threshold={gt.rotation_threshold} deg); the state is not at rest."
-            )
+            raise _control_failure(k, control_d[k], control_r[k], gt)
     disp = np.zeros((n, n))
     rot = np.zeros((n, n))
     for i in range(n):
@@ -368,7 +383,120 @@ def _ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTruth:
         rot[i, r.kept] = r.rotation
     support = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
     np.fill_diagonal(support, False)
-    return GroundTruth(support, disp, rot, control_d, control_r)
+    return GroundTruth(support, disp, rot, control_d, control_r, labeller="removal")
+
+
+def _control_failure(k: int, d: float, r: float, gt) -> SimulationError:
+    return SimulationError(
+        f"control test failed: with nothing removed, box {k} moved "
+        f"{100 * d:.1f} cm / {r:.1f} deg in {gt.duration} s "
+        f"(limits: half of position_threshold={gt.position_threshold} m and "
+        f"rotation_threshold={gt.rotation_threshold} deg); the state is not at rest."
+    )
+
+
+def _resting_forces(boxes: list[Box], opts: SimulationOptions):
+    """Control test and resting contact forces, in one world (nothing removed).
+
+    Returns (force, displacement, rotation): ``force[i, j]`` is the mean contact
+    force (N, world frame) of box i on box j over the second half of ``duration``
+    (normal force and both friction directions, every other step); displacement and
+    rotation are each box's motion over the whole ``duration``.
+    """
+    physics, gt = opts.physics, opts.ground_truth
+    n = len(boxes)
+    force = np.zeros((n, n, 3))
+    steps = max(1, round(gt.duration / physics.time_step))
+    sampled = 0
+    with _world.physics_client() as cid:
+        walls = _world.add_container(cid, opts.container, ground=True)
+        ids = _world.add_boxes(cid, boxes, physics)
+        _world.configure(cid, physics, walls + ids)
+        index = {body: k for k, body in enumerate(ids)}
+        start_pos, start_quat = _world.read_poses(cid, ids)
+        for step in range(steps):
+            _world.step(cid)
+            if step < steps // 2 or (steps - 1 - step) % 2:
+                continue
+            sampled += 1
+            for c in _world.contact_points(cid):
+                a, b = index.get(c[1]), index.get(c[2])
+                if a is None or b is None:
+                    continue  # a wall or the floor
+                # c[7] is the normal on b pointing to a; normal and friction act on a
+                f = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+                force[b, a] += f
+                force[a, b] -= f
+        pos, quat = _world.read_poses(cid, ids)
+    force /= max(sampled, 1)
+    disp = np.linalg.norm(pos - start_pos, axis=1)
+    return force, disp, _world.rotation_angles(start_quat, quat)
+
+
+def transitive_closure(relation) -> np.ndarray:
+    """Transitive closure of a boolean relation, without the diagonal.
+
+    ``out[i, k]`` is True when a chain i -> ... -> k of ``relation`` exists.
+
+    >>> transitive_closure(np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], dtype=bool)).astype(int)
+    array([[0, 1, 1],
+           [0, 0, 1],
+           [0, 0, 0]])
+    """
+    out = np.asarray(relation, dtype=bool).copy()
+    for k in range(len(out)):  # Warshall
+        out |= out[:, k : k + 1] & out[k : k + 1, :]
+    np.fill_diagonal(out, False)
+    return out
+
+
+def _contact_ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTruth:
+    n = len(boxes)
+    gt = opts.ground_truth
+    force, control_d, control_r = _resting_forces(boxes, opts)
+    if gt.control_test:
+        bad = (control_d > gt.position_threshold / 2) | (control_r > gt.rotation_threshold / 2)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise _control_failure(k, control_d[k], control_r[k], gt)
+    weight = np.array([b.mass for b in boxes]) * 9.81
+    load = force[..., 2] / weight[None, :]
+    push = np.linalg.norm(force[..., :2], axis=2) / weight[None, :]
+    direct = load >= gt.support_fraction
+    # a sideways push holds a box only if, without it, the box moves the way the push
+    # held it back (into the pusher's place); motion another way is released contact
+    # or a knock-on impact, not support.  A box resting on Y that pins Y in place
+    # does not support Y: Y carries it.
+    lateral = (push >= gt.push_fraction) & ~direct & ~direct.T
+    disp = np.full((n, n), np.nan)
+    rot = np.full((n, n), np.nan)
+    start = np.array([b.position for b in boxes]).reshape(-1, 3)
+    for i in np.flatnonzero(lateral.any(axis=1)):
+        r = _removal(boxes, (int(i),), opts, until_settled=False)
+        disp[i, r.kept] = r.displacement
+        rot[i, r.kept] = r.rotation
+        disp[i, i] = rot[i, i] = 0.0
+        moved = np.zeros(n, dtype=bool)
+        moved[r.kept] = r.moved
+        shift = np.zeros((n, 2))
+        shift[r.kept] = np.array([b.position for b in r.boxes]).reshape(-1, 3)[:, :2]
+        shift[r.kept] -= start[r.kept, :2]
+        back = -force[i, :, :2]  # where each box goes when the push of i is gone
+        along = np.sum(shift * back, axis=1)
+        norms = np.linalg.norm(shift, axis=1) * np.linalg.norm(back, axis=1)
+        direct[i] |= lateral[i] & moved & (along >= _LATERAL_COS * norms) & (along > 0)
+    np.fill_diagonal(direct, False)
+    return GroundTruth(
+        transitive_closure(direct),
+        disp,
+        rot,
+        control_d,
+        control_r,
+        labeller="contact",
+        direct=direct,
+        load=load,
+        push=push,
+    )
 
 
 def support_ground_truth(boxes: Sequence[Box], **options) -> GroundTruth:

@@ -17,7 +17,7 @@ from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SimulationError
 from ..geometry import Box, yaw_quaternion
 from ._checks import as_boxes
-from ._options import Container, LayoutOptions, SimulationOptions, make_options
+from ._options import Container, LayoutOptions, SimulationOptions, make_options, with_labeller
 from .physics import _ground_truth, _prepare, _settle
 from .sensor import _scan
 
@@ -78,9 +78,10 @@ class SimulatedScene:
     point_box : ndarray of int, shape (N,)
         Index of the box each point hit; -1 for the container (floor, walls).
     support : ndarray of bool, shape (n, n)
-        ``support[i, j]``: removing box i makes box j move (i supports j).
+        ``support[i, j]``: box i supports box j, by the rule of :attr:`labeller`.
     displacement, rotation : ndarray of shape (n, n)
-        How far (m) box j moved, and turned (degrees), when box i was removed.
+        How far (m) box j moved, and turned (degrees), when box i was removed (NaN
+        rows: box i was not removal-tested, see :class:`prsr.sim.GroundTruth`).
     separation : ndarray of shape (n,)
         How far (m) ``separate=True`` pushed each given box (zeros otherwise).
     seed : int
@@ -109,6 +110,11 @@ class SimulatedScene:
     def n(self) -> int:
         """Number of boxes."""
         return len(self.boxes)
+
+    @property
+    def labeller(self) -> str:
+        """The rule that labelled ``support`` (``params["ground_truth"]["labeller"]``)."""
+        return str(self.params["ground_truth"]["labeller"])
 
     @property
     def options(self) -> SimulationOptions:
@@ -196,7 +202,7 @@ class SimulatedScene:
             rotation=arrays["rotation"],
             separation=arrays["separation"],
             seed=int(arrays["seed"]),
-            params=json.loads(str(arrays["params_json"])),
+            params=with_labeller(json.loads(str(arrays["params_json"]))),
             kind=str(arrays["kind"]),
             diagnostics=json.loads(str(arrays["diagnostics_json"])),
         )
