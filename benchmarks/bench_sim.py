@@ -1,6 +1,6 @@
 """Speed of prsr.sim per 35-box scene, and the measured noise of its ground-truth labels.
 
-    python benchmarks/bench_sim.py [--scenes 4] [--workers 2] [--label-study 0]
+    python benchmarks/bench_sim.py [--scenes 4] [--workers 2] [--label-study 0] [--label-rules 0]
 
 Part 1 (speed): for the same 35-box scenes, seconds per scene spent generating the
 stack (layout and settling), sensing (ray casting, noise) and labelling (removal
@@ -11,6 +11,12 @@ process pool, side by side, with the ratio.  Also the ground truth with and with
 Part 2 (``--label-study N``): on N scenes, how the labels change with the removal-test
 duration T, the thresholds and tiny perturbations of the settled poses, and the
 fraction of non-transitive support chains in the ground truth.
+
+Part 3 (``--label-rules N``): the labelling rules (``labeller="removal"`` and
+``"contact"``) on the same N settled scenes (seeds 2000...): non-transitive chains,
+mutual edges, edges whose supported box lies wholly below its supporter, the fewest
+edges per box, CPU seconds; the causes of the removal rule's extra edges; and both
+rules on the hand-built cases of ``prsr.sim._cases`` next to a person's labels.
 """
 
 from __future__ import annotations
@@ -78,11 +84,15 @@ def _phases(seed: int, opts) -> dict:
         t3 = _clock()
         full = _ground_truth(settled.boxes, make_options({"early_stop": False, **BOXES}))
         t4 = _clock()
+        other = "contact" if opts.ground_truth.labeller == "removal" else "removal"
+        _ground_truth(settled.boxes, make_options({"labeller": other, **BOXES}))
+        t5 = _clock()
         return {
             "generate": generate,
             "sense": t3 - t2,
             "truth": t2 - t1,
             "truth_full": t4 - t3,
+            "truth_other": t5 - t4,
             "agree": float(np.mean(gt.support == full.support)),
             "attempts": attempt + 1,
         }
@@ -95,15 +105,18 @@ def speed(num_scenes: int, workers: int) -> None:
     print(f"{num_scenes} scenes of 35 boxes, default options (sensor {opts.sensor.resolution})")
     rows = [_phases(s, opts) for s in range(num_scenes)]
     mean = {k: np.mean([r[k] for r in rows], axis=0) for k in rows[0]}
-    print("\none core, seconds per scene        wall      CPU")
+    print("\none core, seconds per scene                 wall      CPU")
+    rule = opts.ground_truth.labeller
+    other = "contact" if rule == "removal" else "removal"
     labels = {
         "generate": "generate (layout+settle)",
         "sense": "sense (160x120 rays+noise)",
-        "truth": "ground truth (early_stop)",
-        "truth_full": "ground truth (full T)",
+        "truth": f"ground truth ({rule}, early_stop)",
+        "truth_full": f"ground truth ({rule}, full T)",
+        "truth_other": f"ground truth ({other})",
     }
     for key, label in labels.items():
-        print(f"{label:>28} {mean[key][0]:8.3f} {mean[key][1]:8.3f}")
+        print(f"{label:>37} {mean[key][0]:8.3f} {mean[key][1]:8.3f}")
     print(
         f"{mean['attempts']:.2f} draws per scene (rejected draws counted in generate); early_stop"
         f" speed-up x{mean['truth_full'][1] / mean['truth'][1]:.2f} (CPU), labels agree on "

@@ -94,7 +94,7 @@ def test_same_seed_same_scene_whatever_ran_before():
 
 
 def test_scene_invariants():
-    s = generate_scene(11, **SMALL)
+    s = generate_scene(11, labeller="removal", **SMALL)
     assert 8 <= s.n <= 10
     assert s.points.shape == (len(s.point_box), 3) and s.points.dtype == np.float64
     assert s.support.shape == (s.n, s.n) and s.support.dtype == bool
@@ -159,7 +159,7 @@ def test_plank_bridging_two_bases():
 
 def test_boxes_side_by_side_support_nothing():
     row = [_cube(x, 3.0, 0.2) for x in (-0.8, -0.2, 0.4)]
-    s = simulate_configuration(row, resolution=(32, 24))
+    s = simulate_configuration(row, resolution=(32, 24), labeller="removal")
     assert not s.support.any()
     assert s.displacement.max() < 0.005
 
@@ -204,7 +204,7 @@ def test_support_ground_truth_two_boxes_on_one_base():
     # a wide base carrying two cubes side by side: the base supports both, no one else
     base = Box(size=(1.2, 0.4, 0.3), position=(0.0, 3.0, 0.15), mass=10.0)
     boxes = [base, _cube(-0.3, 3.0, 0.5), _cube(0.3, 3.0, 0.5)]
-    gt = support_ground_truth(settle(boxes).boxes)
+    gt = support_ground_truth(settle(boxes).boxes, labeller="removal")
     expected = np.zeros((3, 3), dtype=bool)
     expected[0, 1:] = True
     np.testing.assert_array_equal(gt.support, expected)

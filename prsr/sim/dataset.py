@@ -327,8 +327,15 @@ def load_dataset(directory, *, accept_labeller: str | None = None) -> SimulatedD
         :class:`GroundTruthOptions` are refused unless this names that rule: mixing
         rules is an explicit choice.
 
-    Raises :class:`InvalidInputError` when the directory has no valid manifest, or
-    its labels were made by another rule than the default and ``accept_labeller``.
+    Returns
+    -------
+    SimulatedDataset
+
+    Raises
+    ------
+    InvalidInputError
+        The directory has no valid manifest, or its labels were made by another rule
+        than the default and ``accept_labeller``.
     """
     directory = Path(directory)
     manifest = _read_manifest(directory)
