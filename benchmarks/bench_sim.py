@@ -309,6 +309,8 @@ def label_rules(num_scenes: int) -> None:
     seconds = {rule: [] for rule in rules}
     worst = {rule: 1.0 for rule in rules}
     agree = np.zeros(3, dtype=np.int64)
+    noise: dict[str, int] = {}
+    pairs = 0
     for s in range(num_scenes):
         scene = generate_scene(2000 + s, labeller="removal")
         boxes = list(scene.boxes)
@@ -333,6 +335,10 @@ def label_rules(num_scenes: int) -> None:
             )
         old, new = labels["removal"].support, labels["contact"].support
         agree += [int((old & new).sum()), int(old.sum()), int(new.sum())]
+        for name, (variant_boxes, change) in _contact_variants(boxes, s).items():
+            got = _ground_truth(variant_boxes, make_options({"labeller": "contact", **change}))
+            noise[name] = noise.get(name, 0) + int((got.support != new).sum())
+        pairs += len(boxes) * (len(boxes) - 1)
         print("; ".join(line), flush=True)
     print("\n| label property | removal (old) | contact (new) |")
     print("| --- | ---: | ---: |")
@@ -357,6 +363,10 @@ def label_rules(num_scenes: int) -> None:
         f"\nboth rules: {agree[0]} edges; {_pct(agree[0], agree[2])} of the contact edges "
         f"are removal edges, {_pct(agree[0], agree[1])} of the removal edges contact edges"
     )
+    print(f"\n| contact labels, variant | labels changed of {pairs} pairs |")
+    print("| --- | ---: |")
+    for name, d in noise.items():
+        print(f"| {name} | {d} ({_pct(d, pairs)}) |")
     print("\n| removal-test edges and open chains, by cause | count |")
     print("| --- | ---: |")
     for k, v in causes.items():
@@ -370,6 +380,23 @@ def label_rules(num_scenes: int) -> None:
             got = _ground_truth(settled, make_options({"labeller": rule})).support
             cells.append(_edges(got) + ("" if np.array_equal(got, want) else " (differs)"))
         print("| " + " | ".join(cells) + " |")
+
+
+def _contact_variants(boxes, seed: int) -> dict:
+    """The contact rule's label noise: other options, and poses jittered as in label_study."""
+    rng = check_random_state(seed)
+    jittered = [
+        b.moved(position=np.asarray(b.position) + np.r_[rng.normal(0, 1e-3, 2), 5e-4])
+        for b in boxes
+    ]
+    off = {"control_test": False}  # the variants relabel a state that passed its control
+    return {
+        "support_fraction 0.025": (boxes, {"support_fraction": 0.025, **off}),
+        "support_fraction 0.1": (boxes, {"support_fraction": 0.1, **off}),
+        "push_fraction 0.05": (boxes, {"push_fraction": 0.05, **off}),
+        "T = 2 s": (boxes, {"duration": 2.0, **off}),
+        "poses jittered 1 mm": (jittered, off),
+    }
 
 
 def _edges(support) -> str:

@@ -353,13 +353,14 @@ LEGACY_LABELLER = "removal"
 
 @dataclass(frozen=True)
 class GroundTruthOptions(_Options):
-    """The removal test that labels support relations (the paper's definition).
+    """How support relations are labelled: removal tests and resting contact forces.
 
-    From the settled state, box X is removed in a fresh world and the rest is
-    simulated for ``duration`` seconds; every box Y whose centre moved more than
-    ``position_threshold`` metres or which turned more than ``rotation_threshold``
-    degrees is supported by X.  A control test (nothing removed) must move no box
-    by half those thresholds, else the scene is refused.
+    A removal test: from the settled state, box X is removed in a fresh world and
+    the rest is simulated for ``duration`` seconds; a box Y whose centre moved more
+    than ``position_threshold`` metres or which turned more than
+    ``rotation_threshold`` degrees has moved.  A control test (nothing removed) must
+    move no box by half those thresholds, else the scene is refused.  ``labeller``
+    says how these tests and the resting contact forces make the labels.
 
     Parameters
     ----------
