@@ -82,7 +82,10 @@ def _phases(seed: int, opts) -> dict:
         t2 = _clock()
         _scan(settled.boxes, opts.container, opts.sensor, check_random_state(0))
         t3 = _clock()
-        full = _ground_truth(settled.boxes, make_options({"early_stop": False, **BOXES}))
+        full = _ground_truth(
+            settled.boxes,
+            make_options({"early_stop": False, "labeller": opts.ground_truth.labeller, **BOXES}),
+        )
         t4 = _clock()
         other = "contact" if opts.ground_truth.labeller == "removal" else "removal"
         _ground_truth(settled.boxes, make_options({"labeller": other, **BOXES}))
@@ -159,7 +162,8 @@ def label_study(num_scenes: int) -> None:
     """How stable the removal-test labels are (the label noise of the ground truth)."""
     print(f"\nlabel study over {num_scenes} scenes of 30-40 boxes (default options)", flush=True)
     # the reference passed its control test; variants skip theirs (a 2 s control sees creep)
-    base = make_options({"early_stop": False})
+    # the removal rule's noise (the contact rule's is measured by label_rules)
+    base = make_options({"early_stop": False, "labeller": "removal"})
     variants = {
         "T = 2 s": {"duration": 2.0},
         "T = 0.5 s": {"duration": 0.5},
@@ -172,7 +176,7 @@ def label_study(num_scenes: int) -> None:
     positives, nontrans, pairs, creep = [], [], 0, []
     rejected, fell = [], 0
     for s in range(num_scenes):
-        scene = generate_scene(1000 + s)
+        scene = generate_scene(1000 + s, labeller="removal")
         rejected.extend(scene.diagnostics["rejected"])
         fell += scene.diagnostics["fell_out"]
         boxes = list(scene.boxes)
@@ -183,7 +187,9 @@ def label_study(num_scenes: int) -> None:
         nontrans.append(nontransitive_fraction(ref))
         line = []
         for name, change in variants.items():
-            opts = make_options({"early_stop": False, "control_test": False, **change})
+            opts = make_options(
+                {"early_stop": False, "control_test": False, "labeller": "removal", **change}
+            )
             test_boxes = boxes
             if name.startswith("poses"):
                 rng = check_random_state(s)

@@ -502,10 +502,13 @@ def _contact_ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTr
 def support_ground_truth(boxes: Sequence[Box], **options) -> GroundTruth:
     """Support relations of a resting configuration by removal tests.
 
-    For every box X, in a fresh world, X is removed and the others simulated for
-    ``duration`` seconds; ``support[X, Y]`` is True when Y's centre moved more than
-    ``position_threshold`` or Y turned more than ``rotation_threshold``.  A control
-    test (nothing removed) runs first.
+    With ``labeller="removal"``: for every box X, in a fresh world, X is removed and
+    the others simulated for ``duration`` seconds; ``support[X, Y]`` is True when Y's
+    centre moved more than ``position_threshold`` or Y turned more than
+    ``rotation_threshold``.  With ``labeller="contact"``: direct support from the
+    resting contact forces (sideways pushes checked by removal tests), closed
+    transitively (see :class:`GroundTruthOptions`).  A control test (nothing
+    removed) runs first.
 
     Parameters
     ----------
