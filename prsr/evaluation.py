@@ -651,9 +651,13 @@ def real_configuration_scene(seed: int = 0):
 def _scene_job(job):
     seed, options, path = job
     from .sim import SimulatedScene, generate_scene
+    from .sim._options import make_options
 
     if path is not None and os.path.exists(path):
-        return SimulatedScene.from_npz(path)
+        cached = SimulatedScene.from_npz(path)
+        # a cache labelled by another rule is made again, never mixed in silently
+        if cached.labeller == make_options(options).ground_truth.labeller:
+            return cached
     scene = generate_scene(seed, **options)
     if path is not None:
         scene.to_npz(path)

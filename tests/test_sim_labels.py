@@ -195,3 +195,17 @@ def test_cli_refuses_an_unknown_labeller(tmp_path, capsys, no_simulation):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "labeller must be one of" in err
     assert not (tmp_path / "d").exists()
+
+
+def test_evaluation_cache_labelled_by_another_rule_is_made_again(tmp_path):
+    from prsr.evaluation import _scene_job
+
+    path = str(tmp_path / "scene-9.npz")
+    default = GroundTruthOptions().labeller
+    first = _scene_job((9, {"labeller": default, **TINY}, path))
+    assert first.labeller == default
+    again = _scene_job((9, {"labeller": default, **TINY}, path))  # read from the cache
+    np.testing.assert_array_equal(again.support, first.support)
+    other = _scene_job((9, {"labeller": OTHER, **TINY}, path))
+    assert other.labeller == OTHER
+    assert SimulatedScene.from_npz(path).labeller == OTHER
