@@ -301,6 +301,7 @@ def _pct(a: int, b: int) -> str:
 
 def label_rules(num_scenes: int) -> None:
     """The labelling rules side by side on the same settled scenes, and on hand-built cases."""
+    from prsr.evaluation import MOCKUP_OPTIONS, real_configuration
     from prsr.sim import settle
     from prsr.sim._cases import hand_built_cases
 
@@ -379,11 +380,19 @@ def label_rules(num_scenes: int) -> None:
         print(f"| {k} | {v} |")
     print("\n| hand-built case | a person | removal | contact |")
     print("| --- | --- | --- | --- |")
-    for name, (boxes, want, _) in hand_built_cases().items():
-        settled = settle(boxes).boxes
+    cases = {name: (boxes, want, {}) for name, (boxes, want, _) in hand_built_cases().items()}
+    # the rebuilt Fig. 6a pile of prsr.evaluation, with the relations it was built for
+    # (tests/test_evaluation.py): boxes 1..7 there are 0..6 here
+    pile = np.zeros((7, 7), dtype=bool)
+    for i, j in ((1, 3), (1, 4), (1, 7), (2, 3), (2, 4), (2, 6), (3, 4), (5, 7)):
+        pile[i - 1, j - 1] = True
+    container = {k: v for k, v in MOCKUP_OPTIONS.items() if k in ("width", "height", "length")}
+    cases["Fig. 6a pile"] = (real_configuration(), pile, container)
+    for name, (boxes, want, extra) in cases.items():
+        settled = settle(boxes, **extra).boxes
         cells = [name, _edges(want)]
         for rule in rules:
-            got = _ground_truth(settled, make_options({"labeller": rule})).support
+            got = _ground_truth(settled, make_options({"labeller": rule, **extra})).support
             cells.append(_edges(got) + ("" if np.array_equal(got, want) else " (differs)"))
         print("| " + " | ".join(cells) + " |")
 

@@ -209,3 +209,13 @@ def test_evaluation_cache_labelled_by_another_rule_is_made_again(tmp_path):
     other = _scene_job((9, {"labeller": OTHER, **TINY}, path))
     assert other.labeller == OTHER
     assert SimulatedScene.from_npz(path).labeller == OTHER
+
+
+def test_contact_labeller_labels_the_fig6a_pile_as_designed():
+    from prsr.evaluation import MOCKUP_OPTIONS, real_configuration
+
+    scene = simulate_configuration(real_configuration(), labeller="contact", **MOCKUP_OPTIONS)
+    # boxes 1..7 of docs/reproduction.md: 1 and 2 carry the bridge 3 and the box 4 on it,
+    # 2 carries the carton 6 leaning on its side, 1 and 5 carry the tilted carton 7
+    designed = {(1, 3), (1, 4), (1, 7), (2, 3), (2, 4), (2, 6), (3, 4), (5, 7)}
+    assert {(int(i) + 1, int(j) + 1) for i, j in np.argwhere(scene.support)} == designed

@@ -388,7 +388,8 @@ class GroundTruthOptions(_Options):
           control test's world), the contact force of X on Y carries at least
           ``support_fraction`` of Y's weight upwards, or when it pushes Y sideways
           by ``push_fraction`` of its weight and, in the removal test of X, Y moves
-          beyond the thresholds into X's place (a box leaning on X);
+          beyond the thresholds (a box leaning on X), unless Y holds X up (a box
+          resting on Y pins it rather than supports it);
           ``support`` is the transitive closure of direct support.
     support_fraction : float
         In (0, 1]: the share of a box's weight a contact must carry upwards to count

@@ -29,8 +29,6 @@ from ._options import (
 )
 
 _PHYSICS_GROUPS = ("container", "physics")
-# a box held sideways must move within 60 degrees of the direction the push held back
-_LATERAL_COS = 0.5
 _GT_GROUPS = ("container", "physics", "ground_truth")
 
 
@@ -463,14 +461,12 @@ def _contact_ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTr
     load = force[..., 2] / weight[None, :]
     push = np.linalg.norm(force[..., :2], axis=2) / weight[None, :]
     direct = load >= gt.support_fraction
-    # a sideways push holds a box only if, without it, the box moves the way the push
-    # held it back (into the pusher's place); motion another way is released contact
-    # or a knock-on impact, not support.  A box resting on Y that pins Y in place
-    # does not support Y: Y carries it.
+    # a sideways push holds a box (one leaning on the pusher) only if the box moves
+    # without it.  A box resting on Y that pins Y in place does not support Y: Y
+    # carries it (its removal test would call it support: the box released moves).
     lateral = (push >= gt.push_fraction) & ~direct & ~direct.T
     disp = np.full((n, n), np.nan)
     rot = np.full((n, n), np.nan)
-    start = np.array([b.position for b in boxes]).reshape(-1, 3)
     for i in np.flatnonzero(lateral.any(axis=1)):
         r = _removal(boxes, (int(i),), opts, until_settled=False)
         disp[i, r.kept] = r.displacement
@@ -478,13 +474,7 @@ def _contact_ground_truth(boxes: list[Box], opts: SimulationOptions) -> GroundTr
         disp[i, i] = rot[i, i] = 0.0
         moved = np.zeros(n, dtype=bool)
         moved[r.kept] = r.moved
-        shift = np.zeros((n, 2))
-        shift[r.kept] = np.array([b.position for b in r.boxes]).reshape(-1, 3)[:, :2]
-        shift[r.kept] -= start[r.kept, :2]
-        back = -force[i, :, :2]  # where each box goes when the push of i is gone
-        along = np.sum(shift * back, axis=1)
-        norms = np.linalg.norm(shift, axis=1) * np.linalg.norm(back, axis=1)
-        direct[i] |= lateral[i] & moved & (along >= _LATERAL_COS * norms) & (along > 0)
+        direct[i] |= lateral[i] & moved
     np.fill_diagonal(direct, False)
     return GroundTruth(
         transitive_closure(direct),
