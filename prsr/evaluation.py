@@ -691,6 +691,7 @@ def generate_scenes(
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
     from .sim import SimulatedScene
+    from .sim._options import make_options
 
     if executor is not None and processes is not None:
         raise InvalidInputError(
@@ -701,7 +702,15 @@ def generate_scenes(
     if cache_dir is not None:
         os.makedirs(cache_dir, exist_ok=True)
         paths = [os.path.join(os.fspath(cache_dir), f"scene-{int(s)}.npz") for s in seeds]
-    todo = [k for k, path in enumerate(paths) if path is None or not os.path.exists(path)]
+    labeller = make_options(options).ground_truth.labeller
+    cached = {}
+    for k, path in enumerate(paths):
+        if path is not None and os.path.exists(path):
+            scene = SimulatedScene.from_npz(path)
+            # a cache labelled by another rule is made again, never mixed in silently
+            if scene.labeller == labeller:
+                cached[k] = scene
+    todo = [k for k in range(len(paths)) if k not in cached]
     jobs = [(int(seeds[k]), options) for k in todo]
 
     def in_order(fresh):
@@ -713,7 +722,7 @@ def generate_scenes(
                 if path is not None:
                     scene.to_npz(path)
             else:
-                scene = SimulatedScene.from_npz(path)
+                scene = cached.pop(k)
             yield scene
 
     def collect(fresh):

@@ -67,6 +67,13 @@ def register(sub) -> None:
         help="rotation in degrees that counts as moved (5)",
     )
     p.add_argument(
+        "--labeller",
+        default=None,
+        metavar="NAME",
+        help="labelling rule: removal or contact (docs/simulation.md; default: "
+        "GroundTruthOptions' default)",
+    )
+    p.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: all cores)"
     )
     _user_scene.add_options(p)
@@ -102,6 +109,8 @@ def run(args) -> int:
             "rotation_threshold": args.rotation_threshold,
         }
     )
+    if args.labeller is not None:
+        options["labeller"] = args.labeller
     # Checked before any scene is simulated (and before worker processes start).
     if args.scenes < 1:
         raise InvalidInputError(f"--scenes must be at least 1; got {args.scenes}.")
@@ -195,6 +204,8 @@ def run_scene(args) -> int:
         "rotation_threshold": args.rotation_threshold,
         "separate": args.separate,
     }
+    if args.labeller is not None:
+        extra["labeller"] = args.labeller
     given = {"width": args.width, "length": args.length, "height": args.height}
     scene, options = _user_scene.load(args.scene, given, extra)
     out.mkdir(parents=True, exist_ok=True)
@@ -256,7 +267,7 @@ def run_scene(args) -> int:
             f"{100 * top['translation']:.1f} cm, {top['rotation']:.1f} deg)"
         )
         print(
-            f"{int(sim.support.sum())} support relations (removal tests)"
+            f"{int(sim.support.sum())} support relations ({sim.labeller} labeller)"
             + (f": {relations}" if relations else "")
         )
         print(
