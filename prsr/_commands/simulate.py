@@ -23,7 +23,8 @@ def register(sub) -> None:
         "simulate",
         help="generate simulated container scenes with ground-truth support (pybullet)",
         description="Generate random stacks of carton boxes in a container, settled under "
-        "gravity, scanned from the door by a Kinect-like sensor and labelled by removal tests "
+        "gravity, scanned from the door by a Kinect-like sensor and labelled with support "
+        "relations (--labeller) "
         "(Mojtahedzadeh et al., ICRA 2014, Section V). One .npz file per scene and a "
         "manifest.json go to --out; rerunning with the same arguments resumes. With --scene, "
         "your own scene file (prsr.scene/1) is settled, scanned and labelled instead.",

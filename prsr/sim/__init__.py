@@ -3,9 +3,10 @@
 Random stacks of cartons (:func:`generate_scene`) or given boxes
 (:func:`simulate_configuration`) are settled under gravity, scanned by a simulated
 range sensor at the door (:func:`scan`) and labelled with ground-truth support
-relations by removal tests (:func:`support_ground_truth`), following Section V of
-Mojtahedzadeh et al. (ICRA 2014).  Data sets of many scenes are written and read by
-:func:`generate_dataset` and :func:`load_dataset`.
+relations (:func:`support_ground_truth`: resting contact forces checked by removal
+tests, closed transitively), following Section V of Mojtahedzadeh et al. (ICRA 2014).
+Data sets of many scenes are written and read by :func:`generate_dataset` and
+:func:`load_dataset`.
 
 Frame: metres, z up; container interior x in [-W/2, W/2], y in [0, L] (door at
 y = 0, back wall at y = L), z in [0, H] with the floor top at z = 0.

@@ -381,11 +381,12 @@ class GroundTruthOptions(_Options):
     labeller : str
         The labelling rule (recorded in every scene file and data set manifest):
 
-        - ``"removal"``: one removal test per box X; ``support[X, Y]`` when Y moved
-          beyond the thresholds (the paper's test taken literally; not transitive,
-          and it labels knock-on impacts and contact release as support);
-        - ``"contact"``: X *directly* supports Y when, in the resting state (the
-          control test's world), the contact force of X on Y carries at least
+        - ``"removal"`` (the default before issue 13): one removal test per box X;
+          ``support[X, Y]`` when Y moved beyond the thresholds (the paper's test
+          taken literally; not transitive, and it labels knock-on impacts and
+          contact release as support);
+        - ``"contact"`` (the default): X *directly* supports Y when, in the resting
+          state (the control test's world), the contact force of X on Y carries at least
           ``support_fraction`` of Y's weight upwards, or when it pushes Y sideways
           by ``push_fraction`` of its weight and, in the removal test of X, Y moves
           beyond the thresholds (a box leaning on X), unless Y holds X up (a box
@@ -404,7 +405,7 @@ class GroundTruthOptions(_Options):
     rotation_threshold: float = 5.0
     control_test: bool = True
     early_stop: bool = True
-    labeller: str = "removal"
+    labeller: str = "contact"
     support_fraction: float = 0.05
     push_fraction: float = 0.02
 
