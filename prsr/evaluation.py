@@ -115,7 +115,7 @@ class IncompleteSet:
     points : ndarray of shape (N, 3)
         The whole scene's point cloud (the features read all of it).
     support : ndarray of bool, shape (r, r)
-        ``support[i, j]``: removing box i of the set makes box j of the set move.
+        ``support[i, j]``: box i of the set supports box j of the set (ground truth).
     scene : int
         Identifier of the scene (e.g. its seed).
     indices : tuple of int
@@ -153,7 +153,7 @@ def sets_from_scene(scene, index_sets: Iterable[Sequence[int]], scene_id: int = 
     ----------
     scene : object with ``boxes``, ``points`` and ``support``
         A :class:`prsr.sim.SimulatedScene` or alike; ``support[i, j]``: box i
-        supports box j (removal test).
+        supports box j (the simulator's ground truth).
     index_sets : iterable of sequences of int
         Each the scene indices of one set's boxes.
     scene_id : int, default -1
@@ -243,8 +243,9 @@ class Evaluation:
     indices : tuple of tuple of int
         Positions of each set's boxes in its scene.
     transitive_truth : ndarray of bool, shape (s,)
-        Whether the set's ground truth is transitive (a consistent world).  Removal
-        tests need not be: X may shift Y enough to count while Y's load stays put.
+        Whether the set's ground truth is transitive (a consistent world).  The
+        default ``"contact"`` labels always are; ``"removal"`` labels need not be: X may
+        shift Y enough to count while Y's load stays put.
     pair_counts : dict
         Pairs pooled over all sets: ``tp``, ``fn``, ``fp``, ``tn`` (SUPP positive).
     """
@@ -632,7 +633,7 @@ def real_configuration() -> list:
 
 
 def real_configuration_scene(seed: int = 0):
-    """The rebuilt real configuration, settled, scanned and labelled by removal tests.
+    """The rebuilt real configuration, settled, scanned and labelled (default labeller).
 
     Parameters
     ----------

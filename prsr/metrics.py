@@ -1,7 +1,7 @@
 """How good the decisions and the support probabilities are: the measures of section V.B.
 
 A decision maker picks one box of an incomplete set; the set's ground truth
-``support[i, j]`` (box i supports box j, from removal tests) gives every box its
+``support[i, j]`` (box i supports box j, the simulator's labels) gives every box its
 *true cost*, the number of boxes of the set it supports (Eq. 11 on the true
 world).  The paper scores a decision maker by the mean squared gap between the
 true cost of its choice (DMC) and the smallest true cost in the set (MPC), Eq. 14,
@@ -72,7 +72,8 @@ def true_costs(support) -> np.ndarray:
     Parameters
     ----------
     support : array_like of bool, shape (n, n)
-        Ground truth of the set: ``support[i, j]`` = removing box i makes box j move.
+        Ground truth of the set: ``support[i, j]`` = box i supports box j (directly or
+        through others, by the default ``"contact"`` labeller).
         The diagonal is ignored.
 
     Returns
