@@ -38,14 +38,18 @@ CLASS_MOVED = 9  # ... accepted with a placement different from the old one
 NODE_TRIED = 10  # single-object reinsertion proposals
 NODE_ACCEPTED = 11
 NODE_MOVED = 12
-NUM_COUNTERS = 13
+REVERSE_TRIED = 13  # module reversal proposals with a module of two or more objects
+REVERSE_CHANGED = 14  # ... of which the module had edges to reverse
+REVERSE_ACCEPTED = 15
+NUM_COUNTERS = 16
 
 # Move sets (bit flags) of the kernels.
 MOVE_GIBBS = 1
 MOVE_SPLIT_MERGE = 2
 MOVE_CLASS = 4
 MOVE_NODE = 8
-MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE
+MOVE_REVERSE = 16
+MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 
 
 @njit(cache=True, inline="always")
@@ -401,6 +405,65 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
 
 
 @njit(cache=True)
+def module_closure(succ, pred, n, full, T):
+    """Smallest module containing the objects of ``T``: every object outside it relates
+    to all of its members alike (supports all or none, is supported by all or none)."""
+    while True:
+        grow = _ZERO
+        for k in range(n):
+            if _has(full & ~T, k):
+                out = succ[k] & T
+                into = pred[k] & T
+                if (out != _ZERO and out != T) or (into != _ZERO and into != T):
+                    grow |= _bit(k)
+        if grow == _ZERO:
+            return T
+        T |= grow
+
+
+@njit(cache=True)
+def reverse_module(succ, pred, log_odds, n, full, s, counts):
+    """Metropolis proposal: reverse every relation inside a module (docs/sampler.md).
+
+    Draw an ordered pair (u, v) uniformly from n^2; u == v: stay.  Otherwise let
+    S be the smallest module containing u and v and transpose the world inside
+    S (i -> j becomes j -> i for i, j in S; edges with the outside stay).  The
+    result is transitive, S is again the smallest module of u and v, and the
+    move is its own reverse, so the proposal is symmetric and the acceptance
+    is min(1, pi(W') / pi(W)).  With S = all objects this is W -> W^T, which
+    swaps the two modes of a frustrated posterior in one step.
+    """
+    u = _below(s, n)
+    v = _below(s, n)
+    if u == v:
+        return
+    S = module_closure(succ, pred, n, full, _bit(u) | _bit(v))
+    counts[REVERSE_TRIED] += 1
+    log_ratio = 0.0
+    changed = False
+    for i in range(n):
+        if _has(S, i):
+            strict_in = pred[i] & ~succ[i] & S  # j -> i only: becomes i -> j
+            if strict_in != _ZERO:
+                changed = True
+                for j in range(n):
+                    if _has(strict_in, j):
+                        log_ratio += log_odds[i, j] - log_odds[j, i]
+    if not changed:
+        return
+    counts[REVERSE_CHANGED] += 1
+    if not rng_uniform(s) < math.exp(log_ratio):
+        return  # exp(-inf) = 0 and NaN compare False: hard evidence is never broken
+    counts[REVERSE_ACCEPTED] += 1
+    for i in range(n):
+        if _has(S, i):
+            a = succ[i]
+            b = pred[i]
+            succ[i] = (a & ~S) | (b & S)
+            pred[i] = (b & ~S) | (a & S)
+
+
+@njit(cache=True)
 def record_codes(succ, pred, n, codes):
     """Rao-Blackwell code of every edge given the rest of the world.
 
@@ -428,6 +491,8 @@ def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, 
     for t in range(num_sweeps):
         if move_set & MOVE_GIBBS:
             gibbs_sweep(succ, pred, p_on, n, s, counts)
+        if move_set & MOVE_REVERSE:
+            reverse_module(succ, pred, log_odds, n, full, s, counts)
         for _ in range(moves):
             if move_set & MOVE_SPLIT_MERGE:
                 split_merge(succ, pred, log_odds, n, full, s, counts)
@@ -447,8 +512,9 @@ def advance_chains(succ, pred, p_on, p_off, log_odds, rng_states, counts, num_sw
     """Advance every chain by ``num_sweeps`` sweeps, in parallel over chains.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
-    then ``moves`` rounds of one split/merge, one whole-class and one
-    single-object reinsertion proposal (each if in ``move_set``).
+    one module reversal (if MOVE_REVERSE), then ``moves`` rounds of one
+    split/merge, one whole-class and one single-object reinsertion proposal
+    (each if in ``move_set``).
 
     When ``record``, draw ``offset + k`` of chain c (k = 0, 1, ...) is stored after
     every ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out[c]`` and its
@@ -535,3 +601,75 @@ def pack_rows(bits):
                     row |= _bit(j)
             out[d, i] = row
     return out
+
+
+@njit(cache=True)
+def order_world(succ, pred, log_odds, n, pos, cand_i, cand_j):
+    """Greedy high-probability world whose new edges all point forward in an order.
+
+    Starting from the world in ``succ``/``pred`` (the closure of the certain
+    edges), each candidate pair i -> j in turn (forward pairs of positive
+    log-odds, best first) is added with the edges transitivity then forces,
+    down(i) x up(j), when none of those is impossible or points backward
+    (``pos[b] < pos[a]``) and their log-odds sum to more than 0.
+    """
+    for c in range(cand_i.size):
+        i = cand_i[c]
+        j = cand_j[c]
+        if _has(succ[i], j):
+            continue
+        D = pred[i] | _bit(i)
+        U = succ[j] | _bit(j)
+        gain = 0.0
+        ok = True
+        for a in range(n):
+            if not _has(D, a):
+                continue
+            new = U & ~succ[a] & ~_bit(a)
+            for b in range(n):
+                if _has(new, b):
+                    if pos[b] < pos[a] or log_odds[a, b] == -np.inf:
+                        ok = False
+                        break
+                    gain += log_odds[a, b]
+            if not ok:
+                break
+        if not ok or not gain > 0.0:
+            continue
+        for a in range(n):
+            if _has(D, a):
+                new = U & ~succ[a] & ~_bit(a)
+                succ[a] |= new
+                for b in range(n):
+                    if _has(new, b):
+                        pred[b] |= _bit(a)
+
+
+@njit(cache=True)
+def climb(succ, pred, log_odds, n, pos, forward_only):
+    """Single-edge hill climbing: flip legal edges whose flip raises the weight, until none.
+
+    With ``forward_only`` an edge a -> b is added only if it points forward in the
+    order (``pos[a] < pos[b]``).
+    """
+    improved = True
+    while improved:
+        improved = False
+        for i in range(n):
+            for j in range(n):
+                if i == j:
+                    continue
+                lo = log_odds[i, j]
+                if _has(succ[i], j):
+                    if lo < 0.0 and remove_is_legal(succ, pred, i, j):
+                        succ[i] &= ~_bit(j)
+                        pred[j] &= ~_bit(i)
+                        improved = True
+                elif (
+                    lo > 0.0
+                    and (pos[i] < pos[j] or not forward_only)
+                    and add_is_legal(succ, pred, i, j)
+                ):
+                    succ[i] |= _bit(j)
+                    pred[j] |= _bit(i)
+                    improved = True

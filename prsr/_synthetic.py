@@ -50,6 +50,42 @@ def regime_matrix(regime: str, n: int, random_state=None) -> np.ndarray:
     return P
 
 
+def frustrated_matrix(n: int, eps: float, group: int = 3) -> np.ndarray:
+    """Two groups that each want to support the other: a posterior with two symmetric modes.
+
+    Boxes ``0 .. group-1`` form one group, the rest the other; ``P = 1 - eps``
+    across the groups in both directions and ``eps`` inside them (issue 14).
+    Transitivity allows only one group to support the other, so the posterior
+    has two equally likely modes ("first group below" and "second group below"),
+    many edges apart; at n = 6, eps = 0.01 the marginal P(0 -> 3) is 0.495.
+    """
+    P = np.full((n, n), float(eps))
+    first = np.arange(n) < group
+    P[np.ix_(first, ~first)] = 1.0 - eps
+    P[np.ix_(~first, first)] = 1.0 - eps
+    np.fill_diagonal(P, 0.0)
+    return P
+
+
+def hard_container_matrix(n: int = 40, num_pairs: int = 120, random_state=None) -> np.ndarray:
+    """The hard whole-container P of issue 14: mostly confident non-supports, some doubt.
+
+    Every pair is U(0.001, 0.03) except ``num_pairs`` random ordered pairs, each
+    U(0.3, 0.7) or U(0.85, 0.99) with probability 1/2 (pairs drawn without
+    replacement; both directions of a pair may be drawn).
+    """
+    rng = check_random_state(random_state)
+    P = rng.uniform(0.001, 0.03, (n, n))
+    off = np.flatnonzero(~np.eye(n, dtype=bool))
+    chosen = rng.choice(off, size=min(num_pairs, off.size), replace=False)
+    doubtful = rng.random(chosen.size) < 0.5
+    P.flat[chosen] = np.where(
+        doubtful, rng.uniform(0.3, 0.7, chosen.size), rng.uniform(0.85, 0.99, chosen.size)
+    )
+    np.fill_diagonal(P, 0.0)
+    return P
+
+
 def stacked_scene_matrix(n: int, random_state=None) -> tuple[np.ndarray, np.ndarray]:
     """A realistic sparse P for a wall of n boxes stacked in a container, and its true world.
 

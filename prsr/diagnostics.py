@@ -447,8 +447,9 @@ def _rhat_counts(chain_counts, score, n):
 
 
 @njit(cache=True)
-def _summarize_codes_one(col, vals, out):
-    """As :func:`_summarize_one` for draws ``vals[col]`` given as small integer codes."""
+def _summarize_codes_one(col, vals, out, rhat_only):
+    """As :func:`_summarize_one` for draws ``vals[col]`` given as small integer codes
+    (ESS and MCSE left NaN when ``rhat_only``)."""
     c, d = col.shape
     k = vals.size
     counts = np.zeros(k)
@@ -490,6 +491,10 @@ def _summarize_codes_one(col, vals, out):
     folded = np.abs(vals - _code_median(vals, counts, total))
     zf_of = _code_scores(folded, split_counts, size)
     out[0] = max(_rhat_counts(chain_counts, z_of, half), _rhat_counts(chain_counts, zf_of, half))
+    if rhat_only:
+        out[1] = np.nan
+        out[2] = np.nan
+        return
     z = np.empty((m, half))
     raw = np.empty((m, half))
     for i in range(m):
@@ -502,24 +507,26 @@ def _summarize_codes_one(col, vals, out):
 
 
 @njit(cache=True, parallel=True)
-def _summarize_code_columns(codes_t, table):
+def _summarize_code_columns(codes_t, table, rhat_only):
     v = codes_t.shape[0]
     out = np.empty((v, 3))
     for q in prange(v):
-        _summarize_codes_one(codes_t[q], table[q], out[q])
+        _summarize_codes_one(codes_t[q], table[q], out[q], rhat_only)
     return out
 
 
-def summarize_codes(codes, table) -> np.ndarray:
+def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     """Diagnostics from small integer codes: draw value = ``table[q, codes[c, d, q]]``.
 
     ``codes`` (C, D, V) int8, ``table`` (V, K) float64 -> (V, 3) [rhat, ess_bulk, mcse],
     the same numbers as :func:`summary` of the values.  Ranks, medians and
     variances come from code counts, so a sampler run's draws are never
-    materialised as floats.
+    materialised as floats.  ``rhat_only`` skips the ESS and MCSE (NaN), the
+    expensive part for slowly mixing quantities.
     """
     codes_t = np.ascontiguousarray(np.moveaxis(np.asarray(codes, dtype=np.int8), 2, 0))
-    return _summarize_code_columns(codes_t, np.ascontiguousarray(table, dtype=np.float64))
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    return _summarize_code_columns(codes_t, table, bool(rhat_only))
 
 
 def _check_draws(draws) -> np.ndarray:

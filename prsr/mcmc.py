@@ -64,6 +64,7 @@ _MOVE_NAMES = {
     "split-merge": K.MOVE_SPLIT_MERGE,
     "class": K.MOVE_CLASS,
     "node": K.MOVE_NODE,
+    "reverse": K.MOVE_REVERSE,
 }
 
 
@@ -148,10 +149,85 @@ def _all_pairs(n: int) -> np.ndarray:
     return np.stack([i, j], axis=1)
 
 
-def _initial_worlds(init, model: _Model, num_chains: int, rng) -> np.ndarray:
+def _finite_log_odds(model: _Model) -> np.ndarray:
+    """Log-odds with the hard edges at 0: every world of the support has the same hard
+    edges, so a world's log-weight is, up to one constant, the sum over its edges."""
+    return np.where(np.isfinite(model.log_odds), model.log_odds, 0.0)
+
+
+def log_weight(model: _Model, succ: np.ndarray) -> np.ndarray:
+    """Unnormalised log-posterior of worlds given as (..., n) successor masks, up to a constant."""
+    n = model.n
+    bits = (succ[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)
+    return np.einsum("...ij,ij->...", bits.astype(np.float64), _finite_log_odds(model))
+
+
+def _order_mode(model: _Model, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Local modes reached from a box order, as successor masks.
+
+    The greedy world whose new edges point forward in ``order``
+    (:func:`prsr._mcmc_kernels.order_world`), climbed by single-edge flips that
+    keep every new edge forward (the start), and then by any flip (a local mode).
+    """
+    n = model.n
+    pos = np.empty(n, dtype=np.int64)
+    pos[order] = np.arange(n)
+    lo = model.log_odds
+    i, j = np.nonzero((pos[:, None] < pos[None, :]) & (lo > 0) & ~model.certain)
+    best = np.argsort(-lo[i, j], kind="stable")
+    succ, pred = K.masks_from_world(transitive_closure(model.certain))
+    K.order_world(succ, pred, lo, n, pos, i[best], j[best])
+    K.climb(succ, pred, lo, n, pos, True)
+    start = succ.copy()
+    K.climb(succ, pred, lo, n, pos, False)
+    return start, succ
+
+
+def _score_order(model: _Model) -> np.ndarray:
+    """Boxes by how much more they are expected to support than to be supported (bottom first)."""
+    lo = _finite_log_odds(model)
+    return np.argsort(-(lo.sum(axis=1) - lo.sum(axis=0)), kind="stable")
+
+
+#: Local modes from this many box orders (each with its reverse) serve as reference
+#: worlds of the mode check, besides the chains' own starts.
+NUM_REFERENCE_ORDERS = 4
+
+
+def _spread_starts(model: _Model, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Successor masks of the chains' starts and of the reference modes, (C, n) and (R, n).
+
+    Chains come in pairs started from an order and its reverse: the score order
+    first, then random orders.  Outside the closure of the certain edges, every
+    edge of the start of an order points forward in it, so the two starts of a
+    pair share none of those edges (docs/sampler.md).  The references are the
+    starts, the local modes climbed from them without that restriction, the
+    empty and the full world (as in ``init="empty"`` and ``"full"``).
+    """
+    n = model.n
+    orders = [_score_order(model)]
+    pairs = max(-(-num_chains // 2), NUM_REFERENCE_ORDERS)
+    orders += [rng.permutation(n) for _ in range(pairs - 1)]
+    starts, modes = [], []
+    for order in orders:
+        for o in (order, order[::-1]):
+            start, mode = _order_mode(model, np.ascontiguousarray(o))
+            starts.append(start)
+            modes.append(mode)
+    starts = np.stack(starts)[:num_chains]
+    extremes = [transitive_closure(model.certain), _greedy_world(model, _all_pairs(n),
+                np.ones(n * (n - 1), dtype=bool))]  # fmt: skip
+    return starts, np.concatenate([starts, np.stack(modes), _masks(np.stack(extremes))])
+
+
+def _initial_worlds(init, model: _Model, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """The chains' starting worlds (C, n, n) and the reference worlds of the mode check."""
     n = model.n
     pairs = _all_pairs(n)
     empty = transitive_closure(model.certain)
+    if isinstance(init, str) and init == "spread":
+        starts, refs = _spread_starts(model, num_chains, rng)
+        return K.worlds_from_masks(starts, n), refs
     if isinstance(init, str):
         if init not in INITS:
             raise InvalidInputError(
@@ -165,14 +241,15 @@ def _initial_worlds(init, model: _Model, num_chains: int, rng) -> np.ndarray:
             return _greedy_world(model, pairs[order], rng.uniform(size=len(pairs)) < density)
 
         worlds = []
-        for c in range(num_chains):
-            if init == "empty" or (init == "spread" and c == 0):
+        for _ in range(num_chains):
+            if init == "empty":
                 worlds.append(empty)
-            elif init == "full" or (init == "spread" and c == 1):
+            elif init == "full":
                 worlds.append(full)
             else:
                 worlds.append(random_world())
-        return np.stack(worlds) if worlds else np.zeros((0, n, n), dtype=bool)
+        worlds = np.stack(worlds) if worlds else np.zeros((0, n, n), dtype=bool)
+        return worlds, _references(model, worlds, rng)
     W = np.asarray(init)
     if W.dtype == object or not (np.issubdtype(W.dtype, np.number) or W.dtype == bool):
         raise InvalidInputError(
@@ -202,7 +279,20 @@ def _initial_worlds(init, model: _Model, num_chains: int, rng) -> np.ndarray:
                 f"init world {c} contradicts the hard evidence: it has SUPP({i}, {j}) = "
                 f"{bool(W[c][i, j])} but P[{i}, {j}] = {model.P[i, j]}."
             )
-    return W
+    return W, _references(model, W, rng)
+
+
+def _references(model: _Model, worlds: np.ndarray, rng) -> np.ndarray:
+    """The chains' starts and the local modes of the spread starts: the mode check's worlds."""
+    return np.concatenate([_masks(worlds), _spread_starts(model, 0, rng)[1]])
+
+
+def _masks(worlds: np.ndarray) -> np.ndarray:
+    n = worlds.shape[-1]
+    out = np.zeros((len(worlds), n), dtype=np.uint64)
+    for c, W in enumerate(worlds):
+        out[c] = K.masks_from_world(np.ascontiguousarray(W))[0]
+    return out
 
 
 @dataclass
@@ -216,6 +306,7 @@ class _Run:
     rounds: int
     stats: np.ndarray | None  # (n * n, 3) rhat, ess, mcse of the last round
     seconds: float
+    references: np.ndarray  # (R, n) successor masks of the mode check's reference worlds
 
 
 def work_budget(n: int) -> int:
@@ -233,9 +324,9 @@ def _code_table(model: _Model) -> np.ndarray:
     return np.stack([np.zeros(m), model.p_on.ravel(), np.ones(m)], axis=1)
 
 
-def _stats(codes: np.ndarray, table: np.ndarray) -> np.ndarray:
+def _stats(codes: np.ndarray, table: np.ndarray, rhat_only: bool = False) -> np.ndarray:
     C, D, n, _ = codes.shape
-    return summarize_codes(codes.reshape(C, D, n * n), table)
+    return summarize_codes(codes.reshape(C, D, n * n), table, rhat_only=rhat_only)
 
 
 def _run(
@@ -272,7 +363,7 @@ def _run(
         max_sweeps = 8 * max(budget, num_warmup + 2 * num_samples)
     else:
         max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
-    worlds = _initial_worlds(init, model, num_chains, rng)
+    worlds, references = _initial_worlds(init, model, num_chains, rng)
     succ = np.zeros((num_chains, n), dtype=np.uint64)
     pred = np.zeros((num_chains, n), dtype=np.uint64)
     for c in range(num_chains):
@@ -311,15 +402,27 @@ def _run(
     advance(num_samples * thin, thin, True, 0)
     sweeps = num_warmup + num_samples * thin
     rounds = 1
-    stats = _stats(codes, table) if diagnose or adaptive else None
-    while adaptive and num_samples >= 4:
-        off = ~np.eye(n, dtype=bool).ravel()
+    off = ~np.eye(n, dtype=bool).ravel()
+
+    def finished(stats):
         rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
+        if not rhat_ok:
+            return False
+        if sweeps >= num_warmup + budget:
+            return True
         short = stats[off, 2] > target_mcse
         # Thinning cannot push the ESS above the number of kept draws.
-        saturated = bool(np.all(stats[off, 1][short] >= 0.5 * num_chains * num_samples))
-        enough = not short.any() or saturated or sweeps >= num_warmup + budget
-        if (rhat_ok and enough) or num_warmup + 2 * (sweeps - num_warmup) > max_sweeps:
+        return not short.any() or bool(
+            np.all(stats[off, 1][short] >= 0.5 * num_chains * num_samples)
+        )
+
+    stats, partial = None, False
+    while adaptive and num_samples >= 4:
+        # Once the work budget is spent only R-hat decides, and R-hat alone is cheap:
+        # the ESS of slowly mixing edges is computed for the last round only.
+        partial = sweeps >= num_warmup + budget
+        stats = _stats(codes, table, rhat_only=partial)
+        if finished(stats) or num_warmup + 2 * (sweeps - num_warmup) > max_sweeps:
             break
         # Double the run: keep every other draw, then continue at twice the thinning.
         half = num_samples // 2
@@ -329,11 +432,22 @@ def _run(
         advance((num_samples - half) * thin, thin, True, half)
         sweeps += (num_samples - half) * thin
         rounds += 1
+        stats = None
+    if (diagnose or adaptive) and (stats is None or partial):
         stats = _stats(codes, table)
     if bar is not None:
         bar.close()
     return _Run(
-        model, codes, kept, counts, thin, sweeps, rounds, stats, time.perf_counter() - start
+        model,
+        codes,
+        kept,
+        counts,
+        thin,
+        sweeps,
+        rounds,
+        stats,
+        time.perf_counter() - start,
+        references,
     )
 
 
@@ -366,6 +480,54 @@ def _acceptance(counts: np.ndarray) -> dict:
         "class_reinsert_moved": _rate(c[K.CLASS_MOVED], c[K.CLASS_TRIED]),
         "node_reinsert": _rate(c[K.NODE_ACCEPTED], c[K.NODE_TRIED]),
         "node_reinsert_moved": _rate(c[K.NODE_MOVED], c[K.NODE_TRIED]),
+        "reverse": _rate(c[K.REVERSE_ACCEPTED], c[K.REVERSE_CHANGED]),
+        "reverse_nontrivial": _rate(c[K.REVERSE_CHANGED], c[K.REVERSE_TRIED]),
+    }
+
+
+#: Worlds kept at least this many times estimate the visits per unit of weight ...
+MODE_MIN_VISITS = 50
+#: ... and the mode check flags a reference world expected at least this many times
+#: among the kept draws ...
+MODE_MIN_EXPECTED = 20.0
+#: ... but seen at most 1 / MODE_DEFICIT as often.
+MODE_DEFICIT = 20.0
+
+
+def _mode_check(run: _Run) -> dict:
+    """Compare the visits to each reference world (local modes found from box orders,
+    the empty and the full world) with the visits their weight predicts.
+
+    Under the target a world of weight w is kept about N w / Z times; the worlds kept
+    at least MODE_MIN_VISITS times estimate N / Z (their visits over their summed
+    weight).  A reference world expected at least MODE_MIN_EXPECTED times and kept at
+    most 1/MODE_DEFICIT of that carries mass the chains never reached: a mode they
+    all missed, which R-hat cannot see when the chains agree.  Without well-visited
+    worlds (large n, flat posteriors) the check does not apply.
+    """
+    model = run.model
+    C, D, n = run.succ.shape
+    refs = np.unique(run.references, axis=0)
+    none = {"applied": False, "expected": np.zeros(0), "observed": np.zeros(0, np.int64)}
+    if C * D == 0 or len(refs) == 0:
+        return {**none, "missed": 0}
+    worlds, counts = np.unique(run.succ.reshape(C * D, n), axis=0, return_counts=True)
+    well = counts >= MODE_MIN_VISITS
+    if not well.any():
+        return {**none, "missed": 0}
+    lw = log_weight(model, worlds[well])
+    top = lw.max()
+    rate = counts[well].sum() / np.exp(lw - top).sum()  # visits per unit of weight e^top
+    with np.errstate(over="ignore"):
+        expected = rate * np.exp(log_weight(model, refs) - top)
+    index = {w.tobytes(): k for k, w in enumerate(worlds)}
+    observed = np.array([counts[index[r.tobytes()]] if r.tobytes() in index else 0 for r in refs])
+    missed = (expected >= MODE_MIN_EXPECTED) & (observed * MODE_DEFICIT <= expected)
+    return {
+        "applied": True,
+        "expected": expected,
+        "observed": observed,
+        "missed": int(missed.sum()),
     }
 
 
@@ -487,6 +649,7 @@ def sample_posterior(
         "num_sweeps": run.num_sweeps,
         "rounds": run.rounds,
         "kernel": kernel,
+        "mode_check": _mode_check(run),
         "seconds": run.seconds,
     }
     _warn_if_unconverged(diagnostics)
@@ -523,6 +686,20 @@ def _warn_if_unconverged(d: dict) -> None:
             f"the sampler has not converged: split R-hat of SUPP({i}, {j}) is {max_rhat:.4g} > "
             f"{RHAT_THRESHOLD} ({int((rhat > RHAT_THRESHOLD).sum())} edges above). {advice}, "
             f"e.g. 4x; check that kernel='full' (got {d['kernel']!r}).",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    check = d["mode_check"]
+    if check["missed"]:
+        k = int(np.argmax(np.where(check["observed"] * MODE_DEFICIT <= check["expected"],
+                                   check["expected"], -np.inf)))  # fmt: skip
+        warnings.warn(
+            f"the sampler missed a mode: {check['missed']} local mode(s) found from box orders "
+            f"should have appeared about {check['expected'][k]:.3g} times among the kept draws "
+            f"(judging by the most visited world) but appeared {int(check['observed'][k])} "
+            f"times; the chains agree with each other but not with the posterior. Raise "
+            f"num_chains (now {d['num_chains']}) and num_warmup, or use exact inference "
+            "(n <= 8).",
             ConvergenceWarning,
             stacklevel=3,
         )

@@ -223,3 +223,33 @@ def support_codes(P, worlds: np.ndarray) -> np.ndarray:
     off = ~np.eye(n, dtype=bool)
     ok = ~np.any((worlds & (P == 0.0) & off) | (~worlds & (P == 1.0) & off), axis=(1, 2))
     return encode(worlds[ok])
+
+
+def is_module(W: np.ndarray, S) -> bool:
+    """Every object outside S supports all of S or none, and is supported by all or none."""
+    S = list(S)
+    for k in range(W.shape[0]):
+        if k not in S and (len(set(W[k, S])) > 1 or len(set(W[S, k])) > 1):
+            return False
+    return True
+
+
+def smallest_module(W: np.ndarray, u: int, v: int) -> frozenset:
+    """Intersection of every module containing u and v, by enumerating all subsets."""
+    n = W.shape[0]
+    best = frozenset(range(n))
+    rest = [k for k in range(n) if k not in (u, v)]
+    for r in range(len(rest) + 1):
+        for extra in combinations(rest, r):
+            S = frozenset((u, v, *extra))
+            if is_module(W, S):
+                best &= S
+    return best
+
+
+def reversed_inside(W: np.ndarray, S) -> np.ndarray:
+    """W with every relation between members of S transposed."""
+    S = sorted(S)
+    out = W.copy()
+    out[np.ix_(S, S)] = W[np.ix_(S, S)].T
+    return out

@@ -17,12 +17,14 @@ from _brute import (
     is_transitive,
     move_graph,
     reachable_from,
+    reversed_inside,
+    smallest_module,
     support_codes,
 )
 from scipy.sparse.csgraph import connected_components
 
 from prsr import _mcmc_kernels as K
-from prsr._synthetic import REGIMES, regime_matrix, stacked_scene_matrix
+from prsr._synthetic import REGIMES, frustrated_matrix, regime_matrix, stacked_scene_matrix
 from prsr.exact import exact_posterior
 from prsr.exceptions import (
     ConvergenceWarning,
@@ -30,7 +32,13 @@ from prsr.exceptions import (
     InvalidInputError,
     TooLargeError,
 )
-from prsr.mcmc import _model, rejection_posterior, sample_posterior, sample_worlds
+from prsr.mcmc import (
+    _model,
+    _spread_starts,
+    rejection_posterior,
+    sample_posterior,
+    sample_worlds,
+)
 
 ALL_MOVES = {"flip", "merge", "class", "node"}
 A000798 = [1, 4, 29, 355, 6942, 209527]
@@ -171,6 +179,69 @@ def test_kernel_moves_stay_inside_their_definitions():
     assert connected_components(observed, directed=True, connection="strong")[0] == 1
 
 
+def _reversal_targets(W):
+    """Brute-force module reversal: {world code: number of ordered pairs (u, v) proposing it}."""
+    n = W.shape[0]
+    out = {}
+    for u in range(n):
+        for v in range(n):
+            if u != v:
+                new = reversed_inside(W, smallest_module(W, u, v))
+                code = int(encode(new[None])[0])
+                out[code] = out.get(code, 0) + 1
+    return out
+
+
+def test_module_reversal_is_a_symmetric_proposal_and_matches_the_kernel():
+    # By the definition (smallest module by enumerating subsets): every reversal is
+    # transitive and proposed from W' back to W by as many pairs as from W to W', so
+    # the Metropolis ratio pi(W') / pi(W) gives detailed balance.  The numba move
+    # makes only those transitions, and accepts a move between equal-weight worlds.
+    n = 4
+    P = np.full((n, n), 0.5)
+    np.fill_diagonal(P, 0)
+    model = _model(P)
+    codes = encode(inserted_worlds(n))
+    targets = {int(c): _reversal_targets(decode(int(c), n)) for c in codes}
+    for src, out in targets.items():
+        for dst, count in out.items():
+            assert dst in targets, "a reversal left the consistent worlds"
+            assert targets[dst].get(src, 0) == count
+    state = np.array([3, 5, 7, 9], dtype=np.uint64)
+    counts = np.zeros(K.NUM_COUNTERS, dtype=np.int64)
+    full = np.uint64((1 << n) - 1)
+    moved = 0
+    for code in codes:
+        W = decode(int(code), n)
+        for _ in range(30):
+            succ, pred = K.masks_from_world(W)
+            K.reverse_module(succ, pred, model.log_odds, n, full, state, counts)
+            new = int(encode(K.worlds_from_masks(succ[None], n))[0])
+            assert new == int(code) or new in targets[int(code)]
+            moved += new != int(code)
+    assert moved > 0
+    assert counts[K.REVERSE_ACCEPTED] == counts[K.REVERSE_CHANGED]  # all weights equal
+
+
+def test_module_reversal_swaps_the_frustrated_modes_in_one_step():
+    P = frustrated_matrix(6, 0.01)
+    model = _model(P)
+    A = np.zeros((6, 6), dtype=bool)
+    A[:3, 3:] = True  # the first group supports the second
+    succ, pred = K.masks_from_world(A)
+    tried = [0, 0]
+    for seed in range(40):
+        succ, pred = K.masks_from_world(A)
+        state = np.random.default_rng(seed).integers(1, 2**63, 4, dtype=np.uint64)
+        K.reverse_module(succ, pred, model.log_odds, 6, np.uint64(63), state,
+                         np.zeros(K.NUM_COUNTERS, dtype=np.int64))  # fmt: skip
+        W = K.worlds_from_masks(succ[None], 6)[0]
+        # Any pair across the groups has the whole set as its smallest module: W -> W^T.
+        assert np.array_equal(W, A) or np.array_equal(W, A.T)
+        tried[np.array_equal(W, A.T)] += 1
+    assert tried[1] >= 10  # 18 of the 36 ordered pairs cross the groups, accepted w.p. 1
+
+
 # ------------------------------------------------------------------ against exact marginals
 
 
@@ -219,6 +290,8 @@ def test_defaults_match_exact_marginals_n7(regime):
         ("split-merge+class+node", "hard"),
         ("gibbs+node", "uniform"),
         ("gibbs+split-merge", "dense"),
+        ("split-merge+class+node+reverse", "confident"),
+        ("gibbs+split-merge+reverse", "dense"),
     ],
 )
 def test_each_metropolis_move_leaves_the_posterior_invariant(kernel, regime):
@@ -232,7 +305,9 @@ def test_each_metropolis_move_leaves_the_posterior_invariant(kernel, regime):
 def test_single_edge_ablation_fails_the_dense_case():
     P = regime_matrix("dense", 5)
     exact = _exact(P)
-    with pytest.warns(ConvergenceWarning, match="R-hat"):
+    # Flagged by the mode check: every chain misses the single class, which the
+    # full world (a reference) is and single-edge moves never reach.
+    with pytest.warns(ConvergenceWarning, match="missed a mode"):
         ablation = sample_posterior(P, kernel="single-edge", random_state=0)
     assert np.abs(ablation.marginals - exact).max() > 0.1
     # From the empty world alone it never builds a class of three objects.
@@ -324,11 +399,108 @@ def test_converged_run_does_not_warn():
         sample_posterior(P, random_state=0)
 
 
-def test_spread_init_starts_far_apart():
-    P = regime_matrix("uniform", 6, 0)
-    worlds = sample_worlds(P, num_samples=1, num_warmup=0, thin=1, random_state=0)
-    # After one sweep chain 0 (from empty) is still sparser than chain 1 (from one class).
-    assert worlds[0, 0].sum() < worlds[1, 0].sum()
+def _local_mode(W, P, pos=None):
+    """No single legal edge flip raises the weight (brute force); with ``pos``, no flip
+    that removes an edge or adds one pointing forward in that order."""
+    n = W.shape[0]
+    for i in range(n):
+        for j in range(n):
+            if pos is not None and not W[i, j] and pos[i] > pos[j]:
+                continue
+            if i != j and (P[i, j] > 0.5) != W[i, j]:
+                V = W.copy()
+                V[i, j] = not V[i, j]
+                if is_transitive(V):
+                    return False
+    return True
+
+
+@pytest.mark.parametrize("regime", ["uniform", "confident", "dense"])
+def test_spread_starts_are_opposite_local_modes(regime):
+    P = regime_matrix(regime, 6, 0)
+    starts, refs = _spread_starts(_model(P), 4, np.random.default_rng(0))
+    W = K.worlds_from_masks(starts, 6)
+    # Chains 0 and 1 start from one order and its reverse; each start is a local mode
+    # among the worlds whose edges point forward in its order, and they share no edge.
+    off = ~np.eye(6, dtype=bool)
+    lo = np.zeros((6, 6))
+    lo[off] = np.log(P[off] / (1 - P[off]))
+    score = np.argsort(-(lo.sum(axis=1) - lo.sum(axis=0)), kind="stable")
+    pos = np.empty(6, dtype=int)
+    pos[score] = np.arange(6)
+    forward = pos[:, None] < pos[None, :]
+    assert np.all(forward[W[0]]) and np.all(~forward[W[1]])
+    for c in range(4):
+        assert is_transitive(W[c])
+    assert _local_mode(W[0], P, pos) and _local_mode(W[1], P, 5 - pos)
+    assert not np.any(W[0] & W[1]) and not np.any(W[2] & W[3])
+    assert W[0].any() and W[1].any()
+    # The references: the starts, and unrestricted local modes climbed from them.
+    R = K.worlds_from_masks(refs, 6)
+    assert np.array_equal(refs[:4], starts) and len(refs) >= 14
+    assert not R[-2].any() and R[-1][off].all()  # the empty and the full world
+    for V in R[4:-2]:
+        assert is_transitive(V) and _local_mode(V, P)
+
+
+def test_spread_starts_cover_both_frustrated_modes():
+    P = frustrated_matrix(7, 0.05)
+    starts, _ = _spread_starts(_model(P), 4, np.random.default_rng(0))
+    W = K.worlds_from_masks(starts, 7)
+    A = np.zeros((7, 7), dtype=bool)
+    A[:3, 3:] = True
+    assert {int(np.array_equal(W[0], A)), int(np.array_equal(W[1], A.T))} == {1}
+
+
+OLD_FULL = "gibbs+split-merge+class+node"  # the full kernel before the module reversal
+
+
+def test_chains_that_never_cross_are_flagged():
+    # Without the reversal the chains stay in the modes they start in, and the
+    # spread starts put them in both: R-hat sees it.
+    P = frustrated_matrix(6, 0.01)
+    with pytest.warns(ConvergenceWarning, match="R-hat"):
+        sample_posterior(P, kernel=OLD_FULL, num_samples=2000, thin=1, random_state=1)
+
+
+def test_mode_check_flags_a_mode_no_chain_visits():
+    # Every chain starts in the same mode and cannot leave it: the chains agree (R-hat 1),
+    # but the reverse mode, found from the reversed box order, weighs as much as the
+    # most visited world and was never seen.
+    P = frustrated_matrix(6, 0.01)
+    A = np.zeros((6, 6), dtype=bool)
+    A[:3, 3:] = True
+    with pytest.warns(ConvergenceWarning, match="missed a mode") as caught:
+        post = sample_posterior(P, kernel=OLD_FULL, init=A, random_state=1)
+    assert not any("R-hat" in str(w.message) for w in caught)
+    assert post.diagnostics["max_rhat"] <= 1.01
+    assert abs(post.marginals[0, 3] - 0.495) > 0.4  # the failure the check exists for
+    check = post.diagnostics["mode_check"]
+    assert check["missed"] >= 1 and check["observed"].min() == 0
+
+
+def _frustrated_case(n, eps, seeds, exact):
+    P = frustrated_matrix(n, eps)
+    for seed in seeds:
+        post = sample_posterior(P, random_state=seed)  # any warning fails the test
+        assert np.abs(post.marginals - exact).max() <= 0.02, (n, eps, seed)
+        assert post.diagnostics["max_rhat"] <= 1.01
+
+
+@pytest.mark.parametrize("eps", [0.01, 0.03, 0.1])
+def test_frustrated_posteriors_n6(eps):
+    # Issue 14: two groups that each want to support the other; the modes are
+    # nine edges apart and equally likely.  Ten seeds, none may fail.
+    P = frustrated_matrix(6, eps)
+    _frustrated_case(6, eps, range(10), _exact(P))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [7, 8])
+@pytest.mark.parametrize("eps", [0.01, 0.03, 0.1])
+def test_frustrated_posteriors_n7_n8(n, eps):
+    P = frustrated_matrix(n, eps)
+    _frustrated_case(n, eps, range(10), exact_posterior(P).marginals)
 
 
 @pytest.mark.parametrize("init", ["empty", "full", "random"])
