@@ -7,7 +7,9 @@ transitive; each move checks legality in O(1) word operations.
 
 Randomness comes from one xoshiro256** generator per chain, seeded by the
 caller from a ``numpy.random.Generator``, so results do not depend on how
-numba schedules the chains over threads.
+the chains are spread over threads.  The kernels release the GIL
+(``nogil``): :mod:`prsr.mcmc` runs one chain per Python thread, which
+compiles several seconds faster than a numba ``prange`` (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 MAX_N = 64
 
@@ -480,9 +482,21 @@ def record_codes(succ, pred, n, codes):
                 codes[i, j] = 1 if add_is_legal(succ, pred, i, j) else 0
 
 
-@njit(cache=True)
-def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, thin, moves,
-                   move_set, record, offset, codes_out, succ_out):  # fmt: skip
+@njit(cache=True, nogil=True)
+def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
+                  move_set, record, offset, codes_out, succ_out):  # fmt: skip
+    """Advance one chain by ``num_sweeps`` sweeps.
+
+    A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
+    one module reversal (if MOVE_REVERSE), then ``moves`` rounds of one
+    split/merge, one whole-class and one single-object reinsertion proposal
+    (each if in ``move_set``).
+
+    When ``record``, draw ``offset + k`` (k = 0, 1, ...) is stored after every
+    ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
+    masks in ``succ_out``.
+    """
+    n = succ.shape[0]
     order = np.empty(n, dtype=np.int64)
     members = np.empty(n, dtype=np.int64)
     full = _ZERO
@@ -506,67 +520,21 @@ def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, 
             succ_out[d, :] = succ
 
 
-@njit(cache=True, parallel=True)
-def advance_chains(succ, pred, p_on, p_off, log_odds, rng_states, counts, num_sweeps, thin,
-                   moves, move_set, record, offset, codes_out, succ_out):  # fmt: skip
-    """Advance every chain by ``num_sweeps`` sweeps, in parallel over chains.
-
-    A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
-    one module reversal (if MOVE_REVERSE), then ``moves`` rounds of one
-    split/merge, one whole-class and one single-object reinsertion proposal
-    (each if in ``move_set``).
-
-    When ``record``, draw ``offset + k`` of chain c (k = 0, 1, ...) is stored after
-    every ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out[c]`` and its
-    successor masks in ``succ_out[c]``.
-    """
-    n = succ.shape[1]
-    for c in prange(succ.shape[0]):
-        _advance_chain(
-            succ[c],
-            pred[c],
-            p_on,
-            p_off,
-            log_odds,
-            n,
-            rng_states[c],
-            counts[c],
-            num_sweeps,
-            thin,
-            moves,
-            move_set,
-            record,
-            offset,
-            codes_out[c],
-            succ_out[c],
-        )
-
-
-@njit(cache=True)
 def masks_from_world(world):
-    """(n, n) bool world -> (succ, pred) uint64 masks."""
-    n = world.shape[0]
-    succ = np.zeros(n, dtype=np.uint64)
-    pred = np.zeros(n, dtype=np.uint64)
-    for i in range(n):
-        for j in range(n):
-            if i != j and world[i, j]:
-                succ[i] |= _bit(j)
-                pred[j] |= _bit(i)
-    return succ, pred
+    """(n, n) bool world -> (succ, pred) uint64 masks (diagonal ignored)."""
+    W = np.asarray(world, dtype=bool).copy()
+    n = W.shape[0]
+    np.fill_diagonal(W, False)
+    bits = np.left_shift(np.uint64(1), np.arange(n, dtype=np.uint64))
+    succ = np.bitwise_or.reduce(np.where(W, bits[None, :], np.uint64(0)), axis=1)
+    pred = np.bitwise_or.reduce(np.where(W, bits[:, None], np.uint64(0)), axis=0)
+    return succ.astype(np.uint64), pred.astype(np.uint64)
 
 
-@njit(cache=True)
 def worlds_from_masks(succ_masks, n):
-    """(..., n) uint64 successor masks flattened to (m, n) -> (m, n, n) bool worlds."""
-    m = succ_masks.shape[0]
-    out = np.zeros((m, n, n), dtype=np.bool_)
-    for d in range(m):
-        for i in range(n):
-            row = succ_masks[d, i]
-            for j in range(n):
-                out[d, i, j] = _has(row, j)
-    return out
+    """(m, n) uint64 successor masks -> (m, n, n) bool worlds."""
+    masks = np.asarray(succ_masks, dtype=np.uint64)
+    return ((masks[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)).astype(bool)
 
 
 @njit(cache=True)

@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ._threads import run_threads
 from .exceptions import InvalidInputError
 
 __all__ = ["ess_bulk", "mcse_mean", "split_rhat", "summary"]
@@ -506,13 +507,15 @@ def _summarize_codes_one(col, vals, out, rhat_only):
     out[2] = sd / math.sqrt(_ess(raw))
 
 
-@njit(cache=True, parallel=True)
-def _summarize_code_columns(codes_t, table, rhat_only):
-    v = codes_t.shape[0]
-    out = np.empty((v, 3))
-    for q in prange(v):
+@njit(cache=True, nogil=True)
+def _summarize_code_columns(codes_t, table, rhat_only, out, start, stop):
+    for q in range(start, stop):
         _summarize_codes_one(codes_t[q], table[q], out[q], rhat_only)
-    return out
+
+
+#: Columns per task of :func:`summarize_codes`: small enough to balance the threads
+#: (slowly mixing edges cost far more than the rest), large enough to amortise a task.
+_COLUMNS_PER_TASK = 64
 
 
 def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
@@ -526,7 +529,16 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     """
     codes_t = np.ascontiguousarray(np.moveaxis(np.asarray(codes, dtype=np.int8), 2, 0))
     table = np.ascontiguousarray(table, dtype=np.float64)
-    return _summarize_code_columns(codes_t, table, bool(rhat_only))
+    v = codes_t.shape[0]
+    out = np.empty((v, 3))
+    starts = range(0, v, _COLUMNS_PER_TASK)
+    run_threads(
+        lambda a: _summarize_code_columns(
+            codes_t, table, bool(rhat_only), out, a, min(a + _COLUMNS_PER_TASK, v)
+        ),
+        starts,
+    )
+    return out
 
 
 def _check_draws(draws) -> np.ndarray:

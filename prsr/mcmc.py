@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _mcmc_kernels as K
+from ._threads import run_threads
 from ._validation import check_positive_int, check_probability_matrix, check_random_state
 from .diagnostics import summarize_codes
 from .exceptions import ConvergenceWarning, InvalidInputError, TooLargeError
@@ -389,11 +390,16 @@ def _run(
         done = 0
         while done < sweeps:
             todo = min(step, sweeps - done)
-            K.advance_chains(
-                succ, pred, model.p_on, model.p_off, model.log_odds, states, counts, todo,
-                every, moves, move_set, record, offset + done // every,
-                codes if record else codes[:, :0], kept if record else kept[:, :0],
-            )  # fmt: skip
+            first = offset + done // every
+
+            def chain(c, todo=todo, first=first):
+                K.advance_chain(
+                    succ[c], pred[c], model.p_on, model.p_off, model.log_odds, states[c],
+                    counts[c], todo, every, moves, move_set, record, first,
+                    codes[c] if record else codes[c, :0], kept[c] if record else kept[c, :0],
+                )  # fmt: skip
+
+            run_threads(chain, range(num_chains))
             done += todo
             if bar is not None:
                 bar.update(todo)
