@@ -13,13 +13,25 @@ Prints, measured side by side in one run:
    spent in the convergence diagnostics) and R-hat, on stacked-container P and on
    a harder P with random support chains, warm, and in fresh processes with an
    empty and a filled numba cache (JIT compilation time);
-6. one thread against two for the 4 chains.
+6. one thread against two for the 4 chains;
+7. issue 14, frustrated two-group posteriors (n = 6, 7, 8; eps 0.01, 0.03, 0.1;
+   10 seeds each): max marginal error, warnings and silent failures (error > 0.02
+   without a ConvergenceWarning), with the defaults and, for n = 6, 7, with the
+   kernel and starts of before issue 14 (no module reversal; empty, full and two
+   random starts; max_sweeps 20000 so that the warned runs end);
+8. issue 14, the hard 40-box P (``prsr._synthetic.hard_container_matrix``):
+   decide time (min of 3 runs for seed 0), R-hat and chosen box for 5 seeds on each
+   of 3 matrices, and n = 64 at all-0.5; with ``--before DIR`` (a checkout of the old
+   code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
+   that code, side by side, and the fresh-process times of both.
 
-Run:  .venv/bin/python benchmarks/bench_mcmc.py
+Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
 import platform
 import subprocess
@@ -32,7 +44,11 @@ import numba
 import numpy as np
 
 from prsr import mcmc
-from prsr._synthetic import regime_matrix, stacked_scene_matrix
+from prsr._synthetic import (
+    frustrated_matrix,
+    regime_matrix,
+    stacked_scene_matrix,
+)
 from prsr.decision import decide
 from prsr.exact import exact_posterior
 from prsr.exceptions import ConvergenceWarning, TooLargeError
@@ -225,7 +241,129 @@ def threads():
         print(f"  speed-up {times[1] / times[2]:.2f}x (same result: per-chain generators)")
 
 
+OLD_FULL = "gibbs+split-merge+class+node"  # the full kernel before issue 14
+
+
+def _old_spread(P, seed):
+    """The starts of init="spread" before issue 14: empty, full, then random worlds."""
+    model = mcmc._model(P)
+    rng = np.random.default_rng(seed)
+    worlds = [mcmc._initial_worlds(name, model, 1, rng)[0][0]
+              for name in ("empty", "full", "random", "random")]  # fmt: skip
+    return np.stack(worlds)
+
+
+def frustrated():
+    print("\n7. Frustrated two-group posteriors (issue 14), 10 seeds per row")
+    print(f"{'n':>3} {'eps':>5} {'version':>7} {'max|err|':>9} {'warned':>7} {'silent':>7} "
+          f"{'seconds':>8}")  # fmt: skip
+    for n in (6, 7, 8):
+        for eps in (0.01, 0.03, 0.1):
+            P = frustrated_matrix(n, eps)
+            exact = exact_posterior(P).marginals
+            versions = ["after", "before"] if n <= 7 else ["after"]
+            for version in versions:
+                errs, warned = [], []
+                t0 = time.perf_counter()
+                for seed in range(10):
+                    options = {}
+                    if version == "before":
+                        options = dict(kernel=OLD_FULL, init=_old_spread(P, seed),
+                                       max_sweeps=20000)  # fmt: skip
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always", ConvergenceWarning)
+                        post = sample_posterior(P, random_state=seed, **options)
+                    errs.append(np.abs(post.marginals - exact).max())
+                    warned.append(bool(caught))
+                silent = sum(e > 0.02 and not w for e, w in zip(errs, warned))
+                print(f"{n:>3} {eps:>5} {version:>7} {max(errs):>9.4f} {sum(warned):>7} "
+                      f"{silent:>7} {time.perf_counter() - t0:>8.1f}", flush=True)  # fmt: skip
+
+
+_HARD_CHILD = """
+import json, time, warnings
+import numpy as np
+from prsr.decision import decide
+from prsr.exceptions import ConvergenceWarning
+from prsr._synthetic import regime_matrix
+def hard(n, seed):  # prsr._synthetic.hard_container_matrix, inlined for old checkouts
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(0.001, 0.03, (n, n))
+    off = np.flatnonzero(~np.eye(n, dtype=bool))
+    chosen = rng.choice(off, size=120, replace=False)
+    doubtful = rng.random(chosen.size) < 0.5
+    P.flat[chosen] = np.where(doubtful, rng.uniform(0.3, 0.7, chosen.size),
+                              rng.uniform(0.85, 0.99, chosen.size))
+    np.fill_diagonal(P, 0.0)
+    return P
+def run(P, seed):
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        d = decide(P, method="mcmc", random_state=seed)
+    g = d.diagnostics
+    return dict(seconds=time.perf_counter() - t0, action=d.action, rhat=g["max_rhat"],
+                sweeps=g["num_sweeps"], rounds=g["rounds"], warned=bool(caught))
+decide(regime_matrix("uniform", 5, 0), method="mcmc", num_samples=20)  # compile / load
+for m in range(3):
+    P = hard(40, m)
+    for seed in range(5):
+        r = run(P, seed)
+        if seed == 0:
+            r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
+        print(json.dumps(dict(case=f"hard {m}", seed=seed, **r)), flush=True)
+P = np.full((64, 64), 0.5)
+np.fill_diagonal(P, 0.0)
+print(json.dumps(dict(case="n=64 all 0.5", seed=0, **run(P, 0))), flush=True)
+"""
+
+
+def _child_env(path, cache):
+    env = dict(os.environ, PYTHONPATH=path, PYTHONDONTWRITEBYTECODE="1")
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"] = cache
+    return env
+
+
+def hard_posteriors(before):
+    print("\n8. Hard posteriors (issue 14): decide(P, method='mcmc'), defaults, warm process")
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    versions = [("after", here)] + ([("before", before)] if before else [])
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for version, path in versions:
+            cache = os.path.join(tmp, version)
+            for label in ("empty numba cache", "filled numba cache"):
+                t0 = time.perf_counter()
+                out = subprocess.run([sys.executable, "-c", _CHILD.format(seed=0)],
+                                     env=_child_env(path, cache), capture_output=True,
+                                     text=True, check=True)  # fmt: skip
+                print(f"  {version}: fresh process, {label}: {time.perf_counter() - t0:.1f} s "
+                      f"wall to the first decision (n = 40 stacked), "
+                      f"{out.stdout.split()[0]} s from import")  # fmt: skip
+            out = subprocess.run([sys.executable, "-c", _HARD_CHILD], env=_child_env(path, cache),
+                                 capture_output=True, text=True, check=True)  # fmt: skip
+            for line in out.stdout.splitlines():
+                r = json.loads(line)
+                rows.setdefault((r["case"], r["seed"]), {})[version] = r
+    head = "".join(f" {v + ' s':>9} {'R-hat':>7} {'rounds':>6} {'box':>4}" for v, _ in versions)
+    print(f"{'case':>13} {'seed':>4}{head}")
+    for (case, seed), by in rows.items():
+        cells = ""
+        for version, _ in versions:
+            r = by[version]
+            flag = "!" if r["warned"] else " "
+            cells += (f" {r['seconds']:>9.2f} {r['rhat']:>7.4f} {r['rounds']:>6} "
+                      f"{r['action']:>3}{flag}")  # fmt: skip
+        print(f"{case:>13} {seed:>4}{cells}")
+    print("  (seed 0: min of 3 runs; ! = ConvergenceWarning)")
+
+
 def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--before", help="checkout of the old code to time side by side")
+    parser.add_argument("--only", help="comma-separated part numbers to run, e.g. 7,8")
+    args = parser.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"numba threads {numba.get_num_threads()}, load {os.getloadavg()[0]:.2f}"
@@ -234,12 +372,13 @@ def main():
     quiet(sample_posterior, regime_matrix("uniform", 4, 0), num_samples=50, thin=1)
     rejection_posterior(regime_matrix("uniform", 3, 0), num_samples=10)
     exact_posterior(regime_matrix("uniform", 4, 0))
-    ess_per_second()
-    accuracy_vs_time()
-    rejection_rates()
-    ablation_bias()
-    whole_container()
-    threads()
+    parts = {1: ess_per_second, 2: accuracy_vs_time, 3: rejection_rates, 4: ablation_bias,
+             5: whole_container, 6: threads, 7: frustrated,
+             8: lambda: hard_posteriors(args.before)}  # fmt: skip
+    only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
+    for k, part in parts.items():
+        if k in only:
+            part()
     print(f"\nload average at the end: {os.getloadavg()[0]:.2f}")
 
 

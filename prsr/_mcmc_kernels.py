@@ -262,7 +262,7 @@ _TINY = 1e-200
 
 @njit(cache=True)
 def _placement_path(
-    succ, pred, p_on, p_off, members, outside, order, m, s, joint, sample, L_old, U_old
+    succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, sample, L_old, U_old
 ):
     """Sequential proposal of a placement (L, U) of the block ``members`` (docs/sampler.md).
 
@@ -293,7 +293,8 @@ def _placement_path(
         to_off = 1.0
         from_on = 1.0
         from_off = 1.0
-        for y in members:
+        for t in range(size):
+            y = members[t]
             to_on *= p_on[k, y]
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
@@ -373,7 +374,6 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
         else:
             members[size] = k
             size += 1
-    block = members[:size]
     for a in range(m - 1, 0, -1):  # Fisher-Yates
         b = _below(s, a + 1)
         t = order[a]
@@ -385,12 +385,12 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, L_new, U_new, ok = _placement_path(
-        succ, pred, p_on, p_off, block, outside, order, m, s, joint, True, _ZERO, _ZERO
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, True, _ZERO, _ZERO
     )
     if not ok:
         return
     log_z_old, _, _, ok_old = _placement_path(
-        succ, pred, p_on, p_off, block, outside, order, m, s, joint, False, L_old, U_old
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, False, L_old, U_old
     )
     if not ok_old:  # cannot happen from a state of positive probability
         return
@@ -517,7 +517,8 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])
-            succ_out[d, :] = succ
+            for k in range(n):
+                succ_out[d, k] = succ[k]
 
 
 def masks_from_world(world):

@@ -279,7 +279,10 @@ def _ess(z):
     mean_var = _mean_autocov(z, means, 0) * n / (n - 1.0)
     var_plus = mean_var * (n - 1.0) / n
     if m > 1:
-        grand = means.mean()
+        grand = 0.0
+        for c in range(m):
+            grand += means[c]
+        grand /= m
         b = 0.0
         for c in range(m):
             b += (means[c] - grand) ** 2
@@ -291,7 +294,9 @@ def _ess(z):
         # Every split chain is constant but they differ: rho_t = 1 at every lag,
         # and the estimator's limit is one draw per pair of halves.
         return m / 2.0
-    acov = np.full(n, np.nan)  # filled lazily: well-mixing chains stop after a few lags
+    acov = np.empty(n)  # NaN until computed: well-mixing chains stop after a few lags
+    for k in range(n):
+        acov[k] = np.nan
     acov[0] = mean_var * (n - 1.0) / n
     rho = np.zeros(n)
     rho[0] = 1.0
@@ -324,7 +329,14 @@ def _ess(z):
             rho[t + 1] = (rho[t - 1] + rho[t]) / 2.0
             rho[t + 2] = rho[t + 1]
         t += 2
-    tau = -1.0 + 2.0 * rho[: max(max_t + 1, 0)].sum() + rho[max(max_t + 1, 0) : max_t + 2].sum()
+    cut = max(max_t + 1, 0)
+    head = 0.0
+    for t in range(cut):
+        head += rho[t]
+    tail = 0.0
+    for t in range(cut, min(max_t + 2, n)):
+        tail += rho[t]
+    tau = -1.0 + 2.0 * head + tail
     tau = max(tau, 1.0 / math.log10(total))
     return total / tau
 
@@ -375,11 +387,29 @@ def _summarize_columns(x):
 
 
 @njit(cache=True)
+def _small_argsort(vals):
+    """Stable insertion-sort argsort of a handful of values (numba's np.argsort alone
+    takes over a second to compile)."""
+    k = vals.size
+    order = np.empty(k, dtype=np.int64)
+    for t in range(k):
+        order[t] = t
+    for t in range(1, k):
+        c = order[t]
+        u = t - 1
+        while u >= 0 and vals[order[u]] > vals[c]:
+            order[u + 1] = order[u]
+            u -= 1
+        order[u + 1] = c
+    return order
+
+
+@njit(cache=True)
 def _code_scores(vals, counts, size):
     """Normal score of each code's value among ``size`` pooled draws with these code counts."""
     k = vals.size
     scores = np.zeros(k)
-    order = np.argsort(vals)
+    order = _small_argsort(vals)
     below = 0.0
     start = 0
     while start < k:
@@ -401,7 +431,7 @@ def _code_scores(vals, counts, size):
 @njit(cache=True)
 def _code_median(vals, counts, size):
     """numpy.median of ``size`` draws taking value vals[c] counts[c] times."""
-    order = np.argsort(vals)
+    order = _small_argsort(vals)
     lo_pos = (size - 1) // 2
     hi_pos = size // 2
     lo = hi = np.nan
@@ -486,10 +516,16 @@ def _summarize_codes_one(col, vals, out, rhat_only):
     for i in range(m):
         for t in range(half):
             chain_counts[i, split[i, t]] += 1.0
-    split_counts = chain_counts.sum(axis=0)
+    split_counts = np.zeros(k)
+    for i in range(m):
+        for q in range(k):
+            split_counts[q] += chain_counts[i, q]
     size = float(m * half)
     z_of = _code_scores(vals, split_counts, size)
-    folded = np.abs(vals - _code_median(vals, counts, total))
+    median = _code_median(vals, counts, total)
+    folded = np.empty(k)
+    for q in range(k):
+        folded[q] = abs(vals[q] - median)
     zf_of = _code_scores(folded, split_counts, size)
     out[0] = max(_rhat_counts(chain_counts, z_of, half), _rhat_counts(chain_counts, zf_of, half))
     if rhat_only:

@@ -9,9 +9,14 @@ Carlo instead.  One sweep of the default kernel is
 1. an exact single-edge Gibbs update of every ordered pair (i, j): S_ij is
    redrawn from Bernoulli(P[i, j]) when both values keep the world transitive,
    and left alone (forced) otherwise;
-2. ``n`` Metropolis-Hastings *twin split/merge* proposals, which merge two
-   classes of mutually supporting objects that relate identically to all other
-   objects, or split a class in two.
+2. one Metropolis *module reversal*, which transposes every relation inside
+   the smallest module of a random pair (the whole world, often: W -> W^T), so
+   that modes many edges apart, such as the two of a frustrated posterior, are
+   one step apart;
+3. ``ceil(n / 4)`` rounds of Metropolis-Hastings *twin split/merge* proposals,
+   which merge two classes of mutually supporting objects that relate
+   identically to all other objects, or split a class in two, and of
+   reinsertions of a class or of one object.
 
 Single-edge updates alone cannot create or dissolve a class of three or more
 mutually supporting objects, so that chain is not irreducible and its marginals
@@ -587,16 +592,20 @@ def sample_posterior(
     random_state : None, int or numpy.random.Generator
         Seed: the same seed gives the same result, whatever the thread count.
     init : {"spread", "empty", "full", "random"} or array of shape (n, n) or (num_chains, n, n)
-        Starting worlds.  ``"spread"``: chain 0 the empty relation, chain 1 a single
-        class (everything supports everything), the others random consistent
-        worlds, so that disagreement shows in R-hat.  Hard evidence is always
+        Starting worlds.  ``"spread"``: pairs of chains start from a box order and
+        its reverse (the score order, then random orders), each in a local mode
+        whose edges all point forward in its order, so the two starts of a pair
+        share no edge and disagreement shows in R-hat.  ``"empty"``: the
+        empty relation, ``"full"``: a single class (everything supports
+        everything), ``"random"``: random consistent worlds.  Hard evidence is always
         respected: "empty" is the closure of the certain edges, "full" the
         largest world the impossible edges allow.  Arrays must be consistent
         worlds compatible with the hard evidence.
     kernel : {"full", "single-edge"}, default "full"
-        ``"single-edge"`` keeps only the single-edge Gibbs updates: that chain
-        is not irreducible and is biased whenever classes of three or more
-        mutually supporting objects matter (an ablation).
+        ``"full"``: every move of docs/sampler.md.  ``"single-edge"`` keeps
+        only the single-edge Gibbs updates: that chain is not irreducible and
+        is biased whenever classes of three or more mutually supporting
+        objects matter (an ablation).
     progress : bool, default False
         Show a tqdm progress bar.
 
@@ -610,12 +619,18 @@ def sample_posterior(
         ``"max_rhat"``, ``"min_ess"``, ``"max_mcse"``, ``"acceptance"`` (rates
         of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
         ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
-        ``"seconds"``.
+        ``"mode_check"`` (expected and observed visits of the reference worlds,
+        see Warns) and ``"seconds"``.
 
     Warns
     -----
     ConvergenceWarning
-        When the split R-hat of some edge exceeds 1.01, saying what to increase.
+        When the split R-hat of some edge exceeds 1.01, saying what to increase;
+        and when a reference world (a local mode found from a box order, the
+        empty or the full world) should have been kept at least 20 times, by the
+        visits of the well-visited worlds and the ratio of weights, but was kept
+        at most a twentieth of that: a mode every chain missed, which R-hat
+        cannot see (docs/sampler.md).
 
     References
     ----------

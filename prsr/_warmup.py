@@ -1,0 +1,36 @@
+"""Fill numba's on-disk cache ahead of the first decision (private).
+
+``make`` runs ``python -m prsr._warmup`` right after installing, so that the
+first ``prsr demo`` or ``prsr.decide`` of a fresh checkout loads compiled
+kernels instead of compiling them (docs/benchmarks.md gives both times).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+
+def warm_caches() -> float:
+    """Compile (or load) the kernels of exact inference, the sampler and its diagnostics.
+
+    Returns the seconds it took.
+    """
+    from .exact import exact_posterior
+    from .exceptions import ConvergenceWarning
+    from .mcmc import sample_posterior
+
+    start = time.perf_counter()
+    P = np.full((5, 5), 0.3)
+    np.fill_diagonal(P, 0.0)
+    exact_posterior(P)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sample_posterior(P, num_samples=20, num_warmup=5, random_state=0)
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(f"prsr: numba kernels compiled and cached in {warm_caches():.1f} s")
