@@ -34,6 +34,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -286,6 +287,8 @@ import numpy as np
 from prsr.decision import decide
 from prsr.exceptions import ConvergenceWarning
 from prsr._synthetic import regime_matrix
+import prsr
+print(json.dumps(dict(path=prsr.__file__)), flush=True)
 def hard(n, seed):  # prsr._synthetic.hard_container_matrix, inlined for old checkouts
     rng = np.random.default_rng(seed)
     P = rng.uniform(0.001, 0.03, (n, n))
@@ -318,6 +321,15 @@ print(json.dumps(dict(case="n=64 all 0.5", seed=0, **run(P, 0))), flush=True)
 """
 
 
+# An editable install's import hook would load the installed prsr whatever PYTHONPATH
+# says; the children drop it, and run outside any checkout, so that PYTHONPATH picks
+# the checkout to time.
+_UNHOOK = (
+    "import sys; sys.meta_path[:] = [f for f in sys.meta_path "
+    "if not getattr(f, '__module__', '').startswith('__editable__')]\n"
+)
+
+
 def _child_env(path, cache):
     env = dict(os.environ, PYTHONPATH=path, PYTHONDONTWRITEBYTECODE="1")
     if cache is not None:
@@ -334,17 +346,24 @@ def hard_posteriors(before):
         for version, path in versions:
             cache = os.path.join(tmp, version)
             for label in ("empty numba cache", "filled numba cache"):
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
-                out = subprocess.run([sys.executable, "-c", _CHILD.format(seed=0)],
+                out = subprocess.run([sys.executable, "-c", _UNHOOK + _CHILD.format(seed=0)],
                                      env=_child_env(path, cache), capture_output=True,
-                                     text=True, check=True)  # fmt: skip
+                                     text=True, check=True, cwd=tmp)  # fmt: skip
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
                 print(f"  {version}: fresh process, {label}: {time.perf_counter() - t0:.1f} s "
-                      f"wall to the first decision (n = 40 stacked), "
-                      f"{out.stdout.split()[0]} s from import")  # fmt: skip
-            out = subprocess.run([sys.executable, "-c", _HARD_CHILD], env=_child_env(path, cache),
+                      f"wall ({cpu:.1f} s CPU) to the first decision (n = 40 stacked), "
+                      f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
+            out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD], cwd=tmp,
+                                 env=_child_env(path, cache),
                                  capture_output=True, text=True, check=True)  # fmt: skip
             for line in out.stdout.splitlines():
                 r = json.loads(line)
+                if "path" in r:  # the child must time the checkout it was given
+                    assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
+                    continue
                 rows.setdefault((r["case"], r["seed"]), {})[version] = r
     head = "".join(f" {v + ' s':>9} {'R-hat':>7} {'rounds':>6} {'box':>4}" for v, _ in versions)
     print(f"{'case':>13} {'seed':>4}{head}")
