@@ -177,9 +177,9 @@ def _timed_diagnostics():
     spent = []
     original = mcmc.summarize_codes
 
-    def timed(*args):
+    def timed(*args, **kwargs):
         t0 = time.perf_counter()
-        out = original(*args)
+        out = original(*args, **kwargs)
         spent.append(time.perf_counter() - t0)
         return out
 
