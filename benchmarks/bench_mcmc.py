@@ -25,6 +25,10 @@ Prints, measured side by side in one run:
    code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
    that code, side by side, and the fresh-process times of both.
 
+9. the cost of one sweep (µs, one chain, one thread, 4000 sweeps from the empty world,
+   best of 3) at n = 40 on a stacked and a uniform P, and with ``--before DIR`` the
+   same on the old code, each version twice in turn.
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
@@ -378,6 +382,38 @@ def hard_posteriors(before):
     print("  (seed 0: min of 3 runs; ! = ConvergenceWarning)")
 
 
+_SWEEP_CHILD = """
+import warnings, time
+warnings.simplefilter("ignore")
+from prsr._synthetic import stacked_scene_matrix, regime_matrix
+from prsr.mcmc import sample_posterior
+for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
+                 ("uniform", regime_matrix("uniform", 40, 0))]:
+    sample_posterior(P, num_samples=10, thin=1, num_warmup=0, num_chains=1)
+    best = 1e9
+    for _ in range(3):
+        t = time.perf_counter()
+        sample_posterior(P, num_samples=4, thin=1000, num_warmup=0, num_chains=1,
+                         random_state=0, init="empty")
+        best = min(best, time.perf_counter() - t)
+    print(f"{label} {best / 4000 * 1e6:.1f}", end=" ")
+"""
+
+
+def sweep_cost(before):
+    print("\n9. One sweep at n = 40, one chain, one thread (µs, best of 3 x 4000 sweeps)")
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    versions = [("after", here)] + ([("before", before)] if before else [])
+    with tempfile.TemporaryDirectory() as tmp:
+        for version, path in versions * 2:
+            env = dict(_child_env(path, os.path.join(tmp, version)), NUMBA_NUM_THREADS="1")
+            out = subprocess.run([sys.executable, "-c", _UNHOOK + _SWEEP_CHILD], env=env,
+                                 cwd=tmp, capture_output=True, text=True, check=True)  # fmt: skip
+            cells = out.stdout.split()
+            print(f"  {version:>6}: stacked P {cells[1]} µs, uniform P {cells[3]} µs, "
+                  f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
@@ -393,7 +429,8 @@ def main():
     exact_posterior(regime_matrix("uniform", 4, 0))
     parts = {1: ess_per_second, 2: accuracy_vs_time, 3: rejection_rates, 4: ablation_bias,
              5: whole_container, 6: threads, 7: frustrated,
-             8: lambda: hard_posteriors(args.before)}  # fmt: skip
+             8: lambda: hard_posteriors(args.before),
+             9: lambda: sweep_cost(args.before)}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     for k, part in parts.items():
         if k in only:
