@@ -24,7 +24,8 @@ import json
 import math
 import numbers
 import os
-import tempfile
+import secrets
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,10 @@ from .geometry import Box
 
 SCENE_SCHEMA = "prsr.scene/1"
 DECISION_SCHEMA = "prsr.decision/1"
+
+#: Largest magnitude (m) of a box coordinate or size in a scene file: far beyond any
+#: container, small enough that squared distances stay finite in float64.
+MAX_COORDINATE = 1e4
 
 #: Quaternions whose norm is within this of 1 are renormalised on load (files
 #: written from float32 or with few digits); anything further off is an error.
@@ -51,6 +56,8 @@ __all__ = [
     "SCENE_SCHEMA",
     "Scene",
     "atomic_write_text",
+    "check_output_folder",
+    "check_writable",
     "decision_to_dict",
     "json_schema",
     "load_points",
@@ -99,7 +106,9 @@ class Scene:
     boxes : tuple of Box
     frame : dict or None
         Optional container interior dimensions ``{"width", "length", "height"}``
-        in metres (the world frame of :mod:`prsr.sim`).
+        in metres (the world frame of :mod:`prsr.sim`: x in [-width/2, width/2],
+        y in [0, length] from the door, z in [0, height] from the floor).
+        ``prsr decide`` refuses boxes outside it (``docs/schema.md``).
     metadata : dict
         Free-form JSON object carried along unchanged (e.g. the sensor, a time stamp).
 
@@ -184,10 +193,19 @@ class _Reader:
             if key not in obj:
                 self.fail(where, f"missing required field {key!r}")
 
-    def vector(self, value, where: str, length: int) -> list[float]:
-        ok = isinstance(value, list) and len(value) == length and all(_is_number(v) for v in value)
+    def vector(self, value, where: str, length: int, bounded: bool = False) -> list[float]:
+        check = _is_real if bounded else _is_number
+        ok = isinstance(value, list) and len(value) == length and all(check(v) for v in value)
         if not ok:
             self.fail(where, f"must be a list of {length} numbers; got {_fmt(value)}")
+        for k, v in enumerate(value if bounded else ()):
+            # abs() of an int is exact: a 400-digit integer is out of range, not an overflow
+            if not abs(v) <= MAX_COORDINATE:
+                self.fail(
+                    f"{where}[{k}]",
+                    f"out of range: coordinates and sizes must lie within +/-{MAX_COORDINATE:g} "
+                    f"m; got {_fmt(v)}. Are the units metres?",
+                )
         return [float(v) for v in value]
 
     def positive(self, value, where: str) -> float:
@@ -196,12 +214,17 @@ class _Reader:
         return float(value)
 
 
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def _is_number(value) -> bool:
-    return (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(float(value))
-    )
+    if not _is_real(value):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond float range
+        return False
 
 
 def scene_from_dict(data, source: str | None = None) -> Scene:
@@ -276,10 +299,10 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
             )
         seen[box_id] = k
 
-        size = r.vector(entry["size"], f"{where}.size", 3)
+        size = r.vector(entry["size"], f"{where}.size", 3, bounded=True)
         if min(size) <= 0:
             r.fail(f"{where}.size", f"must be positive along every axis; got {_fmt(entry['size'])}")
-        position = r.vector(entry["position"], f"{where}.position", 3)
+        position = r.vector(entry["position"], f"{where}.position", 3, bounded=True)
         q = [0.0, 0.0, 0.0, 1.0]
         if "orientation" in entry:
             q = r.vector(entry["orientation"], f"{where}.orientation", 4)
@@ -378,6 +401,11 @@ def load_scene(path) -> Scene:
         ) from None
     except ValueError as exc:
         raise InvalidInputError(f"{path}: not valid JSON: {exc}.") from None
+    except RecursionError:
+        raise InvalidInputError(
+            f"{path}: JSON nested too deeply for this reader (more than about "
+            f"{sys.getrecursionlimit()} levels of arrays or objects); flatten the data."
+        ) from None
     return scene_from_dict(data, source=str(path))
 
 
@@ -400,19 +428,118 @@ def save_scene(path, scene: Scene | tuple) -> Path:
     return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
 
 
+# The temporary file's name keeps at most this many characters of the target's, so
+# that it stays within the file system's name limit whenever the target's name does.
+_TMP_NAME_CHARS = 200
+
+
+def _create_temporary(folder: Path, name: str, suffix: str) -> Path:
+    """Create an empty new file next to the target, with mode 0o666 less the umask.
+
+    ``tempfile.mkstemp`` creates 0o600 files, and :func:`os.replace` keeps that mode;
+    opening with 0o666 lets the kernel apply the umask (and a folder's default ACL)
+    exactly as for a file the user's shell would create.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = folder / f".{name[:_TMP_NAME_CHARS]}.{secrets.token_hex(4)}{suffix}"
+        try:
+            os.close(os.open(tmp, flags, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(f"no free temporary name next to {folder / name}")  # pragma: no cover
+
+
+def check_writable(path, option: str = "--out") -> Path:
+    """Check, before any work, that a file can be written (atomically) at ``path``.
+
+    Creates and removes a temporary file in the target folder, the way
+    :func:`atomic_write_text` will, so that a read-only file system, a folder
+    without write permission, a name too long or a path the system refuses is
+    reported now rather than after the work.  ``path`` itself is not touched.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming ``option``, the path and the reason.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        _check_writable(path, folder, option)
+    except OSError as exc:  # a stat the system refuses (name too long, loop, ...)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write there ({exc.strerror or exc}); choose another path."
+        ) from None
+    return path
+
+
+def _check_writable(path: Path, folder: Path, option: str) -> None:
+    size = len(os.fsencode(path.name))
+    try:
+        name_max = os.pathconf(folder if folder.is_dir() else "/", "PC_NAME_MAX")
+    except (OSError, ValueError):  # pragma: no cover - no limit reported
+        name_max = None
+    if name_max and size > name_max:
+        raise InvalidInputError(
+            f"{option} {path.name[:40]}...: the file name has {size} bytes; this file system "
+            f"allows {name_max}. Give a shorter name."
+        )
+    if path.is_dir():
+        raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise InvalidInputError(f"{option} {path}: the folder {folder} {what}; create it first.")
+    try:
+        os.unlink(_create_temporary(folder, path.name, ".tmp"))
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write in {folder} ({reason}); choose another path."
+        ) from None
+
+
+def check_output_folder(path, option: str = "--out") -> Path:
+    """Create the output folder ``path`` now (parents too) and check a file can be written in it.
+
+    Raises
+    ------
+    InvalidInputError
+        ``path`` is a file, lies below a file, or cannot be created or written.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(
+            f"{option} {path}: is a file, not a folder; give a folder name (it is created)."
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        if isinstance(exc, (FileExistsError, NotADirectoryError)):
+            reason = "a part of the path is a file"
+        raise InvalidInputError(
+            f"{option} {path}: cannot create the folder ({reason}); choose another path."
+        ) from None
+    check_writable(path / "prsr-write-test", option=option)
+    return path
+
+
 @contextlib.contextmanager
 def _atomic_target(path: Path, suffix: str = ".tmp"):
     """Yield a temporary path next to ``path``; on success rename it over ``path``.
 
     On any error the temporary file is removed and ``path`` is left as it was.
+    The new file has mode ``0o666`` less the umask, also when it replaces an
+    existing file (whose own mode is not kept).
     """
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=suffix)
-    os.close(fd)
+    tmp = _create_temporary(folder, path.name, suffix)
     try:
-        yield tmp
+        yield os.fspath(tmp)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -425,6 +552,8 @@ def atomic_write_text(path, text: str) -> Path:
 
     Readers see either the old file or the complete new one, never a partial
     write; on error the temporary file is removed and ``path`` is untouched.
+    The file gets mode ``0o666`` less the process's umask (``0o644`` with the
+    usual umask 022), whether it is new or replaces one (its old mode is not kept).
     """
     path = Path(path)
     with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
@@ -434,43 +563,79 @@ def atomic_write_text(path, text: str) -> Path:
     return path
 
 
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """:func:`atomic_write_text` for bytes (a figure, say)."""
+    path = Path(path)
+    with _atomic_target(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return path
+
+
 # --------------------------------------------------------------------------- point clouds
 
-_POINT_SUFFIXES = (".npy", ".npz", ".ply")
+_POINT_SUFFIXES = (".npy", ".npz", ".ply", ".pcd", ".xyz", ".csv", ".txt")
+_SAVE_SUFFIXES = (".npy", ".npz", ".ply")
+_TEXT_SUFFIXES = (".xyz", ".csv", ".txt")
+
+#: A text cloud (.xyz, .csv, .txt) may start with at most this many header lines.
+MAX_HEADER_LINES = 100
 
 
-def _point_file(path) -> tuple[Path, str]:
+def _point_file(path, suffixes=_POINT_SUFFIXES) -> tuple[Path, str]:
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in _POINT_SUFFIXES:
+    if suffix not in suffixes:
         raise InvalidInputError(
-            f"{path}: unknown point-cloud format {path.suffix!r}; use one of "
-            f"{', '.join(_POINT_SUFFIXES)}."
+            f"{path}: unknown point-cloud format {path.suffix!r}; use one of {', '.join(suffixes)}."
         )
     return path, suffix
 
 
-def load_points(path) -> np.ndarray:
+def load_points(path, *, return_dropped: bool = False):
     """Read a point cloud as an (N, 3) float64 array of x, y, z in metres.
+
+    Rows with a NaN or infinite coordinate (the pixels without a return of a real
+    sensor's organised cloud) are dropped; ``return_dropped=True`` also returns
+    how many.
 
     Parameters
     ----------
     path : str or path-like
-        ``.npy`` (an (N, 3) array), ``.npz`` (the array ``"points"``, or the only
-        array in the file) or ``.ply`` (ASCII or binary; the ``x``, ``y``, ``z``
-        properties of the ``vertex`` element; other properties such as colour
-        are ignored).
+        ``.npy`` (an (N, 3) array, or an organised (H, W, 3) one), ``.npz`` (the
+        array ``"points"``, or the only array in the file), ``.ply`` (ASCII or
+        binary; the ``x``, ``y``, ``z`` properties of the ``vertex`` element), ``.pcd``
+        (PCL's format, ASCII, binary or binary_compressed, read by ``pypcd4``; fields
+        ``x``, ``y``, ``z``) or a text table ``.xyz``, ``.csv`` or ``.txt`` (one point
+        per line, the first three columns, separated by commas, semicolons or
+        whitespace; header lines before the first numeric row and lines starting
+        with ``#`` or ``//`` are skipped).  Other columns and properties, such as
+        colour or intensity, are ignored.
+    return_dropped : bool, default False
+        Also return the number of rows dropped for a non-finite coordinate.
 
     Returns
     -------
-    ndarray of shape (N, 3)
+    points : ndarray of shape (N, 3)
         An empty cloud (N = 0) is allowed: features then see no points.
+    dropped : int
+        Only with ``return_dropped=True``.
 
     Raises
     ------
     InvalidInputError
-        Missing file, unknown extension, an array not of shape (N, 3), or a
-        non-finite coordinate; the message names the file and the problem.
+        Missing file, unknown extension, an unreadable file or an array of another
+        shape; the message names the file and the problem.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "cloud.csv"
+    >>> _ = path.write_text("x,y,z,intensity\\n0,1,0.5,7\\nnan,nan,nan,0\\n0.2,1,0.5,9\\n")
+    >>> points, dropped = load_points(path, return_dropped=True)
+    >>> points.tolist(), dropped
+    ([[0.0, 1.0, 0.5], [0.2, 1.0, 0.5]], 1)
     """
     path, suffix = _point_file(path)
     if not path.exists():
@@ -479,9 +644,14 @@ def load_points(path) -> np.ndarray:
         raise InvalidInputError(f"{path}: expected a point-cloud file; got a folder.")
     if suffix == ".ply":
         arr = _read_ply(path)
+    elif suffix == ".pcd":
+        arr = _read_pcd(path)
+    elif suffix in _TEXT_SUFFIXES:
+        arr = _read_text_table(path)
     else:
         arr = _read_numpy(path, "points", "point-cloud")
-    return _check_points(arr, path)
+    points, dropped = _check_points(arr, path, drop_nonfinite=True)
+    return (points, dropped) if return_dropped else points
 
 
 def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
@@ -509,7 +679,7 @@ def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
 
 
 def _read_ply(path: Path) -> np.ndarray:
-    from plyfile import PlyData
+    from plyfile import PlyData, PlyListProperty
 
     try:
         ply = PlyData.read(str(path))
@@ -527,32 +697,114 @@ def _read_ply(path: Path) -> np.ndarray:
         raise InvalidInputError(
             f"{path}: the PLY vertex element lacks {missing} (properties: {props})."
         )
+    lists = [
+        p.name
+        for p in vertex.properties
+        if p.name in ("x", "y", "z") and isinstance(p, PlyListProperty)
+    ]
+    if lists:
+        raise InvalidInputError(
+            f"{path}: the PLY vertex properties {lists} are lists; x, y and z must be scalar "
+            "properties (e.g. 'property float x'), one value per vertex."
+        )
     data = vertex.data
     return np.column_stack([np.asarray(data[c], dtype=np.float64) for c in "xyz"]).reshape(-1, 3)
 
 
-def _check_points(arr, path: Path) -> np.ndarray:
+def _read_pcd(path: Path) -> np.ndarray:
+    from pypcd4 import PointCloud
+
+    try:
+        cloud = PointCloud.from_path(path)
+        fields = tuple(cloud.fields)
+    except Exception as exc:  # pypcd4 raises several types (pydantic, struct, lzf) when malformed
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InvalidInputError(f"{path}: could not read the PCD file ({reason}).") from None
+    missing = [c for c in "xyz" if c not in fields]
+    if missing:
+        raise InvalidInputError(f"{path}: the PCD file lacks fields {missing} (fields: {fields}).")
+    if cloud.points == 0:
+        return np.zeros((0, 3))
+    return np.column_stack([np.asarray(cloud.pc_data[c], dtype=np.float64) for c in "xyz"])
+
+
+def _is_number_text(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_text_table(path: Path) -> np.ndarray:
+    """The first three columns of a text table; header lines before the data skipped."""
+    skip, delimiter = 0, None
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            for lineno, line in enumerate(fh):
+                stripped = line.strip()
+                if not stripped or stripped.startswith(("#", "//")):
+                    continue
+                delimiter = "," if "," in stripped else ";" if ";" in stripped else None
+                fields = [f.strip() for f in stripped.split(delimiter)][:3]
+                if len(fields) == 3 and all(_is_number_text(f) for f in fields):
+                    skip = lineno
+                    break
+                if lineno >= MAX_HEADER_LINES:
+                    raise InvalidInputError(
+                        f"{path}: no row of three numbers (x, y, z) in the first "
+                        f"{MAX_HEADER_LINES} lines; line {lineno + 1} reads {_fmt(stripped)}."
+                    )
+            else:
+                return np.zeros((0, 3))  # header only: an empty cloud
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: could not read the point-cloud file ({exc}).") from None
+    try:
+        return np.loadtxt(
+            path,
+            delimiter=delimiter,
+            skiprows=skip,
+            usecols=(0, 1, 2),
+            comments=("#", "//"),
+            ndmin=2,
+            encoding="utf-8-sig",
+        )
+    except (ValueError, IndexError) as exc:
+        reason = str(exc).splitlines()[0]
+        raise InvalidInputError(
+            f"{path}: could not read the point-cloud table ({reason}); every row after the "
+            "header needs x, y, z as its first three columns."
+        ) from None
+
+
+def _check_points(arr, path: Path, *, drop_nonfinite: bool) -> tuple[np.ndarray, int]:
+    """The cloud as an (N, 3) float64 array, and how many non-finite rows were dropped."""
     arr = np.asarray(arr)
     if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
         raise InvalidInputError(
             f"{path}: point coordinates must be real numbers; got an array of dtype {arr.dtype}."
         )
+    if arr.ndim == 3 and arr.shape[2] == 3:
+        arr = arr.reshape(-1, 3)  # an organised (H, W, 3) cloud: one point per pixel
     if arr.ndim != 2 or arr.shape[1] != 3:
         if arr.size == 0:
-            return np.zeros((0, 3))
+            return np.zeros((0, 3)), 0
         raise InvalidInputError(
-            f"{path}: a point cloud must have shape (N, 3) (x, y, z per row); got shape "
-            f"{arr.shape}." + (" Keep the first three columns." if arr.ndim == 2 else "")
+            f"{path}: a point cloud must have shape (N, 3) (x, y, z per row) or (H, W, 3) (an "
+            f"organised cloud); got shape {arr.shape}."
+            + (" Keep the first three columns." if arr.ndim == 2 else "")
         )
     arr = arr.astype(np.float64)
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise InvalidInputError(
-            f"{path}: point {k} is not finite ({arr[k].tolist()}); {int(bad.sum())} of "
-            f"{len(arr)} points are NaN or infinite. Drop them before deciding."
-        )
-    return arr
+        if not drop_nonfinite:
+            k = int(np.flatnonzero(bad)[0])
+            raise InvalidInputError(
+                f"{path}: point {k} is not finite ({arr[k].tolist()}); {int(bad.sum())} of "
+                f"{len(arr)} points are NaN or infinite. Drop them first."
+            )
+        arr = arr[~bad]
+    return arr, int(bad.sum())
 
 
 def save_points(path, points, *, binary: bool = True) -> Path:
@@ -569,8 +821,10 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     -------
     Path
     """
-    path, suffix = _point_file(path)
-    pts = _check_points(np.asarray(points, dtype=np.float64), Path("points"))
+    path, suffix = _point_file(path, _SAVE_SUFFIXES)
+    pts, _ = _check_points(
+        np.asarray(points, dtype=np.float64), Path("points"), drop_nonfinite=False
+    )
     with _atomic_target(path, suffix=suffix) as tmp:
         if suffix == ".npy":
             np.save(tmp, pts)
@@ -680,7 +934,15 @@ def _pair_dict(arr: np.ndarray, ids: Sequence[str]) -> dict:
     }
 
 
-def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: str) -> dict:
+def _per_box(values, ids: Sequence[str]) -> dict | None:
+    if values is None:
+        return None
+    return {i: _json_scalar(float(v)) for i, v in zip(ids, np.asarray(values, dtype=np.float64))}
+
+
+def decision_to_dict(
+    decision, ids: Sequence[str], P, *, probabilities_source: str, domain_warnings=()
+) -> dict:
     """The ``prsr.decision/1`` report of a :class:`~prsr.posterior.Decision`.
 
     Parameters
@@ -693,6 +955,9 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         P(i supports j).
     probabilities_source : str
         Where ``P`` came from (``"classifier"`` or the file it was read from).
+    domain_warnings : sequence of DomainWarning, optional
+        What in the scene lies outside the classifier's training data
+        (``prsr._domain.domain_warnings``); box indices are written as ids.
 
     Returns
     -------
@@ -708,6 +973,8 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         diagnostics.setdefault("num_worlds", int(post.num_worlds))
     if post.log_normalizer is not None:
         diagnostics.setdefault("log_normalizer", _json_scalar(float(post.log_normalizer)))
+    runner_up = decision.runner_up
+    prob_chosen = decision.prob_chosen_best
     return {
         "schema": DECISION_SCHEMA,
         "prsr_version": __version__,
@@ -717,6 +984,22 @@ def decision_to_dict(decision, ids: Sequence[str], P, *, probabilities_source: s
         "expected_costs": {
             i: _json_scalar(float(c)) for i, c in zip(ids, np.asarray(decision.expected_costs))
         },
+        "expected_cost_mcse": _per_box(decision.expected_cost_mcse, ids),
+        "prob_best": _per_box(decision.prob_best, ids),
+        "prob_zero_cost": _per_box(decision.prob_zero_cost, ids),
+        "choice": {
+            "runner_up": None if runner_up is None else ids[int(runner_up)],
+            "margin": None if decision.margin is None else _json_scalar(float(decision.margin)),
+            "margin_mcse": None
+            if decision.margin_mcse is None
+            else _json_scalar(float(decision.margin_mcse)),
+            "prob_chosen_best": None if prob_chosen is None else _json_scalar(prob_chosen),
+            "close_call": bool(decision.is_close_call),
+        },
+        "domain_warnings": [
+            {"kind": w.kind, "boxes": [ids[int(k)] for k in w.boxes], "message": w.message}
+            for w in domain_warnings
+        ],
         "marginals": _pair_dict(np.asarray(post.marginals, dtype=np.float64), ids),
         "probabilities": _pair_dict(np.asarray(P, dtype=np.float64), ids),
         "probabilities_source": probabilities_source,

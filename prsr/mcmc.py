@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _mcmc_kernels as K
+from ._cost_draws import sampled_cost_summaries
 from ._threads import run_threads
 from ._validation import check_positive_int, check_probability_matrix, check_random_state
 from .diagnostics import summarize_codes
@@ -620,7 +621,9 @@ def sample_posterior(
         of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
         ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
         ``"mode_check"`` (expected and observed visits of the reference worlds,
-        see Warns) and ``"seconds"``.
+        see Warns), ``"seconds"``; ``prob_best``, ``prob_zero_cost``,
+        ``expected_cost_mcse`` and ``margin_mcse`` from the kept draws (their
+        MCSEs in ``"prob_best_mcse"``, ``"prob_zero_cost_mcse"``).
 
     Warns
     -----
@@ -674,7 +677,9 @@ def sample_posterior(
         "seconds": run.seconds,
     }
     _warn_if_unconverged(diagnostics)
-    return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics)
+    costs = sampled_cost_summaries(run.codes, run.succ, model.p_on, marginals.sum(axis=1))
+    diagnostics.update(costs.pop("diagnostics"))
+    return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics, **costs)
 
 
 def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:

@@ -94,7 +94,7 @@ def test_same_seed_same_scene_whatever_ran_before():
 
 
 def test_scene_invariants():
-    s = generate_scene(11, **SMALL)
+    s = generate_scene(11, labeller="removal", **SMALL)
     assert 8 <= s.n <= 10
     assert s.points.shape == (len(s.point_box), 3) and s.points.dtype == np.float64
     assert s.support.shape == (s.n, s.n) and s.support.dtype == bool
@@ -159,7 +159,7 @@ def test_plank_bridging_two_bases():
 
 def test_boxes_side_by_side_support_nothing():
     row = [_cube(x, 3.0, 0.2) for x in (-0.8, -0.2, 0.4)]
-    s = simulate_configuration(row, resolution=(32, 24))
+    s = simulate_configuration(row, resolution=(32, 24), labeller="removal")
     assert not s.support.any()
     assert s.displacement.max() < 0.005
 
@@ -204,7 +204,7 @@ def test_support_ground_truth_two_boxes_on_one_base():
     # a wide base carrying two cubes side by side: the base supports both, no one else
     base = Box(size=(1.2, 0.4, 0.3), position=(0.0, 3.0, 0.15), mass=10.0)
     boxes = [base, _cube(-0.3, 3.0, 0.5), _cube(0.3, 3.0, 0.5)]
-    gt = support_ground_truth(settle(boxes).boxes)
+    gt = support_ground_truth(settle(boxes).boxes, labeller="removal")
     expected = np.zeros((3, 3), dtype=bool)
     expected[0, 1:] = True
     np.testing.assert_array_equal(gt.support, expected)
@@ -391,6 +391,18 @@ def test_unknown_option_is_named_with_the_valid_ones(call, name):
 def test_invalid_option_values(factory, match):
     with pytest.raises(InvalidInputError, match=match):
         factory()
+
+
+def test_more_boxes_than_fit_by_volume_are_refused_before_any_draw():
+    from prsr.sim._options import make_options
+
+    # 1 m^3 container, 0.125 m^3 cartons: at most 8 fit without gaps
+    small = {"width": 1.0, "length": 1.0, "height": 1.0, "box_types": [((0.5, 0.5, 0.5), 1.0)]}
+    assert make_options({**small, "min_boxes": 8, "max_boxes": 8}).layout.min_boxes == 8
+    with pytest.raises(InvalidInputError, match=r"min_boxes=9 cartons cannot fit.*at most 8"):
+        make_options({**small, "min_boxes": 9, "max_boxes": 9})
+    with pytest.raises(InvalidInputError, match="at most 624"):  # 22.47 m^3 / 0.036 m^3
+        generate_scene(0, min_boxes=1000, max_boxes=1000)
 
 
 def test_option_objects_and_flat_keywords_combine():

@@ -1,9 +1,10 @@
 """``prsr decide``: which box of the user's own scene to unload first.
 
-Reads a ``prsr.scene/1`` file and a point cloud, estimates the support
-probabilities P with the default classifier (or reads P from ``--probabilities``),
-infers the posterior over consistent worlds and writes a ``prsr.decision/1``
-report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
+Reads a ``prsr.scene/1`` file and, optionally, a point cloud, checks both for the
+marks of a wrong frame or unit and for overlapping boxes (``prsr._scene_checks``),
+estimates the support probabilities P with the default classifier (or reads P from
+``--probabilities``), infers the posterior over consistent worlds and writes a
+``prsr.decision/1`` report (``docs/schema.md``) to stdout or, atomically, to ``--out``.
 """
 
 from __future__ import annotations
@@ -24,18 +25,19 @@ def register(subparsers) -> None:
         "decide",
         help=HELP,
         description=(
-            "Decide which box to unload first from a scene file (prsr.scene/1) and the scene's "
-            "point cloud. Prints a prsr.decision/1 JSON report (see docs/schema.md). "
+            "Decide which box to unload first from a scene file (prsr.scene/1) and, optionally, "
+            "the scene's point cloud. Prints a prsr.decision/1 JSON report (see docs/schema.md). "
             "Exit status: 0 ok, 2 bad input, 1 failure."
         ),
     )
     p.add_argument("scene", metavar="SCENE.json", help="boxes: id, size, position, orientation")
-    src = p.add_mutually_exclusive_group(required=True)
+    src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--points",
         metavar="CLOUD",
-        help="point cloud (.npy, .npz or .ply, N x 3, metres, world frame); P is then "
-        "estimated by the default classifier",
+        help="point cloud (.npy, .npz, .ply, .pcd, .xyz, .csv or .txt; N x 3 or H x W x 3, "
+        "metres, the scene's frame; NaN rows dropped). Without it (and without "
+        "--probabilities) the default classifier sees no points",
     )
     src.add_argument(
         "--probabilities",
@@ -52,14 +54,65 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="decide even if a box lies below the floor, in front of the door or outside the "
+        "scene's frame (a warning instead of an error)",
+    )
+    p.add_argument(
+        "--allow-overlap",
+        action="store_true",
+        help="decide even if two boxes interpenetrate by more than 2 cm (a warning instead)",
+    )
+    p.add_argument(
+        "--figure",
+        metavar="FILE",
+        help="also draw the scene in 3D coloured by expected cost and the support graph laid "
+        "out by box position (.png, .pdf or .svg)",
+    )
+    p.add_argument(
+        "--html",
+        metavar="FILE",
+        help="also write an interactive 3D view (.html, self-contained: plotly.js embedded)",
+    )
+    p.add_argument(
+        "--edge-threshold",
+        type=float,
+        default=0.5,
+        metavar="P",
+        help="support relations with a posterior marginal of at least P are drawn solid in "
+        "--figure and drawn at all in --html (default 0.5)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary on stderr")
     p.set_defaults(func=run)
 
 
-def _probabilities_from_points(boxes, points_path: str):
-    from ..io import load_points
+def _check_size(n: int, method: str) -> None:
+    """Refuse a scene too large for the chosen inference, before any features are computed."""
+    from ..decision import AUTO_EXACT_MAX_N
+    from ..exact import MAX_EXACT_N
+    from ..mcmc import MAX_N
 
-    points = load_points(points_path)
+    if method == "exact" and n > MAX_EXACT_N:
+        raise InvalidInputError(
+            f"--method exact enumerates every world and takes at most {MAX_EXACT_N} boxes; the "
+            f"scene has {n}. Use --method mcmc (or auto) for up to {MAX_N} boxes."
+        )
+    if n > MAX_N:
+        raise InvalidInputError(
+            f"the scene has {n} boxes; inference takes at most {MAX_N} (exact up to "
+            f"{MAX_EXACT_N}, auto samples beyond {AUTO_EXACT_MAX_N}). Split the scene into "
+            f"groups of at most {MAX_N} boxes that cannot support each other."
+        )
+
+
+def _probabilities_from_points(boxes, points, say):
+    """P from the default classifier on ``points`` (possibly empty)."""
+    say(
+        f"prsr decide: features and support probabilities of {len(boxes)} boxes from "
+        f"{len(points)} points ..."
+    )
     try:
         from ..classifier import support_probabilities
     except ImportError as exc:
@@ -70,9 +123,32 @@ def _probabilities_from_points(boxes, points_path: str):
     return support_probabilities(list(boxes), points)
 
 
+def _domain_warnings(boxes, points, ids) -> list:
+    """Where the scene lies outside the default classifier's training data."""
+    from .._domain import domain_warnings, training_domain
+
+    try:
+        from ..classifier import load_default_classifier  # the model support_probabilities used
+    except ImportError:
+        domain = None  # nothing known about the model: domain_warnings says so
+    else:
+        domain = training_domain(getattr(load_default_classifier(), "metadata_", None))
+    return domain_warnings(boxes, points, domain, ids)
+
+
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .._scene_checks import InputCheck, check_cloud, check_scene
     from ..decision import decide
-    from ..io import atomic_write_text, decision_to_dict, load_probabilities, load_scene
+    from ..io import (
+        atomic_write_text,
+        check_writable,
+        decision_to_dict,
+        load_points,
+        load_probabilities,
+        load_scene,
+    )
 
     # Check everything the user typed before any work, so bad input fails fast and
     # nothing is written.
@@ -81,31 +157,54 @@ def run(args: argparse.Namespace) -> int:
     if args.samples is not None and args.samples < 1:
         raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
     if args.out is not None:
-        out = Path(args.out)
-        if out.is_dir():
-            raise InvalidInputError(f"--out {out}: is a folder; give a file name.")
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise InvalidInputError(
-                f"--out {out}: the folder {out.parent} does not exist; create it first."
-            )
+        check_writable(args.out, "--out")
+    _check_views(args)
 
     scene = load_scene(args.scene)
+    _check_size(len(scene), args.method)
     options = _sampler_options(args, len(scene))
+    overlaps, warnings = check_scene(
+        scene,
+        allow_outside=args.allow_outside,
+        allow_overlap=args.allow_overlap,
+        source=args.scene,
+    )
+    num_points, dropped, points, outside = None, 0, None, []
+    say = (lambda _: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     if args.probabilities is not None:
         P = load_probabilities(args.probabilities, n=len(scene))
         source = str(args.probabilities)
     else:
-        P = _probabilities_from_points(scene.boxes, args.points)
+        if args.points is not None:
+            points, dropped = load_points(args.points, return_dropped=True)
+        warnings += check_cloud(scene, points, dropped)
+        if points is not None:  # without a cloud check_cloud has said all there is
+            outside = _domain_warnings(scene.boxes, points, scene.ids)
+        points = np.zeros((0, 3)) if points is None else points
+        num_points = len(points)
+        P = _probabilities_from_points(scene.boxes, points, say)
         source = "classifier"
+    checks = InputCheck(num_points, dropped, overlaps, tuple(warnings))
+    if not args.quiet:  # before inference, which may take a while
+        for warning in checks.warnings:
+            print(f"prsr decide: warning: {warning}", file=sys.stderr)
+        for warning in outside:
+            print(f"prsr decide: warning: {warning.message}", file=sys.stderr)
 
+    if "progress" not in options:  # the sampler draws its own bar
+        say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
     decision = decide(P, method=args.method, random_state=args.seed, **options)
 
-    report = decision_to_dict(decision, scene.ids, P, probabilities_source=source)
+    report = decision_to_dict(
+        decision, scene.ids, P, probabilities_source=source, domain_warnings=outside
+    )
+    report["input"] = checks.to_dict()
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
     else:
         atomic_write_text(args.out, text)
+    _write_views(args, scene, points, decision)
     if not args.quiet:
         chosen = report["chosen"]
         print(
@@ -114,7 +213,86 @@ def run(args: argparse.Namespace) -> int:
             + (f"; report written to {args.out}" if args.out else ""),
             file=sys.stderr,
         )
+        for line in _choice_lines(report):
+            print(f"prsr decide: {line}", file=sys.stderr)
     return 0
+
+
+def _choice_lines(report: dict) -> list:
+    """The close-call note for stderr (the report's ``choice`` says the same)."""
+    choice = report["choice"]
+    if not choice["close_call"]:
+        return []
+    chosen, other = report["chosen"], choice["runner_up"]
+    mcse = choice["margin_mcse"]
+    prob = choice["prob_chosen_best"]
+    return [
+        f"close call: {chosen!r} and {other!r} are nearly equal (expected costs differ by "
+        f"{choice['margin']:.3f}"
+        + (f", Monte Carlo error {mcse:.3f}" if mcse is not None else "")
+        + ")"
+        + (f"; P({chosen!r} is best) = {prob:.2f}" if prob is not None else "")
+    ]
+
+
+_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+_HTML_SUFFIXES = (".html", ".htm")
+
+
+def _check_views(args: argparse.Namespace) -> None:
+    """--figure, --html and --edge-threshold, checked before any work."""
+    import math
+
+    from ..io import check_writable
+
+    t = args.edge_threshold
+    if not (math.isfinite(t) and 0.0 <= t <= 1.0):
+        raise InvalidInputError(f"--edge-threshold must be a probability in [0, 1]; got {t}.")
+    for option, value, suffixes in (
+        ("--figure", args.figure, _FIGURE_SUFFIXES),
+        ("--html", args.html, _HTML_SUFFIXES),
+    ):
+        if value is None:
+            continue
+        path = Path(value)
+        if path.is_dir():
+            raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+        if path.suffix.lower() not in suffixes:
+            got = repr(path.suffix) if path.suffix else "no extension"
+            raise InvalidInputError(
+                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
+                f"(got {got}); e.g. {option} decision{suffixes[0]}."
+            )
+        check_writable(path, option)
+
+
+def _write_views(args: argparse.Namespace, scene, points, decision) -> None:
+    from ..io import atomic_write_bytes, atomic_write_text
+
+    if args.figure is not None:
+        import io
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..plotting import plot_decision
+
+        fig = plot_decision(
+            scene.boxes, decision, points, labels=scene.ids, threshold=args.edge_threshold
+        )
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=Path(args.figure).suffix.lower()[1:], dpi=110)
+        plt.close(fig)
+        atomic_write_bytes(args.figure, buffer.getvalue())
+    if args.html is not None:
+        from ..interactive import decision_html
+
+        page = decision_html(
+            scene.boxes, decision, labels=scene.ids, points=points, threshold=args.edge_threshold
+        )
+        atomic_write_text(args.html, page)
 
 
 def _sampler_options(args: argparse.Namespace, n: int) -> dict:

@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 from ..exceptions import InvalidInputError
+from . import _cluster
 
 DEFAULT_OUT = "support_classifier.skops"
 
@@ -50,6 +51,11 @@ def register(sub) -> None:
         help="data set folder (prsr simulate). Made or completed there if it is missing "
         "or --scenes asks for it",
     )
+    data.add_argument(
+        "--accept-labeller",
+        metavar="NAME",
+        help="use a data set labelled by another rule than the default labeller",
+    )
     data.add_argument("--scenes", type=int, help="number of scenes to simulate (default 200)")
     data.add_argument("--seed", type=int, help="data set seed when simulating (default 0)")
     data.add_argument(
@@ -62,6 +68,7 @@ def register(sub) -> None:
     data.add_argument("--min-boxes", type=int, help="fewest boxes per simulated scene")
     data.add_argument("--max-boxes", type=int, help="most boxes per simulated scene")
     data.add_argument("--workers", type=int, help="simulation processes (default: all cores)")
+    _cluster.add_option(data, "simulation of the data set")
     pairs = p.add_argument_group("pairs")
     pairs.add_argument(
         "--pairs",
@@ -129,8 +136,9 @@ def make_classifier(args=None):
     )
 
 
-def load_scenes(args, progress: bool):
-    """The data set of ``--data``, simulated first where asked or missing."""
+def load_scenes(args, progress: bool, executor=None):
+    """The data set of ``--data``, simulated first where asked or missing (through
+    ``executor`` when given, e.g. a Dask cluster's)."""
     from ..sim import generate_dataset, load_dataset
     from ..sim.dataset import MANIFEST_NAME, default_executor
 
@@ -140,7 +148,7 @@ def load_scenes(args, progress: bool):
         for v in (args.scenes, args.seed, args.box_type, args.min_boxes, args.max_boxes)
     )
     if (directory / MANIFEST_NAME).exists() and not wants_sim:
-        dataset = load_dataset(directory)
+        dataset = load_dataset(directory, accept_labeller=args.accept_labeller)
         if not dataset.complete:
             raise InvalidInputError(
                 f"{directory} holds an incomplete data set ({len(dataset)} of "
@@ -150,6 +158,23 @@ def load_scenes(args, progress: bool):
         return dataset
     if args.workers is not None and args.workers < 1:
         raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
+    options = _sim_options(args)
+    own = default_executor(args.workers) if args.workers and executor is None else None
+    try:
+        return generate_dataset(
+            directory,
+            200 if args.scenes is None else args.scenes,
+            0 if args.seed is None else args.seed,
+            executor=executor or own,
+            progress=progress,
+            **options,
+        )
+    finally:
+        if own is not None:
+            own.shutdown(wait=True, cancel_futures=True)
+
+
+def _sim_options(args) -> dict:
     options = {}
     if args.box_type:
         options["box_types"] = tuple(args.box_type)
@@ -157,19 +182,7 @@ def load_scenes(args, progress: bool):
         options["min_boxes"] = args.min_boxes
     if args.max_boxes is not None:
         options["max_boxes"] = args.max_boxes
-    executor = default_executor(args.workers) if args.workers else None
-    try:
-        return generate_dataset(
-            directory,
-            200 if args.scenes is None else args.scenes,
-            0 if args.seed is None else args.seed,
-            executor=executor,
-            progress=progress,
-            **options,
-        )
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
+    return options
 
 
 def _box_types(dataset) -> list:
@@ -275,12 +288,60 @@ def _evaluate(args, dataset, params, progress) -> int:
     return 0
 
 
-def run(args) -> int:
-    from tqdm.auto import tqdm
+def _check_before_work(args) -> bool:
+    """Everything that can be checked before scenes are simulated or read.
 
-    from ..classifier import save_classifier
+    Returns whether the data set is to be simulated (its folder is made by the caller).
+    """
+    from ..io import check_output_folder, check_writable
+    from ..sim.dataset import MANIFEST_NAME
+
+    for name in ("C", "gamma"):
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InvalidInputError(
+                f"--{name} must be a finite number > 0; got {value}. Leave it out to search it "
+                "by cross-validation."
+            )
+    given = [f"--{k}" for k in ("C", "gamma") if getattr(args, k) is not None]
+    if given and not args.evaluate and args.classifier != "svm":
+        raise InvalidInputError(
+            f"{' and '.join(given)} set the SVM; --classifier {args.classifier} has no such "
+            "parameter. Drop them or use --classifier svm."
+        )
+    data = Path(args.data)
+    if data.exists() and not data.is_dir():
+        raise InvalidInputError(
+            f"--data {data}: is a file; give the data set folder that `prsr simulate --out` "
+            "wrote (or a new folder to simulate into)."
+        )
+    wants_sim = not (data / MANIFEST_NAME).exists() or any(
+        v is not None
+        for v in (args.scenes, args.seed, args.box_type, args.min_boxes, args.max_boxes)
+    )
+    if wants_sim:
+        if args.scenes is not None and args.scenes < 1:
+            raise InvalidInputError(f"--scenes must be at least 1; got {args.scenes}.")
+        if args.seed is not None and args.seed < 0:
+            raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
+        if args.workers is not None and args.workers < 1:
+            raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
+        from ..sim._options import make_options
+
+        make_options(_sim_options(args))
+    if args.evaluate:
+        if args.report:
+            check_output_folder(args.report, "--report")
+    else:
+        check_writable(args.out, "--out")
+    make_classifier(args)._validate_params()  # imports scikit-learn: after the cheap checks
+    if args.evaluate:
+        _classifiers(args)
+    return wants_sim
+
+
+def run(args) -> int:
     from ..features import check_feature_params
-    from ..training import train_support_classifier
 
     params = check_feature_params(args.d, args.sigma, args.normaliser)
     for name in ("set_size", "num_sets", "test_sets", "cv"):
@@ -289,9 +350,20 @@ def run(args) -> int:
                 f"--{name.replace('_', '-')} must be at least "
                 f"{2 if name in ('set_size', 'cv') else 1}; got {getattr(args, name)}."
             )
-    if args.evaluate:
-        _classifiers(args)
-    dataset = load_scenes(args, progress=not args.quiet)
+    wants_sim = _check_before_work(args)
+    _cluster.check_options(args, "--workers")
+
+    from tqdm.auto import tqdm
+
+    from ..classifier import save_classifier
+    from ..io import check_output_folder
+    from ..training import train_support_classifier
+
+    client = _cluster.connect(args.scheduler) if args.scheduler else None
+    if wants_sim:  # after the scheduler answered: nothing made in vain
+        check_output_folder(Path(args.data), "--data")
+    with _cluster.executor(client) as cluster:
+        dataset = load_scenes(args, progress=not args.quiet, executor=cluster)
 
     def progress(it):
         return tqdm(it, desc="features", unit="scene", disable=args.quiet)
@@ -320,8 +392,6 @@ def run(args) -> int:
     )
     clf.metadata_["training"].update(pair_seed=args.pair_seed, command=_command_line(args))
     out = Path(args.out)
-    if out.parent and not out.parent.exists():
-        raise InvalidInputError(f"--out {out}: folder {out.parent} does not exist.")
     save_classifier(clf, out)
     if not args.quiet:
         meta = clf.metadata_["training"]

@@ -346,15 +346,21 @@ class SensorOptions(_Options):
         object.__setattr__(self, "min_points", _integer(o, "min_points", self.min_points, low=1))
 
 
+LABELLERS = ("contact", "removal")
+# the rule of every file written before the labeller was recorded
+LEGACY_LABELLER = "removal"
+
+
 @dataclass(frozen=True)
 class GroundTruthOptions(_Options):
-    """The removal test that labels support relations (the paper's definition).
+    """How support relations are labelled: removal tests and resting contact forces.
 
-    From the settled state, box X is removed in a fresh world and the rest is
-    simulated for ``duration`` seconds; every box Y whose centre moved more than
-    ``position_threshold`` metres or which turned more than ``rotation_threshold``
-    degrees is supported by X.  A control test (nothing removed) must move no box
-    by half those thresholds, else the scene is refused.
+    A removal test: from the settled state, box X is removed in a fresh world and
+    the rest is simulated for ``duration`` seconds; a box Y whose centre moved more
+    than ``position_threshold`` metres or which turned more than
+    ``rotation_threshold`` degrees has moved.  A control test (nothing removed) must
+    move no box by half those thresholds, else the scene is refused.  ``labeller``
+    says how these tests and the resting contact forces make the labels.
 
     Parameters
     ----------
@@ -372,6 +378,25 @@ class GroundTruthOptions(_Options):
         accelerating from rest so slowly that the test passes would move less than
         the thresholds within ``duration`` too (argument and measured agreement in
         ``docs/simulation.md``).
+    labeller : str
+        The labelling rule (recorded in every scene file and data set manifest):
+
+        - ``"removal"``: one removal test per box X; ``support[X, Y]`` when Y moved
+          beyond the thresholds (the paper's test taken literally; not transitive,
+          and it labels knock-on impacts and contact release as support);
+        - ``"contact"``: X *directly* supports Y when, in the resting state (the
+          control test's world), the contact force of X on Y carries at least
+          ``support_fraction`` of Y's weight upwards, or when it pushes Y sideways
+          by ``push_fraction`` of its weight and, in the removal test of X, Y moves
+          beyond the thresholds (a box leaning on X), unless Y holds X up (a box
+          resting on Y pins it rather than supports it);
+          ``support`` is the transitive closure of direct support.
+    support_fraction : float
+        In (0, 1]: the share of a box's weight a contact must carry upwards to count
+        as direct support under ``labeller="contact"``.
+    push_fraction : float
+        In (0, 1]: the sideways push, as a share of the pushed box's weight, above
+        which ``labeller="contact"`` checks a contact by a removal test.
     """
 
     duration: float = 1.0
@@ -379,6 +404,9 @@ class GroundTruthOptions(_Options):
     rotation_threshold: float = 5.0
     control_test: bool = True
     early_stop: bool = True
+    labeller: str = "removal"
+    support_fraction: float = 0.05
+    push_fraction: float = 0.02
 
     def __post_init__(self):
         o = "GroundTruthOptions"
@@ -388,6 +416,15 @@ class GroundTruthOptions(_Options):
             )
         _flag(o, "control_test", self.control_test)
         _flag(o, "early_stop", self.early_stop)
+        if not isinstance(self.labeller, str) or self.labeller not in LABELLERS:
+            raise InvalidInputError(
+                f"{o}.labeller must be one of {', '.join(map(repr, LABELLERS))}; "
+                f"got {self.labeller!r}."
+            )
+        for name in ("support_fraction", "push_fraction"):
+            object.__setattr__(
+                self, name, _number(o, name, getattr(self, name), low=0, low_open=True, high=1)
+            )
 
 
 _GROUPS = {
@@ -410,6 +447,22 @@ class SimulationOptions:
     sensor: SensorOptions = field(default_factory=SensorOptions)
     ground_truth: GroundTruthOptions = field(default_factory=GroundTruthOptions)
 
+    def __post_init__(self):
+        # Checked here, before any simulation: a scene that cannot hold min_boxes
+        # cartons would otherwise fail only after max_attempts full draws.
+        c, layout = self.container, self.layout
+        volume = c.width * c.length * c.height
+        smallest = min(sx * sy * sz for (sx, sy, sz), _ in layout.box_types)
+        most = int(volume // smallest)
+        if layout.min_boxes > most:
+            raise InvalidInputError(
+                f"min_boxes={layout.min_boxes} cartons cannot fit in the container: it holds "
+                f"{volume:.3g} m^3 ({c.width:g} x {c.length:g} x {c.height:g} m) and the "
+                f"smallest box type has {smallest:.3g} m^3, so at most {most} would fit even "
+                "packed without gaps (a random stack holds far fewer). Ask for fewer boxes or "
+                "a larger container."
+            )
+
     def to_dict(self) -> dict:
         return {g: getattr(self, g).to_dict() for g in _GROUPS}
 
@@ -421,6 +474,24 @@ class SimulationOptions:
                 f"unknown option group(s) {unknown}; valid ones are {sorted(_GROUPS)}."
             )
         return cls(**{g: _GROUPS[g].from_dict(v) for g, v in data.items()})
+
+
+def with_labeller(params: dict) -> dict:
+    """``params`` (a :meth:`SimulationOptions.to_dict`) with the labelling rule filled in.
+
+    Files written before the rule was recorded were all labelled by
+    ``LEGACY_LABELLER``; their missing labeller options get that rule and the
+    defaults of its other options, so that they read as what made them.
+    """
+    params = dict(params)
+    gt = dict(params.get("ground_truth", {}))
+    if "labeller" not in gt:
+        gt["labeller"] = LEGACY_LABELLER
+        for f in fields(GroundTruthOptions):
+            if f.name.endswith("_fraction"):
+                gt.setdefault(f.name, f.default)
+        params["ground_truth"] = gt
+    return params
 
 
 def valid_option_names(groups=tuple(_GROUPS)) -> list[str]:

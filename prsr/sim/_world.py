@@ -12,11 +12,11 @@ from collections.abc import Sequence
 from contextlib import contextmanager
 
 import numpy as np
-import pybullet as p
 
 from ..exceptions import SimulationError
 from ..geometry import Box
 from ._options import Container, PhysicsOptions
+from ._pybullet import pybullet as p
 
 # Outside the door, a ground this far below the floor catches boxes that fall out,
 # so that they come to rest instead of falling for ever.
@@ -170,6 +170,16 @@ def step_for(
     """
     calm, steps = _step(cid, body_ids, seconds, physics, stop_when_settled=stop_when_settled)
     return steps, calm
+
+
+def step(cid: int) -> None:
+    """One fixed time step."""
+    p.stepSimulation(physicsClientId=cid)
+
+
+def contact_points(cid: int) -> tuple:
+    """All contact points of the last step (pybullet's ``getContactPoints`` tuples)."""
+    return p.getContactPoints(physicsClientId=cid)
 
 
 def rotation_angles(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:

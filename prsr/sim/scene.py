@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -17,7 +18,7 @@ from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SimulationError
 from ..geometry import Box, yaw_quaternion
 from ._checks import as_boxes
-from ._options import Container, LayoutOptions, SimulationOptions, make_options
+from ._options import Container, LayoutOptions, SimulationOptions, make_options, with_labeller
 from .physics import _ground_truth, _prepare, _settle
 from .sensor import _scan
 
@@ -78,9 +79,10 @@ class SimulatedScene:
     point_box : ndarray of int, shape (N,)
         Index of the box each point hit; -1 for the container (floor, walls).
     support : ndarray of bool, shape (n, n)
-        ``support[i, j]``: removing box i makes box j move (i supports j).
+        ``support[i, j]``: box i supports box j, by the rule of :attr:`labeller`.
     displacement, rotation : ndarray of shape (n, n)
-        How far (m) box j moved, and turned (degrees), when box i was removed.
+        How far (m) box j moved, and turned (degrees), when box i was removed (NaN
+        rows: box i was not removal-tested, see :class:`prsr.sim.GroundTruth`).
     separation : ndarray of shape (n,)
         How far (m) ``separate=True`` pushed each given box (zeros otherwise).
     seed : int
@@ -111,6 +113,11 @@ class SimulatedScene:
         return len(self.boxes)
 
     @property
+    def labeller(self) -> str:
+        """The rule that labelled ``support`` (``params["ground_truth"]["labeller"]``)."""
+        return str(self.params["ground_truth"]["labeller"])
+
+    @property
     def options(self) -> SimulationOptions:
         """The options that made the scene, as objects."""
         return SimulationOptions.from_dict(self.params)
@@ -128,8 +135,11 @@ class SimulatedScene:
         The file is written to a temporary name and renamed, so a reader never sees a
         half-written file.
         """
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
+        return _write_bytes(path, self._npz_bytes())
+
+    def _npz_bytes(self) -> bytes:
+        """The content of the ``.npz`` file (made where the scene was made, e.g. on a
+        cluster worker, and written where the caller's files are)."""
         arrays = {
             "format": np.array(SCENE_FORMAT),
             "format_version": np.array(SCENE_FORMAT_VERSION),
@@ -148,10 +158,9 @@ class SimulatedScene:
             "rotation": self.rotation,
             "separation": self.separation,
         }
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-        return path
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **arrays)
+        return buffer.getvalue()
 
     @classmethod
     def from_npz(cls, path) -> SimulatedScene:
@@ -196,10 +205,20 @@ class SimulatedScene:
             rotation=arrays["rotation"],
             separation=arrays["separation"],
             seed=int(arrays["seed"]),
-            params=json.loads(str(arrays["params_json"])),
+            params=with_labeller(json.loads(str(arrays["params_json"]))),
             kind=str(arrays["kind"]),
             diagnostics=json.loads(str(arrays["diagnostics_json"])),
         )
+
+
+def _write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to a temporary name next to ``path`` and rename it over ``path``."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+    os.replace(tmp, path)
+    return path
 
 
 def _quat_mul(a, b) -> tuple[float, float, float, float]:
@@ -454,6 +473,9 @@ def simulate_configuration(
         diagnostics.update(
             settle_time=settled.simulated_time,
             settle_max_displacement=float(settled.displacement.max()),
+            # per box, in input order: how far the given poses were from rest
+            settle_displacement=[float(v) for v in settled.displacement],
+            settle_rotation=[float(v) for v in settled.rotation],
         )
     return _build_scene(
         boxes, separation, seed, opts, "given", diagnostics, check_random_state(seed)
