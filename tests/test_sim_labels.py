@@ -198,15 +198,17 @@ def test_cli_refuses_an_unknown_labeller(tmp_path, capsys, no_simulation):
 
 
 def test_evaluation_cache_labelled_by_another_rule_is_made_again(tmp_path):
-    from prsr.evaluation import _scene_job
+    from prsr.evaluation import generate_scenes
 
-    path = str(tmp_path / "scene-9.npz")
     default = GroundTruthOptions().labeller
-    first = _scene_job((9, {"labeller": default, **TINY}, path))
-    assert first.labeller == default
-    again = _scene_job((9, {"labeller": default, **TINY}, path))  # read from the cache
+    path = tmp_path / "scene-9.npz"
+    (first,) = generate_scenes([9], {"labeller": default, **TINY}, processes=1, cache_dir=tmp_path)
+    assert first.labeller == default and path.exists()
+    stamp = path.stat().st_mtime_ns
+    (again,) = generate_scenes([9], {"labeller": default, **TINY}, processes=1, cache_dir=tmp_path)
+    assert path.stat().st_mtime_ns == stamp  # read from the cache, not made again
     np.testing.assert_array_equal(again.support, first.support)
-    other = _scene_job((9, {"labeller": OTHER, **TINY}, path))
+    (other,) = generate_scenes([9], {"labeller": OTHER, **TINY}, processes=1, cache_dir=tmp_path)
     assert other.labeller == OTHER
     assert SimulatedScene.from_npz(path).labeller == OTHER
 
