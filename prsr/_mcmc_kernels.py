@@ -7,7 +7,9 @@ transitive; each move checks legality in O(1) word operations.
 
 Randomness comes from one xoshiro256** generator per chain, seeded by the
 caller from a ``numpy.random.Generator``, so results do not depend on how
-numba schedules the chains over threads.
+the chains are spread over threads.  The kernels release the GIL
+(``nogil``): :mod:`prsr.mcmc` runs one chain per Python thread, which
+compiles several seconds faster than a numba ``prange`` (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 MAX_N = 64
 
@@ -38,14 +40,18 @@ CLASS_MOVED = 9  # ... accepted with a placement different from the old one
 NODE_TRIED = 10  # single-object reinsertion proposals
 NODE_ACCEPTED = 11
 NODE_MOVED = 12
-NUM_COUNTERS = 13
+REVERSE_TRIED = 13  # module reversal proposals with a module of two or more objects
+REVERSE_CHANGED = 14  # ... of which the module had edges to reverse
+REVERSE_ACCEPTED = 15
+NUM_COUNTERS = 16
 
 # Move sets (bit flags) of the kernels.
 MOVE_GIBBS = 1
 MOVE_SPLIT_MERGE = 2
 MOVE_CLASS = 4
 MOVE_NODE = 8
-MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE
+MOVE_REVERSE = 16
+MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 
 
 @njit(cache=True, inline="always")
@@ -256,7 +262,7 @@ _TINY = 1e-200
 
 @njit(cache=True)
 def _placement_path(
-    succ, pred, p_on, p_off, members, outside, order, m, s, joint, sample, L_old, U_old
+    succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, sample, L_old, U_old
 ):
     """Sequential proposal of a placement (L, U) of the block ``members`` (docs/sampler.md).
 
@@ -287,7 +293,8 @@ def _placement_path(
         to_off = 1.0
         from_on = 1.0
         from_off = 1.0
-        for y in members:
+        for t in range(size):
+            y = members[t]
             to_on *= p_on[k, y]
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
@@ -367,7 +374,6 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
         else:
             members[size] = k
             size += 1
-    block = members[:size]
     for a in range(m - 1, 0, -1):  # Fisher-Yates
         b = _below(s, a + 1)
         t = order[a]
@@ -379,12 +385,12 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, L_new, U_new, ok = _placement_path(
-        succ, pred, p_on, p_off, block, outside, order, m, s, joint, True, _ZERO, _ZERO
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, True, _ZERO, _ZERO
     )
     if not ok:
         return
     log_z_old, _, _, ok_old = _placement_path(
-        succ, pred, p_on, p_off, block, outside, order, m, s, joint, False, L_old, U_old
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, False, L_old, U_old
     )
     if not ok_old:  # cannot happen from a state of positive probability
         return
@@ -398,6 +404,65 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     _disconnect(succ, pred, n, K, U_old)
     _connect(succ, pred, n, L_new, K)
     _connect(succ, pred, n, K, U_new)
+
+
+@njit(cache=True)
+def module_closure(succ, pred, n, full, T):
+    """Smallest module containing the objects of ``T``: every object outside it relates
+    to all of its members alike (supports all or none, is supported by all or none)."""
+    while True:
+        grow = _ZERO
+        for k in range(n):
+            if _has(full & ~T, k):
+                out = succ[k] & T
+                into = pred[k] & T
+                if (out != _ZERO and out != T) or (into != _ZERO and into != T):
+                    grow |= _bit(k)
+        if grow == _ZERO:
+            return T
+        T |= grow
+
+
+@njit(cache=True)
+def reverse_module(succ, pred, log_odds, n, full, s, counts):
+    """Metropolis proposal: reverse every relation inside a module (docs/sampler.md).
+
+    Draw an ordered pair (u, v) uniformly from n^2; u == v: stay.  Otherwise let
+    S be the smallest module containing u and v and transpose the world inside
+    S (i -> j becomes j -> i for i, j in S; edges with the outside stay).  The
+    result is transitive, S is again the smallest module of u and v, and the
+    move is its own reverse, so the proposal is symmetric and the acceptance
+    is min(1, pi(W') / pi(W)).  With S = all objects this is W -> W^T, which
+    swaps the two modes of a frustrated posterior in one step.
+    """
+    u = _below(s, n)
+    v = _below(s, n)
+    if u == v:
+        return
+    S = module_closure(succ, pred, n, full, _bit(u) | _bit(v))
+    counts[REVERSE_TRIED] += 1
+    log_ratio = 0.0
+    changed = False
+    for i in range(n):
+        if _has(S, i):
+            strict_in = pred[i] & ~succ[i] & S  # j -> i only: becomes i -> j
+            if strict_in != _ZERO:
+                changed = True
+                for j in range(n):
+                    if _has(strict_in, j):
+                        log_ratio += log_odds[i, j] - log_odds[j, i]
+    if not changed:
+        return
+    counts[REVERSE_CHANGED] += 1
+    if not rng_uniform(s) < math.exp(log_ratio):
+        return  # exp(-inf) = 0 and NaN compare False: hard evidence is never broken
+    counts[REVERSE_ACCEPTED] += 1
+    for i in range(n):
+        if _has(S, i):
+            a = succ[i]
+            b = pred[i]
+            succ[i] = (a & ~S) | (b & S)
+            pred[i] = (b & ~S) | (a & S)
 
 
 @njit(cache=True)
@@ -417,9 +482,21 @@ def record_codes(succ, pred, n, codes):
                 codes[i, j] = 1 if add_is_legal(succ, pred, i, j) else 0
 
 
-@njit(cache=True)
-def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, thin, moves,
-                   move_set, record, offset, codes_out, succ_out):  # fmt: skip
+@njit(cache=True, nogil=True)
+def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
+                  move_set, record, offset, codes_out, succ_out):  # fmt: skip
+    """Advance one chain by ``num_sweeps`` sweeps.
+
+    A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
+    one module reversal (if MOVE_REVERSE), then ``moves`` rounds of one
+    split/merge, one whole-class and one single-object reinsertion proposal
+    (each if in ``move_set``).
+
+    When ``record``, draw ``offset + k`` (k = 0, 1, ...) is stored after every
+    ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
+    masks in ``succ_out``.
+    """
+    n = succ.shape[0]
     order = np.empty(n, dtype=np.int64)
     members = np.empty(n, dtype=np.int64)
     full = _ZERO
@@ -428,6 +505,8 @@ def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, 
     for t in range(num_sweeps):
         if move_set & MOVE_GIBBS:
             gibbs_sweep(succ, pred, p_on, n, s, counts)
+        if move_set & MOVE_REVERSE:
+            reverse_module(succ, pred, log_odds, n, full, s, counts)
         for _ in range(moves):
             if move_set & MOVE_SPLIT_MERGE:
                 split_merge(succ, pred, log_odds, n, full, s, counts)
@@ -438,69 +517,25 @@ def _advance_chain(succ, pred, p_on, p_off, log_odds, n, s, counts, num_sweeps, 
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])
-            succ_out[d, :] = succ
+            for k in range(n):
+                succ_out[d, k] = succ[k]
 
 
-@njit(cache=True, parallel=True)
-def advance_chains(succ, pred, p_on, p_off, log_odds, rng_states, counts, num_sweeps, thin,
-                   moves, move_set, record, offset, codes_out, succ_out):  # fmt: skip
-    """Advance every chain by ``num_sweeps`` sweeps, in parallel over chains.
-
-    A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
-    then ``moves`` rounds of one split/merge, one whole-class and one
-    single-object reinsertion proposal (each if in ``move_set``).
-
-    When ``record``, draw ``offset + k`` of chain c (k = 0, 1, ...) is stored after
-    every ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out[c]`` and its
-    successor masks in ``succ_out[c]``.
-    """
-    n = succ.shape[1]
-    for c in prange(succ.shape[0]):
-        _advance_chain(
-            succ[c],
-            pred[c],
-            p_on,
-            p_off,
-            log_odds,
-            n,
-            rng_states[c],
-            counts[c],
-            num_sweeps,
-            thin,
-            moves,
-            move_set,
-            record,
-            offset,
-            codes_out[c],
-            succ_out[c],
-        )
-
-
-@njit(cache=True)
 def masks_from_world(world):
-    """(n, n) bool world -> (succ, pred) uint64 masks."""
-    n = world.shape[0]
-    succ = np.zeros(n, dtype=np.uint64)
-    pred = np.zeros(n, dtype=np.uint64)
-    for i in range(n):
-        for j in range(n):
-            if i != j and world[i, j]:
-                succ[i] |= _bit(j)
-                pred[j] |= _bit(i)
-    return succ, pred
+    """(n, n) bool world -> (succ, pred) uint64 masks (diagonal ignored)."""
+    W = np.asarray(world, dtype=bool).copy()
+    n = W.shape[0]
+    np.fill_diagonal(W, False)
+    bits = np.left_shift(np.uint64(1), np.arange(n, dtype=np.uint64))
+    succ = np.bitwise_or.reduce(np.where(W, bits[None, :], np.uint64(0)), axis=1)
+    pred = np.bitwise_or.reduce(np.where(W, bits[:, None], np.uint64(0)), axis=0)
+    return succ.astype(np.uint64), pred.astype(np.uint64)
 
 
-@njit(cache=True)
 def worlds_from_masks(succ_masks, n):
-    """(..., n) uint64 successor masks flattened to (m, n) -> (m, n, n) bool worlds."""
-    m = succ_masks.shape[0]
-    out = np.zeros((m, n, n), dtype=np.bool_)
-    for d in range(m):
-        for i in range(n):
-            row = succ_masks[d, i]
-            for j in range(n):
-                out[d, i, j] = _has(row, j)
-    return out
+    """(m, n) uint64 successor masks -> (m, n, n) bool worlds."""
+    masks = np.asarray(succ_masks, dtype=np.uint64)
+    return ((masks[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)).astype(bool)
 
 
 @njit(cache=True)
@@ -535,3 +570,75 @@ def pack_rows(bits):
                     row |= _bit(j)
             out[d, i] = row
     return out
+
+
+@njit(cache=True)
+def order_world(succ, pred, log_odds, n, pos, cand_i, cand_j):
+    """Greedy high-probability world whose new edges all point forward in an order.
+
+    Starting from the world in ``succ``/``pred`` (the closure of the certain
+    edges), each candidate pair i -> j in turn (forward pairs of positive
+    log-odds, best first) is added with the edges transitivity then forces,
+    down(i) x up(j), when none of those is impossible or points backward
+    (``pos[b] < pos[a]``) and their log-odds sum to more than 0.
+    """
+    for c in range(cand_i.size):
+        i = cand_i[c]
+        j = cand_j[c]
+        if _has(succ[i], j):
+            continue
+        D = pred[i] | _bit(i)
+        U = succ[j] | _bit(j)
+        gain = 0.0
+        ok = True
+        for a in range(n):
+            if not _has(D, a):
+                continue
+            new = U & ~succ[a] & ~_bit(a)
+            for b in range(n):
+                if _has(new, b):
+                    if pos[b] < pos[a] or log_odds[a, b] == -np.inf:
+                        ok = False
+                        break
+                    gain += log_odds[a, b]
+            if not ok:
+                break
+        if not ok or not gain > 0.0:
+            continue
+        for a in range(n):
+            if _has(D, a):
+                new = U & ~succ[a] & ~_bit(a)
+                succ[a] |= new
+                for b in range(n):
+                    if _has(new, b):
+                        pred[b] |= _bit(a)
+
+
+@njit(cache=True)
+def climb(succ, pred, log_odds, n, pos, forward_only):
+    """Single-edge hill climbing: flip legal edges whose flip raises the weight, until none.
+
+    With ``forward_only`` an edge a -> b is added only if it points forward in the
+    order (``pos[a] < pos[b]``).
+    """
+    improved = True
+    while improved:
+        improved = False
+        for i in range(n):
+            for j in range(n):
+                if i == j:
+                    continue
+                lo = log_odds[i, j]
+                if _has(succ[i], j):
+                    if lo < 0.0 and remove_is_legal(succ, pred, i, j):
+                        succ[i] &= ~_bit(j)
+                        pred[j] &= ~_bit(i)
+                        improved = True
+                elif (
+                    lo > 0.0
+                    and (pos[i] < pos[j] or not forward_only)
+                    and add_is_legal(succ, pred, i, j)
+                ):
+                    succ[i] |= _bit(j)
+                    pred[j] |= _bit(i)
+                    improved = True
