@@ -51,7 +51,8 @@ def _same_scene(a: SimulatedScene, b: SimulatedScene) -> bool:
         and a.params == b.params
         and a.diagnostics == b.diagnostics
         and [x.to_dict() for x in a.boxes] == [x.to_dict() for x in b.boxes]
-        and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays)
+        # NaN marks the rows the contact labeller did not removal-test: equal when both are
+        and all(np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True) for k in arrays)
     )
 
 

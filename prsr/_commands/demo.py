@@ -2,7 +2,7 @@
 
 Simulate a container (pybullet), scan it from the door, take a random incomplete
 set of the detectable boxes, estimate P with the shipped classifier, infer
-(exact or sampler), decide, and compare with the ground truth of removal tests.
+(exact or sampler), decide, and compare with the simulator's ground truth.
 """
 
 from __future__ import annotations
@@ -106,7 +106,7 @@ def run(args) -> int:
     load_default_classifier()  # a broken installation fails now, not after the simulation
     times = {}
     t0 = time.perf_counter()
-    say(f"simulating container (seed {args.seed}): settling, scanning, removal tests ...")
+    say(f"simulating container (seed {args.seed}): settling, scanning, labelling support ...")
     scene = generate_scene(args.seed, **options)
     times["simulation"] = time.perf_counter() - t0
     size = _set_size(wanted, len(scene.detectable))
@@ -191,7 +191,7 @@ def _figure(scene, subset, boxes, P, d, truth, out: Path) -> Path:
     ax.set_title("posterior support relations (front view)")
     ax = fig.add_subplot(1, 3, 3)
     plot_support_graph(truth.astype(float), labels=labels, pos=pos, ax=ax)
-    ax.set_title("ground truth (removal tests)")
+    ax.set_title(f"ground truth ({scene.labeller} labeller)")
     fig.tight_layout()
     path = out / "demo.png"
     fig.savefig(path, dpi=110)
