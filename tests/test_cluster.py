@@ -250,18 +250,11 @@ def test_a_cluster_without_workers(tmp_path, capsys, monkeypatch):
 @pytest.mark.slow
 def test_reproduction_on_the_cluster_is_bit_identical_to_serial(scheduler, tmp_path):
     """``prsr evaluate --scheduler``'s path: reproduce() with the cluster's executor."""
+    from test_evaluation import TINY  # the reduced settings of the reproduction tests
+
     from prsr.evaluation import reproduce
 
-    tiny = {  # the reduced settings of tests/test_evaluation.py
-        "sim_test_scenes": 3,
-        "sim_num_sets": 24,
-        "sim_train_scenes": 4,
-        "sim_train_sets_per_scene": 10,
-        "sim_layout": {"min_boxes": 10, "max_boxes": 14},
-        "real_train_scenes": 4,
-        "classifier_options": {"param_grid": {"C": [10.0], "gamma": [0.03]}, "cv": 2},
-    }
-    options = {"small": True, "settings": tiny, "classifier": "train", "quiet": True}
+    options = {"small": True, "settings": TINY, "classifier": "train", "quiet": True}
     serial = reproduce(tmp_path / "serial", processes=1, **options)
     with distributed.Client(scheduler, set_as_default=False) as client:
         dask = reproduce(tmp_path / "dask", executor=client.get_executor(pure=False), **options)
