@@ -261,29 +261,57 @@ _TINY = 1e-200
 
 
 @njit(cache=True)
-def _placement_path(
-    succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, sample, L_old, U_old
-):
-    """Sequential proposal of a placement (L, U) of the block ``members`` (docs/sampler.md).
+def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joint, to_on,
+                    to_off, from_on, from_off):  # fmt: skip
+    """Weights of the choices none, L, U, both for object k in one state of the path."""
+    bk = _bit(k)
+    DL1 = DL | down_k
+    UU1 = UU | up_k
+    in_L_ok = (DL1 & L_out) == _ZERO and _has(below_U, k)
+    in_U_ok = (UU1 & U_out) == _ZERO and _has(above_L, k)
+    w0 = to_off * from_off
+    w1 = to_on * from_off
+    w2 = to_off * from_on
+    w3 = to_on * from_on
+    if (DL & bk) != _ZERO or (UU & bk) != _ZERO:
+        w0 = 0.0
+    if not in_L_ok or (UU & bk) != _ZERO or (not joint and (DL1 & UU) != _ZERO):
+        w1 = 0.0
+    if not in_U_ok or (DL & bk) != _ZERO or (not joint and (UU1 & DL) != _ZERO):
+        w2 = 0.0
+    if not (joint and in_L_ok and in_U_ok):
+        w3 = 0.0
+    return w0, w1, w2, w3
+
+
+@njit(cache=True)
+def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
+                     L_old, U_old):  # fmt: skip
+    """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
+    of the old placement (L_old, U_old) along the same order (docs/sampler.md).
 
     The objects outside the block are visited in ``order``; each joins L (it
     supports every member), U (every member supports it), neither, or (when
     ``joint``, for a single object) both, with probability proportional to the
     prior factors of its edges with the block, among the choices that still
     admit a transitive completion: L down-closed, U up-closed, every l in L
-    reaching every u in U (l = u only when ``joint``).  With ``sample`` False
-    the placement (L_old, U_old) is replayed instead.  Returns (log of the
-    product of the per-object normalisers, L, U, ok); ok is False at a dead end.
+    reaching every u in U (l = u only when ``joint``).  The two paths are walked
+    in one loop; until their first different choice they are in the same state
+    and share each normaliser, so the replay costs little.  Returns (log of the
+    product of the per-object normalisers along the new path, the same along the
+    replayed path, L, U, ok); ok is False at a dead end of either path.
     """
-    DL = _ZERO  # down-closure of the objects put in L: forced into L
-    UU = _ZERO  # up-closure of the objects put in U
-    L_out = _ZERO  # decided: not in L
-    U_out = _ZERO
-    above_L = outside  # objects reachable (reflexively) from every object put in L
-    below_U = outside  # objects reaching every object put in U
-    z_prod = 1.0  # product of the normalisers, rescaled to avoid underflow
-    log_scale = 0.0
-    w = np.empty(4)  # choices: none, L, U, both
+    # Per path: down-closure of the objects put in L (forced into L), up-closure of
+    # those put in U, objects decided not in L, not in U, objects reachable
+    # (reflexively) from every object put in L, objects reaching every one put in U.
+    DL, UU, L_out, U_out, above_L, below_U = _ZERO, _ZERO, _ZERO, _ZERO, outside, outside
+    DLo, UUo, L_outo, U_outo, above_Lo, below_Uo = DL, UU, L_out, U_out, above_L, below_U
+    z_new = 1.0  # products of the normalisers, rescaled to avoid underflow
+    log_new = 0.0
+    z_old = 1.0
+    log_old = 0.0
+    same = True  # the two paths have made the same choices so far
+    ok_old = True
     for idx in range(m):
         k = order[idx]
         bk = _bit(k)
@@ -299,54 +327,61 @@ def _placement_path(
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
             from_off *= p_off[y, k]
-        DL1 = DL | down_k
-        UU1 = UU | up_k
-        in_L_ok = (DL1 & L_out) == _ZERO and _has(below_U, k)
-        in_U_ok = (UU1 & U_out) == _ZERO and _has(above_L, k)
-        w[0] = to_off * from_off
-        w[1] = to_on * from_off
-        w[2] = to_off * from_on
-        w[3] = to_on * from_on
-        if (DL & bk) != _ZERO or (UU & bk) != _ZERO:
-            w[0] = 0.0
-        if not in_L_ok or (UU & bk) != _ZERO or (not joint and (DL1 & UU) != _ZERO):
-            w[1] = 0.0
-        if not in_U_ok or (DL & bk) != _ZERO or (not joint and (UU1 & DL) != _ZERO):
-            w[2] = 0.0
-        if not (joint and in_L_ok and in_U_ok):
-            w[3] = 0.0
-        z = w[0] + w[1] + w[2] + w[3]
+        w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
+                                         up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
+        z = w0 + w1 + w2 + w3
         if not z > 0.0:
-            return 0.0, _ZERO, _ZERO, False
-        z_prod *= z
-        if z_prod < _TINY:
-            z_prod /= _TINY
-            log_scale += math.log(_TINY)
-        if sample:
-            r = rng_uniform(s) * z
-            choice = -1
-            acc = 0.0
-            for c in range(4):
-                if w[c] > 0.0:
-                    choice = c
-                    acc += w[c]
-                    if r < acc:
-                        break
-        else:
-            choice = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
-            if not w[choice] > 0.0:
-                return 0.0, _ZERO, _ZERO, False
+            return 0.0, 0.0, _ZERO, _ZERO, False
+        z_new *= z
+        if z_new < _TINY:
+            z_new /= _TINY
+            log_new += math.log(_TINY)
+        r = rng_uniform(s) * z
+        choice = -1
+        acc = 0.0
+        for c in range(4):
+            wc = w0 if c == 0 else (w1 if c == 1 else (w2 if c == 2 else w3))
+            if wc > 0.0:
+                choice = c
+                acc += wc
+                if r < acc:
+                    break
+        old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
+        if ok_old:
+            if not same:
+                w0, w1, w2, w3 = _choice_weights(DLo, UUo, L_outo, U_outo, above_Lo, below_Uo,
+                                                 k, down_k, up_k, joint, to_on, to_off,
+                                                 from_on, from_off)  # fmt: skip
+                z = w0 + w1 + w2 + w3
+            w_old = w0 if old == 0 else (w1 if old == 1 else (w2 if old == 2 else w3))
+            if not (z > 0.0 and w_old > 0.0):
+                ok_old = False  # cannot happen from a state of positive probability
+            z_old *= z
+            if z_old < _TINY:
+                z_old /= _TINY
+                log_old += math.log(_TINY)
         if choice & 1:
-            DL = DL1
-            above_L &= (succ[k] & outside) | bk
+            DL |= down_k
+            above_L &= up_k
         else:
             L_out |= bk
         if choice & 2:
-            UU = UU1
-            below_U &= (pred[k] & outside) | bk
+            UU |= up_k
+            below_U &= down_k
         else:
             U_out |= bk
-    return log_scale + math.log(z_prod), DL, UU, True
+        if old & 1:
+            DLo |= down_k
+            above_Lo &= up_k
+        else:
+            L_outo |= bk
+        if old & 2:
+            UUo |= up_k
+            below_Uo &= down_k
+        else:
+            U_outo |= bk
+        same = same and choice == old
+    return log_new + math.log(z_new), log_old + math.log(z_old), DL, UU, ok_old
 
 
 @njit(cache=True)
@@ -384,16 +419,11 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     L_old = pred[x] & outside
     U_old = succ[x] & outside
     joint = not whole_class
-    log_z_new, L_new, U_new, ok = _placement_path(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, True, _ZERO, _ZERO
+    log_z_new, log_z_old, L_new, U_new, ok = _placement_paths(
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old
     )
-    if not ok:
-        return
-    log_z_old, _, _, ok_old = _placement_path(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, False, L_old, U_old
-    )
-    if not ok_old:  # cannot happen from a state of positive probability
-        return
+    if not ok:  # a dead end of the new path, or (impossible from a state of positive
+        return  # probability) of the replay
     if not rng_uniform(s) < math.exp(log_z_new - log_z_old):
         return
     counts[slot + 1] += 1
