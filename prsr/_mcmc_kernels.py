@@ -53,6 +53,11 @@ MOVE_NODE = 8
 MOVE_REVERSE = 16
 MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 
+#: A sweep tries the module reversal with this probability.  The reversal is needed
+#: rarely (to swap whole modes) but costs about a tenth of a sweep; tried on a quarter
+#: of the sweeps it still swaps the modes of a frustrated posterior every few sweeps.
+REVERSE_PROBABILITY = 0.25
+
 
 @njit(cache=True, inline="always")
 def _rotl(x, k):
@@ -518,9 +523,9 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     """Advance one chain by ``num_sweeps`` sweeps.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
-    one module reversal (if MOVE_REVERSE), then ``moves`` rounds of one
-    split/merge, one whole-class and one single-object reinsertion proposal
-    (each if in ``move_set``).
+    with probability REVERSE_PROBABILITY one module reversal (if MOVE_REVERSE),
+    then ``moves`` rounds of one split/merge, one whole-class and one
+    single-object reinsertion proposal (each if in ``move_set``).
 
     When ``record``, draw ``offset + k`` (k = 0, 1, ...) is stored after every
     ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
@@ -535,7 +540,7 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     for t in range(num_sweeps):
         if move_set & MOVE_GIBBS:
             gibbs_sweep(succ, pred, p_on, n, s, counts)
-        if move_set & MOVE_REVERSE:
+        if move_set & MOVE_REVERSE and rng_uniform(s) < REVERSE_PROBABILITY:
             reverse_module(succ, pred, log_odds, n, full, s, counts)
         for _ in range(moves):
             if move_set & MOVE_SPLIT_MERGE:

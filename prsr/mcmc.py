@@ -9,10 +9,10 @@ Carlo instead.  One sweep of the default kernel is
 1. an exact single-edge Gibbs update of every ordered pair (i, j): S_ij is
    redrawn from Bernoulli(P[i, j]) when both values keep the world transitive,
    and left alone (forced) otherwise;
-2. one Metropolis *module reversal*, which transposes every relation inside
-   the smallest module of a random pair (the whole world, often: W -> W^T), so
-   that modes many edges apart, such as the two of a frustrated posterior, are
-   one step apart;
+2. on a quarter of the sweeps, one Metropolis *module reversal*, which
+   transposes every relation inside the smallest module of a random pair (the
+   whole world, often: W -> W^T), so that modes many edges apart, such as the
+   two of a frustrated posterior, are one step apart;
 3. ``ceil(n / 4)`` rounds of Metropolis-Hastings *twin split/merge* proposals,
    which merge two classes of mutually supporting objects that relate
    identically to all other objects, or split a class in two, and of
