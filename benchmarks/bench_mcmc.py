@@ -21,12 +21,13 @@ Prints, measured side by side in one run:
    random starts; max_sweeps 20000 so that the warned runs end);
 8. issue 14, the hard 40-box P (``prsr._synthetic.hard_container_matrix``):
    decide time (min of 3 runs for seed 0), R-hat and chosen box for 5 seeds on each
-   of 3 matrices, and n = 64 at all-0.5; with ``--before DIR`` (a checkout of the old
+   of 3 matrices, five easy stacked 40-box scenes (min of 3 runs each), and n = 64
+   at all-0.5; with ``--before DIR`` (a checkout of the old
    code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
    that code, side by side, and the fresh-process times of both.
 
 9. the cost of one sweep (µs, one chain, one thread, 4000 sweeps from the empty world,
-   best of 3) at n = 40 on a stacked and a uniform P, and with ``--before DIR`` the
+   best of 3) at n = 40 on a stacked, a uniform and the hard P, and with ``--before DIR`` the
    same on the old code, each version twice in turn.
 
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
@@ -312,6 +313,12 @@ def run(P, seed):
     return dict(seconds=time.perf_counter() - t0, action=d.action, rhat=g["max_rhat"],
                 sweeps=g["num_sweeps"], rounds=g["rounds"], warned=bool(caught))
 decide(regime_matrix("uniform", 5, 0), method="mcmc", num_samples=20)  # compile / load
+from prsr._synthetic import stacked_scene_matrix
+for m in range(5):  # easy whole containers: min of 3 decisions each
+    P = stacked_scene_matrix(40, m)[0]
+    r = run(P, 0)
+    r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
+    print(json.dumps(dict(case=f"stacked {m}", seed=0, **r)), flush=True)
 for m in range(3):
     P = hard(40, m)
     for seed in range(5):
@@ -385,10 +392,11 @@ def hard_posteriors(before):
 _SWEEP_CHILD = """
 import warnings, time
 warnings.simplefilter("ignore")
-from prsr._synthetic import stacked_scene_matrix, regime_matrix
+from prsr._synthetic import stacked_scene_matrix, regime_matrix, hard_container_matrix
 from prsr.mcmc import sample_posterior
 for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
-                 ("uniform", regime_matrix("uniform", 40, 0))]:
+                 ("uniform", regime_matrix("uniform", 40, 0)),
+                 ("hard", hard_container_matrix(40, 0))]:
     sample_posterior(P, num_samples=10, thin=1, num_warmup=0, num_chains=1)
     best = 1e9
     for _ in range(3):
@@ -411,7 +419,7 @@ def sweep_cost(before):
                                  cwd=tmp, capture_output=True, text=True, check=True)  # fmt: skip
             cells = out.stdout.split()
             print(f"  {version:>6}: stacked P {cells[1]} µs, uniform P {cells[3]} µs, "
-                  f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
+                  f"hard P {cells[5]} µs, load {os.getloadavg()[0]:.2f}")  # fmt: skip
 
 
 def main():
