@@ -24,7 +24,8 @@ Prints, measured side by side in one run:
    of 3 matrices, five easy stacked 40-box scenes (min of 3 runs each), and n = 64
    at all-0.5; with ``--before DIR`` (a checkout of the old
    code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
-   that code, side by side, and the fresh-process times of both.
+   that code, side by side (the versions take turns, one group of cases each), and the
+   fresh-process times of both.
 
 9. the cost of one sweep (µs, one chain, one thread, 4000 sweeps from the empty world,
    best of 3) at n = 40 on a stacked, a uniform and the hard P, and with ``--before DIR`` the
@@ -287,7 +288,7 @@ def frustrated():
 
 
 _HARD_CHILD = """
-import json, time, warnings
+import json, sys, time, warnings
 import numpy as np
 from prsr.decision import decide
 from prsr.exceptions import ConvergenceWarning
@@ -313,22 +314,26 @@ def run(P, seed):
     return dict(seconds=time.perf_counter() - t0, action=d.action, rhat=g["max_rhat"],
                 sweeps=g["num_sweeps"], rounds=g["rounds"], warned=bool(caught))
 decide(regime_matrix("uniform", 5, 0), method="mcmc", num_samples=20)  # compile / load
-from prsr._synthetic import stacked_scene_matrix
-for m in range(5):  # easy whole containers: min of 3 decisions each
-    P = stacked_scene_matrix(40, m)[0]
-    r = run(P, 0)
-    r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
-    print(json.dumps(dict(case=f"stacked {m}", seed=0, **r)), flush=True)
-for m in range(3):
+group = sys.argv[1]  # which cases this child times
+if group == "stacked":
+    from prsr._synthetic import stacked_scene_matrix
+    for m in range(5):  # easy whole containers: min of 3 decisions each
+        P = stacked_scene_matrix(40, m)[0]
+        r = run(P, 0)
+        r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
+        print(json.dumps(dict(case=f"stacked {m}", seed=0, **r)), flush=True)
+elif group.startswith("hard"):
+    m = int(group[4:])
     P = hard(40, m)
     for seed in range(5):
         r = run(P, seed)
         if seed == 0:
             r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
         print(json.dumps(dict(case=f"hard {m}", seed=seed, **r)), flush=True)
-P = np.full((64, 64), 0.5)
-np.fill_diagonal(P, 0.0)
-print(json.dumps(dict(case="n=64 all 0.5", seed=0, **run(P, 0))), flush=True)
+else:
+    P = np.full((64, 64), 0.5)
+    np.fill_diagonal(P, 0.0)
+    print(json.dumps(dict(case="n=64 all 0.5", seed=0, **run(P, 0))), flush=True)
 """
 
 
@@ -367,15 +372,22 @@ def hard_posteriors(before):
                 print(f"  {version}: fresh process, {label}: {time.perf_counter() - t0:.1f} s "
                       f"wall ({cpu:.1f} s CPU) to the first decision (n = 40 stacked), "
                       f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
-            out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD], cwd=tmp,
-                                 env=_child_env(path, cache),
-                                 capture_output=True, text=True, check=True)  # fmt: skip
-            for line in out.stdout.splitlines():
-                r = json.loads(line)
-                if "path" in r:  # the child must time the checkout it was given
-                    assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
-                    continue
-                rows.setdefault((r["case"], r["seed"]), {})[version] = r
+        # The versions take turns, one group of cases at a time, so that both see
+        # about the same load on a shared machine.
+        for group in ("stacked", "hard0", "hard1", "hard2", "n64"):
+            for version, path in versions:
+                cache = os.path.join(tmp, version)
+                out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD, group],
+                                     cwd=tmp, env=_child_env(path, cache),
+                                     capture_output=True, text=True, check=True)  # fmt: skip
+                for line in out.stdout.splitlines():
+                    r = json.loads(line)
+                    if "path" in r:  # the child must time the checkout it was given
+                        assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
+                        continue
+                    rows.setdefault((r["case"], r["seed"]), {})[version] = r
+                print(f"  ({group}, {version}: load {os.getloadavg()[0]:.2f} at the end)",
+                      flush=True)  # fmt: skip
     head = "".join(f" {v + ' s':>9} {'R-hat':>7} {'rounds':>6} {'box':>4}" for v, _ in versions)
     print(f"{'case':>13} {'seed':>4}{head}")
     for (case, seed), by in rows.items():
