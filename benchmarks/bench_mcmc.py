@@ -31,6 +31,10 @@ Prints, measured side by side in one run:
    best of 3) at n = 40 on a stacked, a uniform and the hard P, and with ``--before DIR`` the
    same on the old code, each version twice in turn.
 
+10. the compilation on the first decision in a fresh process with an empty numba cache:
+   wall and CPU seconds, and the compile CPU seconds of each module's numba functions
+   (the exclusive time of each, from numba's compile events).
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
@@ -434,6 +438,52 @@ def sweep_cost(before):
                   f"hard P {cells[5]} µs, load {os.getloadavg()[0]:.2f}")  # fmt: skip
 
 
+_COMPILE_CHILD = """
+import collections, json, time
+from numba.core import event
+spent = collections.defaultdict(float)
+stack = []
+class Timer(event.Listener):  # exclusive CPU seconds of the compiling thread (robust to
+    def on_start(self, ev):  # load); a callee's compile is taken out of its caller's
+        f = ev.data["dispatcher"].py_func
+        stack.append([time.thread_time(), f.__module__ + "." + f.__qualname__])
+    def on_end(self, ev):
+        t, name = stack.pop()
+        dt = time.thread_time() - t
+        spent[name] += dt
+        if stack:
+            spent[stack[-1][1]] -= dt
+event.register("numba:compile", Timer())
+t0 = time.perf_counter()
+from prsr._synthetic import stacked_scene_matrix
+from prsr.decision import decide
+decide(stacked_scene_matrix(40, 0)[0], method="mcmc", random_state=0)
+print(json.dumps(dict(total=time.perf_counter() - t0, cpu=time.process_time(), spent=spent)))
+"""
+
+
+def compile_cost(before):
+    print("\n10. Compilation on the first decision, fresh process, empty numba cache (n = 40 "
+          "stacked)")  # fmt: skip
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for version, path in [("after", here)] + ([("before", before)] if before else []):
+        with tempfile.TemporaryDirectory() as cache:
+            out = subprocess.run([sys.executable, "-c", _UNHOOK + _COMPILE_CHILD], cwd=cache,
+                                 env=_child_env(path, cache), capture_output=True, text=True,
+                                 check=True)  # fmt: skip
+        r = json.loads(out.stdout.splitlines()[-1])
+        groups = {}
+        for name, dt in r["spent"].items():
+            key = name.split(".")[1] if name.startswith("prsr.") else "numba's numpy functions"
+            groups[key] = groups.get(key, 0.0) + dt
+        print(f"  {version}: import to decision {r['total']:.1f} s wall, {r['cpu']:.1f} s CPU; "
+              f"compiling {sum(groups.values()):.1f} s CPU, load {os.getloadavg()[0]:.2f}: "
+              + ", ".join(f"{k} {v:.2f}" for k, v in sorted(groups.items(),
+                                                             key=lambda kv: -kv[1])))  # fmt: skip
+        top = sorted(r["spent"].items(), key=lambda kv: -kv[1])[:8]
+        print("    largest: " + ", ".join(f"{k.rsplit('.', 1)[-1]} {v:.2f}" for k, v in top))
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
@@ -450,7 +500,8 @@ def main():
     parts = {1: ess_per_second, 2: accuracy_vs_time, 3: rejection_rates, 4: ablation_bias,
              5: whole_container, 6: threads, 7: frustrated,
              8: lambda: hard_posteriors(args.before),
-             9: lambda: sweep_cost(args.before)}  # fmt: skip
+             9: lambda: sweep_cost(args.before),
+             10: lambda: compile_cost(args.before)}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     for k, part in parts.items():
         if k in only:
