@@ -37,6 +37,7 @@ import numpy as np
 
 from .exceptions import InvalidInputError
 from .geometry import Box, box_arrays
+from .scene.points import check_points
 
 #: Accepted values of the ``normaliser`` argument.
 NORMALISERS = ("density", "paper")
@@ -91,38 +92,6 @@ def check_feature_params(d=1.0, sigma=0.5, normaliser="density") -> dict:
             "Gaussian's (2 pi sigma^2)^(3/2), 'paper' the (2 pi sigma)^(3/2) printed in Eq. 2."
         )
     return {"d": float(d), "sigma": float(sigma), "normaliser": str(normaliser)}
-
-
-def check_points(points, name: str = "points") -> np.ndarray:
-    """Return the point cloud as a float64 (N, 3) array, or raise InvalidInputError.
-
-    An empty input (``[]`` or shape (0, 3)) gives shape (0, 3).
-
-    >>> check_points([[0, 0, 1]]).shape
-    (1, 3)
-    """
-    try:
-        arr = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"{name} must be an (N, 3) array of x, y, z coordinates in metres; could not "
-            f"convert a {type(points).__name__} to floats."
-        ) from None
-    if arr.size == 0:
-        return np.zeros((0, 3))
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidInputError(
-            f"{name} must be an (N, 3) array of x, y, z coordinates in metres; got shape "
-            f"{arr.shape}. Reshape a flat array with points.reshape(-1, 3)."
-        )
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise InvalidInputError(
-            f"{name} must be finite; {name}[{k}] = {arr[k].tolist()} ({int(bad.sum())} bad "
-            f"rows in all). Drop them first, e.g. points[np.isfinite(points).all(axis=1)]."
-        )
-    return arr
 
 
 def _normalising_constant(sigma: float, normaliser: str) -> float:
