@@ -10,19 +10,23 @@ import importlib
 import importlib.util
 from typing import TYPE_CHECKING
 
+from . import _moved
+
+_moved.install()  # old module paths (prsr.evaluation, prsr.classifier, ...) keep importing
+
 # The public names are imported on first use (PEP 562), so that ``import prsr`` and the
 # command line start without scikit-learn, scipy and numba: a bad argument is then
 # refused before those load.
 _EXPORTS = {
-    "SupportClassifier": "classifier",
-    "load_default_classifier": "classifier",
-    "support_probabilities": "classifier",
+    "SupportClassifier": "learning.classifier",
+    "load_default_classifier": "learning.classifier",
+    "support_probabilities": "learning.classifier",
     "decide": "decision",
     "PayoffMatrix": "exact",
     "exact_posterior": "exact",
     "payoff_matrix": "exact",
-    "pair_features": "features",
-    "Box": "geometry",
+    "pair_features": "learning.features",
+    "Box": "scene.geometry",
     "rejection_posterior": "mcmc",
     "sample_posterior": "mcmc",
     "sample_worlds": "mcmc",
@@ -38,14 +42,18 @@ _EXPORTS = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
-    from .classifier import SupportClassifier, load_default_classifier, support_probabilities
     from .decision import decide
     from .exact import PayoffMatrix, exact_posterior, payoff_matrix
-    from .features import pair_features
-    from .geometry import Box
+    from .learning.classifier import (
+        SupportClassifier,
+        load_default_classifier,
+        support_probabilities,
+    )
+    from .learning.features import pair_features
     from .mcmc import rejection_posterior, sample_posterior, sample_worlds
     from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
     from .posterior import Decision, Posterior
+    from .scene.geometry import Box
     from .worlds import consistent_worlds, count_consistent_worlds
 
 

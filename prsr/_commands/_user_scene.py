@@ -66,7 +66,7 @@ def _named(message: str, ids) -> str:
 def check_in_container(scene, path, options: dict) -> None:
     """Refuse, before any simulation, boxes outside the container or interpenetrating
     (with ``separate``: that cannot be pushed apart)."""
-    from ..sim._options import make_options
+    from ..scene.options import make_options
     from ..sim.physics import _prepare
 
     opts = make_options(options, ("container", "physics", "sensor", "ground_truth"))

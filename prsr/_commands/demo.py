@@ -90,7 +90,7 @@ def run(args) -> int:
         if args.boxes < 2:
             raise InvalidInputError(f"--boxes must be an integer >= 2; got {args.boxes}.")
         options = {"min_boxes": args.boxes, "max_boxes": args.boxes}
-    from ..sim._options import make_options
+    from ..scene.options import make_options
 
     try:
         make_options(options)
@@ -99,7 +99,7 @@ def run(args) -> int:
     if not args.no_figure:
         check_output_folder(args.out, "--out")
 
-    from ..classifier import load_default_classifier, support_probabilities
+    from ..learning.classifier import load_default_classifier, support_probabilities
     from ..decision import decide
     from ..sim import generate_scene
 

@@ -48,7 +48,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..evaluation import _markdown, reproduce
+    from ..experiments.evaluation import _markdown, reproduce
     from ..exceptions import InvalidInputError
 
     if args.seed < 0:

@@ -85,7 +85,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..sim import generate_dataset
-    from ..sim._options import make_options
+    from ..scene.options import make_options
     from ..sim.dataset import default_executor
 
     if args.scene is not None:

@@ -121,7 +121,7 @@ def register(sub) -> None:
 
 def make_classifier(args=None):
     """The SupportClassifier the options describe (defaults without ``args``)."""
-    from ..classifier import SupportClassifier
+    from ..learning.classifier import SupportClassifier
 
     if args is None:
         return SupportClassifier(scoring="roc_auc", random_state=0)
@@ -244,7 +244,7 @@ def _classifiers(args) -> dict:
 
 
 def _evaluate(args, dataset, params, progress) -> int:
-    from ..training import evaluate_protocol, plot_confusion, plot_reliability, plot_roc
+    from ..learning.training import evaluate_protocol, plot_confusion, plot_reliability, plot_roc
 
     classifiers = _classifiers(args)
     result = evaluate_protocol(
@@ -326,7 +326,7 @@ def _check_before_work(args) -> bool:
             raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
         if args.workers is not None and args.workers < 1:
             raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
-        from ..sim._options import make_options
+        from ..scene.options import make_options
 
         make_options(_sim_options(args))
     if args.evaluate:
@@ -341,7 +341,7 @@ def _check_before_work(args) -> bool:
 
 
 def run(args) -> int:
-    from ..features import check_feature_params
+    from ..learning.features import check_feature_params
 
     params = check_feature_params(args.d, args.sigma, args.normaliser)
     for name in ("set_size", "num_sets", "test_sets", "cv"):
@@ -355,9 +355,9 @@ def run(args) -> int:
 
     from tqdm.auto import tqdm
 
-    from ..classifier import save_classifier
+    from ..learning.classifier import save_classifier
     from ..io import check_output_folder
-    from ..training import train_support_classifier
+    from ..learning.training import train_support_classifier
 
     client = _cluster.connect(args.scheduler) if args.scheduler else None
     if wants_sim:  # after the scheduler answered: nothing made in vain

@@ -23,7 +23,7 @@ HELP = "unload simulated containers box by box with a policy and count the boxes
 
 
 def register(subparsers) -> None:
-    from ..unload import DETECTIONS, POLICIES
+    from ..experiments.unload import DETECTIONS, POLICIES
 
     p = subparsers.add_parser(
         "unload",
@@ -127,7 +127,7 @@ def _names(value: str, valid: tuple, option: str) -> list[str]:
 
 
 def _detections(args, names: list[str]):
-    from ..unload import detection_model
+    from ..experiments.unload import detection_model
 
     incomplete = [n for n in names if "incomplete" in n]
     noisy = [n for n in names if "noisy" in n]
@@ -177,7 +177,7 @@ def _check_args(args) -> None:
             raise InvalidInputError(f"{flag} must be an integer >= 1; got {value}.")
     if args.report and not args.out:
         raise InvalidInputError("--report writes figures and tables: give --out DIR.")
-    from ..sim._options import make_options
+    from ..scene.options import make_options
 
     try:
         make_options(_scene_options(args))
@@ -202,7 +202,7 @@ def load_model_option(path: str):
         raise InvalidInputError(
             f"--model {path}: {what}; give a model file written by `prsr train --out FILE`."
         )
-    from ..classifier import load_classifier
+    from ..learning.classifier import load_classifier
     from ..exceptions import ModelFileError
 
     try:
@@ -286,7 +286,7 @@ def _progress(args, desc: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..unload import POLICIES, format_table, unload_containers
+    from ..experiments.unload import POLICIES, format_table, unload_containers
 
     if args.containers is None:
         args.containers = 1 if args.scene is not None else 10
@@ -317,7 +317,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"report written to {args.out}")
         return 0
     policies = _names(args.policy, POLICIES, "--policy")
-    from ..unload import DETECTIONS
+    from ..experiments.unload import DETECTIONS
 
     models = _detections(args, _names(args.detection, DETECTIONS, "--detection"))
     decide_options = {}
@@ -385,7 +385,7 @@ REPORT_NOISE = (0.0, 0.02, 0.05)
 
 
 def _noise_model(s: float):
-    from ..unload import DetectionModel
+    from ..experiments.unload import DetectionModel
 
     return DetectionModel(pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
 
@@ -449,7 +449,7 @@ def write_report(
     import matplotlib.pyplot as plt
 
     from ..io import atomic_write_text
-    from ..unload import (
+    from ..experiments.unload import (
         POLICIES,
         STAGES,
         DetectionModel,

@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import InvalidInputError
-from .geometry import Box
+from ..exceptions import InvalidInputError
+from ..scene.geometry import Box
 from .metrics import (
     _check_support,
     average_entropy,
@@ -43,8 +43,8 @@ from .metrics import (
     success_rate,
     true_costs,
 )
-from .model import is_consistent
-from .policies import (
+from ..model import is_consistent
+from ..policies import (
     DecisionMaker,
     HeightDecisionMaker,
     IndependentDecisionMaker,
@@ -349,7 +349,7 @@ class Evaluation:
             NaN for empty bins.
         counts : ndarray of int, shape (b,)
         """
-        from .plotting import binned_mse
+        from ..plotting import binned_mse
 
         x = self._criterion(criterion)
         edges = fig4_edges(criterion, x) if bins is None else bins
@@ -368,7 +368,7 @@ class Evaluation:
 
         Uses :func:`prsr.plotting.plot_binned_mse`; returns its (Axes, Axes).
         """
-        from .plotting import plot_binned_mse
+        from ..plotting import plot_binned_mse
 
         x = self._criterion(criterion)
         keep = np.isfinite(x)
@@ -483,7 +483,7 @@ def evaluate_sets(
     >>> ev.chosen["height"].tolist(), ev.mse("height"), ev.random_expected.tolist()
     ([2], 0.0, [1.6666666666666667])
     """
-    from ._validation import check_random_state
+    from .._validation import check_random_state
 
     rng = check_random_state(random_state)
     makers = _as_makers(default_makers(classifier) if makers is None else makers)
@@ -644,14 +644,14 @@ def real_configuration_scene(seed: int = 0):
     -------
     prsr.sim.SimulatedScene
     """
-    from .sim import simulate_configuration
+    from ..sim import simulate_configuration
 
     return simulate_configuration(real_configuration(), seed=seed, **MOCKUP_OPTIONS)
 
 
 def _scene_job(job):
     seed, options = job
-    from .sim import generate_scene
+    from ..sim import generate_scene
 
     return generate_scene(seed, **options)
 
@@ -691,8 +691,8 @@ def generate_scenes(
     -------
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
-    from .sim import SimulatedScene
-    from .sim._options import make_options
+    from ..sim import SimulatedScene
+    from ..scene.options import make_options
 
     if executor is not None and processes is not None:
         raise InvalidInputError(
@@ -766,8 +766,8 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     list of ndarray of int
         Sorted scene indices of each set's boxes.
     """
-    from ._validation import check_positive_int
-    from .sim import incomplete_sets
+    from .._validation import check_positive_int
+    from ..sim import incomplete_sets
 
     size = check_positive_int(size, "size", minimum=1)
     num_sets = min(check_positive_int(num_sets, "num_sets", minimum=1), _num_sets(scene, size))
@@ -802,8 +802,8 @@ def train_classifier(
     SupportClassifier
         Fitted; ``training_`` records the scenes, pairs and SUPP pairs used.
     """
-    from .classifier import SupportClassifier
-    from .training import training_pairs
+    from ..learning.classifier import SupportClassifier
+    from ..learning.training import training_pairs
 
     scenes = list(scenes)
     data = training_pairs(
@@ -857,7 +857,7 @@ def simulated_experiment(
     -------
     Evaluation
     """
-    from ._validation import check_positive_int, check_random_state
+    from .._validation import check_positive_int, check_random_state
 
     num_sets = check_positive_int(num_sets, "num_sets")
     scenes = list(scenes)
@@ -921,7 +921,7 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
     """
     from scipy.spatial.transform import Rotation
 
-    from ._validation import check_random_state
+    from .._validation import check_random_state
 
     for name, value in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
         if not (np.isfinite(value) and value >= 0):
@@ -970,7 +970,7 @@ def real_configuration_experiment(
     """
     from types import SimpleNamespace
 
-    from ._validation import check_random_state
+    from .._validation import check_random_state
 
     rng = check_random_state(random_state)
     n = len(scene.boxes)
@@ -1029,7 +1029,7 @@ def scene_seeds(seed: int, stream: str, count: int) -> list[int]:
     ...     0, "sim_train", 2)
     True
     """
-    from .sim import derive_seed
+    from ..sim import derive_seed
 
     return [derive_seed(seed, _SCENE_STREAMS[stream], k) % 2**63 for k in range(count)]
 
@@ -1115,7 +1115,7 @@ def _fig6(scene, results: dict[int, Evaluation], path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plotting import plot_scene
+    from ..plotting import plot_scene
 
     fig = plt.figure(figsize=(15, 4.6), layout="constrained")
     ax3d = fig.add_subplot(1, 3, 1, projection="3d")
@@ -1285,9 +1285,9 @@ def reproduce(
     import time
     from pathlib import Path
 
-    from ._validation import check_random_state
-    from .classifier import save_classifier
-    from .exceptions import ModelFileError
+    from .._validation import check_random_state
+    from ..learning.classifier import save_classifier
+    from ..exceptions import ModelFileError
 
     if classifier not in ("auto", "default", "train"):
         raise InvalidInputError(
@@ -1319,7 +1319,7 @@ def reproduce(
     t0 = time.perf_counter()
     clf, source = None, "trained"
     if classifier in ("auto", "default"):
-        from .classifier import load_default_classifier
+        from ..learning.classifier import load_default_classifier
 
         try:
             clf, source = load_default_classifier(), "default model"

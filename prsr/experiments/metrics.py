@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import check_probability_matrix
-from .exceptions import InvalidInputError
+from .._validation import check_probability_matrix
+from ..exceptions import InvalidInputError
 
 __all__ = [
     "average_entropy",

@@ -46,9 +46,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import check_positive_int, check_random_state
-from .exceptions import ConvergenceWarning, InvalidInputError
-from .geometry import Box
+from .._validation import check_positive_int, check_random_state
+from ..exceptions import ConvergenceWarning, InvalidInputError
+from ..scene.geometry import Box
 
 __all__ = [
     "DETECTIONS",
@@ -344,7 +344,7 @@ class _MakerPolicy:
         self.name, self.maker, self.large = name, maker, large
 
     def choose(self, step: _Step) -> int:
-        from .decision import AUTO_EXACT_MAX_N
+        from ..decision import AUTO_EXACT_MAX_N
 
         maker = self.maker
         if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
@@ -407,7 +407,7 @@ class _OraclePolicy:
     name = "oracle"
 
     def choose(self, step: _Step) -> int:
-        from .sim import removal_test
+        from ..sim import removal_test
 
         heights = np.array([step.boxes[int(i)].position[2] for i in step.detected_index])
         order = np.argsort(-heights, kind="stable")
@@ -430,7 +430,7 @@ class _OraclePolicy:
 
 
 def _make_policy(name: str, classifier, method: str, decide_options: dict):
-    from . import policies
+    from .. import policies
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
@@ -625,7 +625,7 @@ class UnloadResult:
 
 
 def _check_scene(scene):
-    from .sim import SimulatedScene
+    from ..sim import SimulatedScene
 
     if not isinstance(scene, SimulatedScene):
         raise InvalidInputError(
@@ -724,7 +724,7 @@ def unload(
     >>> [s.chosen for s in r.steps], r.metrics()["damage"], r.stop_reason
     ([1, 0], 0, 'empty')
     """
-    from .sim import derive_seed, remove_box, scan
+    from ..sim import derive_seed, remove_box, scan
 
     scene = _check_scene(scene)
     seed = check_positive_int(seed, "seed", minimum=0)
@@ -945,7 +945,7 @@ def _params(detection: dict) -> dict:
 
 
 def _scene_task(task: dict):
-    from .sim import derive_seed, generate_scene
+    from ..sim import derive_seed, generate_scene
 
     return generate_scene(derive_seed(task["seed"], task["container"], 0), **task["scene_options"])
 
@@ -972,7 +972,7 @@ def container_scenes(
     -------
     list of prsr.sim.SimulatedScene
     """
-    from .sim._options import make_options
+    from ..scene.options import make_options
 
     containers = check_positive_int(containers, "containers", minimum=1)
     seed = check_positive_int(seed, "seed", minimum=0)
@@ -994,11 +994,11 @@ def _warm_up(policies, classifier, decide_options) -> None:
     needs = {"payoff", "independent"} & set(policies) - _WARM
     if not needs:
         return
-    from .decision import decide
+    from ..decision import decide
 
     boxes = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6))]
     points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
-    from . import policies as makers
+    from .. import policies as makers
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
     if "payoff" in needs:
@@ -1011,7 +1011,7 @@ def _warm_up(policies, classifier, decide_options) -> None:
 
 def _container_task(task: dict) -> tuple[list, list]:
     """Unload one container with every (policy, detection) of the task."""
-    from .exceptions import SimulationError
+    from ..exceptions import SimulationError
 
     _warm_up([p for p, _ in task["runs"]], task["classifier"], task["decide_options"])
     scene = task["scene"] if task["scene"] is not None else _scene_task(task)
@@ -1103,8 +1103,8 @@ def unload_containers(
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
-    from .sim import SimulatedScene, derive_seed
-    from .sim._options import make_options
+    from ..sim import SimulatedScene, derive_seed
+    from ..scene.options import make_options
 
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})

@@ -49,8 +49,8 @@ from sklearn.utils.class_weight import compute_sample_weight
 from sklearn.utils.multiclass import check_classification_targets, unique_labels
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from ._validation import check_random_state
-from .exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
+from .._validation import check_random_state
+from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,
@@ -58,7 +58,7 @@ from .features import (
     ordered_pairs,
     pair_features,
 )
-from .geometry import Box
+from ..scene.geometry import Box
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
 DEFAULT_PARAM_GRID = {
@@ -78,7 +78,8 @@ FILE_FORMAT_VERSION = 2
 # file that names any other type.
 TRUSTED_TYPES = frozenset(
     {
-        "prsr.classifier.SupportClassifier",
+        "prsr.classifier.SupportClassifier",  # where it lived before prsr.learning (issue 12)
+        "prsr.learning.classifier.SupportClassifier",
         "sklearn.calibration._CalibratedClassifier",
         "sklearn.calibration._SigmoidCalibration",
         "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
@@ -503,7 +504,7 @@ def support_probabilities(
 
 
 def _versions() -> dict:
-    from . import __version__
+    from .. import __version__
 
     return {"prsr": __version__, "scikit-learn": sklearn.__version__}
 
@@ -544,7 +545,7 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     """
     import skops.io as sio
 
-    from .io import _atomic_target
+    from ..io import _atomic_target
 
     try:
         check_is_fitted(classifier)

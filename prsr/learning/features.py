@@ -35,9 +35,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .exceptions import InvalidInputError
-from .geometry import Box, box_arrays
-from .scene.points import check_points
+from ..exceptions import InvalidInputError
+from ..scene.geometry import Box, box_arrays
+from ..scene.points import check_points
 
 #: Accepted values of the ``normaliser`` argument.
 NORMALISERS = ("density", "paper")

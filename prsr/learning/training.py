@@ -28,8 +28,8 @@ from sklearn.metrics import (
     roc_curve,
 )
 
-from ._validation import check_random_state
-from .exceptions import InvalidInputError
+from .._validation import check_random_state
+from ..exceptions import InvalidInputError
 from .features import NUM_FEATURES, check_feature_params, ordered_pairs, pair_features
 
 #: The paper's Fig. 5a: percentages of SUPP and not-SUPP validation pairs classified right.
@@ -368,7 +368,7 @@ def roc_summary(y_true, p) -> dict:
 
 
 def _default_draw_sets():
-    from .sim import incomplete_sets
+    from ..sim import incomplete_sets
 
     return incomplete_sets
 
@@ -517,7 +517,7 @@ def plot_confusion(report: dict, path, title: str = "") -> None:
     """Save the confusion matrix of a report in the layout of the paper's Fig. 5a."""
     import matplotlib.pyplot as plt
 
-    from .plotting import plot_confusion_matrix
+    from ..plotting import plot_confusion_matrix
 
     (tn, fp), (fn, tp) = report["confusion"]
     ax = plot_confusion_matrix([[tp, fn], [fp, tn]], title=title or None)

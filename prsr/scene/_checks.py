@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import SceneError
+from ..exceptions import SceneError
 from .geometry import overlapping_pairs
 
 #: Metres a box's bounding box may poke below the floor, in front of the door or

@@ -6,13 +6,23 @@ range sensor at the door (:func:`scan`) and labelled with ground-truth support
 relations (:func:`support_ground_truth`: resting contact forces checked by removal
 tests, closed transitively), following Section V of Mojtahedzadeh et al. (ICRA 2014).
 Data sets of many scenes are written and read by :func:`generate_dataset` and
-:func:`load_dataset`.
+:func:`load_dataset`.  The scene data (:class:`SimulatedScene`, :func:`derive_seed`,
+:func:`incomplete_sets`, :func:`load_dataset`, the option classes) live in the
+pybullet-free :mod:`prsr.scene` and are re-exported here.
 
 Frame: metres, z up; container interior x in [-W/2, W/2], y in [0, L] (door at
 y = 0, back wall at y = L), z in [0, H] with the floor top at z = 0.
 """
 
-from ._options import (
+from ..scene.dataset import (
+    SimulatedDataset,
+    dataset_pairs,
+    labelled_pairs,
+    load_dataset,
+    nontransitive_fraction,
+)
+from ..scene.incomplete import incomplete_sets
+from ..scene.options import (
     Container,
     GroundTruthOptions,
     LayoutOptions,
@@ -20,15 +30,8 @@ from ._options import (
     SensorOptions,
     SimulationOptions,
 )
-from .dataset import (
-    SimulatedDataset,
-    dataset_pairs,
-    generate_dataset,
-    incomplete_sets,
-    labelled_pairs,
-    load_dataset,
-    nontransitive_fraction,
-)
+from ..scene.simulated import SimulatedScene, derive_seed
+from .dataset import generate_dataset
 from .physics import (
     GroundTruth,
     RemovalResult,
@@ -39,8 +42,6 @@ from .physics import (
     support_ground_truth,
 )
 from .scene import (
-    SimulatedScene,
-    derive_seed,
     draw_layout,
     generate_scene,
     simulate_configuration,

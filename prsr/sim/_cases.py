@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..geometry import Box
+from ..scene.geometry import Box
 
 CUBE = (0.4, 0.4, 0.4)
 PLANK = (0.1, 0.4, 0.8)

@@ -7,8 +7,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..exceptions import InvalidInputError, SceneError
-from ..geometry import Box, overlapping_pairs
-from ._options import Container
+from ..scene.geometry import Box, overlapping_pairs
+from ..scene.options import Container
 
 _FACES = (
     (0, -1, "left wall (x = -width/2)"),

@@ -14,8 +14,8 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..exceptions import SimulationError
-from ..geometry import Box
-from ._options import Container, PhysicsOptions
+from ..scene.geometry import Box
+from ..scene.options import Container, PhysicsOptions
 from ._pybullet import pybullet as p
 
 # Outside the door, a ground this far below the floor catches boxes that fall out,

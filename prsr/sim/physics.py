@@ -18,15 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidInputError, SimulationError
-from ..geometry import Box
-from . import _world
-from ._checks import as_boxes, check_configuration, separate_boxes
-from ._options import (
+from ..scene.geometry import Box
+from ..scene.options import (
     Container,
     PhysicsOptions,
     SimulationOptions,
     make_options,
 )
+from . import _world
+from ._checks import as_boxes, check_configuration, separate_boxes
 
 _PHYSICS_GROUPS = ("container", "physics")
 _GT_GROUPS = ("container", "physics", "ground_truth")

@@ -8,10 +8,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import check_random_state
-from ..geometry import Box
+from ..scene.geometry import Box
+from ..scene.options import Container, SensorOptions, make_options
 from . import _world
 from ._checks import as_boxes
-from ._options import Container, SensorOptions, make_options
 from ._pybullet import pybullet as p
 
 # pybullet's rayTestBatch handles at most this many rays per call reliably

@@ -1,0 +1,65 @@
+"""Incomplete sets of detected boxes (the paper's ISets): the one place that draws them."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from .._validation import check_positive_int, check_random_state
+from ..exceptions import InvalidInputError
+from .simulated import SimulatedScene
+
+
+def incomplete_sets(
+    scene: SimulatedScene, size: int = 5, num_sets: int = 1, random_state=None
+) -> list[np.ndarray]:
+    """Draw incomplete sets of detectable boxes (the paper's ISets D, strict subsets of C).
+
+    Parameters
+    ----------
+    scene : SimulatedScene
+    size : int, default 5
+        Boxes per set; must be smaller than the number of detectable boxes.
+    num_sets : int, default 1
+        Number of distinct sets.
+    random_state : int, numpy Generator or None
+
+    Returns
+    -------
+    list of ndarray of int
+        Sorted box indices (into ``scene.boxes``), distinct sets.
+
+    References
+    ----------
+    Mojtahedzadeh et al., ICRA 2014, Section V: "5 carton boxes, which have been
+    detected by the simulated 3D range sensor are selected at random to create ISets".
+    """
+    size = check_positive_int(size, "size", minimum=1)
+    num_sets = check_positive_int(num_sets, "num_sets", minimum=1)
+    rng = check_random_state(random_state)
+    c = scene.detectable
+    if size >= len(c):
+        raise InvalidInputError(
+            f"size must be smaller than the {len(c)} detectable boxes of the scene (an "
+            f"incomplete set is a strict subset); got size={size}."
+        )
+    total = math.comb(len(c), size)
+    if num_sets > total:
+        raise InvalidInputError(
+            f"num_sets={num_sets} exceeds the {total} distinct sets of {size} among "
+            f"{len(c)} detectable boxes."
+        )
+    if total <= 100_000:
+        combos = list(itertools.combinations(c.tolist(), size))
+        picks = rng.choice(total, size=num_sets, replace=False)
+        return [np.array(combos[int(p)], dtype=np.int64) for p in picks]
+    seen: set[tuple] = set()
+    out = []
+    while len(out) < num_sets:
+        s = tuple(sorted(rng.choice(c, size=size, replace=False).tolist()))
+        if s not in seen:
+            seen.add(s)
+            out.append(np.array(s, dtype=np.int64))
+    return out
