@@ -99,8 +99,8 @@ def run(args) -> int:
     if not args.no_figure:
         check_output_folder(args.out, "--out")
 
-    from ..learning.classifier import load_default_classifier, support_probabilities
     from ..decision import decide
+    from ..learning.classifier import load_default_classifier, support_probabilities
     from ..sim import generate_scene
 
     load_default_classifier()  # a broken installation fails now, not after the simulation

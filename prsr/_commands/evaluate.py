@@ -48,8 +48,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..experiments.evaluation import _markdown, reproduce
     from ..exceptions import InvalidInputError
+    from ..experiments.evaluation import _markdown, reproduce
 
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")

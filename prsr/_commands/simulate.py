@@ -84,8 +84,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..sim import generate_dataset
     from ..scene.options import make_options
+    from ..sim import generate_dataset
     from ..sim.dataset import default_executor
 
     if args.scene is not None:

@@ -355,8 +355,8 @@ def run(args) -> int:
 
     from tqdm.auto import tqdm
 
-    from ..learning.classifier import save_classifier
     from ..io import check_output_folder
+    from ..learning.classifier import save_classifier
     from ..learning.training import train_support_classifier
 
     client = _cluster.connect(args.scheduler) if args.scheduler else None

@@ -202,8 +202,8 @@ def load_model_option(path: str):
         raise InvalidInputError(
             f"--model {path}: {what}; give a model file written by `prsr train --out FILE`."
         )
-    from ..learning.classifier import load_classifier
     from ..exceptions import ModelFileError
+    from ..learning.classifier import load_classifier
 
     try:
         return load_classifier(path)
@@ -448,7 +448,6 @@ def write_report(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..io import atomic_write_text
     from ..experiments.unload import (
         POLICIES,
         STAGES,
@@ -458,6 +457,7 @@ def write_report(
         plot_unloading,
         unload_containers,
     )
+    from ..io import atomic_write_text
 
     out.mkdir(parents=True, exist_ok=True)
     clock = {}

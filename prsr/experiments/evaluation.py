@@ -32,17 +32,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import InvalidInputError
-from ..scene.geometry import Box
-from .metrics import (
-    _check_support,
-    average_entropy,
-    balanced_error_rate,
-    correct_selection_rate,
-    mse_cost,
-    random_expected_mse,
-    success_rate,
-    true_costs,
-)
 from ..model import is_consistent
 from ..policies import (
     DecisionMaker,
@@ -54,6 +43,17 @@ from ..policies import (
     RandomDecisionMaker,
     _check_boxes,
     _check_points,
+)
+from ..scene.geometry import Box
+from .metrics import (
+    _check_support,
+    average_entropy,
+    balanced_error_rate,
+    correct_selection_rate,
+    mse_cost,
+    random_expected_mse,
+    success_rate,
+    true_costs,
 )
 
 __all__ = [
@@ -691,8 +691,8 @@ def generate_scenes(
     -------
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
-    from ..sim import SimulatedScene
     from ..scene.options import make_options
+    from ..sim import SimulatedScene
 
     if executor is not None and processes is not None:
         raise InvalidInputError(
@@ -1286,8 +1286,8 @@ def reproduce(
     from pathlib import Path
 
     from .._validation import check_random_state
-    from ..learning.classifier import save_classifier
     from ..exceptions import ModelFileError
+    from ..learning.classifier import save_classifier
 
     if classifier not in ("auto", "default", "train"):
         raise InvalidInputError(

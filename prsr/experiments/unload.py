@@ -1103,8 +1103,8 @@ def unload_containers(
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
-    from ..sim import SimulatedScene, derive_seed
     from ..scene.options import make_options
+    from ..sim import SimulatedScene, derive_seed
 
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})

@@ -51,6 +51,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
+from ..scene.geometry import Box
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,
@@ -58,7 +59,6 @@ from .features import (
     ordered_pairs,
     pair_features,
 )
-from ..scene.geometry import Box
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
 DEFAULT_PARAM_GRID = {
