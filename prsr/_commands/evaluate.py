@@ -49,7 +49,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from ..exceptions import InvalidInputError
-    from ..experiments.evaluation import _markdown, reproduce
+    from ..experiments.reproduction import markdown_report, reproduce
 
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
@@ -71,6 +71,6 @@ def run(args) -> int:
             executor=cluster,
         )
     if not args.quiet:
-        sys.stdout.write(_markdown(results))
+        sys.stdout.write(markdown_report(results))
         print(f"\nwritten to {args.out}/ (results.json, results.md, figures/)")
     return 0

@@ -30,6 +30,7 @@ from sklearn.metrics import (
 
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError
+from ..scene.incomplete import draw_sets
 from .features import NUM_FEATURES, check_feature_params, ordered_pairs, pair_features
 
 #: The paper's Fig. 5a: percentages of SUPP and not-SUPP validation pairs classified right.
@@ -646,3 +647,52 @@ def plot_roc(reports: dict, path) -> None:
     ax.legend(fontsize=8, loc="lower left")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def train_classifier(
+    scenes, *, pairs: str = "all", sets_per_scene: int = 5, random_state=0, **classifier_options
+):
+    """Fit a :class:`prsr.classifier.SupportClassifier` on the labelled pairs of some scenes.
+
+    ``pairs="all"`` takes every ordered pair of detected boxes, the paper's training
+    for its real configuration (section V.A.2); ``pairs="sets"`` the pairs of
+    ``sets_per_scene`` random incomplete sets of 5 detected boxes per scene, as
+    for its simulated configurations (section V.A.1).  The folds of the grid
+    search are grouped by scene.
+
+    Parameters
+    ----------
+    scenes : sequence of prsr.sim.SimulatedScene
+    pairs : {"all", "sets"}, default "all"
+    sets_per_scene : int, default 5
+    random_state : int, default 0
+        Seeds the set draws and the classifier (fold shuffling).
+    **classifier_options
+        Further :class:`SupportClassifier` parameters (``param_grid``, ``cv``, ...).
+
+    Returns
+    -------
+    SupportClassifier
+        Fitted; ``training_`` records the scenes, pairs and SUPP pairs used.
+    """
+    from ..learning.classifier import SupportClassifier
+    from ..learning.training import training_pairs
+
+    scenes = list(scenes)
+    data = training_pairs(
+        scenes,
+        pairs=pairs,
+        set_size=5,
+        num_sets=sets_per_scene,
+        random_state=random_state,
+        draw_sets=draw_sets,
+    )
+    clf = SupportClassifier(random_state=random_state, **classifier_options)
+    clf.fit(data.X, data.y, groups=data.scene)
+    clf.training_ = {
+        "scenes": len(scenes),
+        "scene_seeds": [int(s.seed) for s in scenes],
+        "pairs": len(data),
+        "supp_pairs": int(data.y.sum()),
+    }
+    return clf

@@ -63,3 +63,42 @@ def incomplete_sets(
             seen.add(s)
             out.append(np.array(s, dtype=np.int64))
     return out
+
+
+def count_incomplete_sets(scene, size: int) -> int:
+    """Distinct incomplete sets of ``size`` boxes (strict subsets of the detectable ones)."""
+    c = len(scene.detectable)
+    return math.comb(c, size) if size < c else 0
+
+
+def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.ndarray]:
+    """Up to ``num_sets`` distinct incomplete sets of ``size`` detectable boxes of a scene.
+
+    :func:`prsr.sim.incomplete_sets` (the simulator's definition of the paper's
+    ISets: random strict subsets of the detectable boxes), capped at the number of
+    distinct sets the scene holds instead of refusing more.
+
+    Parameters
+    ----------
+    scene : prsr.sim.SimulatedScene
+    size : int
+        Boxes per set (the paper: 5).
+    num_sets : int
+        Sets wanted; fewer come back when the scene has fewer distinct sets.
+    random_state : None, int or numpy.random.Generator
+
+    Returns
+    -------
+    list of ndarray of int
+        Sorted scene indices of each set's boxes.
+    """
+    from .._validation import check_positive_int
+    from ..sim import incomplete_sets
+
+    size = check_positive_int(size, "size", minimum=1)
+    num_sets = min(
+        check_positive_int(num_sets, "num_sets", minimum=1), count_incomplete_sets(scene, size)
+    )
+    if num_sets == 0:
+        return []
+    return incomplete_sets(scene, size=size, num_sets=num_sets, random_state=random_state)

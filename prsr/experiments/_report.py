@@ -1,0 +1,152 @@
+"""Figures and the markdown report of a reproduction (private to :mod:`reproduction`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .evaluation import CRITERIA, Evaluation
+from .paper import PAPER_REAL
+
+
+def fig4_figure(ev: Evaluation, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        2,
+        3,
+        figsize=(15, 4.8),
+        sharex="col",
+        gridspec_kw={"height_ratios": [3, 1]},
+        layout="constrained",
+    )
+    for col, (criterion, tag) in enumerate(zip(CRITERIA, "abc")):
+        ax_mse, _ = ev.plot(criterion, axes=(axes[0, col], axes[1, col]))
+        ax_mse.set_title(f"({tag}) MSE(cost) by {CRITERIA[criterion][0]}")
+    fig.suptitle(f"Simulated evaluation: {ev.num_sets} incomplete sets of 5 boxes")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig6_figure(scene, results: dict[int, Evaluation], path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..plotting import plot_scene
+
+    fig = plt.figure(figsize=(15, 4.6), layout="constrained")
+    ax3d = fig.add_subplot(1, 3, 1, projection="3d")
+    labels = [str(k + 1) for k in range(len(scene.boxes))]
+    plot_scene(scene.boxes, scene.points, scene.point_box, labels=labels, ax=ax3d)
+    ax3d.view_init(elev=15, azim=-95)
+    ax3d.set_title("(a, b) rebuilt configuration and its scan")
+    sizes = sorted(results)
+    makers = results[sizes[0]].makers
+    width = 0.8 / len(makers)
+    ax = fig.add_subplot(1, 3, 2)
+    ax2 = fig.add_subplot(1, 3, 3)
+    for k, name in enumerate(makers):
+        x = np.arange(len(sizes)) + (k - (len(makers) - 1) / 2) * width
+        ax.bar(x, [results[r].mse(name) for r in sizes], width, label=name)
+        ax2.bar(x, [100 * results[r].correct_rate(name) for r in sizes], width, label=name)
+    x = np.arange(len(sizes))
+    ax.plot(
+        x,
+        [results[r].random_expected.mean() for r in sizes],
+        "k_",
+        ms=30,
+        mew=2,
+        label="random (expected)",
+    )
+    paper = PAPER_REAL["correct_rate"]
+    ax2.plot(
+        x,
+        [100 * paper.get(r, np.nan) for r in sizes],
+        "r_",
+        ms=30,
+        mew=2,
+        label="paper, SVM+payoff",
+    )
+    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
+        a.set_xticks(x, [f"r = {r}" for r in sizes])
+        a.set_ylabel(ylabel)
+        a.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="upper left")
+    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax2.set_ylim(0, 105)
+    ax.set_title("(c) MSE(cost), all sets of r of the 7 boxes")
+    ax2.set_title("correct selections (minimum true cost)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def markdown_report(results: dict) -> str:
+    lines = []
+    sim = results["simulated"]
+    lines.append(f"## Simulated evaluation ({sim['summary']['sets']} sets of 5 boxes)\n")
+    share = sim["summary"]["transitive_truth_share"]
+    lines.append(
+        "| decision maker | MSE(cost) | correct selections | MSE(cost), the "
+        f"{100 * share:.1f} % of sets with transitive ground truth |"
+    )
+    lines.append("|---|---|---|---|")
+    for name, m in sim["summary"]["makers"].items():
+        lines.append(
+            f"| {name} | {m['mse']:.3f} | {100 * m['correct_rate']:.1f} % | "
+            f"{m['mse_transitive_truth']:.3f} |"
+        )
+    lines.append(
+        f"| random, closed-form expectation | {sim['summary']['random_expected_mse']:.3f} | | |"
+    )
+    c = sim["summary"]["classifier"]
+    if c:
+        lines.append(
+            f"\nClassifier on the {c['pairs']} pairs of these sets: SUPP "
+            f"{100 * c['supp_success']:.1f} %, not-SUPP {100 * c['not_supp_success']:.1f} % "
+            f"correct, pooled BER {c['pooled_balanced_error_rate']:.3f}; per set: mean success "
+            f"rate {c['mean_set_success_rate']:.3f}, mean BER "
+            f"{c['mean_set_balanced_error_rate']:.3f}, mean average entropy "
+            f"{c['mean_set_average_entropy']:.3f} nats."
+        )
+    real = results["real"]
+    lines.append("\n## Real configuration, rebuilt (7 boxes, 4 sizes)\n")
+    makers = list(next(iter(real["per_size"].values()))["summary"]["makers"])
+    lines.append("| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |")
+    lines.append("|---" * (len(makers) + 3) + "|")
+    for r, entry in real["per_size"].items():
+        s = entry["summary"]["makers"]
+        cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
+        paper = PAPER_REAL["correct_rate"].get(int(r))
+        lines.append(
+            f"| {r} | {entry['summary']['sets']} | "
+            + " | ".join(cells)
+            + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
+        )
+    w = real["worst_mse"]
+    lines.append(
+        f"\nWorst-case MSE(cost) over r: SVM+payoff {w['SVM+payoff']:.3f} (paper ~0.5), "
+        f"random {w['random']:.3f} (paper ~3.5; closed-form expectation "
+        f"{w['random_expected']:.3f})."
+    )
+    if real.get("registration_errors"):
+        lines.append(
+            "\nWith registration errors (the boxes the makers see are perturbed; truth "
+            "unchanged), mean correct selections over the draws:\n"
+        )
+        names = ("SVM+payoff", "independent", "height")
+        lines.append("| position / yaw error (sd) | draws | r | " + " | ".join(names) + " |")
+        lines.append("|---" * (len(names) + 3) + "|")
+        for entry in real["registration_errors"]:
+            for r, per in entry["per_size"].items():
+                cells = [f"{100 * per[m]['correct_rate']:.1f} %" for m in names]
+                lines.append(
+                    f"| {100 * entry['position_sigma']:.0f} cm / {entry['yaw_sigma']:.0f} deg | "
+                    f"{entry['draws']} | {r} | " + " | ".join(cells) + " |"
+                )
+    t = results["timing_s"]
+    lines.append("\nWall time (s): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
+    return "\n".join(lines) + "\n"

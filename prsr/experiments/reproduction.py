@@ -1,0 +1,359 @@
+"""The reduced and full reproduction of the paper's experiments (``prsr evaluate``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from contextlib import contextmanager
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+from ..learning.training import train_classifier
+from ..sim.batch import generate_scenes
+from ._report import fig4_figure, fig6_figure, markdown_report
+from .evaluation import CRITERIA, default_makers
+from .isets import evaluate_sets, sets_from_scene
+from .metrics import (
+    true_costs,
+)
+from .paper import (
+    MOCKUP_OPTIONS,
+    PAPER_REAL,
+    REAL_BOX_TYPES,
+    REAL_TRAINING_LAYOUT,
+    real_configuration_experiment,
+    real_configuration_scene,
+    simulated_experiment,
+)
+
+#: Settings of :func:`reproduce`: the full run and the reduced one (``small=True``).
+REPRODUCTION_SETTINGS = {
+    "full": {
+        "sim_test_scenes": 50,
+        "sim_num_sets": 493,
+        "sim_train_scenes": 40,
+        "sim_train_sets_per_scene": 5,
+        "sim_layout": {},
+        "real_train_scenes": 20,
+        "registration_noise": [[0.01, 2.0], [0.02, 5.0], [0.04, 10.0]],
+        "registration_draws": 10,
+        "classifier_options": {},
+    },
+    "small": {
+        "sim_test_scenes": 4,
+        "sim_num_sets": 40,
+        "sim_train_scenes": 6,
+        "sim_train_sets_per_scene": 5,
+        "sim_layout": {},
+        "real_train_scenes": 6,
+        "registration_noise": [[0.02, 5.0]],
+        "registration_draws": 2,
+        "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
+    },
+}
+
+
+_SCENE_STREAMS = {"sim_test": 1, "sim_train": 2, "real_train": 3}
+
+
+def scene_seeds(seed: int, stream: str, count: int) -> list[int]:
+    """Seeds of the scenes of one stream of the reproduction (disjoint streams).
+
+    Derived with :func:`prsr.sim.derive_seed` from (``seed``, stream, k), reduced
+    to 63 bits so that they fit int64 arrays.
+
+    >>> scene_seeds(0, "sim_test", 2) == scene_seeds(0, "sim_test", 2) != scene_seeds(
+    ...     0, "sim_train", 2)
+    True
+    """
+    from ..sim import derive_seed
+
+    return [derive_seed(seed, _SCENE_STREAMS[stream], k) % 2**63 for k in range(count)]
+
+
+def _metadata_seeds(meta) -> set[int]:
+    """Every integer listed under a key naming seeds anywhere in a model's metadata."""
+    found: set[int] = set()
+    if isinstance(meta, Mapping):
+        for key, value in meta.items():
+            if "seed" in str(key).lower():
+                values = value if isinstance(value, (list, tuple)) else [value]
+                found.update(int(v) for v in values if isinstance(v, (int, np.integer)))
+            found |= _metadata_seeds(value)
+    elif isinstance(meta, (list, tuple)):
+        for value in meta:
+            found |= _metadata_seeds(value)
+    return found
+
+
+def _options_key(options: Mapping) -> str:
+    """A short digest of simulator options: cached scenes are kept per option set."""
+    import hashlib
+    import json
+
+    text = json.dumps(dict(options), sort_keys=True, default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:10]
+
+
+def _progress(quiet: bool, desc: str, total: int | None = None):
+    if quiet:
+        return None
+    from functools import partial
+
+    from tqdm import tqdm
+
+    return partial(tqdm, desc=desc, total=total, leave=False)
+
+
+@contextmanager
+def _serial_numba():
+    """Run numba's parallel kernels on one thread for the duration (restored after).
+
+    The sets hold at most 7 boxes, where exact inference takes well under a
+    millisecond serially; its parallel kernel then costs more in thread start-up
+    than it saves, hundreds of times more on a loaded machine (measured 0.27 s
+    against 0.5 ms per 5-box set at load average 8 on 2 cores).
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
+def reproduce(
+    out_dir,
+    *,
+    small: bool = False,
+    settings: Mapping | None = None,
+    seed: int = 0,
+    classifier: str = "auto",
+    processes: int | None = None,
+    quiet: bool = False,
+    executor=None,
+) -> dict:
+    """Run the paper's section V.B experiments and write the numbers and figures.
+
+    Steps: (1) the simulated evaluation (Fig. 4): test configurations of 30-40
+    cartons, never used in training, ``sim_num_sets`` incomplete sets of 5; (2)
+    the real configuration rebuilt (Fig. 6): a classifier trained on
+    configurations of 10-20 cartons of its four sizes in the mock-up container,
+    every set of r = 3, 4, 5 of its 7 boxes.
+
+    Parameters
+    ----------
+    out_dir : path
+        Receives ``results.json``, ``results.md``, ``figures/eval_fig4.png``,
+        ``figures/eval_fig6.png``, and the simulated scenes under ``cache/``
+        (a rerun reuses them).
+    small : bool, default False
+        The reduced run of :data:`REPRODUCTION_SETTINGS` (a minute or two).
+    settings : mapping, optional
+        Overrides of the chosen :data:`REPRODUCTION_SETTINGS` entries (e.g.
+        ``{"sim_test_scenes": 10}``; ``sim_layout`` holds simulator options of the
+        simulated scenes, default the paper's 30-40 cartons of two sizes).
+    seed : int, default 0
+        Seeds every scene, set draw, classifier and the random decision maker.
+    classifier : {"auto", "default", "train"}, default "auto"
+        Classifier of the simulated evaluation: the shipped default model, one
+        trained here on ``sim_train_scenes`` fresh configurations, or "auto" (the
+        default model where it loads, else train).
+    processes : int, optional
+        Simulation worker processes (default: the number of cores).
+    quiet : bool, default False
+        No progress bars.
+    executor : concurrent.futures.Executor, optional
+        Simulates the scenes instead of a process pool (e.g. a Dask cluster's
+        ``client.get_executor()``); ``processes`` must then be None.
+
+    Returns
+    -------
+    dict
+        What ``results.json`` holds.
+    """
+    import json
+    import time
+    from pathlib import Path
+
+    from .._validation import check_random_state
+    from ..exceptions import ModelFileError
+    from ..learning.classifier import save_classifier
+
+    if classifier not in ("auto", "default", "train"):
+        raise InvalidInputError(
+            f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
+        )
+    preset = REPRODUCTION_SETTINGS["small" if small else "full"]
+    unknown = sorted(set(settings or {}) - set(preset))
+    if unknown:
+        raise InvalidInputError(
+            f"unknown settings {unknown}; valid: {sorted(preset)} (REPRODUCTION_SETTINGS)."
+        )
+    settings = {**preset, **(settings or {})}
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    timing: dict[str, float] = {}
+
+    def scenes(stream, count, options):
+        seeds = scene_seeds(seed, stream, count)
+        return generate_scenes(
+            seeds,
+            options,
+            processes=processes,
+            executor=executor,
+            cache_dir=out / "cache" / f"{stream}-{_options_key(options)}",
+            progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
+        )
+
+    # (1) the simulated evaluation
+    t0 = time.perf_counter()
+    clf, source = None, "trained"
+    if classifier in ("auto", "default"):
+        from ..learning.classifier import load_default_classifier
+
+        try:
+            clf, source = load_default_classifier(), "default model"
+        except (ModelFileError, FileNotFoundError):
+            if classifier == "default":
+                raise
+    if clf is None:
+        train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
+        clf = train_classifier(
+            train,
+            random_state=seed,
+            pairs="sets",
+            sets_per_scene=settings["sim_train_sets_per_scene"],
+            **settings["classifier_options"],
+        )
+        save_classifier(
+            clf, out / "classifier-simulated.skops", metadata={"training": clf.training_}
+        )
+    timing["simulated: classifier"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
+    used = {
+        "metadata": getattr(clf, "metadata_", None),
+        "training": getattr(clf, "training_", None),
+    }
+    overlap = _metadata_seeds(used) & {s.seed for s in test}
+    if overlap:
+        raise InvalidInputError(
+            f"test scenes {sorted(overlap)} were used to train the classifier; pass another "
+            "seed or classifier='train'."
+        )
+    timing["simulated: test scenes"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with _serial_numba():
+        sim = simulated_experiment(
+            test,
+            clf,
+            num_sets=settings["sim_num_sets"],
+            random_state=seed,
+            progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
+        )
+    fig4_figure(sim, out / "figures" / "eval_fig4.png")
+    timing["simulated: evaluation"] = time.perf_counter() - t0
+
+    # (2) the real configuration, rebuilt
+    t0 = time.perf_counter()
+    real_train = scenes(
+        "real_train", settings["real_train_scenes"], {**MOCKUP_OPTIONS, **REAL_TRAINING_LAYOUT}
+    )
+    real_clf = train_classifier(real_train, random_state=seed, **settings["classifier_options"])
+    save_classifier(
+        real_clf,
+        out / "classifier-real.skops",
+        metadata={"training": real_clf.training_, "box_types": [list(t) for t in REAL_BOX_TYPES]},
+    )
+    timing["real: classifier"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pile = real_configuration_scene(seed=seed)
+    with _serial_numba():
+        per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
+        full = evaluate_sets(
+            sets_from_scene(pile, [range(len(pile.boxes))], pile.seed),
+            default_makers(real_clf, seed),
+        )
+    fig6_figure(pile, per_size, out / "figures" / "eval_fig6.png")
+    timing["real: evaluation"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    registration = []
+    draws = check_random_state(seed)
+    for position_sigma, yaw_sigma in settings["registration_noise"]:
+        with _serial_numba():
+            runs = [
+                real_configuration_experiment(
+                    pile,
+                    real_clf,
+                    registration_noise=(position_sigma, yaw_sigma),
+                    random_state=draws,
+                )
+                for _ in range(settings["registration_draws"])
+            ]
+        registration.append(
+            {
+                "position_sigma": position_sigma,
+                "yaw_sigma": yaw_sigma,
+                "draws": len(runs),
+                "per_size": {
+                    str(r): {
+                        name: {
+                            "mse": float(np.mean([run[r].mse(name) for run in runs])),
+                            "correct_rate": float(
+                                np.mean([run[r].correct_rate(name) for run in runs])
+                            ),
+                        }
+                        for name in runs[0][r].makers
+                    }
+                    for r in runs[0]
+                },
+            }
+        )
+    timing["real: registration errors"] = time.perf_counter() - t0
+
+    results = {
+        "settings": {"small": small, "seed": seed, **settings},
+        "simulated": {
+            "classifier": {"source": source, **getattr(clf, "training_", {})},
+            "scene_seeds": [s.seed for s in test],
+            "summary": sim.summary(),
+            "binned": {
+                crit: {
+                    name: dict(
+                        zip(
+                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
+                        )
+                    )
+                    for name in sim.makers
+                }
+                for crit in CRITERIA
+            },
+            "sets": sim.to_dict(),
+        },
+        "real": {
+            "classifier": {
+                "training": getattr(real_clf, "training_", {}),
+                "best_params": dict(real_clf.best_params_),
+            },
+            "true_costs": true_costs(pile.support).tolist(),
+            "support": pile.support.astype(int).tolist(),
+            "all_pairs_classifier": full.classifier_summary(),
+            "per_size": {str(r): {"summary": ev.summary()} for r, ev in per_size.items()},
+            "worst_mse": {
+                "SVM+payoff": max(ev.mse("SVM+payoff") for ev in per_size.values()),
+                "random": max(ev.mse("random") for ev in per_size.values()),
+                "random_expected": max(
+                    float(ev.random_expected.mean()) for ev in per_size.values()
+                ),
+            },
+            "registration_errors": registration,
+            "paper": PAPER_REAL,
+        },
+        "timing_s": timing,
+    }
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=float))
+    (out / "results.md").write_text(markdown_report(results))
+    return results
