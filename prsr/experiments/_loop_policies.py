@@ -1,0 +1,177 @@
+"""The policies of the unloading loop (private): one step's state, its stage timer, and
+the decision makers of :mod:`prsr.policies` wrapped so that the loop times each stage."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import ConvergenceWarning, InvalidInputError
+
+#: Policy names accepted by :func:`unload` (the decision makers of :mod:`prsr.policies`).
+POLICIES = ("payoff", "independent", "height", "random", "oracle")
+
+
+#: Sampler options of the payoff policy in the loop when none are given: 500
+#: kept draws per chain instead of :func:`prsr.sample_posterior`'s 4000 (its
+#: adaptive thinning, R-hat and MCSE checks still apply).  The decision needs the
+#: argmin of the expected costs only; ``benchmarks/bench_unload.py`` measures how
+#: often it picks the box the default draws pick, and every step records whether
+#: the sampler converged.
+SAMPLER_OPTIONS = {"num_samples": 500}
+
+
+@dataclass
+class Step:
+    """What a policy sees at one step (private)."""
+
+    boxes: list  # true current boxes
+    detected_index: np.ndarray  # indices into boxes
+    detected: list  # detected (possibly noisy) boxes
+    points: np.ndarray
+    random_state: int
+    sim_options: dict
+    times: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+def timed(step: Step, stage: str, fn, *args, **kwargs):
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    step.times[stage] = step.times.get(stage, 0.0) + time.perf_counter() - t0
+    return out
+
+
+class _MakerPolicy:
+    """A decision maker of :mod:`prsr.policies` that reads P (payoff, independent).
+
+    ``large``, when given, decides the sets of more than ``AUTO_EXACT_MAX_N`` boxes
+    (the sampler with the loop's settings), ``maker`` the others.
+    """
+
+    def __init__(self, name, maker, large=None):
+        self.name, self.maker, self.large = name, maker, large
+
+    def choose(self, step: Step) -> int:
+        from ..decision import AUTO_EXACT_MAX_N
+
+        maker = self.maker
+        if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
+            maker = self.large
+        P = timed(step, "features", maker.probabilities, step.detected, step.points)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConvergenceWarning)
+            choice = timed(
+                step,
+                "inference",
+                maker.choose_from_probabilities,
+                P,
+                random_state=step.random_state,
+            )
+        unconverged = 0
+        for w in caught:
+            if issubclass(w.category, ConvergenceWarning):
+                unconverged += 1
+            else:  # not ours to swallow
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        method = getattr(maker, "method", None)
+        if method == "auto":
+            method = "exact" if len(step.detected) <= AUTO_EXACT_MAX_N else "mcmc"
+        step.info.update(
+            method=method or "row sums",
+            converged=unconverged == 0,
+            expected_cost=float(choice.expected_costs[choice.index]),
+        )
+        return choice.index
+
+
+class _PlainPolicy:
+    """A decision maker that reads the boxes only (height, random)."""
+
+    def __init__(self, name, maker):
+        self.name, self.maker = name, maker
+
+    def choose(self, step: Step) -> int:
+        choice = timed(
+            step,
+            "decision",
+            self.maker.choose,
+            step.detected,
+            step.points,
+            random_state=step.random_state,
+        )
+        return choice.index
+
+
+class _OraclePolicy:
+    """Ground truth of the current state: among the detected boxes, the one whose
+    removal moves the fewest boxes of the whole container (removal tests).
+
+    Ties go to the highest box.  The candidates are tested from the highest down
+    and the search stops at the first whose removal moves nothing: no later
+    candidate can beat a cost of 0, so the choice is the same as testing all of
+    them, at a fraction of the cost.
+    """
+
+    name = "oracle"
+
+    def choose(self, step: Step) -> int:
+        from ..sim import removal_test
+
+        heights = np.array([step.boxes[int(i)].position[2] for i in step.detected_index])
+        order = np.argsort(-heights, kind="stable")
+
+        def search():
+            best, best_cost, tested = -1, math.inf, 0
+            for k in order:
+                i = int(step.detected_index[k])
+                cost = int(removal_test(step.boxes, remove=i, **step.sim_options).moved.sum())
+                tested += 1
+                if cost < best_cost:
+                    best, best_cost = int(k), cost
+                if cost == 0:
+                    break
+            return best, best_cost, tested
+
+        k, cost, tested = timed(step, "inference", search)
+        step.info.update(method="removal tests", expected_cost=float(cost), tested=tested)
+        return k
+
+
+def make_policy(name: str, classifier, method: str, decide_options: dict):
+    from .. import policies
+
+    if name not in POLICIES:
+        raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
+    if decide_options and name != "payoff":
+        raise InvalidInputError(
+            f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
+            f"policy={name!r}."
+        )
+    if name == "payoff":
+        if method not in ("auto", "exact", "mcmc"):
+            raise InvalidInputError(f"method must be one of auto, exact, mcmc; got {method!r}.")
+        options = dict(decide_options) if decide_options else dict(SAMPLER_OPTIONS)
+        if method == "exact":
+            if decide_options:
+                raise InvalidInputError(
+                    f"sampler options {sorted(decide_options)} apply to method 'mcmc' or "
+                    "'auto'; got method='exact'."
+                )
+            return _MakerPolicy(name, policies.PayoffDecisionMaker(classifier, "exact"))
+        sampler = policies.PayoffDecisionMaker(classifier, "mcmc", **options)
+        if method == "mcmc":
+            return _MakerPolicy(name, sampler)
+        # "auto" as prsr.decide picks, with the sampler options for the large sets only
+        return _MakerPolicy(name, policies.PayoffDecisionMaker(classifier, "exact"), sampler)
+    if name == "independent":
+        return _MakerPolicy(name, policies.IndependentDecisionMaker(classifier))
+    if name == "height":
+        return _PlainPolicy(name, policies.HeightDecisionMaker())
+    if name == "random":
+        return _PlainPolicy(name, policies.RandomDecisionMaker())
+    return _OraclePolicy()
