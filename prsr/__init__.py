@@ -19,8 +19,8 @@ _moved.install()  # old module paths (prsr.evaluation, prsr.classifier, ...) kee
 # refused before those load.
 _EXPORTS = {
     "SupportClassifier": "learning.classifier",
-    "load_default_classifier": "learning.classifier",
-    "support_probabilities": "learning.classifier",
+    "load_default_classifier": "learning.model_file",
+    "support_probabilities": "learning.probabilities",
     "decide": "decision",
     "PayoffMatrix": "exact",
     "exact_posterior": "exact",
@@ -44,12 +44,10 @@ _EXPORTS = {
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
     from .decision import decide
     from .exact import PayoffMatrix, exact_posterior, payoff_matrix
-    from .learning.classifier import (
-        SupportClassifier,
-        load_default_classifier,
-        support_probabilities,
-    )
+    from .learning.classifier import SupportClassifier
     from .learning.features import pair_features
+    from .learning.model_file import load_default_classifier
+    from .learning.probabilities import support_probabilities
     from .mcmc import rejection_posterior, sample_posterior, sample_worlds
     from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
     from .posterior import Decision, Posterior

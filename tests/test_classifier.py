@@ -7,7 +7,6 @@ from sklearn.base import clone
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-import prsr.classifier as classifier_module
 from prsr import Box
 from prsr.classifier import (
     DEFAULT_PARAM_GRID,
@@ -23,6 +22,7 @@ from prsr.exceptions import (
     NotFittedError,
 )
 from prsr.features import ordered_pairs, pair_features
+from prsr.learning import model_file
 
 # Tiny grids and few folds keep the ~50 scikit-learn checks fast.
 CHECKED = [
@@ -251,7 +251,7 @@ def test_loaded_feature_parameters_are_enforced(tmp_path, toy_model):
 def test_model_of_another_version_warns(tmp_path, toy_model, monkeypatch):
     path = tmp_path / "old.skops"
     monkeypatch.setattr(
-        classifier_module, "_versions", lambda: {"prsr": "0.0.9", "scikit-learn": "1.2.0"}
+        model_file, "_versions", lambda: {"prsr": "0.0.9", "scikit-learn": "1.2.0"}
     )
     save_classifier(toy_model, path)
     monkeypatch.undo()
@@ -274,21 +274,21 @@ class Untrusted:
     ("payload", "match"),
     [
         ({"format": "something else"}, "not a prsr classifier file"),
-        ({"format": classifier_module.FILE_FORMAT, "format_version": 99}, "format version 99"),
+        ({"format": model_file.FILE_FORMAT, "format_version": 99}, "format version 99"),
         (
-            {"format": classifier_module.FILE_FORMAT, "format_version": 1},
+            {"format": model_file.FILE_FORMAT, "format_version": 1},
             "version 1 files do not record their feature definition",
         ),
         (
             {
-                "format": classifier_module.FILE_FORMAT,
-                "format_version": classifier_module.FILE_FORMAT_VERSION,
+                "format": model_file.FILE_FORMAT,
+                "format_version": model_file.FILE_FORMAT_VERSION,
                 "metadata": {},
                 "classifier": None,
             },
             "lacks",
         ),
-        ({"format": classifier_module.FILE_FORMAT, "evil": Untrusted()}, "does not trust"),
+        ({"format": model_file.FILE_FORMAT, "evil": Untrusted()}, "does not trust"),
     ],
 )
 def test_bad_model_files_are_refused(tmp_path, payload, match):
@@ -301,8 +301,8 @@ def test_bad_feature_parameters_in_file_are_refused(tmp_path, toy_model):
     path = tmp_path / "f.skops"
     _dump(
         {
-            "format": classifier_module.FILE_FORMAT,
-            "format_version": classifier_module.FILE_FORMAT_VERSION,
+            "format": model_file.FILE_FORMAT,
+            "format_version": model_file.FILE_FORMAT_VERSION,
             "metadata": {"features": {"d": -1.0, "sigma": 0.5, "normaliser": "density"}},
             "classifier": toy_model,
         },
@@ -314,15 +314,15 @@ def test_bad_feature_parameters_in_file_are_refused(tmp_path, toy_model):
 
 def _model_file(path, classifier, **feature_set):
     """A model file as another prsr version (or another tool) might have written it."""
-    definition = {**classifier_module.feature_set(), **feature_set}
+    definition = {**model_file.feature_set(), **feature_set}
     return _dump(
         {
-            "format": classifier_module.FILE_FORMAT,
-            "format_version": classifier_module.FILE_FORMAT_VERSION,
+            "format": model_file.FILE_FORMAT,
+            "format_version": model_file.FILE_FORMAT_VERSION,
             "metadata": {
                 "features": {"d": 1.0, "sigma": 0.5, "normaliser": "density"},
                 "feature_set": definition,
-                "versions": classifier_module._versions(),
+                "versions": model_file._versions(),
             },
             "classifier": classifier,
         },
@@ -397,7 +397,7 @@ def test_shipped_default_model_loads_and_predicts():
     assert clf is load_default_classifier()  # cached
     meta = clf.metadata_
     assert meta["features"] == {"d": 1.0, "sigma": 0.5, "normaliser": "density"}
-    assert meta["feature_set"] == classifier_module.feature_set()
+    assert meta["feature_set"] == model_file.feature_set()
     assert clf.n_features_in_ == len(meta["feature_set"]["names"])
     assert meta["box_types"] == [[0.6, 0.4, 0.4, 10.0], [0.4, 0.3, 0.3, 5.0]]
     assert meta["data"]["num_scenes"] == 200

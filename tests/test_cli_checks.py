@@ -75,11 +75,12 @@ def _two_boxes():
 
 def _model_of_20_features(tmp_path) -> str:
     """A model file as another prsr (or a hand-made script) could write: 20 columns."""
-    import prsr.classifier as C
+    import prsr.learning.model_file as C
+    from prsr.learning import SupportClassifier
 
     rng = np.random.default_rng(0)
     X = np.r_[rng.normal(size=(10, 20)), rng.normal(size=(10, 20)) + 3]
-    clf = C.SupportClassifier(C=1.0, gamma="scale", cv=2).fit(X, np.r_[[False] * 10, [True] * 10])
+    clf = SupportClassifier(C=1.0, gamma="scale", cv=2).fit(X, np.r_[[False] * 10, [True] * 10])
     names = [f"f{k}" for k in range(20)]
     path = tmp_path / "wide.skops"
     payload = {

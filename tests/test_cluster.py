@@ -250,8 +250,9 @@ def test_a_cluster_without_workers(tmp_path, capsys, monkeypatch):
 @pytest.mark.slow
 def test_reproduction_on_the_cluster_is_bit_identical_to_serial(scheduler, tmp_path):
     """``prsr evaluate --scheduler``'s path: reproduce() with the cluster's executor."""
-    from prsr.evaluation import reproduce
     from test_evaluation import TINY  # the reduced settings of the reproduction tests
+
+    from prsr.evaluation import reproduce
 
     options = {"small": True, "settings": TINY, "classifier": "train", "quiet": True}
     serial = reproduce(tmp_path / "serial", processes=1, **options)

@@ -10,28 +10,18 @@ decision values, which is what ``CalibratedClassifierCV(SVC(), method="sigmoid",
 ensemble=False)`` computes (with Platt's smoothed targets).  scikit-learn 1.9
 deprecated ``SVC(probability=True)`` in favour of exactly that construction, so
 prsr uses it by default; ``calibration="libsvm"`` still runs libsvm's own code
-(while scikit-learn has it) for comparison.  :func:`support_probabilities` turns a
-scene into the matrix P of the world model; :func:`load_default_classifier`
-loads the model shipped with prsr.
-
-Model files are written with skops (``skops.io``), which rebuilds objects from
-an explicit list of trusted types instead of executing pickle code, and carry
-their metadata (versions, feature parameters, box types, training seeds).
+(while scikit-learn has it) for comparison.  :func:`prsr.learning.support_probabilities` turns a
+scene into the matrix P of the world model; :mod:`prsr.learning.model_file` writes and
+reads model files and loads the model shipped with prsr.
 """
 
 from __future__ import annotations
 
-import functools
-import importlib.resources
+import importlib
 import numbers
-import os
 import warnings
-import zipfile
-from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
-import sklearn
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
@@ -50,42 +40,39 @@ from sklearn.utils.multiclass import check_classification_targets, unique_labels
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._validation import check_random_state
-from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
-from ..scene.geometry import Box
-from .features import (
-    FEATURE_NAMES,
-    FEATURE_SET_VERSION,
-    check_feature_params,
-    ordered_pairs,
-    pair_features,
-)
+from ..exceptions import InvalidInputError, NotFittedError
+
+# Names this module held before issue 12 split it; ``prsr.classifier.X`` keeps working.
+_MOVED = {
+    name: "prsr.learning.probabilities"
+    for name in ("classifier_feature_params", "support_probabilities")
+} | {
+    name: "prsr.learning.model_file"
+    for name in (
+        "DEFAULT_MODEL_NAME",
+        "FILE_FORMAT",
+        "FILE_FORMAT_VERSION",
+        "TRUSTED_TYPES",
+        "default_model_path",
+        "feature_set",
+        "load_classifier",
+        "load_default_classifier",
+        "save_classifier",
+    )
+}
+
+
+def __getattr__(name: str):
+    if name in _MOVED:
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).
 DEFAULT_PARAM_GRID = {
     "C": [1.0, 10.0, 100.0, 1000.0, 10000.0],
     "gamma": [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03],
 }
-
-#: File name of the default model inside ``prsr/data``.
-DEFAULT_MODEL_NAME = "support_svm.skops"
-
-FILE_FORMAT = "prsr.SupportClassifier"
-#: Version 2 added the feature definition (``metadata["feature_set"]``).
-FILE_FORMAT_VERSION = 2
-
-# Types a prsr model file may hold beyond those skops trusts by default (its list covers
-# the scikit-learn estimators, numpy arrays and plain Python data).  Loading refuses a
-# file that names any other type.
-TRUSTED_TYPES = frozenset(
-    {
-        "prsr.classifier.SupportClassifier",  # where it lived before prsr.learning (issue 12)
-        "prsr.learning.classifier.SupportClassifier",
-        "sklearn.calibration._CalibratedClassifier",
-        "sklearn.calibration._SigmoidCalibration",
-        "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-        "sklearn.model_selection._split.PredefinedSplit",
-    }
-)
 
 
 class _NotFittedError(NotFittedError, SklearnNotFittedError):
@@ -399,330 +386,4 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
         return self.classes_[np.argmax(proba, axis=1)]
 
 
-def _positive_column(classifier) -> int:
-    classes = list(classifier.classes_)
-    hits = [
-        k
-        for k, c in enumerate(classes)
-        if isinstance(c, (bool, np.bool_, numbers.Integral, np.integer)) and c == 1
-    ]
-    if len(classes) != 2 or len(hits) != 1:
-        raise InvalidInputError(
-            f"classifier must be a binary classifier with classes False/True (or 0/1, "
-            f"1 = SUPP); got classes_ = {classes}."
-        )
-    return hits[0]
-
-
-def classifier_feature_params(classifier) -> dict | None:
-    """Feature parameters a classifier was trained with (from its metadata), or None."""
-    meta = getattr(classifier, "metadata_", None)
-    if isinstance(meta, dict) and isinstance(meta.get("features"), dict):
-        return dict(meta["features"])
-    return None
-
-
-def support_probabilities(
-    boxes: Sequence[Box],
-    points,
-    classifier=None,
-    *,
-    d: float | None = None,
-    sigma: float | None = None,
-    normaliser: str | None = None,
-) -> np.ndarray:
-    """Estimate P[i, j] = P(box i supports box j) for all detected boxes.
-
-    Parameters
-    ----------
-    boxes : sequence of prsr.Box, length n
-        The detected boxes.
-    points : array_like of shape (N, 3)
-        The scene's point cloud (may be empty).
-    classifier : fitted binary classifier with ``predict_proba``, optional
-        Default: :func:`load_default_classifier`.  Its column for class True (or 1)
-        is read.
-    d, sigma, normaliser : optional
-        Feature parameters.  None takes those the classifier was trained with
-        (recorded in a loaded model's ``metadata_``), else the paper's defaults.
-        Values that differ from the recorded ones raise ModelFileError.
-
-    Returns
-    -------
-    P : ndarray of shape (n, n)
-        ``P[i, j]`` = probability that object i supports object j; zero diagonal.
-
-    References
-    ----------
-    .. [1] Mojtahedzadeh et al., ICRA 2014, Section III.A, Eq. 6-7.
-
-    Examples
-    --------
-    >>> from prsr import Box
-    >>> boxes = [Box((0.6, 0.4, 0.4), (0, 1, 0.2)), Box((0.6, 0.4, 0.4), (0, 1, 0.6))]
-    >>> P = support_probabilities(boxes, [[0, 0.8, 0.3], [0, 0.8, 0.7]])
-    >>> P.shape, float(P[0, 0]), bool(0 <= P.min() and P.max() <= 1)
-    ((2, 2), 0.0, True)
-    """
-    if classifier is None:
-        classifier = load_default_classifier()
-    trained = classifier_feature_params(classifier)
-    given = {"d": d, "sigma": sigma, "normaliser": normaliser}
-    base = trained if trained is not None else check_feature_params()
-    if trained is not None:
-        for key, value in given.items():
-            if value is not None and value != trained[key]:
-                raise ModelFileError(
-                    f"The classifier was trained with features {trained}; got {key}={value!r}. "
-                    "Leave it unset to use the trained value, or train a model for it with "
-                    "`prsr train`."
-                )
-    params = check_feature_params(**{k: base[k] if v is None else v for k, v in given.items()})
-    boxes = list(boxes)
-    n = len(boxes)
-    F = pair_features(boxes, points, **params)
-    P = np.zeros((n, n))
-    if n >= 2:
-        rows, cols = ordered_pairs(n)
-        column = _positive_column(classifier)
-        X = F[rows, cols]
-        bad = ~np.isfinite(X).all(axis=1)
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            i, j = int(rows[k]), int(cols[k])
-            raise InvalidInputError(
-                f"the features of boxes[{i}] and boxes[{j}] are not finite (positions "
-                f"{list(boxes[i].position)} and {list(boxes[j].position)}, sizes "
-                f"{list(boxes[i].size)} and {list(boxes[j].size)}); coordinates that large are "
-                "out of range. Give them in metres in the container's frame."
-            )
-        P[rows, cols] = classifier.predict_proba(X)[:, column]
-    return P
-
-
 # --------------------------------------------------------------------------- files
-
-
-def _versions() -> dict:
-    from .. import __version__
-
-    return {"prsr": __version__, "scikit-learn": sklearn.__version__}
-
-
-def feature_set() -> dict:
-    """The feature definition a model file records besides d, sigma and normaliser.
-
-    ``version`` is :data:`prsr.features.FEATURE_SET_VERSION` and ``names`` the
-    columns of a pair feature vector in order (:data:`prsr.features.FEATURE_NAMES`).
-
-    >>> version, names = feature_set().values()
-    >>> version, len(names), names[0]
-    (1, 19, 'dcc')
-    """
-    return {"version": FEATURE_SET_VERSION, "names": list(FEATURE_NAMES)}
-
-
-def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
-    """Write a fitted classifier and its metadata to a skops file, atomically.
-
-    Parameters
-    ----------
-    classifier : fitted SupportClassifier (or another trusted scikit-learn classifier)
-        Trained on pair feature vectors: ``n_features_in_`` must be the
-        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.
-    path : str or path-like
-    metadata : dict, optional
-        Plain data (str, numbers, lists, dicts) recorded with the model, e.g.
-        ``box_types`` and ``training`` seeds.  ``features`` (d, sigma, normaliser)
-        defaults to the classifier's recorded ones or the paper's; ``feature_set``
-        (version and column names, :func:`feature_set`) and the prsr and
-        scikit-learn versions are always set.
-
-    Notes
-    -----
-    The file is written through a temporary file and renamed over ``path``
-    (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
-    """
-    import skops.io as sio
-
-    from ..io import _atomic_target
-
-    try:
-        check_is_fitted(classifier)
-    except SklearnNotFittedError:
-        raise NotFittedError("save_classifier needs a fitted classifier; call fit first.") from None
-    definition = feature_set()
-    n_in = getattr(classifier, "n_features_in_", None)
-    if n_in is not None and n_in != len(definition["names"]):
-        raise InvalidInputError(
-            f"classifier was fitted on {n_in} features; a prsr model takes the "
-            f"{len(definition['names'])} pair features of feature set version "
-            f"{definition['version']} (prsr.features.FEATURE_NAMES). Fit it on pair_features."
-        )
-    meta = dict(getattr(classifier, "metadata_", None) or {})
-    meta.update(metadata or {})
-    meta["features"] = check_feature_params(**meta.get("features", check_feature_params()))
-    meta["feature_set"] = definition
-    meta["versions"] = _versions()
-    payload = {
-        "format": FILE_FORMAT,
-        "format_version": FILE_FORMAT_VERSION,
-        "metadata": meta,
-        "classifier": classifier,
-    }
-    path = Path(path)
-    with _atomic_target(path, suffix=".skops") as tmp:
-        sio.dump(payload, os.fspath(tmp), compression=zipfile.ZIP_DEFLATED)
-
-
-def _feature_set_mismatch(recorded, n_in) -> str | None:
-    """Why a model's recorded feature definition is not the one prsr computes, or None."""
-    current = feature_set()
-    if not isinstance(recorded, dict) or not isinstance(recorded.get("names"), list):
-        return f"records no feature definition (expected {{'version', 'names'}}); got {recorded!r}"
-    if recorded.get("version") != current["version"]:
-        return (
-            f"has feature set version {recorded.get('version')!r}; this prsr computes version "
-            f"{current['version']}"
-        )
-    names, want = recorded["names"], current["names"]
-    if names != want:
-        if len(names) != len(want):
-            return f"was trained on {len(names)} features; this prsr computes {len(want)}"
-        k = next(k for k, (a, b) in enumerate(zip(names, want)) if a != b)
-        return f"names feature {k} {names[k]!r}; this prsr computes {want[k]!r} there"
-    if n_in is not None and n_in != len(want):
-        return (
-            f"holds a classifier fitted on {n_in} features; the feature set has {len(want)} "
-            f"({want[0]}, ..., {want[-1]})"
-        )
-    return None
-
-
-def _major_minor(version: str) -> tuple[str, ...]:
-    return tuple(str(version).split(".")[:2])
-
-
-def load_classifier(path, *, feature_params: dict | None = None):
-    """Load a classifier written by :func:`save_classifier`, without executing code.
-
-    Parameters
-    ----------
-    path : str or path-like
-    feature_params : dict, optional
-        Feature parameters the caller will use (``d``, ``sigma``, ``normaliser``);
-        a model trained with other ones raises ModelFileError.
-
-    Returns
-    -------
-    classifier
-        With ``metadata_`` (dict) set from the file.
-
-    Raises
-    ------
-    ModelFileError
-        Missing or unreadable file, a type outside the trusted list, another file
-        format version, invalid or mismatched feature parameters, or a feature
-        definition (``metadata["feature_set"]``: version and column names) other
-        than the one this prsr computes; the message names what differs.
-
-    Warns
-    -----
-    ModelVersionWarning
-        The file was written by another prsr (major.minor) or scikit-learn version.
-    """
-    import skops.io as sio
-
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ModelFileError(
-            f"No model file at {path!r}. Train one with `prsr train --out {path}`."
-        )
-    try:
-        untrusted = sio.get_untrusted_types(file=path)
-    except Exception as exc:
-        raise ModelFileError(f"{path!r} is not a readable skops model file ({exc}).") from None
-    unexpected = sorted(set(untrusted) - TRUSTED_TYPES)
-    if unexpected:
-        raise ModelFileError(
-            f"{path!r} contains types prsr does not trust: {unexpected}. It was not written by "
-            "prsr.save_classifier; refusing to load it."
-        )
-    try:
-        payload = sio.load(path, trusted=list(untrusted))
-    except Exception as exc:
-        raise ModelFileError(f"Could not load the model in {path!r} ({exc}).") from None
-    if not isinstance(payload, dict) or payload.get("format") != FILE_FORMAT:
-        raise ModelFileError(f"{path!r} is not a prsr classifier file (format {FILE_FORMAT!r}).")
-    if payload.get("format_version") != FILE_FORMAT_VERSION:
-        why = (
-            " (version 1 files do not record their feature definition)"
-            if payload.get("format_version") == 1
-            else ""
-        )
-        raise ModelFileError(
-            f"{path!r} has file format version {payload.get('format_version')!r}; this prsr "
-            f"reads version {FILE_FORMAT_VERSION}{why}. Retrain it with `prsr train`."
-        )
-    meta = payload.get("metadata")
-    classifier = payload.get("classifier")
-    if not isinstance(meta, dict) or not hasattr(classifier, "predict_proba"):
-        raise ModelFileError(f"{path!r} lacks its metadata or its classifier.")
-    try:
-        features = check_feature_params(**meta.get("features", {}))
-    except (InvalidInputError, TypeError) as exc:
-        raise ModelFileError(
-            f"{path!r} records invalid feature parameters {meta.get('features')!r} ({exc})."
-        ) from None
-    mismatch = _feature_set_mismatch(
-        meta.get("feature_set"), getattr(classifier, "n_features_in_", None)
-    )
-    if mismatch:
-        raise ModelFileError(
-            f"{path!r} {mismatch}. It was made for other features; retrain it with "
-            "`prsr train` (or use the prsr version that wrote it)."
-        )
-    if feature_params is not None:
-        wanted = check_feature_params(**feature_params)
-        if wanted != features:
-            raise ModelFileError(
-                f"{path!r} was trained with features {features}; the caller uses {wanted}. "
-                "Use the model's parameters or train a model for yours with `prsr train`."
-            )
-    written = meta.get("versions", {})
-    now = _versions()
-    if (
-        _major_minor(written.get("prsr", "?")) != _major_minor(now["prsr"])
-        or written.get("scikit-learn") != now["scikit-learn"]
-    ):
-        warnings.warn(
-            f"{path!r} was written by prsr {written.get('prsr')} with scikit-learn "
-            f"{written.get('scikit-learn')}; running prsr {now['prsr']} with scikit-learn "
-            f"{now['scikit-learn']}. Predictions may differ; retrain with `prsr train`.",
-            ModelVersionWarning,
-            stacklevel=2,
-        )
-    meta["features"] = features
-    classifier.metadata_ = meta
-    return classifier
-
-
-def default_model_path():
-    """Path of the default model file shipped in ``prsr/data``."""
-    return importlib.resources.files("prsr") / "data" / DEFAULT_MODEL_NAME
-
-
-@functools.lru_cache(maxsize=1)
-def load_default_classifier():
-    """The support classifier shipped with prsr (loaded once, then cached).
-
-    Trained by the command recorded in its ``metadata_["training"]`` on the
-    simulator's default containers (see docs/learning.md).  The object is shared
-    between callers: clone it (``sklearn.base.clone``) before refitting.
-
-    >>> clf = load_default_classifier()
-    >>> sorted(clf.metadata_["features"])
-    ['d', 'normaliser', 'sigma']
-    """
-    with importlib.resources.as_file(default_model_path()) as path:
-        return load_classifier(path)
