@@ -384,6 +384,3 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
         """The most probable class (consistent with :meth:`predict_proba`)."""
         proba = self.predict_proba(X)
         return self.classes_[np.argmax(proba, axis=1)]
-
-
-# --------------------------------------------------------------------------- files

@@ -102,3 +102,26 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     if num_sets == 0:
         return []
     return incomplete_sets(scene, size=size, num_sets=num_sets, random_state=random_state)
+
+
+def draw_incomplete_sets(scenes, *, set_size=5, num_sets=1, random_state=None, draw_sets=None):
+    """Incomplete sets of detected boxes for every scene, from one seeded stream.
+
+    ``draw_sets(scene, size=..., num_sets=..., random_state=...)`` defaults to
+    :func:`incomplete_sets` (the simulator's definition of the paper's ISets).
+    A scene with at most ``set_size`` detected boxes has no incomplete set of that
+    size and gets none; one with fewer than ``num_sets`` distinct sets gets them all.
+    """
+    draw = incomplete_sets if draw_sets is None else draw_sets
+    rng = check_random_state(random_state)
+    out = []
+    for scene in scenes:
+        seen = len(scene.detectable)
+        if seen <= set_size:  # no strict subset of this size: the scene gives no ISet
+            out.append([])
+            continue
+        count = min(num_sets, math.comb(seen, set_size))
+        out.append(
+            [np.asarray(s) for s in draw(scene, size=set_size, num_sets=count, random_state=rng)]
+        )
+    return out
