@@ -34,7 +34,8 @@ from prsr.exceptions import SimulationError
 from prsr.sim import GroundTruthOptions, generate_scene, nontransitive_fraction
 from prsr.sim._options import make_options
 from prsr.sim.dataset import default_executor
-from prsr.sim.physics import _ground_truth, _removal, _settle
+from prsr.sim.labels import label_boxes
+from prsr.sim.physics import run_removal, settle_boxes
 from prsr.sim.scene import derive_seed, draw_layout
 from prsr.sim.sensor import _scan
 
@@ -69,26 +70,26 @@ def _phases(seed: int, opts) -> dict:
         t0 = _clock()
         rng = check_random_state(derive_seed(seed, attempt, 0))
         boxes = draw_layout(rng, opts.container, opts.layout)
-        settled = _settle(boxes, opts)
+        settled = settle_boxes(boxes, opts)
         t1 = _clock()
         generate += t1 - t0
         if settled.outside.size:
             continue
         try:
-            gt = _ground_truth(settled.boxes, opts)
+            gt = label_boxes(settled.boxes, opts)
         except SimulationError:
             generate += _clock() - t1
             continue
         t2 = _clock()
         _scan(settled.boxes, opts.container, opts.sensor, check_random_state(0))
         t3 = _clock()
-        full = _ground_truth(
+        full = label_boxes(
             settled.boxes,
             make_options({"early_stop": False, "labeller": opts.ground_truth.labeller, **BOXES}),
         )
         t4 = _clock()
         other = "contact" if opts.ground_truth.labeller == "removal" else "removal"
-        _ground_truth(settled.boxes, make_options({"labeller": other, **BOXES}))
+        label_boxes(settled.boxes, make_options({"labeller": other, **BOXES}))
         t5 = _clock()
         return {
             "generate": generate,
@@ -180,7 +181,7 @@ def label_study(num_scenes: int) -> None:
         rejected.extend(scene.diagnostics["rejected"])
         fell += scene.diagnostics["fell_out"]
         boxes = list(scene.boxes)
-        ref = _ground_truth(boxes, base).support
+        ref = label_boxes(boxes, base).support
         off = ~np.eye(len(boxes), dtype=bool)
         pairs += int(off.sum())
         positives.append(ref[off].mean())
@@ -197,10 +198,10 @@ def label_study(num_scenes: int) -> None:
                     b.moved(position=np.asarray(b.position) + np.r_[rng.normal(0, 1e-3, 2), 5e-4])
                     for b in boxes
                 ]
-            d = int((_ground_truth(test_boxes, opts).support != ref)[off].sum())
+            d = int((label_boxes(test_boxes, opts).support != ref)[off].sum())
             diffs[name] += d
             line.append(d)
-        two = _removal(
+        two = run_removal(
             boxes, (), make_options({"duration": 2.0}), until_settled=False, early_stop=False
         )
         creep.append((two.displacement.max(), two.rotation.max()))
@@ -324,7 +325,7 @@ def label_rules(num_scenes: int) -> None:
         labels = {}
         for rule in rules:
             t0 = time.process_time()
-            labels[rule] = _ground_truth(boxes, make_options({"labeller": rule}))
+            labels[rule] = label_boxes(boxes, make_options({"labeller": rule}))
             seconds[rule].append(time.process_time() - t0)
         line = [f"scene {s}: n={len(boxes)}"]
         for rule in rules:
@@ -343,7 +344,7 @@ def label_rules(num_scenes: int) -> None:
         old, new = labels["removal"].support, labels["contact"].support
         agree += [int((old & new).sum()), int(old.sum()), int(new.sum())]
         for name, (variant_boxes, change) in _contact_variants(boxes, s).items():
-            got = _ground_truth(variant_boxes, make_options({"labeller": "contact", **change}))
+            got = label_boxes(variant_boxes, make_options({"labeller": "contact", **change}))
             noise[name] = noise.get(name, 0) + int((got.support != new).sum())
         pairs += len(boxes) * (len(boxes) - 1)
         print("; ".join(line), flush=True)
@@ -392,7 +393,7 @@ def label_rules(num_scenes: int) -> None:
         settled = settle(boxes, **extra).boxes
         cells = [name, _edges(want)]
         for rule in rules:
-            got = _ground_truth(settled, make_options({"labeller": rule, **extra})).support
+            got = label_boxes(settled, make_options({"labeller": rule, **extra})).support
             cells.append(_edges(got) + ("" if np.array_equal(got, want) else " (differs)"))
         print("| " + " | ".join(cells) + " |")
 

@@ -250,9 +250,7 @@ def test_loaded_feature_parameters_are_enforced(tmp_path, toy_model):
 
 def test_model_of_another_version_warns(tmp_path, toy_model, monkeypatch):
     path = tmp_path / "old.skops"
-    monkeypatch.setattr(
-        model_file, "_versions", lambda: {"prsr": "0.0.9", "scikit-learn": "1.2.0"}
-    )
+    monkeypatch.setattr(model_file, "_versions", lambda: {"prsr": "0.0.9", "scikit-learn": "1.2.0"})
     save_classifier(toy_model, path)
     monkeypatch.undo()
     with pytest.warns(ModelVersionWarning, match="0.0.9"):

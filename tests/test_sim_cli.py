@@ -170,13 +170,14 @@ def test_unload_scene_runs_and_reports(tmp_path, capsys):
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Fail the test if pybullet settles anything."""
-    from prsr.sim import physics
+    from prsr.sim import labels, physics
 
     def refuse(*args, **kwargs):
         raise AssertionError("the simulation ran before the input was checked")
 
-    monkeypatch.setattr(physics, "_settle", refuse)
-    monkeypatch.setattr(physics, "_removal", refuse)
+    monkeypatch.setattr(physics, "settle_boxes", refuse)
+    monkeypatch.setattr(physics, "run_removal", refuse)
+    monkeypatch.setattr(labels, "run_removal", refuse)
 
 
 _OUTSIDE = {"size": [0.4, 0.4, 0.4], "position": [5.0, 3.0, 0.2]}

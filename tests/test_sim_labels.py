@@ -26,7 +26,7 @@ from prsr.sim import (
 from prsr.sim import physics as sim_physics
 from prsr.sim._cases import hand_built_cases
 from prsr.sim.dataset import MANIFEST_NAME
-from prsr.sim.physics import transitive_closure
+from prsr.sim.labels import transitive_closure
 
 CASES = hand_built_cases()
 TINY = {"min_boxes": 6, "max_boxes": 8, "resolution": (40, 30)}

@@ -66,12 +66,12 @@ def _named(message: str, ids) -> str:
 def check_in_container(scene, path, options: dict) -> None:
     """Refuse, before any simulation, boxes outside the container or interpenetrating
     (with ``separate``: that cannot be pushed apart)."""
-    from ..scene.options import make_options
-    from ..sim.physics import _prepare
+    from ..scene.simulation_options import make_options
+    from ..sim.physics import prepare_boxes
 
     opts = make_options(options, ("container", "physics", "sensor", "ground_truth"))
     try:
-        _prepare(list(scene.boxes), opts.container, opts.physics)  # geometry only
+        prepare_boxes(list(scene.boxes), opts.container, opts.physics)  # geometry only
     except SceneError as exc:
         c = opts.container
         raise SceneError(

@@ -90,7 +90,7 @@ def run(args) -> int:
         if args.boxes < 2:
             raise InvalidInputError(f"--boxes must be an integer >= 2; got {args.boxes}.")
         options = {"min_boxes": args.boxes, "max_boxes": args.boxes}
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
 
     try:
         make_options(options)

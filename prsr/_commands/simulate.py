@@ -84,7 +84,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
     from ..sim import generate_dataset
     from ..sim.dataset import default_executor
 

@@ -326,7 +326,7 @@ def _check_before_work(args) -> bool:
             raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
         if args.workers is not None and args.workers < 1:
             raise InvalidInputError(f"--workers must be at least 1; got {args.workers}.")
-        from ..scene.options import make_options
+        from ..scene.simulation_options import make_options
 
         make_options(_sim_options(args))
     if args.evaluate:

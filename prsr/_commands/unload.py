@@ -177,7 +177,7 @@ def _check_args(args) -> None:
             raise InvalidInputError(f"{flag} must be an integer >= 1; got {value}.")
     if args.report and not args.out:
         raise InvalidInputError("--report writes figures and tables: give --out DIR.")
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
 
     try:
         make_options(_scene_options(args))

@@ -138,7 +138,7 @@ def container_scenes(
     -------
     list of prsr.sim.SimulatedScene
     """
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
 
     containers = check_positive_int(containers, "containers", minimum=1)
     seed = check_positive_int(seed, "seed", minimum=0)
@@ -269,7 +269,7 @@ def unload_containers(
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
     from ..sim import SimulatedScene, derive_seed
 
     seed = check_positive_int(seed, "seed", minimum=0)

@@ -15,17 +15,10 @@ from .dataset import (
 )
 from .geometry import Box, box_arrays, overlapping_pairs, quaternion_matrix, yaw_quaternion
 from .incomplete import incomplete_sets
-from .options import (
-    Container,
-    GroundTruthOptions,
-    LayoutOptions,
-    PhysicsOptions,
-    SensorOptions,
-    SimulationOptions,
-    make_options,
-)
+from .options import Container, GroundTruthOptions, LayoutOptions, PhysicsOptions, SensorOptions
 from .points import check_points
 from .simulated import SimulatedScene, derive_seed
+from .simulation_options import SimulationOptions, make_options
 
 __all__ = [
     "Box",

@@ -21,8 +21,9 @@ import numpy as np
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from .incomplete import incomplete_sets
-from .options import GroundTruthOptions, with_labeller
+from .options import GroundTruthOptions
 from .simulated import SimulatedScene
+from .simulation_options import with_labeller
 
 DATASET_FORMAT = "prsr.sim.dataset"
 DATASET_FORMAT_VERSION = 1

@@ -1,93 +1,39 @@
-"""Option dataclasses of the simulator, validated on construction (private module).
+"""Option groups of the simulator (container, layout, physics, sensor, ground truth),
+dataclasses validated on construction.
 
-Every public function of :mod:`prsr.sim` takes its options as flat keyword
-arguments (``generate_scene(0, min_boxes=10, resolution=(80, 60))``) or as whole
-option objects (``sensor=SensorOptions(...)``).  Field names are unique across
-the option classes, so a flat keyword names exactly one field.
+:mod:`prsr.scene.simulation_options` gathers them into one :class:`SimulationOptions`
+and turns flat keyword arguments into it (:func:`make_options`).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import numbers
-from dataclasses import dataclass, field, fields
+import importlib
+from dataclasses import dataclass
 
 from ..exceptions import InvalidInputError
+from ._option_fields import (
+    OptionGroup,
+    check_flag,
+    check_integer,
+    check_number,
+    check_vector,
+)
+
+# Names this module held before issue 12 split it (``prsr.sim._options.X`` too).
+_MOVED = {
+    name: "prsr.scene.simulation_options"
+    for name in ("SimulationOptions", "make_options", "valid_option_names", "with_labeller")
+}
 
 
-def _number(owner: str, name: str, value, *, low=None, high=None, low_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidInputError(f"{owner}.{name} must be a number; got {value!r}.")
-    value = float(value)
-    if not math.isfinite(value):
-        raise InvalidInputError(f"{owner}.{name} must be finite; got {value!r}.")
-    if low is not None and (value <= low if low_open else value < low):
-        rel = ">" if low_open else ">="
-        raise InvalidInputError(f"{owner}.{name} must be {rel} {low}; got {value!r}.")
-    if high is not None and value > high:
-        raise InvalidInputError(f"{owner}.{name} must be <= {high}; got {value!r}.")
-    return value
-
-
-def _integer(owner: str, name: str, value, *, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        raise InvalidInputError(f"{owner}.{name} must be an integer >= {low}; got {value!r}.")
-    return int(value)
-
-
-def _vector(owner: str, name: str, value, length: int, **bounds) -> tuple[float, ...]:
-    try:
-        items = tuple(value)
-    except TypeError:
-        items = ()
-    if len(items) != length:
-        raise InvalidInputError(f"{owner}.{name} must be {length} numbers; got {value!r}.")
-    return tuple(_number(owner, name, v, **bounds) for v in items)
-
-
-def _flag(owner: str, name: str, value) -> bool:
-    if not isinstance(value, bool):
-        raise InvalidInputError(f"{owner}.{name} must be True or False; got {value!r}.")
-    return value
-
-
-def _jsonable(value):
-    if isinstance(value, (tuple, list)):
-        return [_jsonable(v) for v in value]
-    return value
-
-
-class _Options:
-    """Common behaviour: a JSON-able dict and construction from one."""
-
-    def to_dict(self) -> dict:
-        """Plain-JSON form (tuples become lists)."""
-        return {f.name: _jsonable(getattr(self, f.name)) for f in fields(self)}
-
-    @classmethod
-    def from_dict(cls, data) -> _Options:
-        if isinstance(data, cls):
-            return data
-        if not isinstance(data, dict):
-            raise InvalidInputError(
-                f"{cls.__name__} must be given as a {cls.__name__} or a dict; got {data!r}."
-            )
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise InvalidInputError(
-                f"unknown {cls.__name__} option(s) {unknown}; valid ones are {sorted(names)}."
-            )
-        return cls(**data)
-
-    def replace(self, **changes) -> _Options:
-        """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)
+def __getattr__(name: str):
+    if name in _MOVED:
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
-class Container(_Options):
+class Container(OptionGroup):
     """The container's interior, open at the door (y = 0).
 
     Interior: x in [-width/2, width/2], y in [0, length] (back wall at y = length),
@@ -107,7 +53,9 @@ class Container(_Options):
     def __post_init__(self):
         for name in ("width", "height", "length", "wall_thickness"):
             object.__setattr__(
-                self, name, _number("Container", name, getattr(self, name), low=0, low_open=True)
+                self,
+                name,
+                check_number("Container", name, getattr(self, name), low=0, low_open=True),
             )
 
     @property
@@ -121,7 +69,7 @@ DEFAULT_BOX_TYPES = (((0.6, 0.4, 0.4), 10.0), ((0.4, 0.3, 0.3), 5.0))
 
 
 @dataclass(frozen=True)
-class LayoutOptions(_Options):
+class LayoutOptions(OptionGroup):
     """How :func:`prsr.sim.generate_scene` draws a random stack.
 
     Parameters
@@ -164,8 +112,8 @@ class LayoutOptions(_Options):
 
     def __post_init__(self):
         o = "LayoutOptions"
-        object.__setattr__(self, "min_boxes", _integer(o, "min_boxes", self.min_boxes, low=1))
-        object.__setattr__(self, "max_boxes", _integer(o, "max_boxes", self.max_boxes, low=1))
+        object.__setattr__(self, "min_boxes", check_integer(o, "min_boxes", self.min_boxes, low=1))
+        object.__setattr__(self, "max_boxes", check_integer(o, "max_boxes", self.max_boxes, low=1))
         if self.max_boxes < self.min_boxes:
             raise InvalidInputError(
                 f"LayoutOptions.max_boxes must be >= min_boxes; got min_boxes={self.min_boxes}, "
@@ -188,20 +136,22 @@ class LayoutOptions(_Options):
                 raise InvalidInputError(
                     f"{o}.box_types[{k}] must be a pair ((sx, sy, sz), mass); got {item!r}."
                 ) from None
-            size = _vector(o, f"box_types[{k}] size", size, 3, low=0, low_open=True)
-            mass = _number(o, f"box_types[{k}] mass", mass, low=0, low_open=True)
+            size = check_vector(o, f"box_types[{k}] size", size, 3, low=0, low_open=True)
+            mass = check_number(o, f"box_types[{k}] mass", mass, low=0, low_open=True)
             types.append((size, mass))
         object.__setattr__(self, "box_types", tuple(types))
         for name in ("tip_probability",):
-            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0, high=1))
+            object.__setattr__(
+                self, name, check_number(o, name, getattr(self, name), low=0, high=1)
+            )
         for name in ("yaw_jitter", "depth_scale", "spawn_gap"):
-            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0))
+            object.__setattr__(self, name, check_number(o, name, getattr(self, name), low=0))
         for name in ("placement_candidates", "max_attempts"):
-            object.__setattr__(self, name, _integer(o, name, getattr(self, name), low=1))
+            object.__setattr__(self, name, check_integer(o, name, getattr(self, name), low=1))
 
 
 @dataclass(frozen=True)
-class PhysicsOptions(_Options):
+class PhysicsOptions(OptionGroup):
     """The physics engine and the settled test.
 
     A world is *settled* when, over each of ``settle_windows`` consecutive windows of
@@ -253,19 +203,19 @@ class PhysicsOptions(_Options):
         o = "PhysicsOptions"
         for name in ("time_step", "linear_tol", "angular_tol", "max_settle_time"):
             object.__setattr__(
-                self, name, _number(o, name, getattr(self, name), low=0, low_open=True)
+                self, name, check_number(o, name, getattr(self, name), low=0, low_open=True)
             )
         for name in ("friction", "restitution", "overlap_tolerance", "max_separation"):
-            object.__setattr__(self, name, _number(o, name, getattr(self, name), low=0))
+            object.__setattr__(self, name, check_number(o, name, getattr(self, name), low=0))
         if self.time_step > 0.05:
             raise InvalidInputError(f"{o}.time_step must be <= 0.05 s; got {self.time_step}.")
         for name in ("solver_iterations", "settle_steps", "settle_windows"):
-            object.__setattr__(self, name, _integer(o, name, getattr(self, name), low=1))
-        _flag(o, "separate", self.separate)
+            object.__setattr__(self, name, check_integer(o, name, getattr(self, name), low=1))
+        check_flag(o, "separate", self.separate)
 
 
 @dataclass(frozen=True)
-class SensorOptions(_Options):
+class SensorOptions(OptionGroup):
     """The range sensor at the door; defaults mimic a Microsoft Kinect (v1).
 
     The camera sits at ``camera_position`` looking along +y, turned by
@@ -304,13 +254,15 @@ class SensorOptions(_Options):
     def __post_init__(self):
         o = "SensorOptions"
         object.__setattr__(
-            self, "camera_position", _vector(o, "camera_position", self.camera_position, 3)
+            self, "camera_position", check_vector(o, "camera_position", self.camera_position, 3)
         )
         object.__setattr__(
-            self, "camera_yaw", _number(o, "camera_yaw", self.camera_yaw, low=-180, high=180)
+            self, "camera_yaw", check_number(o, "camera_yaw", self.camera_yaw, low=-180, high=180)
         )
         object.__setattr__(
-            self, "camera_pitch", _number(o, "camera_pitch", self.camera_pitch, low=-89, high=89)
+            self,
+            "camera_pitch",
+            check_number(o, "camera_pitch", self.camera_pitch, low=-89, high=89),
         )
         res = self.resolution
         try:
@@ -321,29 +273,33 @@ class SensorOptions(_Options):
             raise InvalidInputError(
                 f"{o}.resolution must be (columns, rows); got {self.resolution!r}."
             )
-        res = tuple(_integer(o, "resolution", v, low=1) for v in res)
+        res = tuple(check_integer(o, "resolution", v, low=1) for v in res)
         object.__setattr__(self, "resolution", res)
-        fov = _vector(o, "fov", self.fov, 2, low=0, low_open=True)
+        fov = check_vector(o, "fov", self.fov, 2, low=0, low_open=True)
         if max(fov) >= 170:
             raise InvalidInputError(f"{o}.fov must be below 170 degrees; got {fov}.")
         object.__setattr__(self, "fov", fov)
-        object.__setattr__(self, "min_range", _number(o, "min_range", self.min_range, low=0))
+        object.__setattr__(self, "min_range", check_number(o, "min_range", self.min_range, low=0))
         object.__setattr__(
-            self, "max_range", _number(o, "max_range", self.max_range, low=0, low_open=True)
+            self, "max_range", check_number(o, "max_range", self.max_range, low=0, low_open=True)
         )
         if self.max_range <= self.min_range:
             raise InvalidInputError(
                 f"{o}.max_range must exceed min_range; got min_range={self.min_range}, "
                 f"max_range={self.max_range}."
             )
-        _flag(o, "noise", self.noise)
+        check_flag(o, "noise", self.noise)
         object.__setattr__(
             self,
             "noise_focal_length",
-            _number(o, "noise_focal_length", self.noise_focal_length, low=0, low_open=True),
+            check_number(o, "noise_focal_length", self.noise_focal_length, low=0, low_open=True),
         )
-        object.__setattr__(self, "ray_threads", _integer(o, "ray_threads", self.ray_threads, low=0))
-        object.__setattr__(self, "min_points", _integer(o, "min_points", self.min_points, low=1))
+        object.__setattr__(
+            self, "ray_threads", check_integer(o, "ray_threads", self.ray_threads, low=0)
+        )
+        object.__setattr__(
+            self, "min_points", check_integer(o, "min_points", self.min_points, low=1)
+        )
 
 
 LABELLERS = ("contact", "removal")
@@ -352,7 +308,7 @@ LEGACY_LABELLER = "removal"
 
 
 @dataclass(frozen=True)
-class GroundTruthOptions(_Options):
+class GroundTruthOptions(OptionGroup):
     """How support relations are labelled: removal tests and resting contact forces.
 
     A removal test: from the settled state, box X is removed in a fresh world and
@@ -413,10 +369,10 @@ class GroundTruthOptions(_Options):
         o = "GroundTruthOptions"
         for name in ("duration", "position_threshold", "rotation_threshold"):
             object.__setattr__(
-                self, name, _number(o, name, getattr(self, name), low=0, low_open=True)
+                self, name, check_number(o, name, getattr(self, name), low=0, low_open=True)
             )
-        _flag(o, "control_test", self.control_test)
-        _flag(o, "early_stop", self.early_stop)
+        check_flag(o, "control_test", self.control_test)
+        check_flag(o, "early_stop", self.early_stop)
         if not isinstance(self.labeller, str) or self.labeller not in LABELLERS:
             raise InvalidInputError(
                 f"{o}.labeller must be one of {', '.join(map(repr, LABELLERS))}; "
@@ -424,110 +380,5 @@ class GroundTruthOptions(_Options):
             )
         for name in ("support_fraction", "push_fraction"):
             object.__setattr__(
-                self, name, _number(o, name, getattr(self, name), low=0, low_open=True, high=1)
+                self, name, check_number(o, name, getattr(self, name), low=0, low_open=True, high=1)
             )
-
-
-_GROUPS = {
-    "container": Container,
-    "layout": LayoutOptions,
-    "physics": PhysicsOptions,
-    "sensor": SensorOptions,
-    "ground_truth": GroundTruthOptions,
-}
-_FIELD_GROUP = {f.name: g for g, cls in _GROUPS.items() for f in fields(cls)}
-
-
-@dataclass(frozen=True)
-class SimulationOptions:
-    """All the options of a simulation, one object per concern."""
-
-    container: Container = field(default_factory=Container)
-    layout: LayoutOptions = field(default_factory=LayoutOptions)
-    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
-    sensor: SensorOptions = field(default_factory=SensorOptions)
-    ground_truth: GroundTruthOptions = field(default_factory=GroundTruthOptions)
-
-    def __post_init__(self):
-        # Checked here, before any simulation: a scene that cannot hold min_boxes
-        # cartons would otherwise fail only after max_attempts full draws.
-        c, layout = self.container, self.layout
-        volume = c.width * c.length * c.height
-        smallest = min(sx * sy * sz for (sx, sy, sz), _ in layout.box_types)
-        most = int(volume // smallest)
-        if layout.min_boxes > most:
-            raise InvalidInputError(
-                f"min_boxes={layout.min_boxes} cartons cannot fit in the container: it holds "
-                f"{volume:.3g} m^3 ({c.width:g} x {c.length:g} x {c.height:g} m) and the "
-                f"smallest box type has {smallest:.3g} m^3, so at most {most} would fit even "
-                "packed without gaps (a random stack holds far fewer). Ask for fewer boxes or "
-                "a larger container."
-            )
-
-    def to_dict(self) -> dict:
-        return {g: getattr(self, g).to_dict() for g in _GROUPS}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> SimulationOptions:
-        unknown = sorted(set(data) - set(_GROUPS))
-        if unknown:
-            raise InvalidInputError(
-                f"unknown option group(s) {unknown}; valid ones are {sorted(_GROUPS)}."
-            )
-        return cls(**{g: _GROUPS[g].from_dict(v) for g, v in data.items()})
-
-
-def with_labeller(params: dict) -> dict:
-    """``params`` (a :meth:`SimulationOptions.to_dict`) with the labelling rule filled in.
-
-    Files written before the rule was recorded were all labelled by
-    ``LEGACY_LABELLER``; their missing labeller options get that rule and the
-    defaults of its other options, so that they read as what made them.
-    """
-    params = dict(params)
-    gt = dict(params.get("ground_truth", {}))
-    if "labeller" not in gt:
-        gt["labeller"] = LEGACY_LABELLER
-        for f in fields(GroundTruthOptions):
-            if f.name.endswith("_fraction"):
-                gt.setdefault(f.name, f.default)
-        params["ground_truth"] = gt
-    return params
-
-
-def valid_option_names(groups=tuple(_GROUPS)) -> list[str]:
-    """Sorted flat option names (and group names) accepted by the given groups."""
-    names = set(groups)
-    for g in groups:
-        names.update(f.name for f in fields(_GROUPS[g]))
-    return sorted(names)
-
-
-def make_options(options: dict, groups=tuple(_GROUPS), *, where: str = "") -> SimulationOptions:
-    """Route flat keyword options (and whole group objects) to a :class:`SimulationOptions`.
-
-    Raises :class:`InvalidInputError` naming an unknown option and listing the
-    valid ones.
-    """
-    per_group: dict[str, dict] = {g: {} for g in groups}
-    objects: dict[str, object] = {}
-    for name, value in options.items():
-        if name in groups:
-            objects[name] = _GROUPS[name].from_dict(value)
-        elif name in _FIELD_GROUP and _FIELD_GROUP[name] in groups:
-            per_group[_FIELD_GROUP[name]][name] = value
-        else:
-            prefix = f"{where}: " if where else ""
-            raise InvalidInputError(
-                f"{prefix}unknown option {name!r}; valid options are "
-                f"{', '.join(valid_option_names(groups))}."
-            )
-    built = {}
-    for g in groups:
-        if g in objects and per_group[g]:
-            built[g] = dataclasses.replace(objects[g], **per_group[g])
-        elif g in objects:
-            built[g] = objects[g]
-        else:
-            built[g] = _GROUPS[g](**per_group[g])
-    return SimulationOptions(**built)

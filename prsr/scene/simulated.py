@@ -17,7 +17,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from .geometry import Box
-from .options import SimulationOptions, with_labeller
+from .simulation_options import SimulationOptions, with_labeller
 
 __all__ = [
     "SCENE_FORMAT",

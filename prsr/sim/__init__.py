@@ -28,19 +28,12 @@ from ..scene.options import (
     LayoutOptions,
     PhysicsOptions,
     SensorOptions,
-    SimulationOptions,
 )
 from ..scene.simulated import SimulatedScene, derive_seed
+from ..scene.simulation_options import SimulationOptions
 from .dataset import generate_dataset
-from .physics import (
-    GroundTruth,
-    RemovalResult,
-    SettleResult,
-    removal_test,
-    remove_box,
-    settle,
-    support_ground_truth,
-)
+from .labels import GroundTruth, support_ground_truth
+from .physics import RemovalResult, SettleResult, removal_test, remove_box, settle
 from .scene import (
     draw_layout,
     generate_scene,

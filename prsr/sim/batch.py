@@ -52,7 +52,7 @@ def generate_scenes(
     -------
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
-    from ..scene.options import make_options
+    from ..scene.simulation_options import make_options
     from ..sim import SimulatedScene
 
     if executor is not None and processes is not None:

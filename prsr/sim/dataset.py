@@ -37,7 +37,6 @@ from ..scene.dataset import (
     read_manifest,
     scene_file_name,
 )
-from ..scene.options import make_options
 from ..scene.simulated import (
     SCENE_FORMAT,
     SCENE_FORMAT_VERSION,
@@ -45,6 +44,7 @@ from ..scene.simulated import (
     derive_seed,
     write_bytes,
 )
+from ..scene.simulation_options import make_options
 from .scene import generate_scene, versions
 
 

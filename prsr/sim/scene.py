@@ -11,11 +11,13 @@ import numpy as np
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SimulationError
 from ..scene.geometry import Box, yaw_quaternion
-from ..scene.options import Container, LayoutOptions, make_options
+from ..scene.options import Container, LayoutOptions
 from ..scene.simulated import SimulatedScene, derive_seed
+from ..scene.simulation_options import make_options
 from ._checks import as_boxes
-from .physics import _ground_truth, _prepare, _settle
-from .sensor import _scan
+from .labels import label_boxes
+from .physics import prepare_boxes, settle_boxes
+from .sensor import scan_boxes
 
 _CONFIG_GROUPS = ("container", "physics", "sensor", "ground_truth")
 
@@ -116,8 +118,8 @@ def draw_layout(rng: np.random.Generator, container: Container, layout: LayoutOp
 
 
 def _build_scene(boxes, separation, seed, opts, kind, diagnostics, sensor_rng) -> SimulatedScene:
-    gt = _ground_truth(boxes, opts)
-    points, point_box = _scan(boxes, opts.container, opts.sensor, sensor_rng)
+    gt = label_boxes(boxes, opts)
+    points, point_box = scan_boxes(boxes, opts.container, opts.sensor, sensor_rng)
     diagnostics = dict(diagnostics)
     diagnostics.update(
         control_max_displacement=float(gt.control_displacement.max(initial=0.0)),
@@ -191,7 +193,7 @@ def generate_scene(seed: int, **options) -> SimulatedScene:
             errors.append(f"attempt {attempt}: only {len(boxes)} boxes fit")
             continue
         try:
-            settled = _settle(boxes, opts)
+            settled = settle_boxes(boxes, opts)
             # cartons that fell out of the door lie on the ground below the floor:
             # take them away, as the ground truth is about the container's contents
             fell = {int(k) for k in settled.outside if settled.boxes[k].aabb[5] < 0.0}
@@ -270,10 +272,10 @@ def simulate_configuration(
     if not isinstance(settle, bool):
         raise InvalidInputError(f"settle must be True or False; got {settle!r}.")
     opts = make_options(options, _CONFIG_GROUPS, where="simulate_configuration")
-    boxes, separation = _prepare(as_boxes(boxes), opts.container, opts.physics)
+    boxes, separation = prepare_boxes(as_boxes(boxes), opts.container, opts.physics)
     diagnostics = {"attempt": 0, "settle_time": 0.0}
     if settle:
-        settled = _settle(boxes, opts)
+        settled = settle_boxes(boxes, opts)
         if settled.outside.size:
             raise SimulationError(
                 f"boxes {settled.outside.tolist()} fell out of the container while settling; "

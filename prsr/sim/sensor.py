@@ -9,7 +9,8 @@ import numpy as np
 
 from .._validation import check_random_state
 from ..scene.geometry import Box
-from ..scene.options import Container, SensorOptions, make_options
+from ..scene.options import Container, SensorOptions
+from ..scene.simulation_options import make_options
 from . import _world
 from ._checks import as_boxes
 from ._pybullet import pybullet as p
@@ -163,10 +164,10 @@ def scan(
     """
     opts = make_options(options, ("container", "sensor"), where="scan")
     boxes = as_boxes(boxes, allow_empty=True)
-    return _scan(boxes, opts.container, opts.sensor, check_random_state(random_state))
+    return scan_boxes(boxes, opts.container, opts.sensor, check_random_state(random_state))
 
 
-def _scan(
+def scan_boxes(
     boxes: list[Box], container: Container, sensor: SensorOptions, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
     origin = np.asarray(sensor.camera_position)
