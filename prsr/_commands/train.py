@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..exceptions import InvalidInputError
 from . import _cluster
+from ._train_report import box_types, command_line, print_report
 
 DEFAULT_OUT = "support_classifier.skops"
 
@@ -185,42 +186,6 @@ def _sim_options(args) -> dict:
     return options
 
 
-def _box_types(dataset) -> list:
-    types = dataset.params.get("layout", {}).get("box_types", [])
-    return [[*map(float, size), float(mass)] for size, mass in types]
-
-
-def _print_report(result: dict) -> None:
-    counts = result["counts"]
-    print(
-        f"split by configuration: {len(result['split']['train'])} training scenes "
-        f"({counts['train_pairs']} pairs, {counts['train_supp']} SUPP), "
-        f"{len(result['split']['test'])} test scenes ({counts['test_pairs']} pairs of "
-        f"{counts['test_sets']} ISets, {counts['test_supp']} SUPP)"
-    )
-    paper = result["paper"]
-    header = f"{'classifier':<30}{'SUPP':>8}{'not SUPP':>10}{'BER':>8}{'Brier':>8}{'ECE':>8}"
-    print(header)
-    print(
-        f"{'paper, Fig. 5a':<30}{100 * paper['supp_success']:>7.1f}%"
-        f"{100 * paper['not_supp_success']:>9.1f}%"
-        f"{100 * (1 - (paper['supp_success'] + paper['not_supp_success']) / 2):>7.1f}%"
-    )
-    for name, r in result["results"].items():
-        print(
-            f"{name}: ROC AUC {r['roc_auc']:.4f}; SUPP success at the paper's not-SUPP rate "
-            f"{100 * r['roc']['supp_success_at_paper_not_supp']:.1f}%"
-        )
-    for name, r in result["results"].items():
-        for label, rates in ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"])):
-            extra = f"{r['brier']:>8.4f}{r['ece']:>8.4f}" if rates is r else ""
-            print(
-                f"{label:<30}{100 * rates['supp_success']:>7.1f}%"
-                f"{100 * rates['not_supp_success']:>9.1f}%"
-                f"{100 * rates['balanced_error_rate']:>7.1f}%{extra}"
-            )
-
-
 def _classifiers(args) -> dict:
     """The classifiers --evaluate compares, by name (checked before any work starts)."""
     from sklearn.ensemble import HistGradientBoostingClassifier
@@ -244,7 +209,12 @@ def _classifiers(args) -> dict:
 
 
 def _evaluate(args, dataset, params, progress) -> int:
-    from ..learning.training import evaluate_protocol, plot_confusion, plot_reliability, plot_roc
+    from ..experiments.learning_protocol import (
+        evaluate_protocol,
+        plot_confusion,
+        plot_reliability,
+        plot_roc,
+    )
 
     classifiers = _classifiers(args)
     result = evaluate_protocol(
@@ -262,10 +232,10 @@ def _evaluate(args, dataset, params, progress) -> int:
         "directory": str(dataset.directory),
         "seed": dataset.seed,
         "num_scenes": len(dataset),
-        "box_types": _box_types(dataset),
+        "box_types": box_types(dataset),
     }
     if not args.quiet:
-        _print_report(result)
+        print_report(result)
     if args.report:
         folder = Path(args.report)
         folder.mkdir(parents=True, exist_ok=True)
@@ -385,12 +355,12 @@ def run(args) -> int:
         random_state=args.pair_seed,
         progress=progress,
         metadata={
-            "box_types": _box_types(dataset),
+            "box_types": box_types(dataset),
             "data": {"seed": dataset.seed, "num_scenes": len(dataset), "params": dataset.params},
         },
         **params,
     )
-    clf.metadata_["training"].update(pair_seed=args.pair_seed, command=_command_line(args))
+    clf.metadata_["training"].update(pair_seed=args.pair_seed, command=command_line(args))
     out = Path(args.out)
     save_classifier(clf, out)
     if not args.quiet:
@@ -403,29 +373,3 @@ def run(args) -> int:
             + f"; wrote {out} ({os.path.getsize(out)} bytes)"
         )
     return 0
-
-
-def _command_line(args) -> str:
-    """The options that made the model, as a ``prsr train`` line (recorded in the file)."""
-    parts = ["prsr train", f"--data {Path(args.data).name}"]
-    for name in (
-        "classifier",
-        "pairs",
-        "set_size",
-        "num_sets",
-        "pair_seed",
-        "d",
-        "sigma",
-        "normaliser",
-        "C",
-        "gamma",
-        "cv",
-        "class_weight",
-        "calibration",
-        "scoring",
-        "model_seed",
-    ):
-        value = getattr(args, name)
-        if value is not None:
-            parts.append(f"--{name.replace('_', '-')} {value}")
-    return " ".join(parts)

@@ -224,16 +224,6 @@ def _scene_options(args) -> dict:
     return options
 
 
-def _executor(jobs: int):
-    if jobs == 1:
-        return None
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    # spawn: pybullet and numba are not fork-safe once used
-    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"))
-
-
 def _connect(args):
     """The Dask client of ``--scheduler`` (checked), or None."""
     return _cluster.connect(args.scheduler) if args.scheduler else None
@@ -282,11 +272,14 @@ def _print_orders(study, ids) -> None:
 
 
 def _progress(args, desc: str):
-    return None if args.quiet else _progress_bar(desc)
+    from ..experiments.unload_report import container_progress
+
+    return None if args.quiet else container_progress(desc)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..experiments.unload import POLICIES, format_table, unload_containers
+    from ..experiments.unload_report import process_executor, write_report
 
     if args.containers is None:
         args.containers = 1 if args.scene is not None else 10
@@ -338,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
             containers, scene_options = args.containers, _scene_options(args)
             if user is not None:
                 containers, scene_options = _simulate_scene(args, user), {}
-            executor = _executor(args.jobs)
+            executor = process_executor(args.jobs)
             study = unload_containers(
                 containers,
                 policies,
@@ -372,216 +365,3 @@ def run(args: argparse.Namespace) -> int:
         atomic_write_text(out / "unload_results.json", json.dumps(results, indent=1))
         atomic_write_text(out / "unload_summary.md", table + "\n")
     return 0
-
-
-# --------------------------------------------------------------------------- the report
-
-#: Detection rates of the report's sweep (1.0 is perfect detection, 0.5 the table's
-#: incomplete detection).
-REPORT_RATES = (0.25, 0.5, 1.0)
-#: Pose-noise levels s of the sweep: position std s metres, yaw std 150 s degrees,
-#: size std s / 2 metres (s = 0.02 is the table's "noisy" detection).
-REPORT_NOISE = (0.0, 0.02, 0.05)
-
-
-def _noise_model(s: float):
-    from ..experiments.unload import DetectionModel
-
-    return DetectionModel(pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
-
-
-def _sweep_plot(rows, policies, xs, xlabel, path, title):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 3.8), layout="constrained")
-    for k, policy in enumerate(policies):
-        pts = [rows[(policy, x)] for x in xs]
-        mean = [p[0] for p in pts]
-        err = [[p[0] - p[1] for p in pts], [p[2] - p[0] for p in pts]]
-        # small horizontal offsets so the error bars do not hide each other
-        dx = (k - (len(policies) - 1) / 2) * 0.008 * (max(xs) - min(xs))
-        ax.errorbar([x + dx for x in xs], mean, yerr=err, marker="o", capsize=3, label=policy)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("damage: boxes moved per container")
-    ax.set_title(title, fontsize=10)
-    ax.set_ylim(bottom=0)
-    ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _ci(triple, digits=1) -> str:
-    m, lo, hi = triple
-    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-
-
-def write_report(
-    out: Path,
-    *,
-    containers: int,
-    seed: int,
-    jobs: int,
-    scene_options: dict,
-    progress: bool,
-    classifier=None,
-    executor=None,
-) -> dict:
-    """Run the study of docs/unloading.md and write its tables and figures to ``out``.
-
-    Every policy unloads every container under each detection model of the table
-    (perfect, incomplete, noisy) and of the sweeps (:data:`REPORT_RATES`,
-    :data:`REPORT_NOISE`).  Files: ``unload_report.md`` (tables),
-    ``unload_report.json`` (every run), ``unload_damage_vs_rate.png``,
-    ``unload_damage_vs_noise.png``, ``unload_frames.png``.  The containers run on
-    ``executor`` when given (e.g. a Dask cluster's), else on ``jobs`` processes.
-    Returns the wall-clock seconds of its parts.
-    """
-    import os
-    import time
-
-    import matplotlib
-    import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..experiments.unload import (
-        POLICIES,
-        STAGES,
-        DetectionModel,
-        container_scenes,
-        format_table,
-        plot_unloading,
-        unload_containers,
-    )
-    from ..io import atomic_write_text
-
-    out.mkdir(parents=True, exist_ok=True)
-    clock = {}
-    load_before = os.getloadavg()
-    perfect, incomplete, noisy = DetectionModel(), DetectionModel(rate=0.5), _noise_model(0.02)
-    table_models = [perfect, incomplete, noisy]
-    sweep_models = [DetectionModel(rate=r) for r in REPORT_RATES if r not in (0.5, 1.0)]
-    sweep_models += [_noise_model(s) for s in REPORT_NOISE if s not in (0.0, 0.02)]
-    own = executor is None
-    executor = _executor(jobs) if own else executor
-    try:
-        t0 = time.perf_counter()
-        scenes = container_scenes(
-            containers, seed=seed, scene_options=scene_options, executor=executor
-        )
-        clock["containers"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        study = unload_containers(
-            scenes,
-            POLICIES,
-            table_models + sweep_models,
-            seed=seed,
-            classifier=classifier,
-            record_frames=True,
-            executor=executor,
-            progress=_progress_bar("unloading") if progress else None,
-        )
-        clock["unloading"] = time.perf_counter() - t0
-    finally:
-        if own and executor is not None:
-            executor.shutdown()
-
-    summary = study.summary()
-    labels = [m.label for m in table_models]
-    sizes = [sc.n for sc in scenes]
-    lines = [
-        f"{containers} containers of {min(sizes)}-{max(sizes)} boxes (seed {seed}, scene "
-        f"options {scene_options or 'default'}); every policy unloads every container.",
-        "",
-        format_table([r for lab in labels for r in summary if r["detection"] == lab]),
-        "",
-        "Paired differences in damage (policy minus baseline on the same containers; "
-        "mean and 95 % CI):",
-        "",
-        "| detection | policy | baseline | difference |",
-        "|---|---|---|---|",
-    ]
-    pairs = [("payoff", "random"), ("payoff", "height"), ("payoff", "independent")]
-    pairs += [("oracle", "payoff"), ("oracle", "random")]
-    for lab in labels:
-        for a, b in pairs:
-            m, lo, hi = study.paired_difference("damage", a, b, lab)
-            lines.append(f"| {lab} | {a} | {b} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] |")
-    lines += [
-        "",
-        "Mean seconds per step by stage (perfect detection):",
-        "",
-        "| policy | " + " | ".join(STAGES) + " |",
-        "|---|" + "---|" * len(STAGES),
-    ]
-    for r in summary:
-        if r["detection"] == perfect.label:
-            cells = " | ".join(f"{r['stages'][s]:.3f}" for s in STAGES)
-            lines.append(f"| {r['policy']} | {cells} |")
-    by = {(r["policy"], r["detection"]): r["damage"] for r in summary}
-    rate_rows = {
-        (p, x): by[(p, DetectionModel(rate=x).label)] for p in POLICIES for x in REPORT_RATES
-    }
-    noise_rows = {(p, x): by[(p, _noise_model(x).label)] for p in POLICIES for x in REPORT_NOISE}
-    for title, rows, xs, name in (
-        ("Damage against detection rate", rate_rows, REPORT_RATES, "rate"),
-        ("Damage against pose noise s", noise_rows, REPORT_NOISE, "s [m]"),
-    ):
-        lines += ["", f"{title}:", "", f"| {name} | " + " | ".join(POLICIES) + " |"]
-        lines.append("|---|" + "---|" * len(POLICIES))
-        for x in xs:
-            lines.append(f"| {x:g} | " + " | ".join(_ci(rows[(p, x)]) for p in POLICIES) + " |")
-    payoff_steps = [s for r in study.select("payoff") for s in r.steps]
-    sampled = [s for s in payoff_steps if s.info["method"] == "mcmc"]
-    tested = [s.info["tested"] for r in study.select("oracle") for s in r.steps]
-    lines += [
-        "",
-        f"Payoff decisions: {len(payoff_steps) - len(sampled)} exact, {len(sampled)} by the "
-        f"sampler ({sum(not s.info['converged'] for s in sampled)} with split R-hat > 1.01 on "
-        f"some edge). Oracle: {np.mean(tested):.2f} removal tests per step on average.",
-        "",
-        f"Runs that failed in the simulator: {len(study.failures)}.",
-    ]
-    lines += [f"- {f}" for f in study.failures]
-    lines += [
-        "",
-        "Wall-clock seconds: "
-        + ", ".join(f"{k} {v:.0f}" for k, v in clock.items())
-        + f" ({jobs} processes); load average before {load_before[0]:.2f}, after "
-        f"{os.getloadavg()[0]:.2f}.",
-    ]
-    title = f"{containers} containers, mean and 95 % CI"
-    _sweep_plot(
-        rate_rows,
-        POLICIES,
-        REPORT_RATES,
-        "detection rate (share of the visible boxes detected)",
-        out / "unload_damage_vs_rate.png",
-        title,
-    )
-    _sweep_plot(
-        noise_rows,
-        POLICIES,
-        REPORT_NOISE,
-        "pose noise s: position std s m, yaw std 150 s deg, size std s/2 m",
-        out / "unload_damage_vs_noise.png",
-        title,
-    )
-    fig = plot_unloading(study.select("payoff", perfect.label)[0])
-    fig.savefig(out / "unload_frames.png", dpi=110)
-    plt.close(fig)
-    atomic_write_text(out / "unload_report.md", "\n".join(lines) + "\n")
-    atomic_write_text(out / "unload_report.json", json.dumps(study.to_dict(), indent=1))
-    return clock
-
-
-def _progress_bar(desc: str):
-    from functools import partial
-
-    from tqdm import tqdm
-
-    return partial(tqdm, desc=desc, unit="container", file=sys.stderr)
