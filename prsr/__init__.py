@@ -10,6 +10,10 @@ import importlib
 import importlib.util
 from typing import TYPE_CHECKING
 
+from . import _moved
+
+_moved.install()  # old module paths (prsr.mcmc, prsr.policies, ...) keep working
+
 # The public names are imported on first use (PEP 562), so that ``import prsr`` and the
 # command line start without scikit-learn, scipy and numba: a bad argument is then
 # refused before those load.
@@ -18,35 +22,41 @@ _EXPORTS = {
     "load_default_classifier": "classifier",
     "support_probabilities": "classifier",
     "decide": "decision",
-    "PayoffMatrix": "exact",
-    "exact_posterior": "exact",
-    "payoff_matrix": "exact",
+    "PayoffMatrix": "inference.exact",
+    "exact_posterior": "inference.exact",
+    "payoff_matrix": "inference.exact",
     "pair_features": "features",
     "Box": "geometry",
-    "rejection_posterior": "mcmc",
-    "sample_posterior": "mcmc",
-    "sample_worlds": "mcmc",
-    "edge_log_factors": "model",
-    "is_consistent": "model",
-    "log_weight": "model",
-    "transitive_closure": "model",
-    "world_costs": "model",
-    "Decision": "posterior",
-    "Posterior": "posterior",
-    "consistent_worlds": "worlds",
-    "count_consistent_worlds": "worlds",
+    "rejection_posterior": "inference.mcmc",
+    "sample_posterior": "inference.mcmc",
+    "sample_worlds": "inference.mcmc",
+    "edge_log_factors": "inference.model",
+    "is_consistent": "inference.model",
+    "log_weight": "inference.model",
+    "transitive_closure": "inference.model",
+    "world_costs": "inference.model",
+    "Decision": "inference.posterior",
+    "Posterior": "inference.posterior",
+    "consistent_worlds": "inference.worlds",
+    "count_consistent_worlds": "inference.worlds",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
     from .classifier import SupportClassifier, load_default_classifier, support_probabilities
     from .decision import decide
-    from .exact import PayoffMatrix, exact_posterior, payoff_matrix
     from .features import pair_features
     from .geometry import Box
-    from .mcmc import rejection_posterior, sample_posterior, sample_worlds
-    from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
-    from .posterior import Decision, Posterior
-    from .worlds import consistent_worlds, count_consistent_worlds
+    from .inference.exact import PayoffMatrix, exact_posterior, payoff_matrix
+    from .inference.mcmc import rejection_posterior, sample_posterior, sample_worlds
+    from .inference.model import (
+        edge_log_factors,
+        is_consistent,
+        log_weight,
+        transitive_closure,
+        world_costs,
+    )
+    from .inference.posterior import Decision, Posterior
+    from .inference.worlds import consistent_worlds, count_consistent_worlds
 
 
 def __getattr__(name: str):

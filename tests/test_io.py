@@ -8,7 +8,7 @@ from plyfile import PlyData, PlyElement
 from prsr import io
 from prsr.exceptions import InvalidInputError, SceneError
 from prsr.geometry import Box, yaw_quaternion
-from prsr.posterior import Decision, Posterior
+from prsr.inference.posterior import Decision, Posterior
 
 
 def _doc(**box_overrides):
@@ -204,9 +204,9 @@ def test_scene_dataclass_validates():
 @pytest.mark.parametrize(
     ("schema_path", "keys"),
     [
-        ((), io._SCENE_KEYS),
-        (("properties", "frame"), io._FRAME_KEYS),
-        (("$defs", "box"), io._BOX_KEYS),
+        ((), io._scene._SCENE_KEYS),
+        (("properties", "frame"), io._scene._FRAME_KEYS),
+        (("$defs", "box"), io._scene._BOX_KEYS),
     ],
 )
 def test_json_schema_matches_reader(schema_path, keys):
@@ -221,7 +221,7 @@ def test_json_schema_matches_reader(schema_path, keys):
 def test_json_schema_required_fields():
     schema = io.json_schema("scene")
     assert set(schema["required"]) == {"schema", "boxes"}
-    assert tuple(schema["$defs"]["box"]["required"]) == io._BOX_REQUIRED
+    assert tuple(schema["$defs"]["box"]["required"]) == io._scene._BOX_REQUIRED
     assert schema["properties"]["schema"]["const"] == io.SCENE_SCHEMA
 
 

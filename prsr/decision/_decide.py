@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from ._validation import check_probability_matrix
-from .exceptions import InvalidInputError
-from .posterior import Decision
+from .._validation import check_probability_matrix
+from ..exceptions import InvalidInputError
+from ..inference.posterior import Decision
 
 #: ``method="auto"`` enumerates exactly up to this n and samples beyond.
 AUTO_EXACT_MAX_N = 7
@@ -51,7 +51,7 @@ def decide(P, method: str = "auto", random_state=None, **sampler_options) -> Dec
     if sampler_options:
         import inspect
 
-        from .mcmc import sample_posterior
+        from ..inference.mcmc import sample_posterior
 
         valid = set(inspect.signature(sample_posterior).parameters) - {"P", "random_state"}
         unknown = sorted(set(sampler_options) - valid)
@@ -68,11 +68,11 @@ def decide(P, method: str = "auto", random_state=None, **sampler_options) -> Dec
                 f"sampler options {sorted(sampler_options)} apply to method='mcmc' only; "
                 "exact inference takes none."
             )
-        from .exact import exact_posterior
+        from ..inference.exact import exact_posterior
 
         posterior = exact_posterior(P)
     else:
-        from .mcmc import sample_posterior
+        from ..inference.mcmc import sample_posterior
 
         posterior = sample_posterior(P, random_state=random_state, **sampler_options)
     return Decision.from_posterior(posterior)

@@ -35,12 +35,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_probability_matrix, check_random_state
-from .decision import METHODS, decide
-from .exceptions import InvalidInputError
-from .geometry import Box
-from .metrics import _check_support, true_costs
-from .posterior import argmin_cost
+from .._validation import check_probability_matrix, check_random_state
+from ..exceptions import InvalidInputError
+from ..geometry import Box
+from ..inference.posterior import argmin_cost
+from ..metrics import _check_support, true_costs
+from ._decide import METHODS, decide
 
 __all__ = [
     "Choice",
@@ -164,14 +164,14 @@ class ProbabilityDecisionMaker(DecisionMaker):
         if self.classifier is not None:
             return self.classifier
         if self._loaded is None:
-            from .classifier import load_default_classifier
+            from ..classifier import load_default_classifier
 
             self._loaded = load_default_classifier()
         return self._loaded
 
     def probabilities(self, boxes: Sequence[Box], points) -> np.ndarray:
         """Support probabilities ``P[i, j]`` = P(box i supports box j) of the set."""
-        from .classifier import support_probabilities
+        from ..classifier import support_probabilities
 
         boxes = _check_boxes(boxes)
         return support_probabilities(boxes, _check_points(points), self._get_classifier())

@@ -1,6 +1,6 @@
 """Fill numba's on-disk cache ahead of the first decision (private).
 
-``make`` runs ``python -m prsr._warmup`` right after installing, so that the
+``make`` runs ``python -m prsr.inference._warmup`` right after installing, so that the
 first ``prsr demo`` or ``prsr.decide`` of a fresh checkout loads compiled
 kernels instead of compiling them (docs/benchmarks.md gives both times).
 """
@@ -18,8 +18,8 @@ def warm_caches() -> float:
 
     Returns the seconds it took.
     """
+    from ..exceptions import ConvergenceWarning
     from .exact import exact_posterior
-    from .exceptions import ConvergenceWarning
     from .mcmc import sample_posterior
 
     start = time.perf_counter()

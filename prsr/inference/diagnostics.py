@@ -33,8 +33,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..exceptions import InvalidInputError
 from ._threads import run_threads
-from .exceptions import InvalidInputError
 
 __all__ = ["ess_bulk", "mcse_mean", "split_rhat", "summary"]
 

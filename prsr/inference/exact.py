@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_probability_matrix
+from ..exceptions import PrsrError, TooLargeError
 from . import _exact_kernels as K
-from ._validation import check_probability_matrix
-from .exceptions import PrsrError, TooLargeError
 from .model import check_hard_evidence, edge_log_factors
 from .posterior import Posterior
 from .worlds import (

@@ -45,12 +45,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_positive_int, check_probability_matrix, check_random_state
+from ..exceptions import ConvergenceWarning, InvalidInputError, TooLargeError
 from . import _mcmc_kernels as K
 from ._cost_draws import sampled_cost_summaries
 from ._threads import run_threads
-from ._validation import check_positive_int, check_probability_matrix, check_random_state
 from .diagnostics import summarize_codes
-from .exceptions import ConvergenceWarning, InvalidInputError, TooLargeError
 from .model import check_hard_evidence, edge_log_factors, is_consistent, transitive_closure
 from .posterior import Posterior
 

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import check_probability_matrix
-from .exceptions import InconsistentEvidenceError, InvalidInputError
+from .._validation import check_probability_matrix
+from ..exceptions import InconsistentEvidenceError, InvalidInputError
 
 
 def edge_log_factors(P) -> tuple[np.ndarray, np.ndarray]:

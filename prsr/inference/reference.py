@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import check_positive_int, check_probability_matrix
+from ..exceptions import TooLargeError
 from . import _exact_kernels as K
-from ._validation import check_positive_int, check_probability_matrix
-from .exceptions import TooLargeError
 from .model import edge_log_factors
 from .worlds import states_as_worlds
 

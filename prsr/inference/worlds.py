@@ -16,9 +16,9 @@ from functools import cache
 
 import numpy as np
 
+from .._validation import check_positive_int
+from ..exceptions import TooLargeError
 from . import _exact_kernels as K
-from ._validation import check_positive_int
-from .exceptions import TooLargeError
 
 #: Largest n for which :func:`count_consistent_worlds` enumerates (642,779,354 worlds).
 MAX_COUNT_N = K.MAX_N

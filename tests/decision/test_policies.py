@@ -4,9 +4,7 @@ import numpy as np
 import pytest
 
 from prsr import Box
-from prsr.exceptions import InvalidInputError
-from prsr.metrics import random_expected_mse, true_costs
-from prsr.policies import (
+from prsr.decision.policies import (
     Choice,
     HeightDecisionMaker,
     IndependentDecisionMaker,
@@ -14,6 +12,8 @@ from prsr.policies import (
     PayoffDecisionMaker,
     RandomDecisionMaker,
 )
+from prsr.exceptions import InvalidInputError
+from prsr.metrics import random_expected_mse, true_costs
 
 CARTON = (0.4, 0.4, 0.4)
 

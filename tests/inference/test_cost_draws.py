@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from _brute import inserted_worlds
 
-from prsr._cost_draws import sampled_cost_summaries
 from prsr._synthetic import REGIMES, regime_matrix
-from prsr.exact import exact_posterior
-from prsr.mcmc import sample_posterior
+from prsr.inference._cost_draws import sampled_cost_summaries
+from prsr.inference.exact import exact_posterior
+from prsr.inference.mcmc import sample_posterior
 
 
 @pytest.mark.parametrize("regime", REGIMES)
@@ -59,8 +59,8 @@ def test_summaries_equal_direct_counts_over_the_worlds():
 
 
 def test_mcse_columns_is_the_diagnostics_estimator():
-    from prsr._cost_draws import mcse_columns
-    from prsr.diagnostics import summary
+    from prsr.inference._cost_draws import mcse_columns
+    from prsr.inference.diagnostics import summary
 
     rng = np.random.default_rng(1)
     ar = np.zeros((4, 500, 3))

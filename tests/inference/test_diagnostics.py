@@ -7,8 +7,15 @@ import pytest
 from scipy.special import ndtri
 from scipy.stats import rankdata
 
-from prsr.diagnostics import _ndtri, ess_bulk, mcse_mean, split_rhat, summarize_codes, summary
 from prsr.exceptions import InvalidInputError
+from prsr.inference.diagnostics import (
+    _ndtri,
+    ess_bulk,
+    mcse_mean,
+    split_rhat,
+    summarize_codes,
+    summary,
+)
 
 # ------------------------------------------------------------------ the reference
 

@@ -5,8 +5,8 @@ import pytest
 
 from prsr import decide, exact_posterior, payoff_matrix, world_costs
 from prsr.exceptions import InconsistentEvidenceError, InvalidInputError, TooLargeError
-from prsr.model import is_consistent
-from prsr.reference import filtered_posterior_marginals
+from prsr.inference.model import is_consistent
+from prsr.inference.reference import filtered_posterior_marginals
 
 
 def brute_force_marginals(P):

@@ -23,16 +23,16 @@ from _brute import (
 )
 from scipy.sparse.csgraph import connected_components
 
-from prsr import _mcmc_kernels as K
 from prsr._synthetic import REGIMES, frustrated_matrix, regime_matrix, stacked_scene_matrix
-from prsr.exact import exact_posterior
 from prsr.exceptions import (
     ConvergenceWarning,
     InconsistentEvidenceError,
     InvalidInputError,
     TooLargeError,
 )
-from prsr.mcmc import (
+from prsr.inference import _mcmc_kernels as K
+from prsr.inference.exact import exact_posterior
+from prsr.inference.mcmc import (
     _model,
     _spread_starts,
     rejection_posterior,

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from prsr.exceptions import InvalidInputError
-from prsr.model import (
+from prsr.inference.model import (
     check_hard_evidence,
     edge_log_factors,
     is_consistent,

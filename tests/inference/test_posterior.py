@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from prsr import decide, exact_posterior
-from prsr.posterior import CLOSE_MARGIN, Decision, best_two
+from prsr.inference.posterior import CLOSE_MARGIN, Decision, best_two
 
 
 def test_best_two_and_margin():

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from prsr import exact_posterior, log_weight
-from prsr.pyro_model import pyro_exact_marginals, site_name, support_model
+from prsr.inference.pyro_model import pyro_exact_marginals, site_name, support_model
 
 
 @pytest.mark.parametrize("n", [3, 4])

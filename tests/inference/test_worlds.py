@@ -5,7 +5,7 @@ import pytest
 
 from prsr import consistent_worlds, count_consistent_worlds, is_consistent
 from prsr.exceptions import InvalidInputError, TooLargeError
-from prsr.reference import filtered_worlds
+from prsr.inference.reference import filtered_worlds
 
 A000798 = [1, 4, 29, 355, 6942, 209527, 9535241, 642779354]
 

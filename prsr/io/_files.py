@@ -1,0 +1,153 @@
+"""Files written atomically (a temporary file in the target folder, then :func:`os.replace`),
+and the checks, before any work, that they can be written."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from pathlib import Path
+
+from ..exceptions import InvalidInputError
+
+_TMP_NAME_CHARS = 200
+
+
+def _create_temporary(folder: Path, name: str, suffix: str) -> Path:
+    """Create an empty new file next to the target, with mode 0o666 less the umask.
+
+    ``tempfile.mkstemp`` creates 0o600 files, and :func:`os.replace` keeps that mode;
+    opening with 0o666 lets the kernel apply the umask (and a folder's default ACL)
+    exactly as for a file the user's shell would create.
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = folder / f".{name[:_TMP_NAME_CHARS]}.{secrets.token_hex(4)}{suffix}"
+        try:
+            os.close(os.open(tmp, flags, 0o666))
+        except FileExistsError:
+            continue
+        return tmp
+    raise FileExistsError(f"no free temporary name next to {folder / name}")  # pragma: no cover
+
+
+def check_writable(path, option: str = "--out") -> Path:
+    """Check, before any work, that a file can be written (atomically) at ``path``.
+
+    Creates and removes a temporary file in the target folder, the way
+    :func:`atomic_write_text` will, so that a read-only file system, a folder
+    without write permission, a name too long or a path the system refuses is
+    reported now rather than after the work.  ``path`` itself is not touched.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming ``option``, the path and the reason.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        _check_writable(path, folder, option)
+    except OSError as exc:  # a stat the system refuses (name too long, loop, ...)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write there ({exc.strerror or exc}); choose another path."
+        ) from None
+    return path
+
+
+def _check_writable(path: Path, folder: Path, option: str) -> None:
+    size = len(os.fsencode(path.name))
+    try:
+        name_max = os.pathconf(folder if folder.is_dir() else "/", "PC_NAME_MAX")
+    except (OSError, ValueError):  # pragma: no cover - no limit reported
+        name_max = None
+    if name_max and size > name_max:
+        raise InvalidInputError(
+            f"{option} {path.name[:40]}...: the file name has {size} bytes; this file system "
+            f"allows {name_max}. Give a shorter name."
+        )
+    if path.is_dir():
+        raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise InvalidInputError(f"{option} {path}: the folder {folder} {what}; create it first.")
+    try:
+        os.unlink(_create_temporary(folder, path.name, ".tmp"))
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise InvalidInputError(
+            f"{option} {path}: cannot write in {folder} ({reason}); choose another path."
+        ) from None
+
+
+def check_output_folder(path, option: str = "--out") -> Path:
+    """Create the output folder ``path`` now (parents too) and check a file can be written in it.
+
+    Raises
+    ------
+    InvalidInputError
+        ``path`` is a file, lies below a file, or cannot be created or written.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(
+            f"{option} {path}: is a file, not a folder; give a folder name (it is created)."
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        if isinstance(exc, (FileExistsError, NotADirectoryError)):
+            reason = "a part of the path is a file"
+        raise InvalidInputError(
+            f"{option} {path}: cannot create the folder ({reason}); choose another path."
+        ) from None
+    check_writable(path / "prsr-write-test", option=option)
+    return path
+
+
+@contextlib.contextmanager
+def _atomic_target(path: Path, suffix: str = ".tmp"):
+    """Yield a temporary path next to ``path``; on success rename it over ``path``.
+
+    On any error the temporary file is removed and ``path`` is left as it was.
+    The new file has mode ``0o666`` less the umask, also when it replaces an
+    existing file (whose own mode is not kept).
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InvalidInputError(f"{path}: the folder {folder} does not exist; create it first.")
+    tmp = _create_temporary(folder, path.name, suffix)
+    try:
+        yield os.fspath(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`.
+
+    Readers see either the old file or the complete new one, never a partial
+    write; on error the temporary file is removed and ``path`` is untouched.
+    The file gets mode ``0o666`` less the process's umask (``0o644`` with the
+    usual umask 022), whether it is new or replaces one (its old mode is not kept).
+    """
+    path = Path(path)
+    with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return path
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """:func:`atomic_write_text` for bytes (a figure, say)."""
+    path = Path(path)
+    with _atomic_target(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return path

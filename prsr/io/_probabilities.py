@@ -1,0 +1,54 @@
+"""Support-probability matrices read from .npy, .npz or .csv files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._validation import check_probability_matrix
+from ..exceptions import InvalidInputError
+from ._points import _read_numpy
+
+
+def load_probabilities(path, n: int | None = None) -> np.ndarray:
+    """Read a support-probability matrix ``P`` (``P[i, j]`` = P(i supports j)).
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.npy``, ``.npz`` (array ``"P"`` or the only array) or ``.csv``
+        (comma-separated rows).
+    n : int, optional
+        Expected number of boxes; the matrix must then be (n, n).
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        Validated, float64, diagonal set to 0.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".npy", ".npz", ".csv"):
+        raise InvalidInputError(
+            f"{path}: unknown probability-matrix format {path.suffix!r}; use .npy, .npz or .csv."
+        )
+    if not path.exists():
+        raise InvalidInputError(f"{path}: probability-matrix file not found.")
+    if suffix == ".csv":
+        try:
+            arr = np.loadtxt(path, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise InvalidInputError(f"{path}: could not read the CSV file ({exc}).") from None
+    else:
+        arr = _read_numpy(path, "P", "probability-matrix")
+    try:
+        P = check_probability_matrix(arr, name=str(path))
+    except InvalidInputError as exc:
+        raise InvalidInputError(str(exc)) from None
+    if n is not None and P.shape != (n, n):
+        raise InvalidInputError(
+            f"{path}: the probability matrix must be ({n}, {n}), one row and column per box "
+            f"of the scene in file order; got shape {P.shape}."
+        )
+    return P
