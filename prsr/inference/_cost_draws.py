@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .diagnostics import _ess, _split
+from ._diagnostic_kernels import _ess, _split
 from .posterior import best_two
 
 # Draws per block when turning int8 codes into float costs (bounds the memory).

@@ -1,3 +1,7 @@
+# Longer than the 400-line rule on purpose (issue 12): one cohesive numba kernel file. Every move
+# of docs/sampler.md works on the same bit-mask world and per-chain generator defined here, and
+# its acceptance rule reads best next to the primitives it uses; split, one chain's logic would
+# sit in several files.
 """Numba kernels of the constrained sampler (private; see :mod:`prsr.mcmc` and docs/sampler.md).
 
 A world on n <= 64 objects is held as two arrays of uint64 bit masks:

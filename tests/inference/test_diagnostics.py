@@ -8,8 +8,8 @@ from scipy.special import ndtri
 from scipy.stats import rankdata
 
 from prsr.exceptions import InvalidInputError
+from prsr.inference._diagnostic_kernels import _ndtri
 from prsr.inference.diagnostics import (
-    _ndtri,
     ess_bulk,
     mcse_mean,
     split_rhat,

@@ -1,0 +1,83 @@
+"""The sampler's options: defaults, the kernels and their moves, and the checks of each value."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+from . import _mcmc_kernels as K
+
+INITS = ("spread", "empty", "full", "random")
+
+
+#: Public kernels and their move sets; the others exist for the tests of each move.
+KERNELS = {
+    "full": K.MOVES_FULL,
+    "single-edge": K.MOVE_GIBBS,
+}
+
+
+_MOVE_NAMES = {
+    "gibbs": K.MOVE_GIBBS,
+    "split-merge": K.MOVE_SPLIT_MERGE,
+    "class": K.MOVE_CLASS,
+    "node": K.MOVE_NODE,
+    "reverse": K.MOVE_REVERSE,
+}
+
+
+def _move_set(kernel) -> int:
+    """Public kernel name, or (for the tests of single moves) 'gibbs+class' and the like."""
+    if isinstance(kernel, str):
+        if kernel in KERNELS:
+            return KERNELS[kernel]
+        parts = kernel.split("+")
+        if all(p in _MOVE_NAMES for p in parts):
+            return sum({_MOVE_NAMES[p] for p in parts})
+    raise InvalidInputError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}.")
+
+
+#: Draws kept per chain by default: more for small problems, where sweeps are cheap and
+#: the marginals are checked to 0.02, fewer for whole containers, where time counts.
+DEFAULT_NUM_SAMPLES_SMALL = 8000
+
+
+DEFAULT_NUM_SAMPLES = 4000
+
+
+SMALL_N = 10
+
+
+DEFAULT_NUM_WARMUP = 500
+
+
+DEFAULT_NUM_CHAINS = 4
+
+
+DEFAULT_TARGET_MCSE = 0.005
+
+
+_BUDGET_EDGE_UPDATES = 5_000_000
+
+
+def work_budget(n: int) -> int:
+    """Sweeps per chain after which an adaptive run stops once converged (about 5e6 edge updates).
+
+    >>> work_budget(7), work_budget(40)
+    (119048, 3206)
+    """
+    return int(np.ceil(_BUDGET_EDGE_UPDATES / max(n * (n - 1), 1)))
+
+
+def _check_target_mcse(value) -> float:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not np.isfinite(value)
+        or value <= 0
+    ):
+        raise InvalidInputError(
+            f"target_mcse must be a positive number (the Monte Carlo standard error to reach on "
+            f"every marginal); got {value!r}."
+        )
+    return float(value)

@@ -1,0 +1,153 @@
+"""What a run's kept draws say: Rao-Blackwellised marginals, per-edge R-hat/ESS/MCSE,
+acceptance rates, the mode check and the convergence warnings."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..exceptions import ConvergenceWarning
+from . import _mcmc_kernels as K
+from ._starts import log_weight
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ._starts import _Model
+
+#: R-hat above this on any edge triggers a :class:`~prsr.exceptions.ConvergenceWarning`.
+RHAT_THRESHOLD = 1.01
+
+
+@dataclass
+class _Run:
+    model: _Model
+    codes: np.ndarray  # (C, D, n, n) int8 Rao-Blackwell codes of the kept draws
+    succ: np.ndarray  # (C, D, n) uint64 successor masks of the kept worlds
+    counts: np.ndarray  # (C, NUM_COUNTERS)
+    thin: int
+    num_sweeps: int  # per chain, warm-up included
+    rounds: int
+    stats: np.ndarray | None  # (n * n, 3) rhat, ess, mcse of the last round
+    seconds: float
+    references: np.ndarray  # (R, n) successor masks of the mode check's reference worlds
+
+
+def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
+    """Average over chains and draws of each edge's conditional probability."""
+    C, D = codes.shape[:2]
+    free = (codes == 1).sum(axis=(0, 1))
+    forced_on = (codes == 2).sum(axis=(0, 1))
+    marginals = (free * p_on + forced_on) / (C * D)
+    np.fill_diagonal(marginals, 0.0)
+    return marginals
+
+
+def _rate(num, den) -> float:
+    return float(num) / float(den) if den else float("nan")
+
+
+def _acceptance(counts: np.ndarray) -> dict:
+    c = counts.sum(axis=0)
+    return {
+        "gibbs_flip": _rate(c[K.GIBBS_FLIP], c[K.GIBBS_FREE]),
+        "merge": _rate(c[K.MERGE_ACCEPTED], c[K.MERGE_VALID]),
+        "merge_twins": _rate(c[K.MERGE_VALID], c[K.MERGE_TRIED]),
+        "split": _rate(c[K.SPLIT_ACCEPTED], c[K.SPLIT_TRIED]),
+        "class_reinsert": _rate(c[K.CLASS_ACCEPTED], c[K.CLASS_TRIED]),
+        "class_reinsert_moved": _rate(c[K.CLASS_MOVED], c[K.CLASS_TRIED]),
+        "node_reinsert": _rate(c[K.NODE_ACCEPTED], c[K.NODE_TRIED]),
+        "node_reinsert_moved": _rate(c[K.NODE_MOVED], c[K.NODE_TRIED]),
+        "reverse": _rate(c[K.REVERSE_ACCEPTED], c[K.REVERSE_CHANGED]),
+        "reverse_nontrivial": _rate(c[K.REVERSE_CHANGED], c[K.REVERSE_TRIED]),
+    }
+
+
+#: Worlds kept at least this many times estimate the visits per unit of weight ...
+MODE_MIN_VISITS = 50
+
+
+#: ... and the mode check flags a reference world expected at least this many times
+#: among the kept draws ...
+MODE_MIN_EXPECTED = 20.0
+
+
+#: ... but seen at most 1 / MODE_DEFICIT as often.
+MODE_DEFICIT = 20.0
+
+
+def _mode_check(run: _Run) -> dict:
+    """Compare the visits to each reference world (local modes found from box orders,
+    the empty and the full world) with the visits their weight predicts.
+
+    Under the target a world of weight w is kept about N w / Z times; the worlds kept
+    at least MODE_MIN_VISITS times estimate N / Z (their visits over their summed
+    weight).  A reference world expected at least MODE_MIN_EXPECTED times and kept at
+    most 1/MODE_DEFICIT of that carries mass the chains never reached: a mode they
+    all missed, which R-hat cannot see when the chains agree.  Without well-visited
+    worlds (large n, flat posteriors) the check does not apply.
+    """
+    model = run.model
+    C, D, n = run.succ.shape
+    refs = np.unique(run.references, axis=0)
+    none = {"applied": False, "expected": np.zeros(0), "observed": np.zeros(0, np.int64)}
+    if C * D == 0 or len(refs) == 0:
+        return {**none, "missed": 0}
+    worlds, counts = np.unique(run.succ.reshape(C * D, n), axis=0, return_counts=True)
+    well = counts >= MODE_MIN_VISITS
+    if not well.any():
+        return {**none, "missed": 0}
+    lw = log_weight(model, worlds[well])
+    top = lw.max()
+    rate = counts[well].sum() / np.exp(lw - top).sum()  # visits per unit of weight e^top
+    with np.errstate(over="ignore"):
+        expected = rate * np.exp(log_weight(model, refs) - top)
+    index = {w.tobytes(): k for k, w in enumerate(worlds)}
+    observed = np.array([counts[index[r.tobytes()]] if r.tobytes() in index else 0 for r in refs])
+    missed = (expected >= MODE_MIN_EXPECTED) & (observed * MODE_DEFICIT <= expected)
+    return {
+        "applied": True,
+        "expected": expected,
+        "observed": observed,
+        "missed": int(missed.sum()),
+    }
+
+
+def _warn_if_unconverged(d: dict) -> None:
+    max_rhat, rhat = d["max_rhat"], d["rhat"]
+    advice = (
+        f"Increase num_samples (now {d['num_samples']}) and num_warmup (now {d['num_warmup']}), "
+        f"or max_sweeps (this run: {d['num_sweeps']} sweeps per chain)"
+    )
+    if np.isnan(max_rhat):
+        warnings.warn(
+            f"cannot assess convergence with num_samples={d['num_samples']} draws per chain "
+            f"(split R-hat needs at least 4). {advice}.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    elif max_rhat > RHAT_THRESHOLD:
+        masked = np.where(np.isnan(rhat), -np.inf, rhat)
+        i, j = (int(v) for v in np.unravel_index(np.argmax(masked), rhat.shape))
+        warnings.warn(
+            f"the sampler has not converged: split R-hat of SUPP({i}, {j}) is {max_rhat:.4g} > "
+            f"{RHAT_THRESHOLD} ({int((rhat > RHAT_THRESHOLD).sum())} edges above). {advice}, "
+            f"e.g. 4x; check that kernel='full' (got {d['kernel']!r}).",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    check = d["mode_check"]
+    if check["missed"]:
+        k = int(np.argmax(np.where(check["observed"] * MODE_DEFICIT <= check["expected"],
+                                   check["expected"], -np.inf)))  # fmt: skip
+        warnings.warn(
+            f"the sampler missed a mode: {check['missed']} local mode(s) found from box orders "
+            f"should have appeared about {check['expected'][k]:.3g} times among the kept draws "
+            f"(judging by the most visited world) but appeared {int(check['observed'][k])} "
+            f"times; the chains agree with each other but not with the posterior. Raise "
+            f"num_chains (now {d['num_chains']}) and num_warmup, or use exact inference "
+            "(n <= 8).",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
