@@ -8,10 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import check_random_state
-from ..geometry import Box
+from ..scene.geometry import Box
+from ..scene.options import Container, SensorOptions
+from ..scene.simulation_options import make_options
 from . import _world
 from ._checks import as_boxes
-from ._options import Container, SensorOptions, make_options
 from ._pybullet import pybullet as p
 
 # pybullet's rayTestBatch handles at most this many rays per call reliably
@@ -163,10 +164,10 @@ def scan(
     """
     opts = make_options(options, ("container", "sensor"), where="scan")
     boxes = as_boxes(boxes, allow_empty=True)
-    return _scan(boxes, opts.container, opts.sensor, check_random_state(random_state))
+    return scan_boxes(boxes, opts.container, opts.sensor, check_random_state(random_state))
 
 
-def _scan(
+def scan_boxes(
     boxes: list[Box], container: Container, sensor: SensorOptions, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
     origin = np.asarray(sensor.camera_position)
