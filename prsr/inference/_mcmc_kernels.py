@@ -57,10 +57,23 @@ MOVE_NODE = 8
 MOVE_REVERSE = 16
 MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 
-#: A sweep tries the module reversal with this probability.  The reversal is needed
-#: rarely (to swap whole modes) but costs about a tenth of a sweep; tried on a quarter
-#: of the sweeps it still swaps the modes of a frustrated posterior every few sweeps.
+#: The module reversal costs about a tenth of a sweep on a stacked 40-box P, where it is
+#: never accepted, and is accepted often on frustrated and hard posteriors.  The warm-up
+#: tries it on every sweep; afterwards a run keeps doing so if at least REVERSE_USEFUL of
+#: the warm-up's reversal proposals were accepted, and tries it on REVERSE_PROBABILITY of
+#: the sweeps otherwise (docs/sampler.md).
 REVERSE_PROBABILITY = 0.25
+REVERSE_USEFUL = 0.01
+
+
+def reverse_probability(counts) -> float:
+    """Chance that a sweep after the warm-up tries the module reversal, from the warm-up's
+    counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence."""
+    total = np.asarray(counts).sum(axis=0)
+    tried = total[REVERSE_TRIED]
+    if tried == 0 or total[REVERSE_ACCEPTED] >= REVERSE_USEFUL * tried:
+        return 1.0
+    return REVERSE_PROBABILITY
 
 
 @njit(cache=True, inline="always")
@@ -523,11 +536,12 @@ def record_codes(succ, pred, n, codes):
 
 @njit(cache=True, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
-                  move_set, record, offset, codes_out, succ_out):  # fmt: skip
+                  move_set, reverse_p, record, offset, codes_out, succ_out):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
-    with probability REVERSE_PROBABILITY one module reversal (if MOVE_REVERSE),
+    with probability ``reverse_p`` one module reversal (if MOVE_REVERSE; no random
+    draw when ``reverse_p`` >= 1),
     then ``moves`` rounds of one split/merge, one whole-class and one
     single-object reinsertion proposal (each if in ``move_set``).
 
@@ -544,7 +558,7 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     for t in range(num_sweeps):
         if move_set & MOVE_GIBBS:
             gibbs_sweep(succ, pred, p_on, n, s, counts)
-        if move_set & MOVE_REVERSE and rng_uniform(s) < REVERSE_PROBABILITY:
+        if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
             reverse_module(succ, pred, log_odds, n, full, s, counts)
         for _ in range(moves):
             if move_set & MOVE_SPLIT_MERGE:

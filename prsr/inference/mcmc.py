@@ -12,7 +12,8 @@ Carlo instead.  One sweep of the default kernel is
 2. one Metropolis *module reversal*, which transposes every relation inside
    the smallest module of a random pair (the whole world, often: W -> W^T), so
    that modes many edges apart, such as the two of a frustrated posterior, are
-   one step apart;
+   one step apart (after the warm-up on a quarter of the sweeps only, if the
+   warm-up accepted hardly any);
 3. ``ceil(n / 4)`` rounds of Metropolis-Hastings *twin split/merge* proposals,
    which merge two classes of mutually supporting objects that relate
    identically to all other objects, or split a class in two, and of
@@ -157,7 +158,7 @@ def _run(
             def chain(c, todo=todo, first=first):
                 K.advance_chain(
                     succ[c], pred[c], model.p_on, model.p_off, model.log_odds, states[c],
-                    counts[c], todo, every, moves, move_set, record, first,
+                    counts[c], todo, every, moves, move_set, reverse_p, record, first,
                     codes[c] if record else codes[c, :0], kept[c] if record else kept[c, :0],
                 )  # fmt: skip
 
@@ -166,7 +167,9 @@ def _run(
             if bar is not None:
                 bar.update(todo)
 
+    reverse_p = 1.0
     advance(num_warmup, 1, False, 0)
+    reverse_p = K.reverse_probability(counts)  # adapted on the warm-up only
     advance(num_samples * thin, thin, True, 0)
     sweeps = num_warmup + num_samples * thin
     rounds = 1

@@ -23,7 +23,13 @@ from _brute import (
 )
 from scipy.sparse.csgraph import connected_components
 
-from prsr._synthetic import REGIMES, frustrated_matrix, regime_matrix, stacked_scene_matrix
+from prsr._synthetic import (
+    REGIMES,
+    frustrated_matrix,
+    hard_container_matrix,
+    regime_matrix,
+    stacked_scene_matrix,
+)
 from prsr.exceptions import (
     ConvergenceWarning,
     InconsistentEvidenceError,
@@ -255,6 +261,42 @@ def test_fused_placement_walk_equals_two_separate_walks(regime):
         assert ref_new is not None
         assert log_new == pytest.approx(ref_new, abs=1e-9)
         assert log_old == pytest.approx(ref_old, abs=1e-9)
+
+
+def test_reverse_probability_follows_the_warm_up_acceptance():
+    counts = np.zeros((4, K.NUM_COUNTERS), dtype=np.int64)
+    assert K.reverse_probability(counts) == 1.0  # no evidence: every sweep
+    counts[:, K.REVERSE_TRIED] = 250
+    assert K.reverse_probability(counts) == K.REVERSE_PROBABILITY  # never accepted
+    counts[0, K.REVERSE_ACCEPTED] = 10  # 10 of 1000: the threshold
+    assert K.REVERSE_USEFUL == 0.01 and K.reverse_probability(counts) == 1.0
+    counts[0, K.REVERSE_ACCEPTED] = 9
+    assert K.reverse_probability(counts) == K.REVERSE_PROBABILITY
+
+
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [("stacked", K.REVERSE_PROBABILITY), ("frustrated", 1.0), ("hard", 1.0)],
+)
+def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
+    # A stacked wall never accepts a reversal (it costs a tenth of a sweep there); the
+    # frustrated and the hard posteriors, whose modes it swaps, accept many.
+    P = {
+        "stacked": lambda: stacked_scene_matrix(40, 0)[0],
+        "frustrated": lambda: frustrated_matrix(7, 0.01),
+        "hard": lambda: hard_container_matrix(40, 0),
+    }[name]()
+    model = _model(P)
+    n = model.n
+    counts = np.zeros((4, K.NUM_COUNTERS), dtype=np.int64)
+    for c, start in enumerate(_spread_starts(model, 4, np.random.default_rng(0))[0]):
+        succ = start.copy()
+        pred = K.masks_from_world(K.worlds_from_masks(succ[None], n)[0])[1]
+        state = np.array([11, 13, 17, 19 + c], dtype=np.uint64)
+        K.advance_chain(succ, pred, model.p_on, model.p_off, model.log_odds, state, counts[c],
+                        500, 1, -(-n // 4), K.MOVES_FULL, 1.0, False, 0,
+                        np.zeros((0, n, n), np.int8), np.zeros((0, n), np.uint64))  # fmt: skip
+    assert K.reverse_probability(counts) == expected
 
 
 def _reversal_targets(W):
