@@ -412,7 +412,7 @@ from prsr._synthetic import stacked_scene_matrix, regime_matrix, hard_container_
 from prsr.mcmc import sample_posterior
 for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
                  ("uniform", regime_matrix("uniform", 40, 0)),
-                 ("hard", hard_container_matrix(40, 0))]:
+                 ("hard", hard_container_matrix(40, random_state=0))]:
     sample_posterior(P, num_samples=10, thin=1, num_warmup=0, num_chains=1)
     best = 1e9
     for _ in range(3):

@@ -58,7 +58,8 @@ MOVE_REVERSE = 16
 MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 
 #: The module reversal costs about a tenth of a sweep on a stacked 40-box P, where it is
-#: never accepted, and is accepted often on frustrated and hard posteriors.  The warm-up
+#: never accepted (nor, nearly, on the hard P of issue 14), and is accepted often on
+#: frustrated posteriors, whose modes it swaps.  The warm-up
 #: tries it on every sweep; afterwards a run keeps doing so if at least REVERSE_USEFUL of
 #: the warm-up's reversal proposals were accepted, and tries it on REVERSE_PROBABILITY of
 #: the sweeps otherwise (docs/sampler.md).

@@ -276,15 +276,16 @@ def test_reverse_probability_follows_the_warm_up_acceptance():
 
 @pytest.mark.parametrize(
     ("name", "expected"),
-    [("stacked", K.REVERSE_PROBABILITY), ("frustrated", 1.0), ("hard", 1.0)],
+    [("stacked", K.REVERSE_PROBABILITY), ("hard", K.REVERSE_PROBABILITY), ("frustrated", 1.0)],
 )
 def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
-    # A stacked wall never accepts a reversal (it costs a tenth of a sweep there); the
-    # frustrated and the hard posteriors, whose modes it swaps, accept many.
+    # A stacked wall and the hard 40-box P (almost) never accept a reversal, which costs
+    # a tenth of a sweep there; the frustrated posterior, whose modes it swaps, accepts
+    # many.
     P = {
         "stacked": lambda: stacked_scene_matrix(40, 0)[0],
         "frustrated": lambda: frustrated_matrix(7, 0.01),
-        "hard": lambda: hard_container_matrix(40, 0),
+        "hard": lambda: hard_container_matrix(40, random_state=0),
     }[name]()
     model = _model(P)
     n = model.n
