@@ -474,7 +474,8 @@ def compile_cost(before):
         r = json.loads(out.stdout.splitlines()[-1])
         groups = {}
         for name, dt in r["spent"].items():
-            key = name.split(".")[1] if name.startswith("prsr.") else "numba's numpy functions"
+            key = (name.rsplit(".", 1)[0].rsplit(".", 1)[-1] if name.startswith("prsr.")
+                   else "numba's numpy functions")  # fmt: skip
             groups[key] = groups.get(key, 0.0) + dt
         print(f"  {version}: import to decision {r['total']:.1f} s wall, {r['cpu']:.1f} s CPU; "
               f"compiling {sum(groups.values()):.1f} s CPU, load {os.getloadavg()[0]:.2f}: "
