@@ -92,9 +92,6 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     list of ndarray of int
         Sorted scene indices of each set's boxes.
     """
-    from .._validation import check_positive_int
-    from ..sim import incomplete_sets
-
     size = check_positive_int(size, "size", minimum=1)
     num_sets = min(
         check_positive_int(num_sets, "num_sets", minimum=1), count_incomplete_sets(scene, size)
