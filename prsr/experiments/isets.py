@@ -19,17 +19,16 @@ from ..model import is_consistent
 from ..policies import (
     DecisionMaker,
     ProbabilityDecisionMaker,
-    _check_boxes,
-    _check_points,
 )
+from ..scene.geometry import check_boxes
+from ..scene.points import check_points
+from ..scene.support import check_support, true_costs
 from .evaluation import Evaluation, default_makers
 from .metrics import (
-    _check_support,
     average_entropy,
     balanced_error_rate,
     random_expected_mse,
     success_rate,
-    true_costs,
 )
 
 
@@ -57,14 +56,14 @@ class IncompleteSet:
     indices: tuple = ()
 
     def __post_init__(self):
-        boxes = tuple(_check_boxes(self.boxes))
-        support = _check_support(self.support)
+        boxes = tuple(check_boxes(self.boxes))
+        support = check_support(self.support)
         if support.shape[0] != len(boxes):
             raise InvalidInputError(
                 f"support has shape {support.shape} but the set has {len(boxes)} boxes."
             )
         object.__setattr__(self, "boxes", boxes)
-        object.__setattr__(self, "points", _check_points(self.points))
+        object.__setattr__(self, "points", check_points(self.points))
         object.__setattr__(self, "support", support)
         object.__setattr__(self, "indices", tuple(int(i) for i in self.indices))
 

@@ -18,10 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..exceptions import InvalidInputError
-from ..policies import (
-    _check_boxes,
-)
-from ..scene.geometry import Box
+from ..scene.geometry import Box, check_boxes
 from ..scene.incomplete import count_incomplete_sets, draw_sets
 from .evaluation import Evaluation, default_makers
 from .isets import evaluate_sets, sets_from_scene
@@ -225,7 +222,7 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
             raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
     rng = check_random_state(random_state)
     out = []
-    for b in _check_boxes(boxes):
+    for b in check_boxes(boxes):
         shift = rng.normal(0.0, position_sigma, 3) if position_sigma > 0 else np.zeros(3)
         yaw = rng.normal(0.0, yaw_sigma) if yaw_sigma > 0 else 0.0
         q = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(b.orientation)

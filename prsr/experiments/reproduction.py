@@ -9,13 +9,11 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..learning.training import train_classifier
+from ..scene.support import true_costs
 from ..sim.batch import generate_scenes
 from ._report import fig4_figure, fig6_figure, markdown_report
 from .evaluation import CRITERIA, default_makers
 from .isets import evaluate_sets, sets_from_scene
-from .metrics import (
-    true_costs,
-)
 from .paper import (
     MOCKUP_OPTIONS,
     PAPER_REAL,

@@ -13,12 +13,20 @@ from .dataset import (
     load_dataset,
     nontransitive_fraction,
 )
-from .geometry import Box, box_arrays, overlapping_pairs, quaternion_matrix, yaw_quaternion
+from .geometry import (
+    Box,
+    box_arrays,
+    check_boxes,
+    overlapping_pairs,
+    quaternion_matrix,
+    yaw_quaternion,
+)
 from .incomplete import incomplete_sets
 from .options import Container, GroundTruthOptions, LayoutOptions, PhysicsOptions, SensorOptions
 from .points import check_points
 from .simulated import SimulatedScene, derive_seed
 from .simulation_options import SimulationOptions, make_options
+from .support import check_support, true_costs
 
 __all__ = [
     "Box",
@@ -31,7 +39,9 @@ __all__ = [
     "SimulatedScene",
     "SimulationOptions",
     "box_arrays",
+    "check_boxes",
     "check_points",
+    "check_support",
     "dataset_pairs",
     "derive_seed",
     "incomplete_sets",
@@ -41,5 +51,6 @@ __all__ = [
     "nontransitive_fraction",
     "overlapping_pairs",
     "quaternion_matrix",
+    "true_costs",
     "yaw_quaternion",
 ]

@@ -255,3 +255,28 @@ def overlapping_pairs(boxes, tol: float = 0.0) -> list[tuple[int, int, float, np
         if depth > tol:
             out.append((int(i), int(j), depth, axis))
     return out
+
+
+def check_boxes(boxes) -> list[Box]:
+    """The detected boxes as a non-empty list of :class:`Box`, or InvalidInputError.
+
+    >>> len(check_boxes([Box((0.4, 0.4, 0.4), (0, 1, 0.2))]))
+    1
+    """
+    if isinstance(boxes, Box):
+        raise InvalidInputError("boxes must be a sequence of prsr.Box; got a single Box: wrap it.")
+    try:
+        boxes = list(boxes)
+    except TypeError:
+        raise InvalidInputError(
+            f"boxes must be a sequence of prsr.Box; got {type(boxes).__name__}."
+        ) from None
+    if not boxes:
+        raise InvalidInputError("boxes is empty: a decision needs at least one detected box.")
+    for k, b in enumerate(boxes):
+        if not isinstance(b, Box):
+            raise InvalidInputError(
+                f"boxes[{k}] must be a prsr.Box; got {type(b).__name__}. Build it with "
+                "prsr.Box(size, position, orientation)."
+            )
+    return boxes
