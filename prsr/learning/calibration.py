@@ -8,6 +8,7 @@ import math
 import time
 
 import numpy as np
+from sklearn.calibration import calibration_curve
 from sklearn.metrics import (
     brier_score_loss,
     confusion_matrix,
@@ -23,37 +24,46 @@ def expected_calibration_error(y_true, p, n_bins: int = 10) -> float:
     """Expected calibration error over equal-width probability bins.
 
     :math:`\\sum_b (n_b / n) |\\bar y_b - \\bar p_b|`, the gap between the mean
-    predicted probability and the observed frequency in each bin.
+    predicted probability and the observed frequency in each bin of
+    :func:`reliability_curve`.
 
     >>> expected_calibration_error([0, 1, 1, 0], [0.0, 1.0, 1.0, 0.0])
     0.0
     >>> round(expected_calibration_error([0, 0], [0.3, 0.3]), 6)
     0.3
     """
-    y_true = np.asarray(y_true, dtype=float)
-    p = np.asarray(p, dtype=float)
     if len(y_true) == 0:
         return math.nan
-    edges = np.linspace(0.0, 1.0, n_bins + 1)
-    which = np.clip(np.digitize(p, edges[1:-1]), 0, n_bins - 1)
-    total = 0.0
-    for b in range(n_bins):
-        mask = which == b
-        if mask.any():
-            total += mask.mean() * abs(y_true[mask].mean() - p[mask].mean())
-    return float(total)
+    curve = reliability_curve(y_true, p, n_bins)
+    seen = curve["count"] > 0
+    weight = curve["count"][seen] / curve["count"].sum()
+    gap = np.abs(curve["frequency"][seen] - curve["mean_predicted"][seen])
+    return float(np.sum(weight * gap))
 
 
 def reliability_curve(y_true, p, n_bins: int = 10) -> dict:
-    """Per-bin mean predicted probability, observed frequency and count (equal-width bins)."""
+    """Per-bin mean predicted probability, observed frequency and count (equal-width bins).
+
+    The means are :func:`sklearn.calibration.calibration_curve` (``strategy="uniform"``);
+    empty bins get NaN.  A probability on an inner edge falls in the lower bin, as there.
+
+    >>> curve = reliability_curve([0, 1, 1], [0.15, 0.15, 0.95])
+    >>> curve["count"].tolist()
+    [0, 2, 0, 0, 0, 0, 0, 0, 0, 1]
+    >>> float(curve["frequency"][1]), float(curve["mean_predicted"][9])
+    (0.5, 0.95)
+    """
     y_true = np.asarray(y_true, dtype=float)
     p = np.asarray(p, dtype=float)
     edges = np.linspace(0.0, 1.0, n_bins + 1)
-    which = np.clip(np.digitize(p, edges[1:-1]), 0, n_bins - 1)
-    count = np.bincount(which, minlength=n_bins)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_p = np.bincount(which, weights=p, minlength=n_bins) / count
-        freq = np.bincount(which, weights=y_true, minlength=n_bins) / count
+    count = np.bincount(np.searchsorted(edges[1:-1], p), minlength=n_bins)
+    mean_p = np.full(n_bins, np.nan)
+    freq = np.full(n_bins, np.nan)
+    if len(p):
+        # calibration_curve returns the non-empty bins only, in order
+        freq[count > 0], mean_p[count > 0] = calibration_curve(
+            y_true, p, n_bins=n_bins, strategy="uniform"
+        )
     return {"edges": edges, "mean_predicted": mean_p, "frequency": freq, "count": count}
 
 
