@@ -7,9 +7,11 @@ its training domain (Section III.A of the paper).
 from .classifier import SupportClassifier
 from .features import check_feature_params, dbaf, pair_features
 from .model_file import load_classifier, load_default_classifier, save_classifier
+from .pipeline import PairFeatures, support_pipeline
 from .probabilities import support_probabilities
 
 __all__ = [
+    "PairFeatures",
     "SupportClassifier",
     "check_feature_params",
     "dbaf",
@@ -17,5 +19,6 @@ __all__ = [
     "load_default_classifier",
     "pair_features",
     "save_classifier",
+    "support_pipeline",
     "support_probabilities",
 ]

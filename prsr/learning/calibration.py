@@ -47,11 +47,15 @@ def reliability_curve(y_true, p, n_bins: int = 10) -> dict:
     The means are :func:`sklearn.calibration.calibration_curve` (``strategy="uniform"``);
     empty bins get NaN.  A probability on an inner edge falls in the lower bin, as there.
 
+    Examples
+    --------
     >>> curve = reliability_curve([0, 1, 1], [0.15, 0.15, 0.95])
     >>> curve["count"].tolist()
     [0, 2, 0, 0, 0, 0, 0, 0, 0, 1]
-    >>> float(curve["frequency"][1]), float(curve["mean_predicted"][9])
-    (0.5, 0.95)
+    >>> [round(float(f), 2) for f in curve["frequency"] if f == f]  # the non-empty bins
+    [0.5, 1.0]
+    >>> [round(float(m), 2) for m in curve["mean_predicted"] if m == m]
+    [0.15, 0.95]
     """
     y_true = np.asarray(y_true, dtype=float)
     p = np.asarray(p, dtype=float)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import sklearn
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
+from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
@@ -25,6 +26,7 @@ from .features import (
     FEATURE_SET_VERSION,
     check_feature_params,
 )
+from .pipeline import PairFeatures
 
 #: File name of the default model inside ``prsr/data``.
 DEFAULT_MODEL_NAME = "support_svm.skops"
@@ -78,7 +80,10 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     ----------
     classifier : fitted SupportClassifier (or another trusted scikit-learn classifier)
         Trained on pair feature vectors: ``n_features_in_`` must be the
-        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.
+        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.  A
+        :func:`~prsr.learning.pipeline.support_pipeline` is saved as its classifier with
+        the parameters of its :class:`~prsr.learning.pipeline.PairFeatures` step as
+        ``features`` (the file format is the same).
     path : str or path-like
     metadata : dict, optional
         Plain data (str, numbers, lists, dicts) recorded with the model, e.g.
@@ -96,6 +101,16 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
 
     from ..io import _atomic_target
 
+    if isinstance(classifier, Pipeline) and isinstance(classifier.steps[0][1], PairFeatures):
+        features = classifier.steps[0][1].params
+        classifier = classifier.steps[-1][1]
+        recorded = (getattr(classifier, "metadata_", None) or {}).get("features")
+        if recorded is not None and check_feature_params(**recorded) != features:
+            raise InvalidInputError(
+                f"the pipeline's PairFeatures {features} differ from the features its "
+                f"classifier was trained with, {recorded}; build it with support_pipeline."
+            )
+        metadata = {"features": features, **(metadata or {})}
     try:
         check_is_fitted(classifier)
     except SklearnNotFittedError:

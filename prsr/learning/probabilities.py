@@ -9,15 +9,16 @@ import numbers
 from collections.abc import Sequence
 
 import numpy as np
+from sklearn.pipeline import Pipeline
 
 from ..exceptions import InvalidInputError, ModelFileError
 from ..scene.geometry import Box
 from .features import (
     check_feature_params,
     ordered_pairs,
-    pair_features,
 )
 from .model_file import load_default_classifier
+from .pipeline import PairFeatures
 
 
 def _positive_column(classifier) -> int:
@@ -36,7 +37,13 @@ def _positive_column(classifier) -> int:
 
 
 def classifier_feature_params(classifier) -> dict | None:
-    """Feature parameters a classifier was trained with (from its metadata), or None."""
+    """Feature parameters a classifier was trained with, or None.
+
+    Those of the :class:`PairFeatures` step of a pipeline, else a loaded model's
+    ``metadata_["features"]``.
+    """
+    if isinstance(classifier, Pipeline) and isinstance(classifier.steps[0][1], PairFeatures):
+        return classifier.steps[0][1].params
     meta = getattr(classifier, "metadata_", None)
     if isinstance(meta, dict) and isinstance(meta.get("features"), dict):
         return dict(meta["features"])
@@ -99,23 +106,20 @@ def support_probabilities(
                     "`prsr train`."
                 )
     params = check_feature_params(**{k: base[k] if v is None else v for k, v in given.items()})
+    # a prsr pipeline predicts as it is; any other classifier with predict_proba (not
+    # necessarily a scikit-learn estimator) reads the rows of the same PairFeatures
     boxes = list(boxes)
     n = len(boxes)
-    F = pair_features(boxes, points, **params)
     P = np.zeros((n, n))
-    if n >= 2:
-        rows, cols = ordered_pairs(n)
-        column = _positive_column(classifier)
-        X = F[rows, cols]
-        bad = ~np.isfinite(X).all(axis=1)
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            i, j = int(rows[k]), int(cols[k])
-            raise InvalidInputError(
-                f"the features of boxes[{i}] and boxes[{j}] are not finite (positions "
-                f"{list(boxes[i].position)} and {list(boxes[j].position)}, sizes "
-                f"{list(boxes[i].size)} and {list(boxes[j].size)}); coordinates that large are "
-                "out of range. Give them in metres in the container's frame."
-            )
-        P[rows, cols] = classifier.predict_proba(X)[:, column]
+    scene = [(boxes, points)]
+    is_pipeline = isinstance(classifier, Pipeline) and isinstance(classifier[0], PairFeatures)
+    if n < 2 or not is_pipeline:
+        X = PairFeatures(**params).transform(scene)  # checks the boxes and the cloud
+    if n < 2:
+        return P
+    column = _positive_column(classifier)
+    rows, cols = ordered_pairs(n)
+    P[rows, cols] = (
+        classifier.predict_proba(scene) if is_pipeline else classifier.predict_proba(X)
+    )[:, column]
     return P
