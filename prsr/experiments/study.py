@@ -13,6 +13,8 @@ import numpy as np
 from .._validation import check_positive_int
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..scene.geometry import Box
+from ..scene.simulated import derive_seed
+from ..sim.batch import generate_scenes
 from ._loop_policies import SAMPLER_OPTIONS, make_policy
 from .detection import DetectionModel, detection_model, detection_params
 from .results import METRICS, STAGES
@@ -110,10 +112,13 @@ class UnloadStudy:
         }
 
 
-def _scene_task(task: dict):
-    from ..sim import derive_seed, generate_scene
+def _container_seed(seed: int, container: int) -> int:
+    return derive_seed(seed, container, 0)
 
-    return generate_scene(derive_seed(task["seed"], task["container"], 0), **task["scene_options"])
+
+def _scene_task(task: dict):
+    seed = _container_seed(task["seed"], task["container"])
+    return generate_scenes([seed], task["scene_options"], processes=1)[0]
 
 
 def container_scenes(
@@ -144,11 +149,10 @@ def container_scenes(
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})
     make_options(scene_options, where="scene_options")  # fail here, not in a worker
-    tasks = [
-        {"seed": seed, "container": c, "scene_options": scene_options} for c in range(containers)
-    ]
-    mapper = map if executor is None else executor.map
-    return list(mapper(_scene_task, tasks))
+    seeds = [_container_seed(seed, c) for c in range(containers)]
+    if executor is None:
+        return generate_scenes(seeds, scene_options, processes=1)
+    return generate_scenes(seeds, scene_options, executor=executor)
 
 
 _WARM: set = set()
@@ -270,7 +274,7 @@ def unload_containers(
     [('height', 2), ('random', 2)]
     """
     from ..scene.simulation_options import make_options
-    from ..sim import SimulatedScene, derive_seed
+    from ..sim import SimulatedScene
 
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 from .._validation import check_random_state
 from ..scene.incomplete import draw_sets
+from .classifier import SupportClassifier
 from .features import check_feature_params
 from .pairs import training_pairs
 
@@ -90,8 +91,6 @@ def train_support_classifier(
         settings, the counts and ``metadata``; :func:`prsr.classifier.save_classifier`
         writes it all.
     """
-    from .classifier import SupportClassifier
-
     params = check_feature_params(**feature_params)
     rng = check_random_state(random_state)
     scenes = list(scenes)  # a data set on disk is read once
@@ -149,26 +148,23 @@ def train_classifier(
     Returns
     -------
     SupportClassifier
-        Fitted; ``training_`` records the scenes, pairs and SUPP pairs used.
+        Fitted by :func:`train_support_classifier` (the one trainer); ``training_``
+        records the scenes, pairs and SUPP pairs used.
     """
-    from ..learning.classifier import SupportClassifier
-    from ..learning.training import training_pairs
-
     scenes = list(scenes)
-    data = training_pairs(
+    clf = train_support_classifier(
         scenes,
+        SupportClassifier(random_state=random_state, **classifier_options),
         pairs=pairs,
         set_size=5,
         num_sets=sets_per_scene,
         random_state=random_state,
         draw_sets=draw_sets,
     )
-    clf = SupportClassifier(random_state=random_state, **classifier_options)
-    clf.fit(data.X, data.y, groups=data.scene)
     clf.training_ = {
         "scenes": len(scenes),
         "scene_seeds": [int(s.seed) for s in scenes],
-        "pairs": len(data),
-        "supp_pairs": int(data.y.sum()),
+        "pairs": clf.metadata_["training"]["num_pairs"],
+        "supp_pairs": clf.metadata_["training"]["num_supp"],
     }
     return clf
