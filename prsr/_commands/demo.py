@@ -100,7 +100,8 @@ def run(args) -> int:
         check_output_folder(args.out, "--out")
 
     from ..decision import decide
-    from ..learning.classifier import load_default_classifier, support_probabilities
+    from ..learning.model_file import load_default_classifier
+    from ..learning.probabilities import support_probabilities
     from ..sim import generate_scene
 
     load_default_classifier()  # a broken installation fails now, not after the simulation

@@ -264,7 +264,7 @@ def _check_before_work(args) -> bool:
     Returns whether the data set is to be simulated (its folder is made by the caller).
     """
     from ..io import check_output_folder, check_writable
-    from ..sim.dataset import MANIFEST_NAME
+    from ..scene.dataset import MANIFEST_NAME
 
     for name in ("C", "gamma"):
         value = getattr(args, name)
@@ -326,7 +326,7 @@ def run(args) -> int:
     from tqdm.auto import tqdm
 
     from ..io import check_output_folder
-    from ..learning.classifier import save_classifier
+    from ..learning.model_file import save_classifier
     from ..learning.training import train_support_classifier
 
     client = _cluster.connect(args.scheduler) if args.scheduler else None

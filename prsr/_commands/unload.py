@@ -23,7 +23,7 @@ HELP = "unload simulated containers box by box with a policy and count the boxes
 
 
 def register(subparsers) -> None:
-    from ..experiments.unload import DETECTIONS, POLICIES
+    from ..experiments._names import DETECTIONS, POLICIES
 
     p = subparsers.add_parser(
         "unload",
@@ -127,7 +127,7 @@ def _names(value: str, valid: tuple, option: str) -> list[str]:
 
 
 def _detections(args, names: list[str]):
-    from ..experiments.unload import detection_model
+    from ..experiments.detection import detection_model
 
     incomplete = [n for n in names if "incomplete" in n]
     noisy = [n for n in names if "noisy" in n]
@@ -203,7 +203,7 @@ def load_model_option(path: str):
             f"--model {path}: {what}; give a model file written by `prsr train --out FILE`."
         )
     from ..exceptions import ModelFileError
-    from ..learning.classifier import load_classifier
+    from ..learning.model_file import load_classifier
 
     try:
         return load_classifier(path)
@@ -278,7 +278,8 @@ def _progress(args, desc: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..experiments.unload import POLICIES, format_table, unload_containers
+    from ..experiments._names import POLICIES
+    from ..experiments.study import format_table, unload_containers
     from ..experiments.unload_report import process_executor, write_report
 
     if args.containers is None:
@@ -310,7 +311,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"report written to {args.out}")
         return 0
     policies = _names(args.policy, POLICIES, "--policy")
-    from ..experiments.unload import DETECTIONS
+    from ..experiments._names import DETECTIONS
 
     models = _detections(args, _names(args.detection, DETECTIONS, "--detection"))
     decide_options = {}

@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import policies
+from ..decision import AUTO_EXACT_MAX_N
 from ..exceptions import ConvergenceWarning, InvalidInputError
-
-#: Policy names accepted by :func:`unload` (the decision makers of :mod:`prsr.policies`).
-POLICIES = ("payoff", "independent", "height", "random", "oracle")
-
+from ..sim import removal_test
+from ._names import POLICIES
 
 #: Sampler options of the payoff policy in the loop when none are given: 500
 #: kept draws per chain instead of :func:`prsr.sample_posterior`'s 4000 (its
@@ -57,7 +57,6 @@ class _MakerPolicy:
         self.name, self.maker, self.large = name, maker, large
 
     def choose(self, step: Step) -> int:
-        from ..decision import AUTO_EXACT_MAX_N
 
         maker = self.maker
         if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
@@ -120,7 +119,6 @@ class _OraclePolicy:
     name = "oracle"
 
     def choose(self, step: Step) -> int:
-        from ..sim import removal_test
 
         heights = np.array([step.boxes[int(i)].position[2] for i in step.detected_index])
         order = np.argsort(-heights, kind="stable")
@@ -143,7 +141,6 @@ class _OraclePolicy:
 
 
 def make_policy(name: str, classifier, method: str, decide_options: dict):
-    from .. import policies
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..plotting import plot_scene
 from .evaluation import CRITERIA, Evaluation
 from .paper import PAPER_REAL
 
@@ -35,8 +36,6 @@ def fig6_figure(scene, results: dict[int, Evaluation], path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..plotting import plot_scene
 
     fig = plt.figure(figsize=(15, 4.6), layout="constrained")
     ax3d = fig.add_subplot(1, 3, 1, projection="3d")

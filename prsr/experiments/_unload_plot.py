@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 from .._validation import check_positive_int
 from ..exceptions import InvalidInputError
@@ -107,6 +108,5 @@ def plot_unloading(result: UnloadResult, steps: Sequence[int] | None = None, *, 
 
 
 def _hull_2d(points: np.ndarray) -> np.ndarray:
-    from scipy.spatial import ConvexHull
 
     return points[ConvexHull(points).vertices]

@@ -8,15 +8,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box
 from ._checks import real_in_range
-
-#: Detection model names accepted by :func:`detection_model`.
-DETECTIONS = ("perfect", "incomplete", "noisy", "incomplete+noisy")
-
+from ._names import DETECTIONS
 
 #: Defaults of the named detection models (rate: share of visible boxes detected;
 #: noise: standard deviations of position (m), yaw (degrees) and size (m) errors).
@@ -152,7 +150,6 @@ class DetectionModel:
         return visible, detected
 
     def _perturb(self, box: Box, rng: np.random.Generator) -> Box:
-        from scipy.spatial.transform import Rotation
 
         # all three draws are made whatever the settings, so that changing one noise
         # level does not reshuffle the others

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import InvalidInputError
+from ..plotting import binned_mse, plot_binned_mse
 from ..policies import (
     DecisionMaker,
     HeightDecisionMaker,
@@ -254,7 +255,6 @@ class Evaluation:
             NaN for empty bins.
         counts : ndarray of int, shape (b,)
         """
-        from ..plotting import binned_mse
 
         x = self._criterion(criterion)
         edges = fig4_edges(criterion, x) if bins is None else bins
@@ -273,7 +273,6 @@ class Evaluation:
 
         Uses :func:`prsr.plotting.plot_binned_mse`; returns its (Axes, Axes).
         """
-        from ..plotting import plot_binned_mse
 
         x = self._criterion(criterion)
         keep = np.isfinite(x)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from ..model import is_consistent
 from ..policies import (
@@ -183,7 +184,6 @@ def evaluate_sets(
     >>> ev.chosen["height"].tolist(), ev.mse("height"), ev.random_expected.tolist()
     ([2], 0.0, [1.6666666666666667])
     """
-    from .._validation import check_random_state
 
     rng = check_random_state(random_state)
     makers = _as_makers(default_makers(classifier) if makers is None else makers)

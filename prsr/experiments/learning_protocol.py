@@ -11,6 +11,7 @@ from .._validation import check_random_state
 from ..learning.calibration import PAPER_FIG5A, fit_and_report
 from ..learning.features import check_feature_params
 from ..learning.pairs import pair_dataset, split_by_configuration, training_pairs
+from ..plotting import plot_confusion_matrix
 from ..scene.incomplete import draw_incomplete_sets
 
 
@@ -100,8 +101,6 @@ def evaluate_protocol(
 def plot_confusion(report: dict, path, title: str = "") -> None:
     """Save the confusion matrix of a report in the layout of the paper's Fig. 5a."""
     import matplotlib.pyplot as plt
-
-    from ..plotting import plot_confusion_matrix
 
     (tn, fp), (fn, tp) = report["confusion"]
     ax = plot_confusion_matrix([[tp, fn], [fp, tn]], title=title or None)

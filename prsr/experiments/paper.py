@@ -14,12 +14,16 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from types import SimpleNamespace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
+from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box, check_boxes
 from ..scene.incomplete import count_incomplete_sets, draw_sets
+from ..sim import simulate_configuration
 from .evaluation import Evaluation, default_makers
 from .isets import evaluate_sets, sets_from_scene
 
@@ -92,7 +96,6 @@ def real_configuration() -> list:
     >>> len(boxes), len({b.size for b in boxes})
     (7, 4)
     """
-    from scipy.spatial.transform import Rotation
 
     boxes = []
     for kind, centre, euler in _REAL_PILE:
@@ -114,7 +117,6 @@ def real_configuration_scene(seed: int = 0):
     -------
     prsr.sim.SimulatedScene
     """
-    from ..sim import simulate_configuration
 
     return simulate_configuration(real_configuration(), seed=seed, **MOCKUP_OPTIONS)
 
@@ -151,7 +153,6 @@ def simulated_experiment(
     -------
     Evaluation
     """
-    from .._validation import check_positive_int, check_random_state
 
     num_sets = check_positive_int(num_sets, "num_sets")
     scenes = list(scenes)
@@ -213,9 +214,6 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
     >>> registration_errors(b, 0.0, 0.0, random_state=0)[0].position == b[0].position
     True
     """
-    from scipy.spatial.transform import Rotation
-
-    from .._validation import check_random_state
 
     for name, value in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
         if not (np.isfinite(value) and value >= 0):
@@ -262,9 +260,6 @@ def real_configuration_experiment(
     -------
     dict of int to Evaluation
     """
-    from types import SimpleNamespace
-
-    from .._validation import check_random_state
 
     rng = check_random_state(random_state)
     n = len(scene.boxes)

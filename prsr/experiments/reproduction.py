@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import time
 from collections.abc import Mapping
 from contextlib import contextmanager
+from functools import partial
+from pathlib import Path
 
+import numba
 import numpy as np
+from tqdm import tqdm
 
-from ..exceptions import InvalidInputError
+from .._validation import check_random_state
+from ..exceptions import InvalidInputError, ModelFileError
+from ..learning.model_file import load_default_classifier, save_classifier
 from ..learning.training import train_classifier
+from ..scene.simulated import derive_seed
 from ..scene.support import true_costs
 from ..sim.batch import generate_scenes
 from ._report import fig4_figure, fig6_figure, markdown_report
@@ -64,7 +74,6 @@ def scene_seeds(seed: int, stream: str, count: int) -> list[int]:
     ...     0, "sim_train", 2)
     True
     """
-    from ..sim import derive_seed
 
     return [derive_seed(seed, _SCENE_STREAMS[stream], k) % 2**63 for k in range(count)]
 
@@ -86,8 +95,6 @@ def _metadata_seeds(meta) -> set[int]:
 
 def _options_key(options: Mapping) -> str:
     """A short digest of simulator options: cached scenes are kept per option set."""
-    import hashlib
-    import json
 
     text = json.dumps(dict(options), sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:10]
@@ -96,9 +103,6 @@ def _options_key(options: Mapping) -> str:
 def _progress(quiet: bool, desc: str, total: int | None = None):
     if quiet:
         return None
-    from functools import partial
-
-    from tqdm import tqdm
 
     return partial(tqdm, desc=desc, total=total, leave=False)
 
@@ -112,7 +116,6 @@ def _serial_numba():
     than it saves, hundreds of times more on a loaded machine (measured 0.27 s
     against 0.5 ms per 5-box set at load average 8 on 2 cores).
     """
-    import numba
 
     before = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -172,13 +175,6 @@ def reproduce(
     dict
         What ``results.json`` holds.
     """
-    import json
-    import time
-    from pathlib import Path
-
-    from .._validation import check_random_state
-    from ..exceptions import ModelFileError
-    from ..learning.classifier import save_classifier
 
     if classifier not in ("auto", "default", "train"):
         raise InvalidInputError(
@@ -210,8 +206,6 @@ def reproduce(
     t0 = time.perf_counter()
     clf, source = None, "trained"
     if classifier in ("auto", "default"):
-        from ..learning.classifier import load_default_classifier
-
         try:
             clf, source = load_default_classifier(), "default model"
         except (ModelFileError, FileNotFoundError):

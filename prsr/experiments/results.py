@@ -5,8 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-#: The parts of an unloading step that are timed.
-STAGES = ("sensing", "features", "inference", "decision", "physics")
+from ._names import STAGES
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import stats
 
 from ..exceptions import InvalidInputError
 from ._checks import real_in_range
@@ -32,7 +33,6 @@ def mean_ci(values, confidence: float = 0.95) -> tuple[float, float, float]:
     >>> mean, round(low, 3), round(high, 3)  # 2 -/+ 4.303 * 1 / sqrt(3)
     (2.0, -0.484, 4.484)
     """
-    from scipy import stats
 
     confidence = real_in_range("confidence", confidence, low=0.0, high=1.0, low_open=True)
     if confidence >= 1.0:

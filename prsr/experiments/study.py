@@ -10,10 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import policies as makers
 from .._validation import check_positive_int
-from ..exceptions import ConvergenceWarning, InvalidInputError
+from ..decision import decide
+from ..exceptions import ConvergenceWarning, InvalidInputError, SimulationError
 from ..scene.geometry import Box
-from ..scene.simulated import derive_seed
+from ..scene.simulated import SimulatedScene, derive_seed
+from ..scene.simulation_options import make_options
 from ..sim.batch import generate_scenes
 from ._loop_policies import SAMPLER_OPTIONS, make_policy
 from .detection import DetectionModel, detection_model, detection_params
@@ -143,7 +146,6 @@ def container_scenes(
     -------
     list of prsr.sim.SimulatedScene
     """
-    from ..scene.simulation_options import make_options
 
     containers = check_positive_int(containers, "containers", minimum=1)
     seed = check_positive_int(seed, "seed", minimum=0)
@@ -164,11 +166,9 @@ def _warm_up(policies, classifier, decide_options) -> None:
     needs = {"payoff", "independent"} & set(policies) - _WARM
     if not needs:
         return
-    from ..decision import decide
 
     boxes = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6))]
     points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
-    from .. import policies as makers
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
     if "payoff" in needs:
@@ -181,7 +181,6 @@ def _warm_up(policies, classifier, decide_options) -> None:
 
 def _container_task(task: dict) -> tuple[list, list]:
     """Unload one container with every (policy, detection) of the task."""
-    from ..exceptions import SimulationError
 
     _warm_up([p for p, _ in task["runs"]], task["classifier"], task["decide_options"])
     scene = task["scene"] if task["scene"] is not None else _scene_task(task)
@@ -273,8 +272,6 @@ def unload_containers(
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
-    from ..scene.simulation_options import make_options
-    from ..sim import SimulatedScene
 
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})

@@ -45,6 +45,8 @@ import numpy as np
 from .._validation import check_positive_int
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box
+from ..scene.simulated import SimulatedScene, derive_seed
+from ..sim import remove_box, scan
 from ._loop_policies import POLICIES, Step, make_policy
 from .detection import DetectionModel, detection_model
 from .results import STAGES, StepRecord, UnloadResult
@@ -86,7 +88,6 @@ _SENSOR, _DETECT, _POLICY = 0, 1, 2
 
 
 def _check_scene(scene):
-    from ..sim import SimulatedScene
 
     if not isinstance(scene, SimulatedScene):
         raise InvalidInputError(
@@ -185,7 +186,6 @@ def unload(
     >>> [s.chosen for s in r.steps], r.metrics()["damage"], r.stop_reason
     ([1, 0], 0, 'empty')
     """
-    from ..sim import derive_seed, remove_box, scan
 
     scene = _check_scene(scene)
     seed = check_positive_int(seed, "seed", minimum=0)

@@ -4,19 +4,29 @@ sweeps over detection rate and pose noise, and their figures."""
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
+import numpy as np
+from tqdm import tqdm
+
+from ..io import atomic_write_text
+from ._unload_plot import plot_unloading
+from .detection import DetectionModel
 from .stats import format_ci
+from .study import container_scenes, format_table, unload_containers
+from .unload import POLICIES, STAGES
 
 
 def process_executor(jobs: int):
     """A process pool of ``jobs`` workers started with spawn; None for one job (serial)."""
     if jobs == 1:
         return None
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     # spawn: pybullet and numba are not fork-safe once used
     return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"))
 
@@ -32,7 +42,6 @@ REPORT_NOISE = (0.0, 0.02, 0.05)
 
 
 def _noise_model(s: float):
-    from .detection import DetectionModel
 
     return DetectionModel(pos_noise=s, yaw_noise=150.0 * s, size_noise=s / 2)
 
@@ -81,25 +90,11 @@ def write_report(
     ``executor`` when given (e.g. a Dask cluster's), else on ``jobs`` processes.
     Returns the wall-clock seconds of its parts.
     """
-    import os
-    import time
 
     import matplotlib
-    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..io import atomic_write_text
-    from .unload import (
-        POLICIES,
-        STAGES,
-        DetectionModel,
-        container_scenes,
-        format_table,
-        plot_unloading,
-        unload_containers,
-    )
 
     out.mkdir(parents=True, exist_ok=True)
     clock = {}
@@ -225,8 +220,5 @@ def write_report(
 
 def container_progress(desc: str):
     """A tqdm progress bar over containers, on stderr."""
-    from functools import partial
-
-    from tqdm import tqdm
 
     return partial(tqdm, desc=desc, unit="container", file=sys.stderr)

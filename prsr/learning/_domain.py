@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 #: A box matches a training type when every sorted extent is within this fraction.
 SIZE_RTOL = 0.10
@@ -152,7 +153,6 @@ def angular_spacing_ratio(points, domain: TrainingDomain) -> float:
     than 2 points.  Up to 5000 evenly spread points are queried against the whole
     cloud (scipy's cKDTree).
     """
-    from scipy.spatial import cKDTree
 
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(pts) < 2:

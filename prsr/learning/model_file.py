@@ -16,11 +16,14 @@ import zipfile
 from pathlib import Path
 
 import sklearn
+import skops.io as sio
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
+from .. import __version__
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
+from ..io import _atomic_target
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,
@@ -55,7 +58,6 @@ TRUSTED_TYPES = frozenset(
 
 
 def _versions() -> dict:
-    from .. import __version__
 
     return {"prsr": __version__, "scikit-learn": sklearn.__version__}
 
@@ -97,9 +99,6 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     The file is written through a temporary file and renamed over ``path``
     (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
     """
-    import skops.io as sio
-
-    from ..io import _atomic_target
 
     if isinstance(classifier, Pipeline) and isinstance(classifier.steps[0][1], PairFeatures):
         features = classifier.steps[0][1].params
@@ -195,7 +194,6 @@ def load_classifier(path, *, feature_params: dict | None = None):
     ModelVersionWarning
         The file was written by another prsr (major.minor) or scikit-learn version.
     """
-    import skops.io as sio
 
     path = os.fspath(path)
     if not os.path.isfile(path):

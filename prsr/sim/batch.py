@@ -8,11 +8,13 @@ from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 
 from ..exceptions import InvalidInputError
+from ..scene.simulated import SimulatedScene
+from ..scene.simulation_options import make_options
+from .scene import generate_scene
 
 
 def _scene_job(job):
     seed, options = job
-    from ..sim import generate_scene
 
     return generate_scene(seed, **options)
 
@@ -52,8 +54,6 @@ def generate_scenes(
     -------
     list of prsr.sim.SimulatedScene, in the order of ``seeds``
     """
-    from ..scene.simulation_options import make_options
-    from ..sim import SimulatedScene
 
     if executor is not None and processes is not None:
         raise InvalidInputError(

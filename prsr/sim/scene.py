@@ -8,6 +8,7 @@ from importlib import metadata
 
 import numpy as np
 
+from .. import __version__
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SimulationError
 from ..scene.geometry import Box, yaw_quaternion
@@ -24,7 +25,6 @@ _CONFIG_GROUPS = ("container", "physics", "sensor", "ground_truth")
 
 def versions() -> dict:
     """Versions of prsr, pybullet and numpy (recorded in every scene and data set file)."""
-    from .. import __version__
 
     return {
         "prsr": __version__,
