@@ -31,6 +31,7 @@ import numpy as np
 
 from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError
+from ..learning.calibration import class_balanced_error
 from ..scene.support import check_support as _check_support  # the name policies imports
 from ..scene.support import true_costs
 
@@ -242,10 +243,7 @@ def balanced_error_rate(P, support, threshold: float = 0.5) -> float:
     0.375
     """
     predicted, actual = _confusion(P, support, threshold)
-    rates = [
-        np.mean(predicted[actual == cls] != cls) for cls in (True, False) if (actual == cls).any()
-    ]
-    return float(np.mean(rates))
+    return class_balanced_error(actual, predicted)
 
 
 def success_rate(P, support, threshold: float = 0.5) -> float:

@@ -18,6 +18,7 @@ from sklearn.metrics import (
 )
 
 from .pairs import PairDataset
+from .probabilities import positive_column
 
 
 def expected_calibration_error(y_true, p, n_bins: int = 10) -> float:
@@ -71,6 +72,22 @@ def reliability_curve(y_true, p, n_bins: int = 10) -> dict:
     return {"edges": edges, "mean_predicted": mean_p, "frequency": freq, "count": count}
 
 
+def class_balanced_error(y_true, y_pred) -> float:
+    """Mean over the classes present of the share of their pairs predicted wrong.
+
+    The balanced error rate of Eq. 16 (:func:`prsr.experiments.metrics.balanced_error_rate`
+    on a set's P, :func:`classification_report` on labelled pairs); with one class only,
+    that class's error rate.  NaN without pairs.
+
+    >>> class_balanced_error([True, True, False, False], [True, False, False, False])
+    0.25
+    """
+    y_true = np.asarray(y_true, dtype=bool)
+    y_pred = np.asarray(y_pred, dtype=bool)
+    rates = [np.mean(y_pred[y_true == c] != c) for c in (True, False) if (y_true == c).any()]
+    return float(np.mean(rates)) if rates else math.nan
+
+
 def classification_report(y_true, p, threshold: float = 0.5) -> dict:
     """Confusion matrix, per-class success rates, balanced error rate and calibration.
 
@@ -109,7 +126,8 @@ def classification_report(y_true, p, threshold: float = 0.5) -> dict:
         "confusion": [[tn, fp], [fn, tp]],
         "supp_success": tpr,
         "not_supp_success": tnr,
-        "balanced_error_rate": 1.0 - 0.5 * (tpr + tnr),
+        # NaN unless both classes are present (the rates of both are needed)
+        "balanced_error_rate": class_balanced_error(y_true, pred) if both else math.nan,
         "accuracy": float((pred == y_true).mean()) if len(y_true) else math.nan,
         "brier": float(brier_score_loss(y_true, p)) if len(y_true) else math.nan,
         "ece": expected_calibration_error(y_true, p),
@@ -119,10 +137,8 @@ def classification_report(y_true, p, threshold: float = 0.5) -> dict:
 
 
 def positive_probabilities(classifier, X) -> np.ndarray:
-    """The column of ``predict_proba`` for class True (or 1)."""
-    classes = list(classifier.classes_)
-    column = next(k for k, c in enumerate(classes) if c == 1)
-    return classifier.predict_proba(X)[:, column]
+    """The column of ``predict_proba`` for class True (or 1), see :func:`positive_column`."""
+    return classifier.predict_proba(X)[:, positive_column(classifier)]
 
 
 def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=True) -> dict:

@@ -21,7 +21,11 @@ from .model_file import load_default_classifier
 from .pipeline import PairFeatures
 
 
-def _positive_column(classifier) -> int:
+def positive_column(classifier) -> int:
+    """Index of the SUPP column of ``classifier.predict_proba``: class True (or 1).
+
+    Raises InvalidInputError unless the classes are False/True (or 0/1).
+    """
     classes = list(classifier.classes_)
     hits = [
         k
@@ -117,7 +121,7 @@ def support_probabilities(
         X = PairFeatures(**params).transform(scene)  # checks the boxes and the cloud
     if n < 2:
         return P
-    column = _positive_column(classifier)
+    column = positive_column(classifier)
     rows, cols = ordered_pairs(n)
     P[rows, cols] = (
         classifier.predict_proba(scene) if is_pipeline else classifier.predict_proba(X)
