@@ -383,7 +383,7 @@ def label_rules(num_scenes: int) -> None:
     print("| --- | --- | --- | --- |")
     cases = {name: (boxes, want, {}) for name, (boxes, want, _) in hand_built_cases().items()}
     # the rebuilt Fig. 6a pile of prsr.evaluation, with the relations it was built for
-    # (tests/test_evaluation.py): boxes 1..7 there are 0..6 here
+    # (tests/test_experiments_evaluation.py): boxes 1..7 there are 0..6 here
     pile = np.zeros((7, 7), dtype=bool)
     for i, j in ((1, 3), (1, 4), (1, 7), (2, 3), (2, 4), (2, 6), (3, 4), (5, 7)):
         pile[i - 1, j - 1] = True

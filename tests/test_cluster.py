@@ -250,7 +250,7 @@ def test_a_cluster_without_workers(tmp_path, capsys, monkeypatch):
 @pytest.mark.slow
 def test_reproduction_on_the_cluster_is_bit_identical_to_serial(scheduler, tmp_path):
     """``prsr evaluate --scheduler``'s path: reproduce() with the cluster's executor."""
-    from test_evaluation import TINY  # the reduced settings of the reproduction tests
+    from test_experiments_evaluation import TINY  # the reduced settings of the reproduction tests
 
     from prsr.evaluation import reproduce
 
