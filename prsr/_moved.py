@@ -1,49 +1,76 @@
-"""Old module paths of moved modules (issue 12), kept importable.
+"""Old module paths of the modules that issue 12 moved into packages.
 
-``import prsr.evaluation`` (or ``from prsr.classifier import SupportClassifier``) gives
-the module at its new place, the very same module object, so a monkeypatch or an
-``isinstance`` check sees one module, not a copy.  The old files are gone rather than
-left as re-export stubs so that git follows the renames when other branches that edited
-them are merged.
+``import prsr.mcmc`` (or ``from prsr.policies import PayoffDecisionMaker``) keeps
+working: a finder on :data:`sys.meta_path` answers for the old name with the module
+at its new place, the same object, so there is one definition and no copy to keep in
+sync.  No file stays at the old path, so that git follows every move when the
+branches of that time are merged.  Nothing is imported before it is asked for.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.abc
-import importlib.util
+import importlib.machinery
 import sys
 
-#: old module path -> new module path
+#: Old module path -> new module path.
 MOVED = {
-    "prsr.geometry": "prsr.scene.geometry",
-    "prsr._scene_checks": "prsr.scene._checks",
-    "prsr.sim._options": "prsr.scene.options",
-    "prsr.features": "prsr.learning.features",
-    "prsr.classifier": "prsr.learning.classifier",
-    "prsr.training": "prsr.learning.training",
-    "prsr._domain": "prsr.learning._domain",
-    "prsr.evaluation": "prsr.experiments.evaluation",
-    "prsr.unload": "prsr.experiments.unload",
-    "prsr.metrics": "prsr.experiments.metrics",
+    f"prsr.{old}": f"prsr.{new}"
+    for old, new in {
+        "model": "inference.model",
+        "worlds": "inference.worlds",
+        "exact": "inference.exact",
+        "mcmc": "inference.mcmc",
+        "reference": "inference.reference",
+        "pyro_model": "inference.pyro_model",
+        "diagnostics": "inference.diagnostics",
+        "posterior": "inference.posterior",
+        "policies": "decision.policies",
+        # private modules, for code written before the move
+        "_exact_kernels": "inference._exact_kernels",
+        "_mcmc_kernels": "inference._mcmc_kernels",
+        "_cost_draws": "inference._cost_draws",
+        "_threads": "inference._threads",
+        "_warmup": "inference._warmup",
+        "geometry": "scene.geometry",
+        "_scene_checks": "scene._checks",
+        "sim._options": "scene.options",
+        "features": "learning.features",
+        "classifier": "learning.classifier",
+        "training": "learning.training",
+        "_domain": "learning._domain",
+        "evaluation": "experiments.evaluation",
+        "unload": "experiments.unload",
+        "metrics": "experiments.metrics",
+    }.items()
 }
 
 
-class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname not in MOVED:
-            return None
-        return importlib.util.spec_from_loader(fullname, self)
+class _Alias(importlib.abc.Loader):
+    def __init__(self, target: str):
+        self.target = target
 
     def create_module(self, spec):
-        return None  # a blank module, replaced in exec_module
+        return None  # a placeholder module, replaced in exec_module
 
     def exec_module(self, module):
-        # the import system returns whatever sys.modules holds under the old name
-        sys.modules[module.__name__] = importlib.import_module(MOVED[module.__name__])
+        # The import system returns whatever sys.modules holds under the name once
+        # exec_module is done: the module at its new place.
+        sys.modules[module.__name__] = importlib.import_module(self.target)
+
+
+class MovedModuleFinder(importlib.abc.MetaPathFinder):
+    """Finds the modules of :data:`MOVED` under their old names."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        new = MOVED.get(fullname)
+        if new is None:
+            return None
+        return importlib.machinery.ModuleSpec(fullname, _Alias(new))
 
 
 def install() -> None:
-    """Put the finder on ``sys.meta_path`` (once)."""
-    if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
-        sys.meta_path.insert(0, _MovedModules())
+    """Put the finder on :data:`sys.meta_path` (once)."""
+    if not any(isinstance(f, MovedModuleFinder) for f in sys.meta_path):
+        sys.meta_path.append(MovedModuleFinder())
