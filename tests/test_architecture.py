@@ -101,3 +101,49 @@ def test_sim_reexports_the_scene_data():
 
     for name in ("SimulatedScene", "derive_seed", "incomplete_sets", "load_dataset"):
         assert getattr(sim, name) is getattr(scene, name)
+
+
+# arch-a's half of issue 12 (arch-b's packages, prsr.decision, prsr.inference, prsr.io and
+# the decide command, are switched on its branch)
+MY_HALF = ("scene", "sim", "learning", "experiments")
+MY_COMMANDS = ("simulate", "train", "evaluate", "unload", "demo", "_cluster", "_user_scene")
+
+
+def _imported_names(path: Path, package: str):
+    import ast
+
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            yield node.lineno, base
+            for alias in node.names:
+                yield node.lineno, f"{base}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name
+
+
+def test_old_path_detector_sees_a_relative_import(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text("from ..geometry import Box\nfrom . import unload\n")
+    names = {name for _, name in _imported_names(path, "prsr.experiments")}
+    assert {"prsr.geometry", "prsr.experiments.unload"} <= names
+
+
+def test_code_inside_prsr_imports_the_new_paths():
+    # old paths are for users; the import contract cannot see through them
+    old = []
+    files = [p for sub in MY_HALF for p in sorted((ROOT / "prsr" / sub).rglob("*.py"))]
+    files += [ROOT / "prsr" / "_commands" / f"{name}.py" for name in MY_COMMANDS]
+    assert len(files) > 40
+    for path in files:
+        package = ".".join(path.relative_to(ROOT).parts[:-1])
+        old += [
+            f"{path.relative_to(ROOT)}:{line}: {name}"
+            for line, name in _imported_names(path, package)
+            if name in prsr._moved.MOVED
+        ]
+    assert not old, old

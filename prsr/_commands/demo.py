@@ -76,8 +76,8 @@ def run(args) -> int:
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
     wanted = _parse_set_size(args.set_size)
-    from ..exact import MAX_EXACT_N
-    from ..mcmc import MAX_N
+    from ..inference.exact import MAX_EXACT_N
+    from ..inference.mcmc import MAX_N
 
     limit = MAX_EXACT_N if args.method == "exact" else MAX_N
     if wanted is not None and wanted > limit:

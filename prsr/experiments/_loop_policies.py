@@ -10,8 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import policies
-from ..decision import AUTO_EXACT_MAX_N
+from ..decision import AUTO_EXACT_MAX_N, policies
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
 from ._names import POLICIES

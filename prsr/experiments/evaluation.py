@@ -27,9 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
-from ..plotting import binned_mse, plot_binned_mse
-from ..policies import (
+from ..decision.policies import (
     DecisionMaker,
     HeightDecisionMaker,
     IndependentDecisionMaker,
@@ -37,6 +35,8 @@ from ..policies import (
     PayoffDecisionMaker,
     RandomDecisionMaker,
 )
+from ..exceptions import InvalidInputError
+from ..plotting import binned_mse, plot_binned_mse
 from .metrics import (
     correct_selection_rate,
     mse_cost,

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_random_state
-from ..exceptions import InvalidInputError
-from ..model import is_consistent
-from ..policies import (
+from ..decision.policies import (
     DecisionMaker,
     ProbabilityDecisionMaker,
 )
+from ..exceptions import InvalidInputError
+from ..inference.model import is_consistent
 from ..scene.geometry import check_boxes
 from ..scene.points import check_points
 from ..scene.support import check_support, true_costs

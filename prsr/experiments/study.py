@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import policies as makers
 from .._validation import check_positive_int
 from ..decision import decide
+from ..decision import policies as makers
 from ..exceptions import ConvergenceWarning, InvalidInputError, SimulationError
 from ..scene.geometry import Box
 from ..scene.simulated import SimulatedScene, derive_seed
