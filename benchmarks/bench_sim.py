@@ -37,7 +37,7 @@ from prsr.sim.dataset import default_executor
 from prsr.sim.labels import label_boxes
 from prsr.sim.physics import run_removal, settle_boxes
 from prsr.sim.scene import derive_seed, draw_layout
-from prsr.sim.sensor import _scan
+from prsr.sim.sensor import scan_boxes
 
 BOXES = {"min_boxes": 35, "max_boxes": 35}
 
@@ -81,7 +81,7 @@ def _phases(seed: int, opts) -> dict:
             generate += _clock() - t1
             continue
         t2 = _clock()
-        _scan(settled.boxes, opts.container, opts.sensor, check_random_state(0))
+        scan_boxes(settled.boxes, opts.container, opts.sensor, check_random_state(0))
         t3 = _clock()
         full = label_boxes(
             settled.boxes,
