@@ -37,7 +37,7 @@ from prsr.sim.dataset import default_executor
 from prsr.sim.labels import label_boxes
 from prsr.sim.physics import run_removal, settle_boxes
 from prsr.sim.scene import derive_seed, draw_layout
-from prsr.sim.sensor import _scan
+from prsr.sim.sensor import scan_boxes
 
 BOXES = {"min_boxes": 35, "max_boxes": 35}
 
@@ -81,7 +81,7 @@ def _phases(seed: int, opts) -> dict:
             generate += _clock() - t1
             continue
         t2 = _clock()
-        _scan(settled.boxes, opts.container, opts.sensor, check_random_state(0))
+        scan_boxes(settled.boxes, opts.container, opts.sensor, check_random_state(0))
         t3 = _clock()
         full = label_boxes(
             settled.boxes,
@@ -383,7 +383,7 @@ def label_rules(num_scenes: int) -> None:
     print("| --- | --- | --- | --- |")
     cases = {name: (boxes, want, {}) for name, (boxes, want, _) in hand_built_cases().items()}
     # the rebuilt Fig. 6a pile of prsr.evaluation, with the relations it was built for
-    # (tests/test_evaluation.py): boxes 1..7 there are 0..6 here
+    # (tests/test_experiments_evaluation.py): boxes 1..7 there are 0..6 here
     pile = np.zeros((7, 7), dtype=bool)
     for i, j in ((1, 3), (1, 4), (1, 7), (2, 3), (2, 4), (2, 6), (3, 4), (5, 7)):
         pile[i - 1, j - 1] = True

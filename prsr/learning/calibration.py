@@ -8,6 +8,7 @@ import math
 import time
 
 import numpy as np
+from sklearn.calibration import calibration_curve
 from sklearn.metrics import (
     brier_score_loss,
     confusion_matrix,
@@ -17,44 +18,74 @@ from sklearn.metrics import (
 )
 
 from .pairs import PairDataset
+from .probabilities import positive_column
 
 
 def expected_calibration_error(y_true, p, n_bins: int = 10) -> float:
     """Expected calibration error over equal-width probability bins.
 
     :math:`\\sum_b (n_b / n) |\\bar y_b - \\bar p_b|`, the gap between the mean
-    predicted probability and the observed frequency in each bin.
+    predicted probability and the observed frequency in each bin of
+    :func:`reliability_curve`.
 
     >>> expected_calibration_error([0, 1, 1, 0], [0.0, 1.0, 1.0, 0.0])
     0.0
     >>> round(expected_calibration_error([0, 0], [0.3, 0.3]), 6)
     0.3
     """
-    y_true = np.asarray(y_true, dtype=float)
-    p = np.asarray(p, dtype=float)
     if len(y_true) == 0:
         return math.nan
-    edges = np.linspace(0.0, 1.0, n_bins + 1)
-    which = np.clip(np.digitize(p, edges[1:-1]), 0, n_bins - 1)
-    total = 0.0
-    for b in range(n_bins):
-        mask = which == b
-        if mask.any():
-            total += mask.mean() * abs(y_true[mask].mean() - p[mask].mean())
-    return float(total)
+    curve = reliability_curve(y_true, p, n_bins)
+    seen = curve["count"] > 0
+    weight = curve["count"][seen] / curve["count"].sum()
+    gap = np.abs(curve["frequency"][seen] - curve["mean_predicted"][seen])
+    return float(np.sum(weight * gap))
 
 
 def reliability_curve(y_true, p, n_bins: int = 10) -> dict:
-    """Per-bin mean predicted probability, observed frequency and count (equal-width bins)."""
+    """Per-bin mean predicted probability, observed frequency and count (equal-width bins).
+
+    The means are :func:`sklearn.calibration.calibration_curve` (``strategy="uniform"``);
+    empty bins get NaN.  A probability on an inner edge falls in the lower bin, as there.
+
+    Examples
+    --------
+    >>> curve = reliability_curve([0, 1, 1], [0.15, 0.15, 0.95])
+    >>> curve["count"].tolist()
+    [0, 2, 0, 0, 0, 0, 0, 0, 0, 1]
+    >>> [round(float(f), 2) for f in curve["frequency"] if f == f]  # the non-empty bins
+    [0.5, 1.0]
+    >>> [round(float(m), 2) for m in curve["mean_predicted"] if m == m]
+    [0.15, 0.95]
+    """
     y_true = np.asarray(y_true, dtype=float)
     p = np.asarray(p, dtype=float)
     edges = np.linspace(0.0, 1.0, n_bins + 1)
-    which = np.clip(np.digitize(p, edges[1:-1]), 0, n_bins - 1)
-    count = np.bincount(which, minlength=n_bins)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean_p = np.bincount(which, weights=p, minlength=n_bins) / count
-        freq = np.bincount(which, weights=y_true, minlength=n_bins) / count
+    count = np.bincount(np.searchsorted(edges[1:-1], p), minlength=n_bins)
+    mean_p = np.full(n_bins, np.nan)
+    freq = np.full(n_bins, np.nan)
+    if len(p):
+        # calibration_curve returns the non-empty bins only, in order
+        freq[count > 0], mean_p[count > 0] = calibration_curve(
+            y_true, p, n_bins=n_bins, strategy="uniform"
+        )
     return {"edges": edges, "mean_predicted": mean_p, "frequency": freq, "count": count}
+
+
+def class_balanced_error(y_true, y_pred) -> float:
+    """Mean over the classes present of the share of their pairs predicted wrong.
+
+    The balanced error rate of Eq. 16 (:func:`prsr.experiments.metrics.balanced_error_rate`
+    on a set's P, :func:`classification_report` on labelled pairs); with one class only,
+    that class's error rate.  NaN without pairs.
+
+    >>> class_balanced_error([True, True, False, False], [True, False, False, False])
+    0.25
+    """
+    y_true = np.asarray(y_true, dtype=bool)
+    y_pred = np.asarray(y_pred, dtype=bool)
+    rates = [np.mean(y_pred[y_true == c] != c) for c in (True, False) if (y_true == c).any()]
+    return float(np.mean(rates)) if rates else math.nan
 
 
 def classification_report(y_true, p, threshold: float = 0.5) -> dict:
@@ -95,7 +126,8 @@ def classification_report(y_true, p, threshold: float = 0.5) -> dict:
         "confusion": [[tn, fp], [fn, tp]],
         "supp_success": tpr,
         "not_supp_success": tnr,
-        "balanced_error_rate": 1.0 - 0.5 * (tpr + tnr),
+        # NaN unless both classes are present (the rates of both are needed)
+        "balanced_error_rate": class_balanced_error(y_true, pred) if both else math.nan,
         "accuracy": float((pred == y_true).mean()) if len(y_true) else math.nan,
         "brier": float(brier_score_loss(y_true, p)) if len(y_true) else math.nan,
         "ece": expected_calibration_error(y_true, p),
@@ -105,10 +137,8 @@ def classification_report(y_true, p, threshold: float = 0.5) -> dict:
 
 
 def positive_probabilities(classifier, X) -> np.ndarray:
-    """The column of ``predict_proba`` for class True (or 1)."""
-    classes = list(classifier.classes_)
-    column = next(k for k, c in enumerate(classes) if c == 1)
-    return classifier.predict_proba(X)[:, column]
+    """The column of ``predict_proba`` for class True (or 1), see :func:`positive_column`."""
+    return classifier.predict_proba(X)[:, positive_column(classifier)]
 
 
 def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=True) -> dict:

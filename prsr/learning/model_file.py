@@ -16,15 +16,20 @@ import zipfile
 from pathlib import Path
 
 import sklearn
+import skops.io as sio
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
+from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
+from .. import __version__
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
+from ..io import _atomic_target
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,
     check_feature_params,
 )
+from .pipeline import PairFeatures
 
 #: File name of the default model inside ``prsr/data``.
 DEFAULT_MODEL_NAME = "support_svm.skops"
@@ -53,7 +58,6 @@ TRUSTED_TYPES = frozenset(
 
 
 def _versions() -> dict:
-    from .. import __version__
 
     return {"prsr": __version__, "scikit-learn": sklearn.__version__}
 
@@ -78,7 +82,10 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     ----------
     classifier : fitted SupportClassifier (or another trusted scikit-learn classifier)
         Trained on pair feature vectors: ``n_features_in_`` must be the
-        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.
+        :data:`prsr.features.NUM_FEATURES` columns of :func:`feature_set`.  A
+        :func:`~prsr.learning.pipeline.support_pipeline` is saved as its classifier with
+        the parameters of its :class:`~prsr.learning.pipeline.PairFeatures` step as
+        ``features`` (the file format is the same).
     path : str or path-like
     metadata : dict, optional
         Plain data (str, numbers, lists, dicts) recorded with the model, e.g.
@@ -92,10 +99,17 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     The file is written through a temporary file and renamed over ``path``
     (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
     """
-    import skops.io as sio
 
-    from ..io import _atomic_target
-
+    if isinstance(classifier, Pipeline) and isinstance(classifier.steps[0][1], PairFeatures):
+        features = classifier.steps[0][1].params
+        classifier = classifier.steps[-1][1]
+        recorded = (getattr(classifier, "metadata_", None) or {}).get("features")
+        if recorded is not None and check_feature_params(**recorded) != features:
+            raise InvalidInputError(
+                f"the pipeline's PairFeatures {features} differ from the features its "
+                f"classifier was trained with, {recorded}; build it with support_pipeline."
+            )
+        metadata = {"features": features, **(metadata or {})}
     try:
         check_is_fitted(classifier)
     except SklearnNotFittedError:
@@ -180,7 +194,6 @@ def load_classifier(path, *, feature_params: dict | None = None):
     ModelVersionWarning
         The file was written by another prsr (major.minor) or scikit-learn version.
     """
-    import skops.io as sio
 
     path = os.fspath(path)
     if not os.path.isfile(path):
