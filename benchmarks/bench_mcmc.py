@@ -35,12 +35,17 @@ Prints, measured side by side in one run:
    wall and CPU seconds, and the compile CPU seconds of each module's numba functions
    (the exclusive time of each, from numba's compile events).
 
+11. the doubling rounds (seeded, so independent of the load) the hard 40-box P needs with
+   seeds 5-14 on each of its 3 matrices, and with ``--before DIR`` the same on the old
+   code, with a sign test on the paired rounds.
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import os
 import platform
@@ -53,6 +58,7 @@ import warnings
 
 import numba
 import numpy as np
+import scipy.stats
 
 from prsr import mcmc
 from prsr._synthetic import (
@@ -326,6 +332,11 @@ if group == "stacked":
         r = run(P, 0)
         r["seconds"] = min([r["seconds"]] + [run(P, 0)["seconds"] for _ in range(2)])
         print(json.dumps(dict(case=f"stacked {m}", seed=0, **r)), flush=True)
+elif group.startswith("rounds"):  # more seeds, one decision each: rounds, R-hat, box
+    m = int(group[6:])
+    P = hard(40, m)
+    for seed in range(5, 15):
+        print(json.dumps(dict(case=f"hard {m}", seed=seed, **run(P, seed))), flush=True)
 elif group.startswith("hard"):
     m = int(group[4:])
     P = hard(40, m)
@@ -424,6 +435,39 @@ for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
 """
 
 
+def hard_rounds(before):
+    print("\n11. Hard 40-box P, seeds 5-14 on each of the 3 matrices: doubling rounds to "
+          "R-hat <= 1.01, R-hat, box")  # fmt: skip
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    versions = [("after", here)] + ([("before", before)] if before else [])
+    rows = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for m in range(3):
+            for version, path in versions:
+                out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD, f"rounds{m}"],
+                                     cwd=tmp, env=_child_env(path, os.path.join(tmp, version)),
+                                     capture_output=True, text=True, check=True)  # fmt: skip
+                for line in out.stdout.splitlines():
+                    r = json.loads(line)
+                    if "path" in r:
+                        assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
+                        continue
+                    rows.setdefault((r["case"], r["seed"]), {})[version] = r
+    for version, _ in versions:
+        rounds = [by[version]["rounds"] for by in rows.values()]
+        bad = sum(by[version]["rhat"] > 1.01 for by in rows.values())
+        boxes = sorted({(case, by[version]["action"]) for (case, _), by in rows.items()})
+        print(f"  {version}: rounds {sum(rounds)} over {len(rounds)} runs "
+              f"(histogram {dict(sorted(collections.Counter(rounds).items()))}), "
+              f"R-hat > 1.01 in {bad}, boxes {boxes}")  # fmt: skip
+    if before:
+        more = sum(by["after"]["rounds"] > by["before"]["rounds"] for by in rows.values())
+        fewer = sum(by["after"]["rounds"] < by["before"]["rounds"] for by in rows.values())
+        print(f"  after needs more rounds in {more} runs, fewer in {fewer}; sign test "
+              f"p = {scipy.stats.binomtest(more, more + fewer).pvalue:.3f}"
+              if more + fewer else "  same rounds in every run")  # fmt: skip
+
+
 def sweep_cost(before):
     print("\n9. One sweep at n = 40, one chain, one thread (µs, best of 3 x 4000 sweeps)")
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -502,7 +546,8 @@ def main():
              5: whole_container, 6: threads, 7: frustrated,
              8: lambda: hard_posteriors(args.before),
              9: lambda: sweep_cost(args.before),
-             10: lambda: compile_cost(args.before)}  # fmt: skip
+             10: lambda: compile_cost(args.before),
+             11: lambda: hard_rounds(args.before)}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     for k, part in parts.items():
         if k in only:
