@@ -59,22 +59,26 @@ MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVER
 
 #: The module reversal costs about a tenth of a sweep on a stacked 40-box P, where it is
 #: never accepted (nor, nearly, on the hard P of issue 14), and is accepted often on
-#: frustrated posteriors, whose modes it swaps.  The warm-up
-#: tries it on every sweep; afterwards a run keeps doing so if at least REVERSE_USEFUL of
-#: the warm-up's reversal proposals were accepted, and tries it on REVERSE_PROBABILITY of
-#: the sweeps otherwise (docs/sampler.md).
-REVERSE_PROBABILITY = 0.25
+#: frustrated posteriors, whose modes it swaps.  The warm-up tries it on every sweep;
+#: afterwards a run keeps doing so if at least REVERSE_USEFUL of the warm-up's reversal
+#: proposals were accepted, and tries it on REVERSE_PROBABILITY of the sweeps otherwise.
+#: The default 1 keeps it on every sweep (the chains of before this rule, bit for bit):
+#: with 1/4 the hard P needed more doubling rounds in 19 of 29 paired runs that
+#: differed, fewer in 10 (docs/benchmarks.md, parts 8 and 11), which costs more than
+#: the sweeps save.
+REVERSE_PROBABILITY = 1.0
 REVERSE_USEFUL = 0.01
 
 
-def reverse_probability(counts) -> float:
+def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
     """Chance that a sweep after the warm-up tries the module reversal, from the warm-up's
-    counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence."""
+    counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence or if at least
+    REVERSE_USEFUL of the proposals were accepted, else ``low``."""
     total = np.asarray(counts).sum(axis=0)
     tried = total[REVERSE_TRIED]
     if tried == 0 or total[REVERSE_ACCEPTED] >= REVERSE_USEFUL * tried:
         return 1.0
-    return REVERSE_PROBABILITY
+    return low
 
 
 @njit(cache=True, inline="always")

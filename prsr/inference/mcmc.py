@@ -12,8 +12,7 @@ Carlo instead.  One sweep of the default kernel is
 2. one Metropolis *module reversal*, which transposes every relation inside
    the smallest module of a random pair (the whole world, often: W -> W^T), so
    that modes many edges apart, such as the two of a frustrated posterior, are
-   one step apart (after the warm-up on a quarter of the sweeps only, if the
-   warm-up accepted hardly any);
+   one step apart;
 3. ``ceil(n / 4)`` rounds of Metropolis-Hastings *twin split/merge* proposals,
    which merge two classes of mutually supporting objects that relate
    identically to all other objects, or split a class in two, and of

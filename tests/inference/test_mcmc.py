@@ -265,18 +265,20 @@ def test_fused_placement_walk_equals_two_separate_walks(regime):
 
 def test_reverse_probability_follows_the_warm_up_acceptance():
     counts = np.zeros((4, K.NUM_COUNTERS), dtype=np.int64)
-    assert K.reverse_probability(counts) == 1.0  # no evidence: every sweep
+    assert K.reverse_probability(counts, 0.25) == 1.0  # no evidence: every sweep
     counts[:, K.REVERSE_TRIED] = 250
-    assert K.reverse_probability(counts) == K.REVERSE_PROBABILITY  # never accepted
+    assert K.reverse_probability(counts, 0.25) == 0.25  # never accepted
     counts[0, K.REVERSE_ACCEPTED] = 10  # 10 of 1000: the threshold
-    assert K.REVERSE_USEFUL == 0.01 and K.reverse_probability(counts) == 1.0
+    assert K.REVERSE_USEFUL == 0.01 and K.reverse_probability(counts, 0.25) == 1.0
     counts[0, K.REVERSE_ACCEPTED] = 9
-    assert K.reverse_probability(counts) == K.REVERSE_PROBABILITY
+    assert K.reverse_probability(counts, 0.25) == 0.25
+    assert K.REVERSE_PROBABILITY == 1.0  # the default keeps the reversal on every sweep
+    assert K.reverse_probability(counts) == 1.0
 
 
 @pytest.mark.parametrize(
     ("name", "expected"),
-    [("stacked", K.REVERSE_PROBABILITY), ("hard", K.REVERSE_PROBABILITY), ("frustrated", 1.0)],
+    [("stacked", 0.25), ("hard", 0.25), ("frustrated", 1.0)],
 )
 def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
     # A stacked wall and the hard 40-box P (almost) never accept a reversal, which costs
@@ -297,7 +299,7 @@ def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
         K.advance_chain(succ, pred, model.p_on, model.p_off, model.log_odds, state, counts[c],
                         500, 1, -(-n // 4), K.MOVES_FULL, 1.0, False, 0,
                         np.zeros((0, n, n), np.int8), np.zeros((0, n), np.uint64))  # fmt: skip
-    assert K.reverse_probability(counts) == expected
+    assert K.reverse_probability(counts, 0.25) == expected
 
 
 def _reversal_targets(W):
