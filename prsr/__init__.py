@@ -35,7 +35,7 @@ _EXPORTS = {
     "log_weight": "inference.model",
     "transitive_closure": "inference.model",
     "world_costs": "inference.model",
-    "Decision": "inference.posterior",
+    "Decision": "decision",
     "Posterior": "inference.posterior",
     "consistent_worlds": "inference.worlds",
     "count_consistent_worlds": "inference.worlds",
@@ -43,7 +43,7 @@ _EXPORTS = {
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
     from .classifier import SupportClassifier, load_default_classifier, support_probabilities
-    from .decision import decide
+    from .decision import Decision, decide
     from .features import pair_features
     from .geometry import Box
     from .inference.exact import PayoffMatrix, exact_posterior, payoff_matrix
@@ -55,7 +55,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentati
         transitive_closure,
         world_costs,
     )
-    from .inference.posterior import Decision, Posterior
+    from .inference.posterior import Posterior
     from .inference.worlds import consistent_worlds, count_consistent_worlds
 
 

@@ -25,7 +25,6 @@ MOVED = {
         "reference": "inference.reference",
         "pyro_model": "inference.pyro_model",
         "diagnostics": "inference.diagnostics",
-        "posterior": "inference.posterior",
         "policies": "decision.policies",
         # private modules, for code written before the move
         "_exact_kernels": "inference._exact_kernels",
@@ -35,6 +34,32 @@ MOVED = {
         "_warmup": "inference._warmup",
     }.items()
 }
+
+
+#: Old module paths whose names now live in two places: ``prsr.posterior`` also held
+#: :class:`~prsr.decision.Decision` (and ``CLOSE_MARGIN``), which moved up into
+#: :mod:`prsr.decision`.  The old path gives a read-only view of both.
+VIEWS = {"prsr.posterior": ("prsr.inference.posterior", "prsr.decision._result")}
+
+
+class _View(importlib.abc.Loader):
+    def __init__(self, targets: tuple[str, ...]):
+        self.targets = targets
+
+    def create_module(self, spec):
+        return None
+
+    def exec_module(self, module):
+        modules = [importlib.import_module(t) for t in self.targets]
+
+        def __getattr__(name):
+            for m in modules:
+                if hasattr(m, name):
+                    return getattr(m, name)
+            raise AttributeError(f"module {module.__name__!r} has no attribute {name!r}")
+
+        module.__getattr__ = __getattr__
+        module.__doc__ = f"Old path of {' and '.join(self.targets)} (see prsr._moved)."
 
 
 class _Alias(importlib.abc.Loader):
@@ -51,9 +76,11 @@ class _Alias(importlib.abc.Loader):
 
 
 class MovedModuleFinder(importlib.abc.MetaPathFinder):
-    """Finds the modules of :data:`MOVED` under their old names."""
+    """Finds the modules of :data:`MOVED` and :data:`VIEWS` under their old names."""
 
     def find_spec(self, fullname, path=None, target=None):
+        if fullname in VIEWS:
+            return importlib.machinery.ModuleSpec(fullname, _View(VIEWS[fullname]))
         new = MOVED.get(fullname)
         if new is None:
             return None

@@ -6,9 +6,10 @@ import pytest
 from plyfile import PlyData, PlyElement
 
 from prsr import io
+from prsr.decision import Decision
 from prsr.exceptions import InvalidInputError, SceneError
 from prsr.geometry import Box, yaw_quaternion
-from prsr.inference.posterior import Decision, Posterior
+from prsr.inference.posterior import Posterior
 
 
 def _doc(**box_overrides):

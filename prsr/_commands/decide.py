@@ -10,7 +10,6 @@ estimates the support probabilities P with the default classifier (or reads P fr
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import sys
 from pathlib import Path
@@ -191,9 +190,9 @@ def run(args: argparse.Namespace) -> int:
         for warning in outside:
             print(f"prsr decide: warning: {warning.message}", file=sys.stderr)
 
-    if "progress" not in options:  # the sampler draws its own bar
+    if options is None:  # the sampler draws its own bar
         say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
-    decision = decide(P, method=args.method, random_state=args.seed, **options)
+    decision = decide(P, method=args.method, random_state=args.seed, sampler=options)
 
     report = decision_to_dict(
         decision, scene.ids, P, probabilities_source=source, domain_warnings=outside
@@ -295,27 +294,15 @@ def _write_views(args: argparse.Namespace, scene, points, decision) -> None:
         atomic_write_text(args.html, page)
 
 
-def _sampler_options(args: argparse.Namespace, n: int) -> dict:
-    """Options for the sampler, or none when inference will be exact."""
-    from ..decision import AUTO_EXACT_MAX_N
+def _sampler_options(args: argparse.Namespace, n: int):
+    """Settings of the sampler, or None when inference will be exact."""
+    from ..decision import SamplerOptions, choose_method
 
-    if args.method == "exact" or (args.method == "auto" and n <= AUTO_EXACT_MAX_N):
+    if choose_method(n, args.method) != "mcmc":
         if args.samples is not None and args.method == "exact":
             raise InvalidInputError(
                 "--samples sets the sampler's draws; --method exact enumerates every world "
                 "and takes none. Drop --samples or use --method mcmc."
             )
-        return {}
-    options = {}
-    if args.samples is not None:
-        options["num_samples"] = args.samples
-    try:
-        from ..mcmc import sample_posterior
-    except ImportError as exc:
-        raise PrsrError(
-            f"the sampler is not available in this installation ({exc}); "
-            f"use --method exact (up to 8 boxes)."
-        ) from None
-    if "progress" in inspect.signature(sample_posterior).parameters:
-        options["progress"] = not args.quiet
-    return options
+        return None
+    return SamplerOptions(num_samples=args.samples, progress=not args.quiet)

@@ -1,7 +1,7 @@
 """The decision (the paper's section IV): which box to remove first, and the decision makers.
 
 :func:`decide` turns the support probabilities ``P`` (``P[i, j]`` = probability that
-object i supports object j) into a :class:`~prsr.inference.posterior.Decision`;
+object i supports object j) into a :class:`Decision`, the one result type of a decision;
 :mod:`prsr.decision.policies` holds the decision makers the paper compares (its own
 and the baselines).  The policies are imported on first use.
 """
@@ -9,7 +9,9 @@ and the baselines).  The policies are imported on first use.
 import importlib
 from typing import TYPE_CHECKING
 
-from ._decide import AUTO_EXACT_MAX_N, METHODS, decide
+from ..inference.options import SamplerOptions
+from ._decide import AUTO_EXACT_MAX_N, METHODS, check_method, choose_method, decide
+from ._result import CLOSE_MARGIN, Decision
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import policies as policies
@@ -23,4 +25,13 @@ def __getattr__(name: str):
     return value
 
 
-__all__ = ["AUTO_EXACT_MAX_N", "METHODS", "decide"]
+__all__ = [
+    "AUTO_EXACT_MAX_N",
+    "CLOSE_MARGIN",
+    "METHODS",
+    "Decision",
+    "SamplerOptions",
+    "check_method",
+    "choose_method",
+    "decide",
+]

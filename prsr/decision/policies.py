@@ -1,7 +1,7 @@
 """Decision makers: which box of an incomplete set to unload first.
 
 Every decision maker answers the same question through one method,
-``choose(boxes, points) -> Choice``: given the detected boxes of an incomplete set
+``choose(boxes, points) -> Decision``: given the detected boxes of an incomplete set
 (a list of :class:`prsr.Box`) and the scene's point cloud, the index of the box
 to remove first.  The paper's method is :class:`PayoffDecisionMaker`; the others
 are the baselines it is measured against (section V.B and the related work):
@@ -31,16 +31,18 @@ References
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from .._validation import check_probability_matrix, check_random_state
+from ..classifier import load_default_classifier, support_probabilities
 from ..exceptions import InvalidInputError
 from ..geometry import Box
+from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
 from ..metrics import _check_support, true_costs
-from ._decide import METHODS, decide
+from ._decide import check_method, decide
+from ._result import Decision
 
 __all__ = [
     "Choice",
@@ -54,24 +56,8 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class Choice:
-    """What a decision maker returns.
-
-    Attributes
-    ----------
-    index : int
-        Position in the given set of the box to remove first.
-    expected_costs : ndarray of shape (n,) or None
-        The costs the maker minimised, where it has them (payoff: Eq. 13;
-        independent: row sums of P; oracle: the true costs).
-    P : ndarray of shape (n, n) or None
-        The support probabilities it used (``P[i, j]`` = P(i supports j)), if any.
-    """
-
-    index: int
-    expected_costs: np.ndarray | None = None
-    P: np.ndarray | None = None
+#: The decision makers' result is the one result type of a decision (its old name).
+Choice = Decision
 
 
 def _check_boxes(boxes) -> list[Box]:
@@ -123,7 +109,7 @@ class DecisionMaker:
         *,
         random_state=None,
         support=None,
-    ) -> Choice:
+    ) -> Decision:
         """Choose the box of ``boxes`` to remove first.
 
         Parameters
@@ -140,7 +126,9 @@ class DecisionMaker:
 
         Returns
         -------
-        Choice
+        Decision
+        The box to remove first (``action``, also ``index``) and what the maker
+        minimised, where it has it (``expected_costs``, ``P``, ``posterior``).
         """
         raise NotImplementedError
 
@@ -164,24 +152,20 @@ class ProbabilityDecisionMaker(DecisionMaker):
         if self.classifier is not None:
             return self.classifier
         if self._loaded is None:
-            from ..classifier import load_default_classifier
-
             self._loaded = load_default_classifier()
         return self._loaded
 
     def probabilities(self, boxes: Sequence[Box], points) -> np.ndarray:
         """Support probabilities ``P[i, j]`` = P(box i supports box j) of the set."""
-        from ..classifier import support_probabilities
-
         boxes = _check_boxes(boxes)
         return support_probabilities(boxes, _check_points(points), self._get_classifier())
 
-    def choose(self, boxes, points, *, random_state=None, support=None) -> Choice:
+    def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         return self.choose_from_probabilities(
             self.probabilities(boxes, points), boxes, random_state=random_state
         )
 
-    def choose_from_probabilities(self, P, boxes=None, *, random_state=None) -> Choice:
+    def choose_from_probabilities(self, P, boxes=None, *, random_state=None) -> Decision:
         """Choose from precomputed support probabilities.
 
         Parameters
@@ -195,7 +179,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
 
         Returns
         -------
-        Choice
+        Decision
         """
         P = check_probability_matrix(P)
         if boxes is not None and len(_check_boxes(boxes)) != P.shape[0]:
@@ -205,7 +189,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
             )
         return self._choose(P, random_state)
 
-    def _choose(self, P: np.ndarray, random_state) -> Choice:
+    def _choose(self, P: np.ndarray, random_state) -> Decision:
         raise NotImplementedError
 
 
@@ -220,10 +204,12 @@ class PayoffDecisionMaker(ProbabilityDecisionMaker):
     ----------
     classifier : fitted classifier, optional
         Passed to :func:`prsr.classifier.support_probabilities`; None = default model.
-    method : {"auto", "exact", "mcmc"}, default "auto"
+    method : {"auto", "exact", "mcmc", "pyro"}, default "auto"
         Inference method of :func:`prsr.decide`.
+    sampler : SamplerOptions, optional
+        Settings of the sampler (:class:`prsr.inference.SamplerOptions`).
     **decide_options
-        Further arguments of :func:`prsr.decide` (sampler settings).
+        The same settings as keywords (num_samples, ...), instead of ``sampler``.
 
     Examples
     --------
@@ -236,16 +222,28 @@ class PayoffDecisionMaker(ProbabilityDecisionMaker):
 
     name = "SVM+payoff"
 
-    def __init__(self, classifier=None, method: str = "auto", **decide_options):
+    def __init__(
+        self,
+        classifier=None,
+        method: str = "auto",
+        *,
+        sampler: SamplerOptions | None = None,
+        **decide_options,
+    ):
         super().__init__(classifier)
-        if method not in METHODS:
-            raise InvalidInputError(f"method must be one of {METHODS}; got {method!r}.")
-        self.method = method
+        self.method = check_method(method)
+        if decide_options:  # checked now, before any set is decided
+            if sampler is not None:
+                raise InvalidInputError(
+                    "pass the sampler settings either as sampler=SamplerOptions(...) or as "
+                    f"keywords; got both (keywords {sorted(decide_options)})."
+                )
+            sampler = SamplerOptions.from_keywords(decide_options)
+        self.sampler = sampler
         self.decide_options = decide_options
 
-    def _choose(self, P, random_state) -> Choice:
-        d = decide(P, method=self.method, random_state=random_state, **self.decide_options)
-        return Choice(index=d.action, expected_costs=d.expected_costs, P=P)
+    def _choose(self, P, random_state) -> Decision:
+        return decide(P, method=self.method, random_state=random_state, sampler=self.sampler)
 
     def __repr__(self) -> str:
         return f"PayoffDecisionMaker(method={self.method!r})"
@@ -268,9 +266,9 @@ class IndependentDecisionMaker(ProbabilityDecisionMaker):
 
     name = "independent"
 
-    def _choose(self, P, random_state) -> Choice:
+    def _choose(self, P, random_state) -> Decision:
         ec = P.sum(axis=1)
-        return Choice(index=argmin_cost(ec), expected_costs=ec, P=P)
+        return Decision(action=argmin_cost(ec), expected_costs=ec, P=P)
 
 
 class HeightDecisionMaker(DecisionMaker):
@@ -288,11 +286,11 @@ class HeightDecisionMaker(DecisionMaker):
 
     name = "height"
 
-    def choose(self, boxes, points, *, random_state=None, support=None) -> Choice:
+    def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = _check_boxes(boxes)
         _check_points(points)
         heights = np.array([b.position[2] for b in boxes], dtype=np.float64)
-        return Choice(index=argmin_cost(-heights))
+        return Decision(action=argmin_cost(-heights))
 
 
 class RandomDecisionMaker(DecisionMaker):
@@ -319,11 +317,11 @@ class RandomDecisionMaker(DecisionMaker):
         self.random_state = random_state
         self._rng = check_random_state(random_state)
 
-    def choose(self, boxes, points, *, random_state=None, support=None) -> Choice:
+    def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = _check_boxes(boxes)
         _check_points(points)
         rng = self._rng if random_state is None else check_random_state(random_state)
-        return Choice(index=int(rng.integers(len(boxes))))
+        return Decision(action=int(rng.integers(len(boxes))))
 
     def __repr__(self) -> str:
         return f"RandomDecisionMaker(random_state={self.random_state!r})"
@@ -353,7 +351,7 @@ class OracleDecisionMaker(DecisionMaker):
     def __init__(self, support=None):
         self.support = None if support is None else _check_support(support)
 
-    def choose(self, boxes, points, *, random_state=None, support=None) -> Choice:
+    def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = _check_boxes(boxes)
         _check_points(points)
         truth = self.support if support is None else _check_support(support)
@@ -367,4 +365,4 @@ class OracleDecisionMaker(DecisionMaker):
                 f"support describes {truth.shape[0]} boxes but {len(boxes)} boxes were given."
             )
         c = true_costs(truth)
-        return Choice(index=argmin_cost(c), expected_costs=c.astype(np.float64))
+        return Decision(action=argmin_cost(c), expected_costs=c.astype(np.float64))

@@ -32,7 +32,10 @@ _EXPORTS = {
     "log_weight": "model",
     "transitive_closure": "model",
     "world_costs": "model",
-    "Decision": "posterior",
+    "SamplerOptions": "options",
+    "WorldModel": "model",
+    "as_world_model": "model",
+    "pyro_posterior": "pyro_model",
     "Posterior": "posterior",
     "consistent_worlds": "worlds",
     "count_consistent_worlds": "worlds",
@@ -41,8 +44,18 @@ _EXPORTS = {
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
     from .exact import PayoffMatrix, exact_posterior, payoff_matrix
     from .mcmc import rejection_posterior, sample_posterior, sample_worlds
-    from .model import edge_log_factors, is_consistent, log_weight, transitive_closure, world_costs
-    from .posterior import Decision, Posterior
+    from .model import (
+        WorldModel,
+        as_world_model,
+        edge_log_factors,
+        is_consistent,
+        log_weight,
+        transitive_closure,
+        world_costs,
+    )
+    from .options import SamplerOptions
+    from .posterior import Posterior
+    from .pyro_model import pyro_posterior
     from .worlds import consistent_worlds, count_consistent_worlds
 
 
@@ -59,9 +72,11 @@ def __dir__():
 
 
 __all__ = [
-    "Decision",
     "PayoffMatrix",
     "Posterior",
+    "SamplerOptions",
+    "WorldModel",
+    "as_world_model",
     "consistent_worlds",
     "count_consistent_worlds",
     "edge_log_factors",
@@ -69,6 +84,7 @@ __all__ = [
     "is_consistent",
     "log_weight",
     "payoff_matrix",
+    "pyro_posterior",
     "rejection_posterior",
     "sample_posterior",
     "sample_worlds",

@@ -6,6 +6,14 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from . import _mcmc_kernels as K
+from .options import (  # noqa: F401 - re-exported for mcmc
+    DEFAULT_NUM_CHAINS,
+    DEFAULT_NUM_SAMPLES,
+    DEFAULT_NUM_SAMPLES_SMALL,
+    DEFAULT_NUM_WARMUP,
+    DEFAULT_TARGET_MCSE,
+    SMALL_N,
+)
 
 INITS = ("spread", "empty", "full", "random")
 
@@ -35,26 +43,6 @@ def _move_set(kernel) -> int:
         if all(p in _MOVE_NAMES for p in parts):
             return sum({_MOVE_NAMES[p] for p in parts})
     raise InvalidInputError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}.")
-
-
-#: Draws kept per chain by default: more for small problems, where sweeps are cheap and
-#: the marginals are checked to 0.02, fewer for whole containers, where time counts.
-DEFAULT_NUM_SAMPLES_SMALL = 8000
-
-
-DEFAULT_NUM_SAMPLES = 4000
-
-
-SMALL_N = 10
-
-
-DEFAULT_NUM_WARMUP = 500
-
-
-DEFAULT_NUM_CHAINS = 4
-
-
-DEFAULT_TARGET_MCSE = 0.005
 
 
 _BUDGET_EDGE_UPDATES = 5_000_000

@@ -14,7 +14,7 @@ from . import _mcmc_kernels as K
 from ._starts import log_weight
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ._starts import _Model
+    from .model import WorldModel
 
 #: R-hat above this on any edge triggers a :class:`~prsr.exceptions.ConvergenceWarning`.
 RHAT_THRESHOLD = 1.01
@@ -22,7 +22,7 @@ RHAT_THRESHOLD = 1.01
 
 @dataclass
 class _Run:
-    model: _Model
+    model: WorldModel
     codes: np.ndarray  # (C, D, n, n) int8 Rao-Blackwell codes of the kept draws
     succ: np.ndarray  # (C, D, n) uint64 successor masks of the kept worlds
     counts: np.ndarray  # (C, NUM_COUNTERS)

@@ -1,58 +1,31 @@
-"""The model in the form the sampler's kernels use, and the chains' starting worlds.
+"""The chains' starting worlds, and the model checked for the bit-set kernels.
 
 See ``docs/sampler.md`` for the spread starts and why pairs of chains start from an order and its
 reverse."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError, TooLargeError
 from . import _mcmc_kernels as K
 from ._mcmc_options import INITS
-from .model import check_hard_evidence, edge_log_factors, is_consistent, transitive_closure
+from .model import WorldModel, as_world_model, is_consistent, transitive_closure
 
 
-@dataclass(frozen=True)
-class _Model:
-    """The shared model definition in the form the kernels use."""
+def _model(P) -> WorldModel:
+    """``P`` as a :class:`WorldModel` the bit-set kernels can hold (n <= 64)."""
 
-    P: np.ndarray
-    log_odds: np.ndarray  # log_on - log_off of prsr.model.edge_log_factors, +-inf if hard
-    p_on: np.ndarray  # normalised edge factors: the conditional probability of an edge
-    p_off: np.ndarray  # whose both values are legal, and its complement
-    certain: np.ndarray  # P == 1 off the diagonal
-    impossible: np.ndarray  # P == 0 off the diagonal
-
-    @property
-    def n(self) -> int:
-        return self.P.shape[0]
-
-
-def _model(P) -> _Model:
-    P = check_probability_matrix(P)
-    n = P.shape[0]
-    if n > K.MAX_N:
-        raise TooLargeError(
+    def too_large(n):
+        return TooLargeError(
             f"the sampler's bit-set kernels hold at most {K.MAX_N} objects; got P of shape "
-            f"{P.shape}. Split the scene into independent groups of at most {K.MAX_N} objects."
+            f"{(n, n)}. Split the scene into independent groups of at most {K.MAX_N} objects."
         )
-    check_hard_evidence(P)
-    log_on, log_off = edge_log_factors(P)
-    with np.errstate(invalid="ignore"):
-        log_odds = log_on - log_off
-    np.fill_diagonal(log_odds, 0.0)
-    with np.errstate(over="ignore"):
-        p_on = 1.0 / (1.0 + np.exp(-log_odds))
-        p_off = 1.0 / (1.0 + np.exp(log_odds))
-    off = ~np.eye(n, dtype=bool)
-    return _Model(P, log_odds, p_on, p_off, (P == 1.0) & off, (P == 0.0) & off)
+
+    return as_world_model(P, max_n=K.MAX_N, too_large=too_large)
 
 
-def _greedy_world(model: _Model, pairs: np.ndarray, take: np.ndarray) -> np.ndarray:
+def _greedy_world(model: WorldModel, pairs: np.ndarray, take: np.ndarray) -> np.ndarray:
     """Close the certain edges, then add each chosen pair with its closure unless that
     closure contains an impossible edge.  Always consistent and compatible with P."""
     n = model.n
@@ -75,20 +48,20 @@ def _all_pairs(n: int) -> np.ndarray:
     return np.stack([i, j], axis=1)
 
 
-def _finite_log_odds(model: _Model) -> np.ndarray:
+def _finite_log_odds(model: WorldModel) -> np.ndarray:
     """Log-odds with the hard edges at 0: every world of the support has the same hard
     edges, so a world's log-weight is, up to one constant, the sum over its edges."""
     return np.where(np.isfinite(model.log_odds), model.log_odds, 0.0)
 
 
-def log_weight(model: _Model, succ: np.ndarray) -> np.ndarray:
+def log_weight(model: WorldModel, succ: np.ndarray) -> np.ndarray:
     """Unnormalised log-posterior of worlds given as (..., n) successor masks, up to a constant."""
     n = model.n
     bits = (succ[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)
     return np.einsum("...ij,ij->...", bits.astype(np.float64), _finite_log_odds(model))
 
 
-def _order_mode(model: _Model, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _order_mode(model: WorldModel, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Local modes reached from a box order, as successor masks.
 
     The greedy world whose new edges point forward in ``order``
@@ -109,7 +82,7 @@ def _order_mode(model: _Model, order: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return start, succ
 
 
-def _score_order(model: _Model) -> np.ndarray:
+def _score_order(model: WorldModel) -> np.ndarray:
     """Boxes by how much more they are expected to support than to be supported (bottom first)."""
     lo = _finite_log_odds(model)
     return np.argsort(-(lo.sum(axis=1) - lo.sum(axis=0)), kind="stable")
@@ -120,7 +93,7 @@ def _score_order(model: _Model) -> np.ndarray:
 NUM_REFERENCE_ORDERS = 4
 
 
-def _spread_starts(model: _Model, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+def _spread_starts(model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
     """Successor masks of the chains' starts and of the reference modes, (C, n) and (R, n).
 
     Chains come in pairs started from an order and its reverse: the score order
@@ -146,7 +119,7 @@ def _spread_starts(model: _Model, num_chains: int, rng) -> tuple[np.ndarray, np.
     return starts, np.concatenate([starts, np.stack(modes), _masks(np.stack(extremes))])
 
 
-def _initial_worlds(init, model: _Model, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+def _initial_worlds(init, model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
     """The chains' starting worlds (C, n, n) and the reference worlds of the mode check."""
     n = model.n
     pairs = _all_pairs(n)
@@ -208,7 +181,7 @@ def _initial_worlds(init, model: _Model, num_chains: int, rng) -> tuple[np.ndarr
     return W, _references(model, W, rng)
 
 
-def _references(model: _Model, worlds: np.ndarray, rng) -> np.ndarray:
+def _references(model: WorldModel, worlds: np.ndarray, rng) -> np.ndarray:
     """The chains' starts and the local modes of the spread starts: the mode check's worlds."""
     return np.concatenate([_masks(worlds), _spread_starts(model, 0, rng)[1]])
 

@@ -18,11 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_probability_matrix
 from ..exceptions import PrsrError, TooLargeError
 from . import _exact_kernels as K
-from .model import check_hard_evidence, edge_log_factors
-from .posterior import Posterior
+from .model import as_world_model, edge_log_factors
+from .posterior import Posterior, argmin_cost
 from .worlds import (
     _LOWBIT,
     MAX_MATERIALISE_N,
@@ -50,15 +49,24 @@ def _scaled_factors(P):
     return on, off, float(top.sum())
 
 
+def _too_large_for_exact(n: int) -> TooLargeError:
+    return TooLargeError(
+        f"exact inference enumerates every consistent world and stops at n = {MAX_EXACT_N} "
+        f"(642,779,354 worlds); got n = {n}. Use method='mcmc' "
+        "(prsr.sample_posterior) for larger sets."
+    )
+
+
 def exact_posterior(P) -> Posterior:
     """Exact posterior marginals of the support relations.
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = prior probability that object i supports object j (the
         classifier's estimate); the diagonal is ignored.  Entries 0 and 1 are hard
-        evidence.  ``n <= 8``.
+        evidence.  ``n <= 8``.  A :class:`~prsr.inference.model.WorldModel` is used
+        as it is (checked when it was built).
 
     Returns
     -------
@@ -92,15 +100,8 @@ def exact_posterior(P) -> Posterior:
     >>> post.expected_costs.round(6)
     array([0.3, 0.6])
     """
-    P = check_probability_matrix(P)
-    n = P.shape[0]
-    if n > MAX_EXACT_N:
-        raise TooLargeError(
-            f"exact inference enumerates every consistent world and stops at n = {MAX_EXACT_N} "
-            f"(642,779,354 worlds); got n = {n}. Use method='mcmc' "
-            "(prsr.sample_posterior) for larger sets."
-        )
-    check_hard_evidence(P)
+    model = as_world_model(P, max_n=MAX_EXACT_N, too_large=_too_large_for_exact)
+    n = model.n
     if n == 1:
         return Posterior(
             marginals=np.zeros((1, 1)),
@@ -110,7 +111,7 @@ def exact_posterior(P) -> Posterior:
             prob_best=np.ones(1),
             prob_zero_cost=np.ones(1),
         )
-    on, off, log_scale = _scaled_factors(P)
+    on, off, log_scale = _scaled_factors(model)
     tin, tout = factor_tables(on, off)
     states, weights = enumerate_states(n - 2, tin, tout)
     Z, M, B, Z0 = K.final_pass(states, weights, n, tin, tout, _LOWBIT)
@@ -159,9 +160,14 @@ class PayoffMatrix:
     @property
     def action(self) -> int:
         """Eq. 12: the action of minimum expected cost (ties: lowest index)."""
-        from .posterior import argmin_cost
-
         return argmin_cost(self.expected_costs)
+
+
+def _too_large_for_payoff(n: int) -> TooLargeError:
+    return TooLargeError(
+        f"payoff_matrix stores every consistent world and stops at n = {MAX_MATERIALISE_N}; "
+        f"got n = {n}. Use exact_posterior(P) (n <= 8) for expected costs."
+    )
 
 
 def payoff_matrix(P) -> PayoffMatrix:
@@ -169,7 +175,7 @@ def payoff_matrix(P) -> PayoffMatrix:
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = prior probability that object i supports object j; n <= 7.
 
     Returns
@@ -184,16 +190,10 @@ def payoff_matrix(P) -> PayoffMatrix:
     >>> pm.worlds.shape, float(pm.probabilities.sum())
     ((29, 3, 3), 1.0)
     """
-    P = check_probability_matrix(P)
-    n = P.shape[0]
-    if n > MAX_MATERIALISE_N:
-        raise TooLargeError(
-            f"payoff_matrix stores every consistent world and stops at n = {MAX_MATERIALISE_N}; "
-            f"got n = {n}. Use exact_posterior(P) (n <= 8) for expected costs."
-        )
-    check_hard_evidence(P)
+    model = as_world_model(P, max_n=MAX_MATERIALISE_N, too_large=_too_large_for_payoff)
+    n = model.n
     worlds = consistent_worlds(n)
-    log_on, log_off = edge_log_factors(P)
+    log_on, log_off = model.log_on, model.log_off
     offdiag = ~np.eye(n, dtype=bool)
     logw = np.where(worlds, log_on, log_off)[:, offdiag].sum(axis=1)
     w = np.exp(logw - logw.max())

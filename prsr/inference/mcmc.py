@@ -42,6 +42,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from .._validation import check_positive_int, check_random_state
 from . import _mcmc_kernels as K
@@ -69,8 +70,9 @@ from ._mcmc_summaries import (  # noqa: F401
     _Run,
     _warn_if_unconverged,
 )
-from ._starts import _initial_worlds, _Model, _model, _spread_starts, log_weight  # noqa: F401
+from ._starts import _initial_worlds, _model, _spread_starts, log_weight  # noqa: F401
 from ._threads import run_threads
+from .model import WorldModel
 from .posterior import Posterior
 from .rejection import rejection_posterior
 
@@ -81,7 +83,7 @@ __all__ = ["rejection_posterior", "sample_posterior", "sample_worlds", "work_bud
 MAX_N = K.MAX_N
 
 
-def _code_table(model: _Model) -> np.ndarray:
+def _code_table(model: WorldModel) -> np.ndarray:
     """Value of each Rao-Blackwell code per edge: forced off 0, free p_on, forced on 1."""
     m = model.n * model.n
     return np.stack([np.zeros(m), model.p_on.ravel(), np.ones(m)], axis=1)
@@ -140,8 +142,6 @@ def _run(
     table = _code_table(model)
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
         bar = tqdm(desc="mcmc sweeps per chain", unit="sweep")
 
     def advance(sweeps, every, record, offset):
@@ -241,9 +241,10 @@ def sample_posterior(
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = prior probability that object i supports object j
         (SUPP(i, j)); diagonal ignored; 0/1 entries are hard evidence.  n <= 64.
+        A :class:`~prsr.inference.model.WorldModel` is used as it is.
     num_samples : int or None, default None
         Draws kept per chain; None means 8000 for n <= 10 and 4000 beyond.
         With 4 chains an MCSE of 0.005 on a marginal near 1/2 needs about

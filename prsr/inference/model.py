@@ -25,10 +25,142 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .._validation import check_probability_matrix
 from ..exceptions import InconsistentEvidenceError, InvalidInputError
+
+
+class WorldModel:
+    r"""The model of one support-probability matrix, checked once (Eq. 8-10).
+
+    Every inference takes it in place of ``P`` (:func:`~prsr.exact_posterior`,
+    :func:`~prsr.sample_posterior`, :func:`~prsr.rejection_posterior`,
+    :func:`~prsr.payoff_matrix`, the Pyro model, :func:`~prsr.decide`), so ``P`` is
+    validated, its hard evidence checked and its edge factors computed once,
+    however many methods then run on it.
+
+    Parameters
+    ----------
+    P : array_like of shape (n, n)
+        ``P[i, j]`` = prior probability that object i supports object j; the
+        diagonal is ignored; entries 0 and 1 are hard evidence.
+
+    Attributes
+    ----------
+    P : ndarray of shape (n, n)
+        The checked matrix (float64, diagonal 0).  The attributes cannot be
+        rebound; do not write into the arrays.
+    log_on, log_off : ndarray of shape (n, n)
+        :func:`edge_log_factors`: ``log P`` and ``log(1 - P)`` (``-inf`` for hard
+        evidence, 0 on the diagonal).
+    log_odds : ndarray of shape (n, n)
+        ``log_on - log_off`` (``+-inf`` for hard evidence, 0 on the diagonal).
+    p_on, p_off : ndarray of shape (n, n)
+        The edge factors normalised: the probability of an edge whose both values
+        keep the world consistent, given the rest of the world, and its complement.
+    certain, impossible : ndarray of shape (n, n), bool
+        ``P == 1`` and ``P == 0`` off the diagonal.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``P`` is not a square matrix of probabilities.
+    InconsistentEvidenceError
+        If its hard 0/1 entries leave no consistent world.
+
+    Examples
+    --------
+    >>> model = WorldModel([[0, 0.8], [0.5, 0]])
+    >>> model.n, round(model.log_weight([[0, 1], [0, 0]]), 6)  # log(0.8 * 0.5)
+    (2, -0.916291)
+    """
+
+    __slots__ = ("P", "certain", "impossible", "log_odds", "log_off", "log_on", "p_off", "p_on")
+
+    def __init__(self, P):
+        self._set(check_probability_matrix(P))
+
+    @classmethod
+    def _from_checked(cls, P: np.ndarray) -> WorldModel:
+        """The model of a matrix that :func:`check_probability_matrix` returned."""
+        model = cls.__new__(cls)
+        model._set(P)
+        return model
+
+    def _set(self, P: np.ndarray) -> None:
+        _check_hard_evidence(P)
+        n = P.shape[0]
+        log_on, log_off = _log_factors(P)
+        with np.errstate(invalid="ignore"):
+            log_odds = log_on - log_off
+        np.fill_diagonal(log_odds, 0.0)
+        with np.errstate(over="ignore"):
+            p_on = 1.0 / (1.0 + np.exp(-log_odds))
+            p_off = 1.0 / (1.0 + np.exp(log_odds))
+        off = ~np.eye(n, dtype=bool)
+        values = {
+            "P": P,
+            "log_on": log_on,
+            "log_off": log_off,
+            "log_odds": log_odds,
+            "p_on": p_on,
+            "p_off": p_off,
+            "certain": (P == 1.0) & off,
+            "impossible": (P == 0.0) & off,
+        }
+        for name, arr in values.items():
+            # Left writeable: numba compiles read-only arrays as another type (another
+            # specialisation of every kernel, outside the warm-up cache).
+            object.__setattr__(self, name, arr)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"WorldModel is read-only; build a new one from P to change {name}.")
+
+    @property
+    def n(self) -> int:
+        """Number of objects."""
+        return int(self.P.shape[0])
+
+    def log_weight(self, world) -> float:
+        """Unnormalised log probability of one world (see :func:`log_weight`)."""
+        return _log_weight(self.log_on, self.log_off, world)
+
+    def __repr__(self) -> str:
+        return f"WorldModel(n={self.n})"
+
+
+def as_world_model(
+    P, *, max_n: int | None = None, too_large: Callable[[int], Exception] | None = None
+) -> WorldModel:
+    """``P`` as a :class:`WorldModel` (``P`` itself when it is one).
+
+    ``max_n`` refuses larger models with the exception ``too_large(n)``, before the
+    hard evidence of a raw matrix is checked (the cheap check first).
+
+    >>> model = WorldModel([[0, 0.5], [0.5, 0]])
+    >>> as_world_model(model) is model
+    True
+    """
+    if isinstance(P, WorldModel):
+        if max_n is not None and P.n > max_n:
+            raise too_large(P.n)
+        return P
+    P = check_probability_matrix(P)
+    if max_n is not None and P.shape[0] > max_n:
+        raise too_large(P.shape[0])
+    return WorldModel._from_checked(P)
+
+
+def _log_factors(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    with np.errstate(divide="ignore"):
+        log_on = np.log(P)
+        log_off = np.log1p(-P)
+    np.fill_diagonal(log_on, 0.0)
+    np.fill_diagonal(log_off, 0.0)
+    return log_on, log_off
 
 
 def edge_log_factors(P) -> tuple[np.ndarray, np.ndarray]:
@@ -36,7 +168,7 @@ def edge_log_factors(P) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = probability that object i supports object j; diagonal ignored.
 
     Returns
@@ -49,13 +181,9 @@ def edge_log_factors(P) -> tuple[np.ndarray, np.ndarray]:
     >>> float(on[1, 0]), float(off[1, 0])
     (0.0, -inf)
     """
-    P = check_probability_matrix(P)
-    with np.errstate(divide="ignore"):
-        log_on = np.log(P)
-        log_off = np.log1p(-P)
-    np.fill_diagonal(log_on, 0.0)
-    np.fill_diagonal(log_off, 0.0)
-    return log_on, log_off
+    if isinstance(P, WorldModel):
+        return P.log_on.copy(), P.log_off.copy()
+    return _log_factors(check_probability_matrix(P))
 
 
 def is_consistent(world) -> bool:
@@ -106,6 +234,10 @@ def log_weight(P, world) -> float:
     -0.916291
     """
     log_on, log_off = edge_log_factors(P)
+    return _log_weight(log_on, log_off, world)
+
+
+def _log_weight(log_on: np.ndarray, log_off: np.ndarray, world) -> float:
     W = _check_world(world)
     if W.shape != log_on.shape:
         raise InvalidInputError(
@@ -135,7 +267,11 @@ def check_hard_evidence(P) -> None:
     of the certain edges (``P == 1``) contains no impossible edge (``P == 0``).
     The error names a chain of certain edges that forces an impossible one.
     """
-    P = check_probability_matrix(P)
+    if not isinstance(P, WorldModel):  # a model's evidence was checked when it was built
+        _check_hard_evidence(check_probability_matrix(P))
+
+
+def _check_hard_evidence(P: np.ndarray) -> None:
     n = P.shape[0]
     certain = P == 1.0
     np.fill_diagonal(certain, False)

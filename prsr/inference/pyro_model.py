@@ -2,10 +2,12 @@
 
 This is the model the user asked for, written with Pyro primitives so that Pyro's
 own machinery (tracing, exact enumeration with ``TraceEnum_ELBO``) can check the
-library.  Its Bernoulli probabilities come from :func:`prsr.model.edge_log_factors`,
-the shared model definition; the transitivity factor is 0 for a consistent world
-and ``-inf`` otherwise.  Exact enumeration in Pyro builds a tensor of 2^(n(n-1))
-entries, so it is a reference for n <= 4 (5 at most), not a way to do inference.
+library.  It is built from the :class:`~prsr.inference.model.WorldModel`, the shared
+model definition: its Bernoulli logits are the model's ``log_odds``; the
+transitivity factor is 0 for a consistent world and ``-inf`` otherwise.  Exact
+enumeration in Pyro builds a tensor of 2^(n(n-1)) entries, so it is a reference for
+n <= 5 (:data:`MAX_PYRO_N`), not a way to do inference on a container;
+``decide(P, method="pyro")`` runs it on such small sets.
 """
 
 from __future__ import annotations
@@ -17,7 +19,12 @@ import pyro
 import pyro.distributions as dist
 import torch
 
-from .model import edge_log_factors
+from ..exceptions import TooLargeError
+from .model import as_world_model
+from .posterior import Posterior
+
+#: Largest n Pyro's enumeration takes here (2^20 joint assignments, a few seconds).
+MAX_PYRO_N = 5
 
 
 def site_name(i: int, j: int) -> str:
@@ -30,7 +37,7 @@ def support_model(P) -> dict:
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = prior probability that object i supports object j.
 
     Returns
@@ -46,12 +53,10 @@ def support_model(P) -> dict:
     >>> round(float(tr.log_prob_sum()), 6)  # log(0.8 * 0.5)
     -0.916291
     """
-    log_on, log_off = edge_log_factors(P)
-    n = log_on.shape[0]
-    # logits = log P - log(1 - P): the same numbers the enumerator and sampler use
-    with np.errstate(invalid="ignore"):
-        logits = np.where(np.isneginf(log_off), np.inf, log_on - log_off)
-    logits = torch.as_tensor(logits, dtype=torch.float64)
+    model = as_world_model(P)
+    n = model.n
+    # logits = log P - log(1 - P) (+-inf for hard evidence): the numbers every method uses
+    logits = torch.as_tensor(model.log_odds, dtype=torch.float64)
     s = {}
     for i, j in itertools.permutations(range(n), 2):
         s[i, j] = pyro.sample(site_name(i, j), dist.Bernoulli(logits=logits[i, j]))
@@ -65,23 +70,58 @@ def support_model(P) -> dict:
     return s
 
 
+def _too_large(n: int) -> TooLargeError:
+    return TooLargeError(
+        f"Pyro's exact enumeration holds all 2^(n(n-1)) assignments and stops at n = "
+        f"{MAX_PYRO_N}; got n = {n} (2^{n * (n - 1)}). Use method='exact' (n <= 8) or 'mcmc'."
+    )
+
+
 def pyro_exact_marginals(P) -> np.ndarray:
     """Exact marginals by Pyro's own enumeration (``TraceEnum_ELBO.compute_marginals``).
 
     A reference for small n only (the enumerated tensor has 2^(n(n-1)) entries).
-    """
-    log_on, _ = edge_log_factors(P)
-    n = log_on.shape[0]
-    model = pyro.infer.config_enumerate(support_model, "parallel")
 
-    def guide(P):
+    Parameters
+    ----------
+    P : array_like of shape (n, n) or WorldModel
+        ``P[i, j]`` = prior probability that object i supports object j; n <= 5.
+
+    Returns
+    -------
+    ndarray of shape (n, n)
+        ``marginals[i, j]`` = posterior probability of SUPP(i, j); diagonal 0.
+
+    >>> pyro_exact_marginals([[0, 0.8], [0.3, 0]]).round(6)   # two objects: the priors
+    array([[0. , 0.8],
+           [0.3, 0. ]])
+    """
+    model = as_world_model(P, max_n=MAX_PYRO_N, too_large=_too_large)
+    n = model.n
+    if n == 1:
+        return np.zeros((1, 1))
+    enumerated = pyro.infer.config_enumerate(support_model, "parallel")
+
+    def guide(model):
         pass
 
     elbo = pyro.infer.TraceEnum_ELBO(max_plate_nesting=0)
-    marginals = elbo.compute_marginals(model, guide, P)
+    marginals = elbo.compute_marginals(enumerated, guide, model)
     out = np.zeros((n, n))
     for (i, j), _ in np.ndenumerate(out):
         if i != j:
             d = marginals[site_name(i, j)]
             out[i, j] = float(torch.exp(d.log_prob(torch.tensor(1.0, dtype=torch.float64))))
     return out
+
+
+def pyro_posterior(P) -> Posterior:
+    """The posterior marginals of :func:`pyro_exact_marginals` as a :class:`Posterior`.
+
+    What ``decide(P, method="pyro")`` runs: ``method="pyro"``; expected costs from the
+    marginals (Eq. 13); no ``prob_best``, ``prob_zero_cost`` or normaliser.
+
+    >>> pyro_posterior([[0, 0.9], [0.1, 0]]).expected_costs.round(6)
+    array([0.9, 0.1])
+    """
+    return Posterior(marginals=pyro_exact_marginals(P), method="pyro")

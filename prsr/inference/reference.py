@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_positive_int, check_probability_matrix
+from .._validation import check_positive_int
 from ..exceptions import TooLargeError
 from . import _exact_kernels as K
-from .model import edge_log_factors
+from .model import as_world_model
 from .worlds import states_as_worlds
 
 #: Largest n the filter accepts (2^20 assignments).
@@ -45,17 +45,18 @@ def filtered_worlds(n: int) -> np.ndarray:
 def filtered_posterior_marginals(P) -> tuple[np.ndarray, float]:
     """Marginals and log normaliser by the filter-then-weigh method of the paper (Eq. 8-10).
 
-    ``P[i, j]`` is the probability that object i supports object j.
+    ``P[i, j]`` is the probability that object i supports object j (an array, or a
+    :class:`~prsr.inference.model.WorldModel`).
 
     Returns
     -------
     marginals : ndarray of shape (n, n)
     log_normalizer : float
     """
-    P = check_probability_matrix(P)
-    worlds = filtered_worlds(P.shape[0])
-    log_on, log_off = edge_log_factors(P)
-    off = ~np.eye(P.shape[0], dtype=bool)
+    model = as_world_model(P)
+    worlds = filtered_worlds(model.n)
+    log_on, log_off = model.log_on, model.log_off
+    off = ~np.eye(model.n, dtype=bool)
     logw = np.where(worlds, log_on, log_off)[:, off].sum(axis=1)
     top = logw.max()
     w = np.exp(logw - top)

@@ -30,7 +30,7 @@ def rejection_posterior(
 
     Parameters
     ----------
-    P : array_like of shape (n, n)
+    P : array_like of shape (n, n) or WorldModel
         ``P[i, j]`` = prior probability that object i supports object j.
     num_samples : int, default 10000
         Accepted worlds wanted; every accepted world of the last batch is kept,

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from prsr import decide, exact_posterior
-from prsr.inference.posterior import CLOSE_MARGIN, Decision, best_two
+from prsr.decision import CLOSE_MARGIN, Decision
+from prsr.inference.posterior import best_two
 
 
 def test_best_two_and_margin():
