@@ -43,7 +43,8 @@ def support_model(P) -> dict:
     Returns
     -------
     dict
-        ``{(i, j): tensor}`` of the sampled support variables.
+        ``{(i, j): tensor}`` of the support variables: a sample site
+        (:func:`site_name`) per free edge; hard 0/1 evidence enters as a constant.
 
     Examples
     --------
@@ -59,7 +60,12 @@ def support_model(P) -> dict:
     logits = torch.as_tensor(model.log_odds, dtype=torch.float64)
     s = {}
     for i, j in itertools.permutations(range(n), 2):
-        s[i, j] = pyro.sample(site_name(i, j), dist.Bernoulli(logits=logits[i, j]))
+        if model.certain[i, j] or model.impossible[i, j]:
+            # Hard evidence is a constant, not a site: a Bernoulli of infinite logit
+            # scores NaN in Pyro, and one of probability 1 - eps is not exact.
+            s[i, j] = torch.tensor(float(model.certain[i, j]), dtype=torch.float64)
+        else:
+            s[i, j] = pyro.sample(site_name(i, j), dist.Bernoulli(logits=logits[i, j]))
     violated = torch.zeros((), dtype=torch.bool)
     for i, j, k in itertools.permutations(range(n), 3):
         violated = violated | ((s[i, j] * s[j, k] * (1 - s[i, k])) > 0)
@@ -109,9 +115,13 @@ def pyro_exact_marginals(P) -> np.ndarray:
     marginals = elbo.compute_marginals(enumerated, guide, model)
     out = np.zeros((n, n))
     for (i, j), _ in np.ndenumerate(out):
-        if i != j:
+        if model.certain[i, j]:
+            out[i, j] = 1.0
+        elif i != j and not model.impossible[i, j]:
             d = marginals[site_name(i, j)]
-            out[i, j] = float(torch.exp(d.log_prob(torch.tensor(1.0, dtype=torch.float64))))
+            log_p = d.log_prob(torch.tensor(1.0, dtype=torch.float64))
+            # An edge forced by transitivity has logit +inf, whose log_prob is NaN in torch.
+            out[i, j] = float(d.probs) if torch.isnan(log_p) else float(torch.exp(log_p))
     return out
 
 
