@@ -49,7 +49,7 @@ def test_sampler_settings_errors():
         decide(P, "mcmc", num_sample=3)
     with pytest.raises(InvalidInputError, match="either as sampler=SamplerOptions"):
         decide(P, "mcmc", sampler=SamplerOptions(), num_samples=3)
-    with pytest.raises(InvalidInputError, match=r"sampler must be a prsr\.inference\.SamplerOptions"):
+    with pytest.raises(InvalidInputError, match=r"sampler must be a prsr\.inference\.Sampler"):
         decide(P, "mcmc", sampler={"num_samples": 3})
     with pytest.raises(InvalidInputError, match=r"\['num_samples'\] apply to method='mcmc' only"):
         decide(P, "exact", num_samples=3)
