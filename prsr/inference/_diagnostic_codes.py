@@ -148,7 +148,7 @@ def _summarize_codes_one(col, vals, out, rhat_only):
             split_counts[q] += chain_counts[i, q]
     size = float(m * half)
     z_of = _code_scores(vals, split_counts, size)
-    median = _code_median(vals, counts, total)
+    median = _code_median(vals, split_counts, size)  # of the split draws, as ArviZ
     folded = np.empty(k)
     for q in range(k):
         folded[q] = abs(vals[q] - median)

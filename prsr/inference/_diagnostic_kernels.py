@@ -335,7 +335,9 @@ def _summarize_one(x, out):
         return
     split = _split(x)
     z = _z_scale(split)
-    med = np.median(x)
+    # The median of the split draws, as in Vehtari et al.'s code and ArviZ (for an odd
+    # number of draws the middle one, dropped by the split, is not counted).
+    med = np.median(split)
     folded = np.abs(split - med)
     rhat_bulk = _rhat(z)
     rhat_tail = _rhat(_z_scale(folded))

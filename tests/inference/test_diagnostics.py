@@ -74,7 +74,7 @@ def _ref_ess(z):
 
 def _reference(x):
     split = _ref_split(x)
-    folded = np.abs(split - np.median(x))
+    folded = np.abs(split - np.median(split))
     rhat = max(_ref_rhat(_ref_z(split)), _ref_rhat(_ref_z(folded)))
     ess = _ref_ess(_ref_z(split))
     mcse = np.std(x, ddof=1) / np.sqrt(_ref_ess(split))
