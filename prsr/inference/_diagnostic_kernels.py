@@ -5,31 +5,42 @@ from __future__ import annotations
 
 import math
 
+import llvmlite.binding as llvm
+import llvmlite.ir as ir
 import numpy as np
-from numba import njit, prange
+from numba import njit, objmode, prange, types
+from numba.core import cgutils
+from numba.extending import get_cython_function_address, intrinsic
 
 _MAX_FEW = 8  # up to this many distinct values, ranks are found by counting
 
 
+# scipy.special.ndtri inside the kernels: numba cannot call scipy.special, but it can call
+# scipy's Cython export by name.  The address is registered as a symbol of the JIT, so the
+# compiled kernels refer to it by name and stay cacheable (a ctypes pointer would be a
+# "dynamic global" that numba refuses to cache).
+llvm.add_symbol(
+    "prsr_scipy_special_ndtri",
+    get_cython_function_address("scipy.special.cython_special", "ndtri"),
+)
+
+
+@intrinsic
+def _scipy_ndtri(typingctx, p):
+    sig = types.float64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [ir.DoubleType()])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "prsr_scipy_special_ndtri")
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
 @njit(cache=True)
 def _ndtri(p):
-    """Inverse standard normal CDF: Abramowitz-Stegun 26.2.23 polished by Halley steps.
-
-    Works on the lower tail q = min(p, 1 - p) (1 - p is exact for p >= 1/2), so
-    the residual Phi(z) - q never cancels.
-    """
-    q = p if p < 0.5 else 1.0 - p
-    t = math.sqrt(-2.0 * math.log(q))
-    z = -(
-        t
-        - (2.515517 + 0.802853 * t + 0.010328 * t * t)
-        / (1.0 + 1.432788 * t + 0.189269 * t * t + 0.001308 * t * t * t)
-    )
-    for _ in range(3):
-        e = 0.5 * math.erfc(-z / math.sqrt(2.0)) - q
-        u = e * math.sqrt(2.0 * math.pi) * math.exp(0.5 * z * z)
-        z = z - u / (1.0 + 0.5 * z * u)
-    return z if p < 0.5 else -z
+    """Inverse standard normal CDF: ``scipy.special.ndtri``, called from numba."""
+    return _scipy_ndtri(p)
 
 
 @njit(cache=True)
@@ -181,57 +192,27 @@ def _mean_autocov(z, means, lag):
     return total / m
 
 
-@njit(cache=True)
-def _fft(a, inverse):
-    """In-place iterative radix-2 FFT of the complex array ``a`` (length a power of 2)."""
-    size = a.size
-    j = 0
-    for i in range(1, size):
-        bit = size >> 1
-        while j & bit:
-            j ^= bit
-            bit >>= 1
-        j |= bit
-        if i < j:
-            t = a[i]
-            a[i] = a[j]
-            a[j] = t
-    length = 2
-    sign = 1.0 if inverse else -1.0
-    while length <= size:
-        w_len = complex(math.cos(2 * math.pi / length), sign * math.sin(2 * math.pi / length))
-        half = length // 2
-        for start in range(0, size, length):
-            w = 1.0 + 0.0j
-            for k in range(half):
-                u = a[start + k]
-                v = a[start + k + half] * w
-                a[start + k] = u + v
-                a[start + k + half] = u - v
-                w *= w_len
-        length <<= 1
+def _autocov_fft(centered: np.ndarray) -> np.ndarray:
+    """Chain-averaged biased autocovariance at every lag of centred chains (M, N), by
+    ``numpy.fft`` (zero-padded to a power of two at least 2N, so no lag wraps around)."""
+    n = centered.shape[1]
+    size = 1 << (2 * n - 1).bit_length()
+    f = np.fft.rfft(centered, n=size, axis=1)
+    return (np.fft.irfft(f * f.conj(), n=size, axis=1)[:, :n] / n).mean(axis=0)
 
 
 @njit(cache=True)
 def _all_mean_autocov(z, means):
     """Chain-averaged biased autocovariance at every lag, by FFT: shape (N,)."""
     m, n = z.shape
-    size = 1
-    while size < 2 * n:
-        size <<= 1
-    out = np.zeros(n)
-    buf = np.empty(size, dtype=np.complex128)
+    centered = np.empty((m, n))
     for c in range(m):
-        buf[:] = 0.0
         for k in range(n):
-            buf[k] = z[c, k] - means[c]
-        _fft(buf, False)
-        for k in range(size):
-            buf[k] = buf[k] * buf[k].conjugate()
-        _fft(buf, True)
-        for k in range(n):
-            out[k] += buf[k].real / size / n
-    return out / m
+            centered[c, k] = z[c, k] - means[c]
+    # numba has no FFT: numpy's, in object mode (only slowly mixing quantities get here)
+    with objmode(out="float64[:]"):
+        out = _autocov_fft(centered)
+    return out
 
 
 # Lags summed directly before switching to one FFT per chain.  With the vectorised

@@ -187,7 +187,7 @@ def test_inverse_normal_cdf():
     p = np.concatenate([np.logspace(-12, -1, 200), np.linspace(0.05, 0.95, 301)])
     p = np.concatenate([p, 1 - p])
     got = np.array([_ndtri(v) for v in p])
-    np.testing.assert_allclose(got, ndtri(p), rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(got, ndtri(p))  # scipy.special.ndtri itself, from numba
 
 
 @pytest.mark.parametrize(
