@@ -12,21 +12,21 @@ from typing import TYPE_CHECKING
 
 from . import _moved
 
-_moved.install()  # old module paths (prsr.mcmc, prsr.policies, ...) keep working
+_moved.install()  # old module paths (prsr.mcmc, prsr.classifier, ...) keep importing
 
 # The public names are imported on first use (PEP 562), so that ``import prsr`` and the
 # command line start without scikit-learn, scipy and numba: a bad argument is then
 # refused before those load.
 _EXPORTS = {
-    "SupportClassifier": "classifier",
-    "load_default_classifier": "classifier",
-    "support_probabilities": "classifier",
+    "SupportClassifier": "learning.classifier",
+    "load_default_classifier": "learning.model_file",
+    "support_probabilities": "learning.probabilities",
     "decide": "decision",
     "PayoffMatrix": "inference.exact",
     "exact_posterior": "inference.exact",
     "payoff_matrix": "inference.exact",
-    "pair_features": "features",
-    "Box": "geometry",
+    "pair_features": "learning.features",
+    "Box": "scene.geometry",
     "rejection_posterior": "inference.mcmc",
     "sample_posterior": "inference.mcmc",
     "sample_worlds": "inference.mcmc",
@@ -42,10 +42,7 @@ _EXPORTS = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
-    from .classifier import SupportClassifier, load_default_classifier, support_probabilities
     from .decision import Decision, decide
-    from .features import pair_features
-    from .geometry import Box
     from .inference.exact import PayoffMatrix, exact_posterior, payoff_matrix
     from .inference.mcmc import rejection_posterior, sample_posterior, sample_worlds
     from .inference.model import (
@@ -57,6 +54,11 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentati
     )
     from .inference.posterior import Posterior
     from .inference.worlds import consistent_worlds, count_consistent_worlds
+    from .learning.classifier import SupportClassifier
+    from .learning.features import pair_features
+    from .learning.model_file import load_default_classifier
+    from .learning.probabilities import support_probabilities
+    from .scene.geometry import Box
 
 
 def __getattr__(name: str):

@@ -32,6 +32,16 @@ MOVED = {
         "_cost_draws": "inference._cost_draws",
         "_threads": "inference._threads",
         "_warmup": "inference._warmup",
+        "geometry": "scene.geometry",
+        "_scene_checks": "scene._checks",
+        "sim._options": "scene.options",
+        "features": "learning.features",
+        "classifier": "learning.classifier",
+        "training": "learning.training",
+        "_domain": "learning._domain",
+        "evaluation": "experiments.evaluation",
+        "unload": "experiments.unload",
+        "metrics": "experiments.metrics",
     }.items()
 }
 
