@@ -14,22 +14,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
-from ..model import is_consistent
-from ..policies import (
+from .._validation import check_random_state
+from ..decision.policies import (
     DecisionMaker,
     ProbabilityDecisionMaker,
-    _check_boxes,
-    _check_points,
 )
+from ..exceptions import InvalidInputError
+from ..inference.model import is_consistent
+from ..scene.geometry import check_boxes
+from ..scene.points import check_points
+from ..scene.support import check_support, true_costs
 from .evaluation import Evaluation, default_makers
 from .metrics import (
-    _check_support,
     average_entropy,
     balanced_error_rate,
     random_expected_mse,
     success_rate,
-    true_costs,
 )
 
 
@@ -57,14 +57,14 @@ class IncompleteSet:
     indices: tuple = ()
 
     def __post_init__(self):
-        boxes = tuple(_check_boxes(self.boxes))
-        support = _check_support(self.support)
+        boxes = tuple(check_boxes(self.boxes))
+        support = check_support(self.support)
         if support.shape[0] != len(boxes):
             raise InvalidInputError(
                 f"support has shape {support.shape} but the set has {len(boxes)} boxes."
             )
         object.__setattr__(self, "boxes", boxes)
-        object.__setattr__(self, "points", _check_points(self.points))
+        object.__setattr__(self, "points", check_points(self.points))
         object.__setattr__(self, "support", support)
         object.__setattr__(self, "indices", tuple(int(i) for i in self.indices))
 
@@ -184,7 +184,6 @@ def evaluate_sets(
     >>> ev.chosen["height"].tolist(), ev.mse("height"), ev.random_expected.tolist()
     ([2], 0.0, [1.6666666666666667])
     """
-    from .._validation import check_random_state
 
     rng = check_random_state(random_state)
     makers = _as_makers(default_makers(classifier) if makers is None else makers)
