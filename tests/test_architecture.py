@@ -103,10 +103,12 @@ def test_sim_reexports_the_scene_data():
         assert getattr(sim, name) is getattr(scene, name)
 
 
-# arch-a's half of issue 12 (arch-b's packages, prsr.decision, prsr.inference, prsr.io and
-# the decide command, are switched on its branch)
-MY_HALF = ("scene", "sim", "learning", "experiments")
-MY_COMMANDS = ("simulate", "train", "evaluate", "unload", "demo", "_cluster", "_user_scene")
+# both halves of issue 12: arch-a's packages and commands, and arch-b's
+MY_HALF = ("scene", "sim", "learning", "experiments", "inference", "decision", "io", "plotting")
+MY_COMMANDS = (
+    *("simulate", "train", "evaluate", "unload", "demo", "_cluster", "_user_scene"),
+    "decide",
+)
 
 
 def _imported_names(path: Path, package: str):
@@ -138,6 +140,7 @@ def test_code_inside_prsr_imports_the_new_paths():
     old = []
     files = [p for sub in MY_HALF for p in sorted((ROOT / "prsr" / sub).rglob("*.py"))]
     files += [ROOT / "prsr" / "_commands" / f"{name}.py" for name in MY_COMMANDS]
+    files += [ROOT / "prsr" / "interactive.py"]
     assert len(files) > 40
     for path in files:
         package = ".".join(path.relative_to(ROOT).parts[:-1])

@@ -67,16 +67,16 @@ def cloud(rng):
 
 @pytest.fixture
 def fake_classifier(monkeypatch):
-    """Stand-in for prsr.classifier: records its inputs and returns P_TEST."""
+    """Stand-in for prsr.learning.probabilities: records its inputs and returns P_TEST."""
     calls = []
 
     def support_probabilities(boxes, points, classifier=None):
         calls.append((list(boxes), np.array(points)))
         return P_TEST.copy()
 
-    module = types.ModuleType("prsr.classifier")
+    module = types.ModuleType("prsr.learning.probabilities")
     module.support_probabilities = support_probabilities
-    monkeypatch.setitem(sys.modules, "prsr.classifier", module)
+    monkeypatch.setitem(sys.modules, "prsr.learning.probabilities", module)
     return calls
 
 
@@ -252,13 +252,13 @@ def test_usage_errors_exit_2(capsys, scene_file):
 
 
 def test_classifier_failure_exit_1(tmp_path, capsys, scene_file, cloud, monkeypatch):
-    module = types.ModuleType("prsr.classifier")
+    module = types.ModuleType("prsr.learning.probabilities")
 
     def support_probabilities(boxes, points, classifier=None):
         raise ModelFileError("default model file is corrupt")
 
     module.support_probabilities = support_probabilities
-    monkeypatch.setitem(sys.modules, "prsr.classifier", module)
+    monkeypatch.setitem(sys.modules, "prsr.learning.probabilities", module)
     out_file = tmp_path / "decision.json"
     code, _, err = run_cli(
         capsys, scene_file, "--points", write_cloud(tmp_path, cloud, "npy"), "--out", out_file
@@ -268,7 +268,9 @@ def test_classifier_failure_exit_1(tmp_path, capsys, scene_file, cloud, monkeypa
 
 
 def test_classifier_missing_exit_1(tmp_path, capsys, scene_file, cloud, monkeypatch):
-    monkeypatch.setitem(sys.modules, "prsr.classifier", None)  # import raises ImportError
+    monkeypatch.setitem(
+        sys.modules, "prsr.learning.probabilities", None
+    )  # import raises ImportError
     code, _, err = run_cli(capsys, scene_file, "--points", write_cloud(tmp_path, cloud, "npy"))
     assert code == 1 and "--probabilities" in err
 
@@ -318,8 +320,8 @@ def test_sampler_path(tmp_path, capsys, rng):
 
 
 def test_default_classifier_end_to_end(tmp_path, capsys, scene_file, cloud):
-    from prsr import classifier
     from prsr.io import load_scene
+    from prsr.learning import probabilities as classifier
 
     cloud_file = write_cloud(tmp_path, cloud, "binary")
     code, out, err = run_cli(capsys, scene_file, "--points", cloud_file, "--quiet")
@@ -350,7 +352,7 @@ def test_single_box_and_bom(tmp_path, capsys):
 
 @pytest.fixture
 def sized_classifier(monkeypatch):
-    """Stand-in for prsr.classifier for any number of boxes: P = 0.3 off the diagonal."""
+    """Stand-in for prsr.learning.probabilities for any n: P = 0.3 off the diagonal."""
     calls = []
 
     def support_probabilities(boxes, points, classifier=None):
@@ -358,9 +360,9 @@ def sized_classifier(monkeypatch):
         n = len(boxes)
         return 0.3 * (1 - np.eye(n))
 
-    module = types.ModuleType("prsr.classifier")
+    module = types.ModuleType("prsr.learning.probabilities")
     module.support_probabilities = support_probabilities
-    monkeypatch.setitem(sys.modules, "prsr.classifier", module)
+    monkeypatch.setitem(sys.modules, "prsr.learning.probabilities", module)
     return calls
 
 

@@ -8,8 +8,8 @@ from plyfile import PlyData, PlyElement
 from prsr import io
 from prsr.decision import Decision
 from prsr.exceptions import InvalidInputError, SceneError
-from prsr.geometry import Box, yaw_quaternion
 from prsr.inference.posterior import Posterior
+from prsr.scene.geometry import Box, yaw_quaternion
 
 
 def _doc(**box_overrides):

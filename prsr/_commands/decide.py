@@ -90,8 +90,8 @@ def register(subparsers) -> None:
 def _check_size(n: int, method: str) -> None:
     """Refuse a scene too large for the chosen inference, before any features are computed."""
     from ..decision import AUTO_EXACT_MAX_N
-    from ..exact import MAX_EXACT_N
-    from ..mcmc import MAX_N
+    from ..inference.exact import MAX_EXACT_N
+    from ..inference.mcmc import MAX_N
 
     if method == "exact" and n > MAX_EXACT_N:
         raise InvalidInputError(
@@ -113,7 +113,7 @@ def _probabilities_from_points(boxes, points, say):
         f"{len(points)} points ..."
     )
     try:
-        from ..classifier import support_probabilities
+        from ..learning.probabilities import support_probabilities
     except ImportError as exc:
         raise PrsrError(
             f"the default support classifier is not available in this installation ({exc}); "
@@ -124,10 +124,12 @@ def _probabilities_from_points(boxes, points, say):
 
 def _domain_warnings(boxes, points, ids) -> list:
     """Where the scene lies outside the default classifier's training data."""
-    from .._domain import domain_warnings, training_domain
+    from ..learning._domain import domain_warnings, training_domain
 
     try:
-        from ..classifier import load_default_classifier  # the model support_probabilities used
+        from ..learning.model_file import (
+            load_default_classifier,  # the model support_probabilities used
+        )
     except ImportError:
         domain = None  # nothing known about the model: domain_warnings says so
     else:
@@ -138,7 +140,6 @@ def _domain_warnings(boxes, points, ids) -> list:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .._scene_checks import InputCheck, check_cloud, check_scene
     from ..decision import decide
     from ..io import (
         atomic_write_text,
@@ -148,6 +149,7 @@ def run(args: argparse.Namespace) -> int:
         load_probabilities,
         load_scene,
     )
+    from ..scene._checks import InputCheck, check_cloud, check_scene
 
     # Check everything the user typed before any work, so bad input fails fast and
     # nothing is written.

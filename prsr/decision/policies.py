@@ -35,12 +35,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import check_probability_matrix, check_random_state
-from ..classifier import load_default_classifier, support_probabilities
 from ..exceptions import InvalidInputError
-from ..geometry import Box
 from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
-from ..metrics import _check_support, true_costs
+from ..learning.model_file import load_default_classifier
+from ..learning.probabilities import support_probabilities
+from ..scene import Box, check_boxes, check_points, check_support, true_costs
 from ._decide import check_method, decide
 from ._result import Decision
 
@@ -58,39 +58,6 @@ __all__ = [
 
 #: The decision makers' result is the one result type of a decision (its old name).
 Choice = Decision
-
-
-def _check_boxes(boxes) -> list[Box]:
-    if isinstance(boxes, Box):
-        raise InvalidInputError("boxes must be a sequence of prsr.Box; got a single Box: wrap it.")
-    try:
-        boxes = list(boxes)
-    except TypeError:
-        raise InvalidInputError(
-            f"boxes must be a sequence of prsr.Box; got {type(boxes).__name__}."
-        ) from None
-    if not boxes:
-        raise InvalidInputError("boxes is empty: a decision needs at least one detected box.")
-    for k, b in enumerate(boxes):
-        if not isinstance(b, Box):
-            raise InvalidInputError(
-                f"boxes[{k}] must be a prsr.Box; got {type(b).__name__}. Build it with "
-                "prsr.Box(size, position, orientation)."
-            )
-    return boxes
-
-
-def _check_points(points) -> np.ndarray:
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.size == 0:
-        return arr.reshape(0, 3)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise InvalidInputError(f"points must be an (N, 3) point cloud; got shape {arr.shape}.")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(
-            "points must be finite; drop the NaN / infinite returns of the sensor first."
-        )
-    return arr
 
 
 class DecisionMaker:
@@ -157,8 +124,8 @@ class ProbabilityDecisionMaker(DecisionMaker):
 
     def probabilities(self, boxes: Sequence[Box], points) -> np.ndarray:
         """Support probabilities ``P[i, j]`` = P(box i supports box j) of the set."""
-        boxes = _check_boxes(boxes)
-        return support_probabilities(boxes, _check_points(points), self._get_classifier())
+        boxes = check_boxes(boxes)
+        return support_probabilities(boxes, check_points(points), self._get_classifier())
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         return self.choose_from_probabilities(
@@ -182,7 +149,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
         Decision
         """
         P = check_probability_matrix(P)
-        if boxes is not None and len(_check_boxes(boxes)) != P.shape[0]:
+        if boxes is not None and len(check_boxes(boxes)) != P.shape[0]:
             raise InvalidInputError(
                 f"P describes {P.shape[0]} objects but {len(boxes)} boxes were given; pass the "
                 "P of this set."
@@ -287,8 +254,8 @@ class HeightDecisionMaker(DecisionMaker):
     name = "height"
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
-        boxes = _check_boxes(boxes)
-        _check_points(points)
+        boxes = check_boxes(boxes)
+        check_points(points)
         heights = np.array([b.position[2] for b in boxes], dtype=np.float64)
         return Decision(action=argmin_cost(-heights))
 
@@ -318,8 +285,8 @@ class RandomDecisionMaker(DecisionMaker):
         self._rng = check_random_state(random_state)
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
-        boxes = _check_boxes(boxes)
-        _check_points(points)
+        boxes = check_boxes(boxes)
+        check_points(points)
         rng = self._rng if random_state is None else check_random_state(random_state)
         return Decision(action=int(rng.integers(len(boxes))))
 
@@ -349,12 +316,12 @@ class OracleDecisionMaker(DecisionMaker):
     name = "oracle"
 
     def __init__(self, support=None):
-        self.support = None if support is None else _check_support(support)
+        self.support = None if support is None else check_support(support)
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
-        boxes = _check_boxes(boxes)
-        _check_points(points)
-        truth = self.support if support is None else _check_support(support)
+        boxes = check_boxes(boxes)
+        check_points(points)
+        truth = self.support if support is None else check_support(support)
         if truth is None:
             raise InvalidInputError(
                 "OracleDecisionMaker needs the set's ground truth: pass support=(n, n) to the "

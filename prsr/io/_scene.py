@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..exceptions import InvalidInputError, SceneError
-from ..geometry import Box
+from ..scene.geometry import Box
 from ._files import atomic_write_text
 from ._schema import SCENE_SCHEMA
 

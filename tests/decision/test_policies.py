@@ -185,7 +185,7 @@ class _TopDown:
 
 @pytest.mark.parametrize("maker_cls", [PayoffDecisionMaker, IndependentDecisionMaker])
 def test_choose_estimates_P_with_the_classifier(maker_cls):
-    from prsr.classifier import support_probabilities
+    from prsr.learning.probabilities import support_probabilities
 
     boxes = tower(3)[::-1]  # top box first
     points = np.random.default_rng(0).uniform(0, 1, size=(50, 3))
