@@ -114,6 +114,8 @@ def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
 
 
 def _read_ply(path: Path) -> np.ndarray:
+    # plyfile and pypcd4 (which pulls in pydantic) load with their formats only: every
+    # command imports prsr.io when it starts.
     from plyfile import PlyData, PlyListProperty
 
     try:

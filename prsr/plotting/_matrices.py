@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..exceptions import InvalidInputError
+from ..inference.posterior import argmin_cost
 from ._common import _labels, _new_axes, _square_matrix
 
 
@@ -113,8 +114,6 @@ def plot_payoff_matrix(payoff, labels=None, max_worlds: int = 20, ax=None):
         ``ax.images[0]`` holds the shown costs with the expected-cost row last.
     """
     import matplotlib.patches as mpatches
-
-    from ..inference.posterior import argmin_cost
 
     probs = np.asarray(payoff.probabilities, dtype=np.float64)
     costs = np.asarray(payoff.costs, dtype=np.float64)
