@@ -160,7 +160,7 @@ def _save_cloud(path, points, point_box) -> None:
     import numpy as np
     from plyfile import PlyData, PlyElement
 
-    from ..io import _atomic_target
+    from .._files import atomic_target as _atomic_target
 
     vertex = np.empty(len(points), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8"), ("box", "i4")])
     vertex["x"], vertex["y"], vertex["z"] = np.asarray(points, dtype=np.float64).reshape(-1, 3).T

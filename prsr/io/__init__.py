@@ -16,13 +16,14 @@ got [0, 0, 0, 2]``.  Files are written atomically (a temporary file in the same
 folder, then :func:`os.replace`), so a failed write never leaves half a file.
 """
 
-from ._files import _atomic_target as _atomic_target
-from ._files import (
+from .._files import (
+    atomic_target,
     atomic_write_bytes,
     atomic_write_text,
     check_output_folder,
     check_writable,
 )
+from .._files import atomic_target as _atomic_target  # noqa: F401 - its name before issue 12
 from ._points import MAX_HEADER_LINES, load_points, save_points
 from ._probabilities import load_probabilities
 from ._report import decision_to_dict
@@ -44,6 +45,7 @@ __all__ = [
     "QUATERNION_TOLERANCE",
     "SCENE_SCHEMA",
     "Scene",
+    "atomic_target",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_output_folder",

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError
-from ._files import _atomic_target
 from ._scene import _fmt
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply", ".pcd", ".xyz", ".csv", ".txt")

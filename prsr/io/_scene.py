@@ -11,9 +11,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .._files import atomic_write_text
 from ..exceptions import InvalidInputError, SceneError
 from ..scene.geometry import Box
-from ._files import atomic_write_text
 from ._schema import SCENE_SCHEMA
 
 #: Largest magnitude (m) of a box coordinate or size in a scene file: far beyond any

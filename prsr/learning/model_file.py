@@ -22,8 +22,8 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from .. import __version__
+from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
-from ..io import _atomic_target
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,

@@ -1,5 +1,9 @@
 """Files written atomically (a temporary file in the target folder, then :func:`os.replace`),
-and the checks, before any work, that they can be written."""
+and the checks, before any work, that they can be written.
+
+Below every layer (like :mod:`prsr.exceptions`): the model files of :mod:`prsr.learning`
+and the reports of :mod:`prsr.io` and :mod:`prsr.experiments` are all written through it;
+:mod:`prsr.io` re-exports it."""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import os
 import secrets
 from pathlib import Path
 
-from ..exceptions import InvalidInputError
+from .exceptions import InvalidInputError
 
 _TMP_NAME_CHARS = 200
 
@@ -107,7 +111,7 @@ def check_output_folder(path, option: str = "--out") -> Path:
 
 
 @contextlib.contextmanager
-def _atomic_target(path: Path, suffix: str = ".tmp"):
+def atomic_target(path: Path, suffix: str = ".tmp"):
     """Yield a temporary path next to ``path``; on success rename it over ``path``.
 
     On any error the temporary file is removed and ``path`` is left as it was.
@@ -136,7 +140,7 @@ def atomic_write_text(path, text: str) -> Path:
     usual umask 022), whether it is new or replaces one (its old mode is not kept).
     """
     path = Path(path)
-    with _atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+    with atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
@@ -146,7 +150,7 @@ def atomic_write_text(path, text: str) -> Path:
 def atomic_write_bytes(path, data: bytes) -> Path:
     """:func:`atomic_write_text` for bytes (a figure, say)."""
     path = Path(path)
-    with _atomic_target(path) as tmp, open(tmp, "wb") as fh:
+    with atomic_target(path) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()
         os.fsync(fh.fileno())
