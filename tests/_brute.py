@@ -7,7 +7,7 @@ Worlds are (n, n) bool matrices, or integer codes with one bit per ordered pair
 from __future__ import annotations
 
 from functools import cache
-from itertools import combinations, product
+from itertools import combinations
 
 import numpy as np
 
@@ -22,20 +22,6 @@ def is_transitive(W: np.ndarray) -> bool:
                     if j != i and j != k and W[k, j] and not W[i, j]:
                         return False
     return True
-
-
-@cache
-def filtered_worlds(n: int) -> np.ndarray:
-    """All 2^(n(n-1)) assignments filtered by the loop-based check (the paper's way; n <= 4)."""
-    pairs = [(i, j) for i in range(n) for j in range(n) if i != j]
-    out = []
-    for bits in product((False, True), repeat=len(pairs)):
-        W = np.zeros((n, n), dtype=bool)
-        for (i, j), b in zip(pairs, bits):
-            W[i, j] = b
-        if is_transitive(W):
-            out.append(W)
-    return np.array(out, dtype=bool).reshape(-1, n, n)
 
 
 @cache

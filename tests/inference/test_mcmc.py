@@ -12,7 +12,6 @@ from _brute import (
     brute_mass,
     decode,
     encode,
-    filtered_worlds,
     inserted_worlds,
     is_transitive,
     move_graph,
@@ -39,6 +38,7 @@ from prsr.inference.mcmc import (
     sample_posterior,
     sample_worlds,
 )
+from prsr.inference.reference import filtered_worlds
 
 ALL_MOVES = {"flip", "merge", "class", "node"}
 A000798 = [1, 4, 29, 355, 6942, 209527]
@@ -57,8 +57,10 @@ def test_reference_enumeration_counts_preorders(n):
     assert len(set(encode(inserted_worlds(n)))) == A000798[n - 1]
 
 
-@pytest.mark.parametrize("n", [2, 3, 4])
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
 def test_reference_enumeration_matches_filtering_all_assignments(n):
+    # two independent constructions: insertion (tests/_brute) and the paper's filter of all
+    # 2^(n(n-1)) assignments (prsr.inference.reference, the one filter)
     assert set(encode(inserted_worlds(n))) == set(encode(filtered_worlds(n)))
 
 
