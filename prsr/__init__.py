@@ -35,14 +35,14 @@ _EXPORTS = {
     "log_weight": "inference.model",
     "transitive_closure": "inference.model",
     "world_costs": "inference.model",
-    "Decision": "inference.posterior",
+    "Decision": "decision",
     "Posterior": "inference.posterior",
     "consistent_worlds": "inference.worlds",
     "count_consistent_worlds": "inference.worlds",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentation tools
-    from .decision import decide
+    from .decision import Decision, decide
     from .inference.exact import PayoffMatrix, exact_posterior, payoff_matrix
     from .inference.mcmc import rejection_posterior, sample_posterior, sample_worlds
     from .inference.model import (
@@ -52,7 +52,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and static documentati
         transitive_closure,
         world_costs,
     )
-    from .inference.posterior import Decision, Posterior
+    from .inference.posterior import Posterior
     from .inference.worlds import consistent_worlds, count_consistent_worlds
     from .learning.classifier import SupportClassifier
     from .learning.features import pair_features
