@@ -310,8 +310,14 @@ def positive_probabilities(classifier, X) -> np.ndarray:
     return classifier.predict_proba(X)[:, column]
 
 
-def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=True) -> dict:
-    """Fit on ``train`` (folds grouped by scene where supported), report on ``test``."""
+def fit_and_report(
+    classifier, train: PairDataset, test: PairDataset, *, groups=True, rules=("prior", "tuned")
+) -> dict:
+    """Fit on ``train`` (folds grouped by scene where supported), report on ``test``.
+
+    The report is at ``P >= 0.5`` and, under ``at_<rule>``, at each rule of
+    :func:`prsr.thresholds.threshold_rule` (thresholds from ``train`` only).
+    """
     t0 = time.perf_counter()
     if groups and "groups" in inspect.signature(classifier.fit).parameters:
         classifier.fit(train.X, train.y, groups=train.scene)
@@ -322,15 +328,26 @@ def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=
     p = positive_probabilities(classifier, test.X)
     predict_s = time.perf_counter() - t0
     report = classification_report(test.y, p)
-    # For calibrated p, "p >= training SUPP rate" is the rule with the least balanced
-    # error (the Bayes rule under equal priors); chosen from training data only.
-    prior = float(train.y.mean())
-    balanced = classification_report(test.y, p, threshold=prior)
-    report["at_prior"] = {
-        key: balanced[key]
-        for key in ("confusion", "supp_success", "not_supp_success", "balanced_error_rate")
-    }
-    report["at_prior"]["threshold"] = prior
+    # Rules fixed from the training pairs only (prsr.thresholds): "prior" (p >= training
+    # SUPP rate, the Bayes rule for the balanced error under calibrated p) and "tuned"
+    # (best balanced accuracy over folds of the training scenes); p itself is unchanged.
+    from .thresholds import threshold_rule
+
+    for rule in rules:
+        note = ""
+        try:
+            fixed = threshold_rule(classifier, train.X, train.y, rule, groups=train.scene)
+        except InvalidInputError as error:  # too little data to tune: the prior rule, said so
+            fixed = threshold_rule(classifier, train.X, train.y, "prior")
+            note = f"{error} The prior rule was used instead."
+        at = classification_report(test.y, p, threshold=fixed.threshold)
+        report[f"at_{rule}"] = {
+            key: at[key]
+            for key in ("confusion", "supp_success", "not_supp_success", "balanced_error_rate")
+        }
+        report[f"at_{rule}"]["threshold"] = float(fixed.threshold)
+        if note:
+            report[f"at_{rule}"]["note"] = note
     report.update(
         fit_seconds=fit_s,
         predict_seconds_per_pair=predict_s / max(1, len(test)),
@@ -438,6 +455,8 @@ def evaluate_protocol(
     train_num_sets: int | None = None,
     random_state=0,
     draw_sets=None,
+    protocol: str = "random",
+    not_supp_per_supp: float | None = None,
     progress=None,
     **feature_params,
 ) -> dict:
@@ -456,7 +475,16 @@ def evaluate_protocol(
         Training pairs from ISets (``train_num_sets`` per scene, default
         ``num_sets``) or every detected pair of the training scenes.
     random_state : int or Generator
-        Seeds the split and the ISets (classifiers carry their own seeds).
+        Seeds the split, the ISets and the subsampling (classifiers carry their own
+        seeds).
+    protocol : {"random", "local"}, default "random"
+        ISets of random detected boxes (the paper) or local ones, a detected box and
+        its nearest detected neighbours (:func:`prsr.local_sets.local_incomplete_sets`).
+        Ignored when ``draw_sets`` is given.
+    not_supp_per_supp : float, optional
+        Keep every SUPP pair and this many not-SUPP pairs per SUPP pair, drawn at
+        random, in the training and the test pairs alike
+        (:func:`prsr.pair_sampling.subsample_not_supp`; the paper's mix is 2).
 
     Returns
     -------
@@ -468,6 +496,10 @@ def evaluate_protocol(
     ----------
     .. [1] Mojtahedzadeh et al., ICRA 2014, Section V.A and Fig. 5a.
     """
+    if protocol not in ("random", "local"):
+        raise InvalidInputError(f"protocol must be 'random' or 'local'; got {protocol!r}.")
+    if draw_sets is None and protocol == "local":
+        from .local_sets import local_incomplete_sets as draw_sets
     rng = check_random_state(random_state)
     scenes = list(scenes)
     train_idx, test_idx = split_by_configuration(len(scenes), test_fraction, rng)
@@ -487,6 +519,11 @@ def evaluate_protocol(
         progress=progress,
         **feature_params,
     )
+    if not_supp_per_supp is not None:
+        from .pair_sampling import subsample_not_supp
+
+        test = subsample_not_supp(test, not_supp_per_supp, rng)
+        train = subsample_not_supp(train, not_supp_per_supp, rng)
     results = {name: fit_and_report(clf, train, test) for name, clf in classifiers.items()}
     return {
         "split": {"train": train_idx.tolist(), "test": test_idx.tolist()},
@@ -502,6 +539,8 @@ def evaluate_protocol(
             "set_size": set_size,
             "num_sets": num_sets,
             "train_pairs": train_pairs,
+            "protocol": protocol,
+            "not_supp_per_supp": not_supp_per_supp,
             "train_num_sets": num_sets if train_num_sets is None else train_num_sets,
             "features": check_feature_params(**feature_params),
         },

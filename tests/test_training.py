@@ -174,6 +174,34 @@ def test_protocol_holds_test_scenes_out(scenes, rng):
     assert again["results"]["svm"]["confusion"] == r["results"]["svm"]["confusion"]
 
 
+def test_local_protocol_and_the_paper_class_mix(scenes, rng):
+    more = scenes + [_fake_scene(rng) for _ in range(10)]
+    clfs = {"logistic": LogisticRegression(max_iter=1000)}
+    runs = {
+        protocol: evaluate_protocol(more, clfs, num_sets=2, random_state=3, protocol=protocol)
+        for protocol in ("random", "local")
+    }
+    share = {k: r["counts"]["test_supp"] / r["counts"]["test_pairs"] for k, r in runs.items()}
+    # a column's boxes are each other's nearest neighbours: local sets hold its supports
+    assert share["local"] > share["random"]
+    assert runs["local"]["settings"]["protocol"] == "local"
+    mixed = evaluate_protocol(
+        more, clfs, num_sets=2, random_state=3, protocol="local", not_supp_per_supp=2.0
+    )
+    for kind in ("train", "test"):
+        supp, pairs = mixed["counts"][f"{kind}_supp"], mixed["counts"][f"{kind}_pairs"]
+        assert supp == runs["local"]["counts"][f"{kind}_supp"]  # every SUPP pair kept
+        assert pairs - supp == 2 * supp
+    res = mixed["results"]["logistic"]
+    prior = mixed["counts"]["train_supp"] / mixed["counts"]["train_pairs"]
+    assert res["at_prior"]["threshold"] == pytest.approx(prior)
+    assert 0 < res["at_tuned"]["threshold"] < 1
+    for rule in ("at_prior", "at_tuned"):
+        assert sum(map(sum, res[rule]["confusion"])) == mixed["counts"]["test_pairs"]
+    with pytest.raises(InvalidInputError, match="protocol must be"):
+        evaluate_protocol(more, clfs, protocol="near")
+
+
 def test_figures_are_written(tmp_path):
     r = classification_report([True, False, True, False], [0.8, 0.3, 0.4, 0.1])
     r["reliability"] = {
@@ -273,19 +301,27 @@ def test_train_command_evaluates_the_protocol(simulated, capsys):
     from prsr.cli import main
 
     folder, data, _ = simulated
-    report = folder / "report"
-    args = ["train", "--data", str(data), "--evaluate", *_FIXED, "--report", str(report)]
+    top = folder / "report"
+    args = ["train", "--data", str(data), "--evaluate", *_FIXED, "--report", str(top),
+            "--protocol", "both", "--not-supp-ratio", "2"]  # fmt: skip
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "paper, Fig. 5a" in out and "78.4%" in out
-    result = json.loads((report / "report.json").read_text())
-    assert set(result["results"]) == {"svm", "hist-gradient-boosting"}
-    assert not set(result["split"]["train"]) & set(result["split"]["test"])
-    assert len(result["split"]["test"]) == 2  # 30 % of 8 configurations
-    for name in result["results"]:
-        assert (report / f"confusion_{name}.png").exists()
-    assert (report / "reliability.png").exists() and (report / "roc.png").exists()
-    assert 0 <= result["results"]["svm"]["roc"]["supp_success_at_paper_not_supp"] <= 1
+    assert "== local incomplete sets ==" in out and "@tuned" in out
+    for protocol in ("random", "local"):
+        report = top / protocol
+        result = json.loads((report / "report.json").read_text())
+        assert result["settings"]["protocol"] == protocol
+        assert set(result["results"]) == {"svm", "hist-gradient-boosting"}
+        assert not set(result["split"]["train"]) & set(result["split"]["test"])
+        assert len(result["split"]["test"]) == 2  # 30 % of 8 configurations
+        c = result["counts"]
+        assert c["test_pairs"] - c["test_supp"] <= 2 * c["test_supp"]  # the 2:1 mix
+        for name in result["results"]:
+            for suffix in ("", "_prior", "_tuned"):
+                assert (report / f"confusion_{name}{suffix}.png").exists()
+        assert (report / "reliability.png").exists() and (report / "roc.png").exists()
+        assert 0 <= result["results"]["svm"]["roc"]["supp_success_at_paper_not_supp"] <= 1
 
 
 @pytest.mark.parametrize(
@@ -310,6 +346,8 @@ def test_train_command_bad_arguments(tmp_path, argv):
         (["--set-size", "1"], "--set-size"),
         (["--sigma", "0"], "sigma"),
         (["--cv", "1"], "--cv"),
+        (["--evaluate", "--not-supp-ratio", "0"], "--not-supp-ratio must be"),
+        (["--protocol", "local"], "--protocol sets the --evaluate protocol"),
     ],
 )
 def test_train_command_bad_values(tmp_path, argv, message, capsys):

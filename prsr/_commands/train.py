@@ -84,6 +84,21 @@ def register(sub) -> None:
         "--test-sets", type=int, default=1, help="--evaluate: sets per test scene (1)"
     )
     pairs.add_argument("--pair-seed", type=int, default=0, help="seed of sets and split (0)")
+    pairs.add_argument(
+        "--protocol",
+        choices=["random", "local", "both"],
+        default="random",
+        help="--evaluate: incomplete sets of random detected boxes (the paper's, default), "
+        "local ones (a detected box and its nearest detected neighbours), or both side by "
+        "side (written to REPORT/random and REPORT/local)",
+    )
+    pairs.add_argument(
+        "--not-supp-ratio",
+        type=float,
+        metavar="R",
+        help="--evaluate: keep every SUPP pair and R not-SUPP pairs per SUPP pair, drawn at "
+        "random (the paper's Fig. 5a mix is 2), in training and test pairs alike",
+    )
     feats = p.add_argument_group("features (Eq. 2-7)")
     feats.add_argument("--d", type=float, default=1.0, help="interest point offset in m (1.0)")
     feats.add_argument("--sigma", type=float, default=0.5, help="DBAF Gaussian width (0.5)")
@@ -212,7 +227,9 @@ def _print_report(result: dict) -> None:
             f"{100 * r['roc']['supp_success_at_paper_not_supp']:.1f}%"
         )
     for name, r in result["results"].items():
-        for label, rates in ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"])):
+        rules = ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"]))
+        rules += ((f"{name} @tuned {r['at_tuned']['threshold']:.3f}", r["at_tuned"]),)
+        for label, rates in rules:
             extra = f"{r['brier']:>8.4f}{r['ece']:>8.4f}" if rates is r else ""
             print(
                 f"{label:<30}{100 * rates['supp_success']:>7.1f}%"
@@ -244,6 +261,18 @@ def _classifiers(args) -> dict:
 
 
 def _evaluate(args, dataset, params, progress) -> int:
+    protocols = ["random", "local"] if args.protocol == "both" else [args.protocol]
+    for protocol in protocols:
+        if len(protocols) > 1 and not args.quiet:
+            print(f"\n== {protocol} incomplete sets ==")
+        report = args.report
+        if report and len(protocols) > 1:
+            report = str(Path(report) / protocol)
+        _evaluate_one(args, dataset, params, progress, protocol, report)
+    return 0
+
+
+def _evaluate_one(args, dataset, params, progress, protocol, report) -> None:
     from ..training import evaluate_protocol, plot_confusion, plot_reliability, plot_roc
 
     classifiers = _classifiers(args)
@@ -255,6 +284,8 @@ def _evaluate(args, dataset, params, progress) -> int:
         train_pairs=args.pairs,
         train_num_sets=args.num_sets,
         random_state=args.pair_seed,
+        protocol=protocol,
+        not_supp_per_supp=args.not_supp_ratio,
         progress=progress,
         **params,
     )
@@ -266,8 +297,8 @@ def _evaluate(args, dataset, params, progress) -> int:
     }
     if not args.quiet:
         _print_report(result)
-    if args.report:
-        folder = Path(args.report)
+    if report:
+        folder = Path(report)
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "report.json").write_text(json.dumps(result, indent=1, default=float))
         for name, r in result["results"].items():
@@ -281,11 +312,15 @@ def _evaluate(args, dataset, params, progress) -> int:
                 folder / f"confusion_{name}.png",
                 title=f"{name}, P >= 0.5, {len(result['split']['test'])} test scenes",
             )
+            plot_confusion(
+                r["at_tuned"],
+                folder / f"confusion_{name}_tuned.png",
+                title=f"{name}, P >= {r['at_tuned']['threshold']:.3f} (tuned on training folds)",
+            )
         plot_reliability(result["results"], folder / "reliability.png")
         plot_roc(result["results"], folder / "roc.png")
         if not args.quiet:
             print(f"report and figures in {folder}")
-    return 0
 
 
 def _check_before_work(args) -> bool:
@@ -329,6 +364,19 @@ def _check_before_work(args) -> bool:
         from ..sim._options import make_options
 
         make_options(_sim_options(args))
+    if args.not_supp_ratio is not None and not (
+        math.isfinite(args.not_supp_ratio) and args.not_supp_ratio > 0
+    ):
+        raise InvalidInputError(
+            f"--not-supp-ratio must be a finite number > 0; got {args.not_supp_ratio} (the "
+            "paper's Fig. 5a mix is 2)."
+        )
+    for name in ("protocol", "not_supp_ratio"):
+        if not args.evaluate and getattr(args, name) not in (None, "random"):
+            raise InvalidInputError(
+                f"--{name.replace('_', '-')} sets the --evaluate protocol; add --evaluate or "
+                "drop it."
+            )
     if args.evaluate:
         if args.report:
             check_output_folder(args.report, "--report")
