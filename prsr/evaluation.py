@@ -60,6 +60,7 @@ __all__ = [
     "CRITERIA",
     "MOCKUP_OPTIONS",
     "PAPER_REAL",
+    "PROTOCOLS",
     "REAL_BOX_TYPES",
     "REAL_TRAINING_LAYOUT",
     "Evaluation",
@@ -739,17 +740,38 @@ def generate_scenes(
         return collect(pool.map(_scene_job, jobs))
 
 
-def _num_sets(scene, size: int) -> int:
+#: The two kinds of incomplete sets: random detected boxes (the paper's ISets) and
+#: local ones, a detected box and its nearest detected neighbours (:mod:`prsr.local_sets`).
+PROTOCOLS = ("random", "local")
+
+
+def _check_protocol(protocol: str) -> str:
+    if protocol not in PROTOCOLS:
+        raise InvalidInputError(f"protocol must be one of {list(PROTOCOLS)}; got {protocol!r}.")
+    return protocol
+
+
+def _num_sets(scene, size: int, protocol: str = "random") -> int:
     """Distinct incomplete sets of ``size`` boxes (strict subsets of the detectable ones)."""
     c = len(scene.detectable)
-    return math.comb(c, size) if size < c else 0
+    if size >= c:
+        return 0
+    if protocol == "local":
+        from .local_sets import local_incomplete_sets
+
+        return len(local_incomplete_sets(scene, size=size, num_sets=None))
+    return math.comb(c, size)
 
 
-def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.ndarray]:
+def draw_sets(
+    scene, size: int, num_sets: int, random_state=None, protocol: str = "random"
+) -> list[np.ndarray]:
     """Up to ``num_sets`` distinct incomplete sets of ``size`` detectable boxes of a scene.
 
-    :func:`prsr.sim.incomplete_sets` (the simulator's definition of the paper's
-    ISets: random strict subsets of the detectable boxes), capped at the number of
+    ``protocol="random"``: :func:`prsr.sim.incomplete_sets` (the simulator's
+    definition of the paper's ISets: random strict subsets of the detectable
+    boxes); ``"local"``: :func:`prsr.local_sets.local_incomplete_sets` (a detected
+    box and its ``size - 1`` nearest detected neighbours).  Capped at the number of
     distinct sets the scene holds instead of refusing more.
 
     Parameters
@@ -760,6 +782,7 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     num_sets : int
         Sets wanted; fewer come back when the scene has fewer distinct sets.
     random_state : None, int or numpy.random.Generator
+    protocol : {"random", "local"}, default "random"
 
     Returns
     -------
@@ -767,17 +790,29 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
         Sorted scene indices of each set's boxes.
     """
     from ._validation import check_positive_int
-    from .sim import incomplete_sets
 
+    _check_protocol(protocol)
     size = check_positive_int(size, "size", minimum=1)
-    num_sets = min(check_positive_int(num_sets, "num_sets", minimum=1), _num_sets(scene, size))
+    num_sets = min(
+        check_positive_int(num_sets, "num_sets", minimum=1), _num_sets(scene, size, protocol)
+    )
     if num_sets == 0:
         return []
-    return incomplete_sets(scene, size=size, num_sets=num_sets, random_state=random_state)
+    if protocol == "local":
+        from .local_sets import local_incomplete_sets as draw
+    else:
+        from .sim import incomplete_sets as draw
+    return draw(scene, size=size, num_sets=num_sets, random_state=random_state)
 
 
 def train_classifier(
-    scenes, *, pairs: str = "all", sets_per_scene: int = 5, random_state=0, **classifier_options
+    scenes,
+    *,
+    pairs: str = "all",
+    sets_per_scene: int = 5,
+    protocol: str = "random",
+    random_state=0,
+    **classifier_options,
 ):
     """Fit a :class:`prsr.classifier.SupportClassifier` on the labelled pairs of some scenes.
 
@@ -792,6 +827,8 @@ def train_classifier(
     scenes : sequence of prsr.sim.SimulatedScene
     pairs : {"all", "sets"}, default "all"
     sets_per_scene : int, default 5
+    protocol : {"random", "local"}, default "random"
+        The kind of incomplete sets for ``pairs="sets"`` (:func:`draw_sets`).
     random_state : int, default 0
         Seeds the set draws and the classifier (fold shuffling).
     **classifier_options
@@ -802,6 +839,8 @@ def train_classifier(
     SupportClassifier
         Fitted; ``training_`` records the scenes, pairs and SUPP pairs used.
     """
+    from functools import partial
+
     from .classifier import SupportClassifier
     from .training import training_pairs
 
@@ -812,7 +851,7 @@ def train_classifier(
         set_size=5,
         num_sets=sets_per_scene,
         random_state=random_state,
-        draw_sets=draw_sets,
+        draw_sets=partial(draw_sets, protocol=_check_protocol(protocol)),
     )
     clf = SupportClassifier(random_state=random_state, **classifier_options)
     clf.fit(data.X, data.y, groups=data.scene)
@@ -821,6 +860,7 @@ def train_classifier(
         "scene_seeds": [int(s.seed) for s in scenes],
         "pairs": len(data),
         "supp_pairs": int(data.y.sum()),
+        "pairs_from": pairs if pairs == "all" else f"{protocol} sets",
     }
     return clf
 
@@ -831,6 +871,7 @@ def simulated_experiment(
     *,
     num_sets: int = 493,
     set_size: int = 5,
+    protocol: str = "random",
     random_state=0,
     progress=None,
 ) -> Evaluation:
@@ -838,7 +879,8 @@ def simulated_experiment(
 
     ``num_sets`` incomplete sets of ``set_size`` detected boxes, spread evenly over
     the test scenes (configurations never used to train ``classifier``), scored for
-    every default decision maker.
+    every default decision maker.  ``protocol`` chooses random sets (the paper's) or
+    local ones (:func:`draw_sets`).
 
     Parameters
     ----------
@@ -860,6 +902,7 @@ def simulated_experiment(
     from ._validation import check_positive_int, check_random_state
 
     num_sets = check_positive_int(num_sets, "num_sets")
+    _check_protocol(protocol)
     scenes = list(scenes)
     if not scenes:
         raise InvalidInputError("scenes is empty: give the test configurations.")
@@ -870,16 +913,16 @@ def simulated_experiment(
     per_scene = math.ceil(num_sets / len(scenes))
     while True:
         draws = check_random_state(seed)
-        picks = [draw_sets(scene, set_size, per_scene, draws) for scene in scenes]
+        picks = [draw_sets(scene, set_size, per_scene, draws, protocol) for scene in scenes]
         total = sum(len(p) for p in picks)
-        capacity = sum(_num_sets(scene, set_size) for scene in scenes)
+        capacity = sum(_num_sets(scene, set_size, protocol) for scene in scenes)
         if total >= num_sets or total >= capacity:
             break
         per_scene += 1
     if total < num_sets:
         raise InvalidInputError(
-            f"the {len(scenes)} scenes hold only {total} distinct sets of {set_size} "
-            f"detectable boxes; num_sets = {num_sets}. Give more scenes."
+            f"the {len(scenes)} scenes hold only {total} distinct {protocol} sets of "
+            f"{set_size} detectable boxes; num_sets = {num_sets}. Give more scenes."
         )
     # keep num_sets: round-robin over the scenes (every scene's first sets first)
     ranked = []
@@ -1087,7 +1130,7 @@ def _serial_numba():
         numba.set_num_threads(before)
 
 
-def _fig4(ev: Evaluation, path) -> None:
+def _fig4(ev: Evaluation, path, protocol: str = "random") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -1104,7 +1147,7 @@ def _fig4(ev: Evaluation, path) -> None:
     for col, (criterion, tag) in enumerate(zip(CRITERIA, "abc")):
         ax_mse, _ = ev.plot(criterion, axes=(axes[0, col], axes[1, col]))
         ax_mse.set_title(f"({tag}) MSE(cost) by {CRITERIA[criterion][0]}")
-    fig.suptitle(f"Simulated evaluation: {ev.num_sets} incomplete sets of 5 boxes")
+    fig.suptitle(f"Simulated evaluation: {ev.num_sets} {protocol} incomplete sets of 5 boxes")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -1163,10 +1206,19 @@ def _fig6(scene, results: dict[int, Evaluation], path) -> None:
     plt.close(fig)
 
 
-def _markdown(results: dict) -> str:
-    lines = []
-    sim = results["simulated"]
-    lines.append(f"## Simulated evaluation ({sim['summary']['sets']} sets of 5 boxes)\n")
+#: Where the paper's numbers are quoted, what in them does not add up (issue 15).
+PAPER_INCONSISTENCIES = (
+    "The paper's Fig. 5a data set holds 913 not-SUPP and 457 SUPP pairs, exactly 2 : 1, "
+    "which suggests subsampled not-SUPP pairs (the paper does not say so); its 1370 pairs "
+    "are not a multiple of the 20 ordered pairs of a 5-box set; Fig. 5a shows 586 "
+    "validation pairs where 30 % of 1370 is 411; its Fig. 6 rates 90.5 %, 81 % and 62 % "
+    "are 19/21, 17/21 and 13/21 while there are 35, 35 and 21 sets of r = 3, 4, 5."
+)
+
+
+def _simulated_markdown(sim: dict) -> list[str]:
+    kind = sim.get("protocol", "random")
+    lines = [f"## Simulated evaluation, {kind} sets ({sim['summary']['sets']} sets of 5 boxes)\n"]
     share = sim["summary"]["transitive_truth_share"]
     lines.append(
         "| decision maker | MSE(cost) | correct selections | MSE(cost), the "
@@ -1184,13 +1236,33 @@ def _markdown(results: dict) -> str:
     c = sim["summary"]["classifier"]
     if c:
         lines.append(
-            f"\nClassifier on the {c['pairs']} pairs of these sets: SUPP "
-            f"{100 * c['supp_success']:.1f} %, not-SUPP {100 * c['not_supp_success']:.1f} % "
-            f"correct, pooled BER {c['pooled_balanced_error_rate']:.3f}; per set: mean success "
+            f"\nClassifier ({sim['classifier'].get('source', '?')}) on the {c['pairs']} pairs of "
+            f"these sets ({c['supp_pairs']} SUPP, {100 * c['supp_pairs'] / max(1, c['pairs']):.1f}"
+            f" %): SUPP {100 * c['supp_success']:.1f} %, not-SUPP "
+            f"{100 * c['not_supp_success']:.1f} % correct at P > 0.5, pooled BER "
+            f"{c['pooled_balanced_error_rate']:.3f}; per set: mean success "
             f"rate {c['mean_set_success_rate']:.3f}, mean BER "
             f"{c['mean_set_balanced_error_rate']:.3f}, mean average entropy "
             f"{c['mean_set_average_entropy']:.3f} nats."
         )
+    if sim.get("paired"):
+        from .paired_stats import comparison_table
+
+        lines.append(
+            "\nPaired comparisons, set by set (difference of squared cost gaps; percentile "
+            "bootstrap CI over the sets; sign test on the sets where the two differ; Wilcoxon "
+            "signed-rank test without the ties):\n"
+        )
+        lines.append(comparison_table(sim["paired"]))
+    return lines
+
+
+def _markdown(results: dict) -> str:
+    lines = []
+    for key in ("simulated", "simulated_local"):
+        if key in results:
+            lines.extend(_simulated_markdown(results[key]))
+            lines.append("")
     real = results["real"]
     lines.append("\n## Real configuration, rebuilt (7 boxes, 4 sizes)\n")
     makers = list(next(iter(real["per_size"].values()))["summary"]["makers"])
@@ -1205,6 +1277,16 @@ def _markdown(results: dict) -> str:
             + " | ".join(cells)
             + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
         )
+    from .paired_stats import comparison_table
+
+    for r, entry in real["per_size"].items():
+        if entry.get("paired"):
+            lines.append(
+                f"\nPaired comparisons on the {entry['summary']['sets']} sets of r = {r} (all "
+                "subsets of one pile: the sets are not independent draws, so these tests "
+                "describe this pile only):\n"
+            )
+            lines.append(comparison_table(entry["paired"]))
     w = real["worst_mse"]
     lines.append(
         f"\nWorst-case MSE(cost) over r: SVM+payoff {w['SVM+payoff']:.3f} (paper ~0.5), "
@@ -1226,6 +1308,7 @@ def _markdown(results: dict) -> str:
                     f"| {100 * entry['position_sigma']:.0f} cm / {entry['yaw_sigma']:.0f} deg | "
                     f"{entry['draws']} | {r} | " + " | ".join(cells) + " |"
                 )
+    lines.append(f"\nNote on the paper's numbers: {PAPER_INCONSISTENCIES}")
     t = results["timing_s"]
     lines.append("\nWall time (s): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
     return "\n".join(lines) + "\n"
@@ -1238,6 +1321,7 @@ def reproduce(
     settings: Mapping | None = None,
     seed: int = 0,
     classifier: str = "auto",
+    protocol: str = "both",
     processes: int | None = None,
     quiet: bool = False,
     executor=None,
@@ -1268,6 +1352,12 @@ def reproduce(
         Classifier of the simulated evaluation: the shipped default model, one
         trained here on ``sim_train_scenes`` fresh configurations, or "auto" (the
         default model where it loads, else train).
+    protocol : {"random", "local", "both"}, default "both"
+        The incomplete sets of the simulated evaluation: random detected boxes (the
+        paper's), local ones (a detected box and its 4 nearest detected neighbours,
+        :mod:`prsr.local_sets`), or both on the same test scenes.  A classifier
+        trained here is trained on sets of the same kind.  Results of the local sets
+        are under ``simulated_local`` and in ``figures/eval_fig4_local.png``.
     processes : int, optional
         Simulation worker processes (default: the number of cores).
     quiet : bool, default False
@@ -1293,6 +1383,9 @@ def reproduce(
         raise InvalidInputError(
             f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
         )
+    if protocol not in (*PROTOCOLS, "both"):
+        raise InvalidInputError(f"protocol must be 'random', 'local' or 'both'; got {protocol!r}.")
+    protocols = PROTOCOLS if protocol == "both" else (protocol,)
     preset = REPRODUCTION_SETTINGS["small" if small else "full"]
     unknown = sorted(set(settings or {}) - set(preset))
     if unknown:
@@ -1315,54 +1408,89 @@ def reproduce(
             progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
         )
 
-    # (1) the simulated evaluation
-    t0 = time.perf_counter()
-    clf, source = None, "trained"
+    # (1) the simulated evaluation, for each kind of incomplete set
+    from .paired_stats import compare_makers
+
+    default_clf = None
     if classifier in ("auto", "default"):
         from .classifier import load_default_classifier
 
         try:
-            clf, source = load_default_classifier(), "default model"
+            default_clf = load_default_classifier()
         except (ModelFileError, FileNotFoundError):
             if classifier == "default":
                 raise
-    if clf is None:
-        train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
-        clf = train_classifier(
-            train,
-            random_state=seed,
-            pairs="sets",
-            sets_per_scene=settings["sim_train_sets_per_scene"],
-            **settings["classifier_options"],
-        )
-        save_classifier(
-            clf, out / "classifier-simulated.skops", metadata={"training": clf.training_}
-        )
-    timing["simulated: classifier"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
-    used = {
-        "metadata": getattr(clf, "metadata_", None),
-        "training": getattr(clf, "training_", None),
-    }
-    overlap = _metadata_seeds(used) & {s.seed for s in test}
-    if overlap:
-        raise InvalidInputError(
-            f"test scenes {sorted(overlap)} were used to train the classifier; pass another "
-            "seed or classifier='train'."
-        )
-    timing["simulated: test scenes"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    with _serial_numba():
-        sim = simulated_experiment(
-            test,
-            clf,
-            num_sets=settings["sim_num_sets"],
-            random_state=seed,
-            progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
-        )
-    _fig4(sim, out / "figures" / "eval_fig4.png")
-    timing["simulated: evaluation"] = time.perf_counter() - t0
+    train, test, simulated = None, None, {}
+    for kind in protocols:
+        tag = "" if kind == "random" else f"_{kind}"
+        t0 = time.perf_counter()
+        if default_clf is not None:
+            clf, source = default_clf, "default model"
+        else:
+            if train is None:
+                train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
+            clf, source = (
+                train_classifier(
+                    train,
+                    random_state=seed,
+                    pairs="sets",
+                    sets_per_scene=settings["sim_train_sets_per_scene"],
+                    protocol=kind,
+                    **settings["classifier_options"],
+                ),
+                "trained",
+            )
+            save_classifier(
+                clf, out / f"classifier-simulated{tag}.skops", metadata={"training": clf.training_}
+            )
+        timing[f"simulated{tag}: classifier"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        if test is None:
+            test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
+            timing["simulated: test scenes"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+        used = {
+            "metadata": getattr(clf, "metadata_", None),
+            "training": getattr(clf, "training_", None),
+        }
+        overlap = _metadata_seeds(used) & {s.seed for s in test}
+        if overlap:
+            raise InvalidInputError(
+                f"test scenes {sorted(overlap)} were used to train the classifier; pass "
+                "another seed or classifier='train'."
+            )
+        with _serial_numba():
+            sim = simulated_experiment(
+                test,
+                clf,
+                num_sets=settings["sim_num_sets"],
+                protocol=kind,
+                random_state=seed,
+                progress=_progress(
+                    quiet, f"deciding (simulated, {kind} sets)", settings["sim_num_sets"]
+                ),
+            )
+        _fig4(sim, out / "figures" / f"eval_fig4{tag}.png", kind)
+        timing[f"simulated{tag}: evaluation"] = time.perf_counter() - t0
+        simulated[f"simulated{tag}"] = {
+            "protocol": kind,
+            "classifier": {"source": source, **getattr(clf, "training_", {})},
+            "scene_seeds": [s.seed for s in test],
+            "summary": sim.summary(),
+            "paired": compare_makers(sim, random_state=seed),
+            "binned": {
+                crit: {
+                    name: dict(
+                        zip(
+                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
+                        )
+                    )
+                    for name in sim.makers
+                }
+                for crit in CRITERIA
+            },
+            "sets": sim.to_dict(),
+        }
 
     # (2) the real configuration, rebuilt
     t0 = time.perf_counter()
@@ -1422,24 +1550,8 @@ def reproduce(
     timing["real: registration errors"] = time.perf_counter() - t0
 
     results = {
-        "settings": {"small": small, "seed": seed, **settings},
-        "simulated": {
-            "classifier": {"source": source, **getattr(clf, "training_", {})},
-            "scene_seeds": [s.seed for s in test],
-            "summary": sim.summary(),
-            "binned": {
-                crit: {
-                    name: dict(
-                        zip(
-                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
-                        )
-                    )
-                    for name in sim.makers
-                }
-                for crit in CRITERIA
-            },
-            "sets": sim.to_dict(),
-        },
+        "settings": {"small": small, "seed": seed, "protocol": protocol, **settings},
+        **simulated,
         "real": {
             "classifier": {
                 "training": getattr(real_clf, "training_", {}),
@@ -1448,7 +1560,13 @@ def reproduce(
             "true_costs": true_costs(pile.support).tolist(),
             "support": pile.support.astype(int).tolist(),
             "all_pairs_classifier": full.classifier_summary(),
-            "per_size": {str(r): {"summary": ev.summary()} for r, ev in per_size.items()},
+            "per_size": {
+                str(r): {
+                    "summary": ev.summary(),
+                    "paired": compare_makers(ev, random_state=seed),
+                }
+                for r, ev in per_size.items()
+            },
             "worst_mse": {
                 "SVM+payoff": max(ev.mse("SVM+payoff") for ev in per_size.values()),
                 "random": max(ev.mse("random") for ev in per_size.values()),

@@ -25,7 +25,13 @@ from scipy import stats
 from ._validation import check_random_state
 from .exceptions import InvalidInputError
 
-__all__ = ["paired_comparison", "squared_gaps"]
+__all__ = [
+    "DEFAULT_COMPARISONS",
+    "compare_makers",
+    "comparison_table",
+    "paired_comparison",
+    "squared_gaps",
+]
 
 
 def squared_gaps(evaluation, maker: str) -> np.ndarray:
@@ -119,3 +125,80 @@ def paired_comparison(
         "sign_test_p": float(sign_p),
         "wilcoxon_p": float(wilcoxon_p) if not math.isnan(wilcoxon_p) else 1.0,
     }
+
+
+#: The comparisons :func:`compare_makers` makes by default: (maker, baseline).
+DEFAULT_COMPARISONS = (
+    ("SVM+payoff", "random"),
+    ("SVM+payoff", "height"),
+    ("SVM+payoff", "independent"),
+    ("independent", "height"),
+    ("height", "random"),
+)
+
+
+def compare_makers(
+    evaluation, comparisons=DEFAULT_COMPARISONS, *, random_state=0, **options
+) -> list[dict]:
+    """:func:`paired_comparison` of the squared cost gaps for pairs of makers of an evaluation.
+
+    Parameters
+    ----------
+    evaluation : prsr.evaluation.Evaluation
+    comparisons : sequence of (str, str), default :data:`DEFAULT_COMPARISONS`
+        (maker, baseline) pairs; those naming a maker not evaluated are skipped.
+    random_state : None, int or numpy.random.Generator, default 0
+        Seeds the bootstraps (one stream for all comparisons).
+    **options
+        Further :func:`paired_comparison` arguments.
+
+    Returns
+    -------
+    list of dict
+        Each :func:`paired_comparison`'s dict with ``maker`` and ``baseline`` added;
+        ``mean_difference`` < 0 means the maker has the lower MSE(cost).
+    """
+    rng = check_random_state(random_state)
+    out = []
+    for maker, baseline in comparisons:
+        if maker in evaluation.chosen_costs and baseline in evaluation.chosen_costs:
+            result = paired_comparison(
+                squared_gaps(evaluation, maker),
+                squared_gaps(evaluation, baseline),
+                random_state=rng,
+                **options,
+            )
+            out.append({"maker": maker, "baseline": baseline, **result})
+    return out
+
+
+def comparison_table(comparisons: list[dict]) -> str:
+    """The comparisons of :func:`compare_makers` as a Markdown table.
+
+    >>> table = comparison_table([{"maker": "a", "baseline": "b", "mean_difference": -0.5,
+    ...     "ci": [-0.9, -0.1], "confidence": 0.95, "a_better": 5, "b_better": 1,
+    ...     "sign_test_p": 0.21875, "wilcoxon_p": 0.1}])
+    >>> print(table.splitlines()[-1])
+    | a - b | -0.500 [-0.900, -0.100] | 5 / 1 | 0.22 | 0.1 |
+    """
+    if not comparisons:
+        return ""
+    level = round(100 * comparisons[0]["confidence"])
+    lines = [
+        f"| maker - baseline | difference in MSE(cost) [{level} % CI] | sets better / worse "
+        "| sign test p | Wilcoxon p |",
+        "|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        lo, hi = c["ci"]
+        lines.append(
+            f"| {c['maker']} - {c['baseline']} | {c['mean_difference']:+.3f} "
+            f"[{lo:+.3f}, {hi:+.3f}] | {c['a_better']} / {c['b_better']} | "
+            f"{_p(c['sign_test_p'])} | {_p(c['wilcoxon_p'])} |"
+        )
+    return "\n".join(lines)
+
+
+def _p(p: float) -> str:
+    """A p-value in two significant digits (below 1e-4 as a bound)."""
+    return "< 1e-4" if p < 1e-4 else f"{p:.2g}"

@@ -268,7 +268,7 @@ def test_real_configuration_has_the_designed_support():
 
 TINY = {
     "sim_test_scenes": 3,
-    "sim_num_sets": 24,
+    "sim_num_sets": 20,
     "sim_train_scenes": 4,
     "sim_train_sets_per_scene": 10,
     "sim_layout": {"min_boxes": 10, "max_boxes": 14},
@@ -301,13 +301,35 @@ def test_reduced_reproduction_end_to_end(tiny_reproduction):
     import json
 
     out, results = tiny_reproduction
-    assert json.loads((out / "results.json").read_text())["settings"]["sim_num_sets"] == 24
-    assert (out / "results.md").read_text().startswith("## Simulated evaluation (24 sets")
-    for name in ("eval_fig4.png", "eval_fig6.png"):
+    assert json.loads((out / "results.json").read_text())["settings"]["sim_num_sets"] == 20
+    md = (out / "results.md").read_text()
+    assert md.startswith("## Simulated evaluation, random sets (20 sets")
+    assert "## Simulated evaluation, local sets (20 sets" in md
+    assert "| SVM+payoff - random |" in md and "913 not-SUPP and 457 SUPP" in md
+    for name in ("eval_fig4.png", "eval_fig4_local.png", "eval_fig6.png"):
         assert (out / "figures" / name).stat().st_size > 10_000
-    sim = results["simulated"]["summary"]
-    assert sim["sets"] == 24
-    _check_directions(sim, sim["random_expected_mse"])
+    supp_share = {}
+    for key in ("simulated", "simulated_local"):
+        sim = results[key]["summary"]
+        assert sim["sets"] == 20
+        _check_directions(sim, sim["random_expected_mse"])
+        c = sim["classifier"]
+        supp_share[key] = c["supp_pairs"] / c["pairs"]
+        assert results[key]["classifier"]["pairs_from"] == f"{results[key]['protocol']} sets"
+        # the paired counts, recomputed from the per-set record
+        sets = results[key]["sets"]
+        gap = {
+            k: (np.array(v) - np.array(sets["min_costs"])) ** 2
+            for k, v in sets["chosen_costs"].items()
+        }
+        for comp in results[key]["paired"]:
+            d = gap[comp["maker"]] - gap[comp["baseline"]]
+            assert (comp["a_better"], comp["b_better"]) == (int((d < 0).sum()), int((d > 0).sum()))
+            assert comp["mean_difference"] == pytest.approx(d.mean())
+            assert comp["ci"][0] <= comp["mean_difference"] <= comp["ci"][1]
+            assert 0 <= comp["sign_test_p"] <= 1 and 0 <= comp["wilcoxon_p"] <= 1
+    # neighbours rest on each other: local sets hold more SUPP pairs
+    assert supp_share["simulated_local"] > supp_share["simulated"]
     real = results["real"]
     assert real["true_costs"] == [3, 3, 1, 0, 1, 0, 0]
     counts = {}
@@ -326,6 +348,7 @@ def test_reduced_reproduction_reuses_its_scenes_and_repeats(tiny_reproduction):
     out, first = tiny_reproduction
     again = reproduce(out, small=True, settings=TINY, classifier="train", quiet=True)
     assert again["simulated"]["summary"] == first["simulated"]["summary"]
+    assert again["simulated_local"]["paired"] == first["simulated_local"]["paired"]
     assert again["real"]["per_size"] == first["real"]["per_size"]
     # the second run simulated nothing: it read the cached scenes
     assert again["timing_s"]["simulated: test scenes"] < 0.5 * max(
@@ -340,6 +363,8 @@ def test_reproduce_rejects_bad_settings(tmp_path):
         reproduce(tmp_path, settings={"scenes": 3}, quiet=True)
     with pytest.raises(InvalidInputError, match="classifier"):
         reproduce(tmp_path, classifier="svm", quiet=True)
+    with pytest.raises(InvalidInputError, match="protocol must be"):
+        reproduce(tmp_path, protocol="near", quiet=True)
 
 
 def test_cli_evaluate_bad_input(capsys):
@@ -374,8 +399,21 @@ def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
     assert ev.num_sets == 30
     assert np.bincount(ev.scene - 10).tolist() == [6, 12, 12]
     assert len(set(zip(ev.scene.tolist(), ev.indices))) == 30  # all distinct
-    with pytest.raises(InvalidInputError, match="only 83 distinct sets"):
+    with pytest.raises(InvalidInputError, match="only 83 distinct random sets"):
         simulated_experiment(scenes, LowerSupportsHigher(), num_sets=84)
+    # local sets of boxes in a row: each box and its 4 nearest, distinct ones only
+    from prsr.local_sets import local_incomplete_sets
+
+    local = simulated_experiment(
+        scenes, LowerSupportsHigher(), num_sets=6, protocol="local", random_state=0
+    )
+    allowed = {
+        (sc.seed, tuple(x.tolist())) for sc in scenes for x in local_incomplete_sets(sc, 5, None)
+    }
+    assert set(zip(local.scene.tolist(), local.indices)) <= allowed
+    assert len(allowed) == 2 + 3 + 4  # rows of 6, 7 and 8 boxes
+    with pytest.raises(InvalidInputError, match="only 9 distinct local sets"):
+        simulated_experiment(scenes, LowerSupportsHigher(), num_sets=10, protocol="local")
 
 
 def test_transitive_truth_is_recorded():

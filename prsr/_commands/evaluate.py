@@ -23,7 +23,8 @@ def register(subparsers) -> None:
             "Simulate test containers and the rebuilt 7-box real configuration, train the "
             "classifiers, let every decision maker (SVM+payoff, independent, height, random, "
             "oracle) choose in every incomplete set, and write results.json, results.md and "
-            "figures/eval_fig4.png, figures/eval_fig6.png to --out. Seeded: the same command "
+            "figures/eval_fig4.png (eval_fig4_local.png for local sets), figures/eval_fig6.png "
+            "to --out. Seeded: the same command "
             "gives the same numbers. Simulated scenes are cached under OUT/cache."
         ),
     )
@@ -38,6 +39,14 @@ def register(subparsers) -> None:
         default="auto",
         help="classifier of the simulated evaluation: the shipped default model, one trained "
         "here on fresh scenes, or auto (default model if it loads, else train)",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=("random", "local", "both"),
+        default="both",
+        help="incomplete sets of the simulated evaluation: random detected boxes (the "
+        "paper's), local ones (a detected box and its 4 nearest detected neighbours), or "
+        "both side by side (default)",
     )
     p.add_argument(
         "--processes", type=int, default=None, metavar="N", help="simulation worker processes"
@@ -66,6 +75,7 @@ def run(args) -> int:
             small=args.small,
             seed=args.seed,
             classifier=args.classifier,
+            protocol=args.protocol,
             processes=args.processes,
             quiet=args.quiet,
             executor=cluster,
