@@ -258,7 +258,8 @@ def test_reproduction_on_the_cluster_is_bit_identical_to_serial(scheduler, tmp_p
     serial = reproduce(tmp_path / "serial", processes=1, **options)
     with distributed.Client(scheduler, set_as_default=False) as client:
         dask = reproduce(tmp_path / "dask", executor=client.get_executor(pure=False), **options)
-    for part in ("simulated", "simulated_local", "real"):  # as text: NaN (empty bins) equals NaN there
+    # as text: NaN (empty bins) equals NaN there
+    for part in ("simulated", "simulated_local", "real"):
         assert json.dumps(dask[part], sort_keys=True) == json.dumps(serial[part], sort_keys=True)
     cached = sorted(p.name for p in (tmp_path / "dask" / "cache").rglob("*.npz"))
     assert cached == sorted(p.name for p in (tmp_path / "serial" / "cache").rglob("*.npz"))
