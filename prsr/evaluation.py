@@ -70,6 +70,7 @@ __all__ = [
     "evaluate_sets",
     "fig4_edges",
     "generate_scenes",
+    "piles_experiment",
     "real_configuration",
     "real_configuration_experiment",
     "real_configuration_scene",
@@ -935,13 +936,16 @@ def simulated_experiment(
     return evaluate_sets(sets, makers, random_state=rng, progress=progress)
 
 
-def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_state=None):
+def registration_errors(
+    boxes, position_sigma: float, yaw_sigma: float, random_state=None, size_sigma: float = 0.0
+):
     """The boxes as a registration from a real scan might give them: poses with errors.
 
     Each centre moves by a Gaussian of ``position_sigma`` metres along every axis
     and each box turns about the vertical by a Gaussian of ``yaw_sigma`` degrees;
-    sizes are kept.  Models the cuboid fitting of the paper's Fig. 6b, which the
-    simulated pile does not have.
+    with ``size_sigma`` > 0 each extent also changes by a Gaussian of that many
+    metres (kept at 2 cm or more).  Models the cuboid fitting of the paper's Fig.
+    6b, which the simulated pile does not have.
 
     Parameters
     ----------
@@ -951,6 +955,8 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
     yaw_sigma : float
         Standard deviation (degrees) of the yaw error.
     random_state : None, int or numpy.random.Generator
+    size_sigma : float, default 0
+        Standard deviation (m) of the error of each extent.
 
     Returns
     -------
@@ -966,7 +972,11 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
 
     from ._validation import check_random_state
 
-    for name, value in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
+    for name, value in (
+        ("position_sigma", position_sigma),
+        ("yaw_sigma", yaw_sigma),
+        ("size_sigma", size_sigma),
+    ):
         if not (np.isfinite(value) and value >= 0):
             raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
     rng = check_random_state(random_state)
@@ -975,9 +985,70 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
         shift = rng.normal(0.0, position_sigma, 3) if position_sigma > 0 else np.zeros(3)
         yaw = rng.normal(0.0, yaw_sigma) if yaw_sigma > 0 else 0.0
         q = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(b.orientation)
-        out.append(
-            b.moved(position=tuple(np.add(b.position, shift)), orientation=tuple(q.as_quat()))
+        moved = b.moved(position=tuple(np.add(b.position, shift)), orientation=tuple(q.as_quat()))
+        if size_sigma > 0:  # drawn after the pose, so that pose-only draws stay as they were
+            size = np.maximum(np.add(b.size, rng.normal(0.0, size_sigma, 3)), 0.02)
+            moved = Box(
+                size=tuple(size),
+                position=moved.position,
+                orientation=moved.orientation,
+                mass=b.mass,
+            )
+        out.append(moved)
+    return out
+
+
+def piles_experiment(
+    piles,
+    classifier,
+    *,
+    sizes: Sequence[int] = (3, 4, 5),
+    registration: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    random_state=0,
+) -> dict[int, Evaluation]:
+    """Fig. 6c on several piles: every set of r boxes of every pile, pooled per r.
+
+    Parameters
+    ----------
+    piles : sequence of prsr.sim.SimulatedScene
+        E.g. the scenes of :func:`prsr.sim.piles.accepted_piles`.
+    classifier : fitted classifier
+    sizes : sequence of int, default (3, 4, 5)
+    registration : (float, float, float), default (0, 0, 0)
+        Position (m), yaw (degrees) and size (m) standard deviations of the
+        registration errors the makers see (:func:`registration_errors`, one draw per
+        pile); the ground truth stays that of the true boxes.
+    random_state : int, default 0
+        Seeds the registration errors and the random decision maker.
+
+    Returns
+    -------
+    dict of int to Evaluation
+        The sets of all piles for each r (``Evaluation.scene`` names the pile).
+    """
+    from types import SimpleNamespace
+
+    from ._validation import check_random_state
+
+    rng = check_random_state(random_state)
+    position_sigma, yaw_sigma, size_sigma = registration
+    seen = []
+    for pile in piles:
+        boxes = registration_errors(
+            pile.boxes, position_sigma, yaw_sigma, random_state=rng, size_sigma=size_sigma
         )
+        seen.append(
+            SimpleNamespace(boxes=boxes, points=pile.points, support=pile.support, seed=pile.seed)
+        )
+    out = {}
+    for r in sizes:
+        sets = []
+        for pile in seen:
+            n = len(pile.boxes)
+            if not 1 <= int(r) <= n:
+                raise InvalidInputError(f"set sizes must lie in 1..{n}; got {r}.")
+            sets.extend(sets_from_scene(pile, itertools.combinations(range(n), int(r)), pile.seed))
+        out[int(r)] = evaluate_sets(sets, default_makers(classifier, rng), random_state=rng)
     return out
 
 
@@ -1044,6 +1115,9 @@ REPRODUCTION_SETTINGS = {
         "real_train_scenes": 20,
         "registration_noise": [[0.01, 2.0], [0.02, 5.0], [0.04, 10.0]],
         "registration_draws": 10,
+        "piles": 5,
+        "pile_registration": [0.02, 5.0, 0.02],
+        "pile_sensor": {},
         "classifier_options": {},
     },
     "small": {
@@ -1055,6 +1129,9 @@ REPRODUCTION_SETTINGS = {
         "real_train_scenes": 6,
         "registration_noise": [[0.02, 5.0]],
         "registration_draws": 2,
+        "piles": 2,
+        "pile_registration": [0.02, 5.0, 0.02],
+        "pile_sensor": {"resolution": [320, 240]},
         "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
     },
 }
@@ -1257,6 +1334,99 @@ def _simulated_markdown(sim: dict) -> list[str]:
     return lines
 
 
+def _fig6_piles(results: dict[int, Evaluation], path, count: int, noise) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sizes = sorted(results)
+    makers = results[sizes[0]].makers
+    width = 0.8 / len(makers)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    x = np.arange(len(sizes))
+    for k, name in enumerate(makers):
+        xs = x + (k - (len(makers) - 1) / 2) * width
+        ax.bar(xs, [results[r].mse(name) for r in sizes], width, label=name)
+        ax2.bar(xs, [100 * results[r].correct_rate(name) for r in sizes], width, label=name)
+    ax.plot(x, [results[r].random_expected.mean() for r in sizes], "k_", ms=30, mew=2,
+            label="random (expected)")  # fmt: skip
+    paper = PAPER_REAL["correct_rate"]
+    ax2.plot(x, [100 * paper.get(r, np.nan) for r in sizes], "r_", ms=30, mew=2,
+             label="paper, SVM+payoff")  # fmt: skip
+    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
+        a.set_xticks(x, [f"r = {r}" for r in sizes])
+        a.set_ylabel(ylabel)
+        a.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="upper left")
+    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax2.set_ylim(0, 105)
+    pos, yaw, size = noise
+    fig.suptitle(
+        f"Fig. 6c on {count} drawn piles, 640 x 480 sensor, registration errors "
+        f"{100 * pos:.0f} cm / {yaw:.0f} deg / size {100 * size:.0f} cm (sd)"
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _piles_markdown(piles: dict) -> list[str]:
+    from .paired_stats import comparison_table
+
+    rule = piles["acceptance_rule"]
+    lines = [
+        f"\n## Fig. 6 on {len(piles['piles'])} drawn piles (7 cartons of 4 sizes)\n",
+        "Acceptance rule (fixed before any pile was evaluated): largest true cost >= "
+        f"{rule['min_largest_cost']}, random's expected MSE(cost) over the sets of r = 5 in "
+        f"[{rule['random_mse_r5'][0]}, {rule['random_mse_r5'][1]}], every box detected, at rest "
+        f"as drawn. Sensor: {piles['sensor']['resolution'][0]} x "
+        f"{piles['sensor']['resolution'][1]} at {tuple(piles['sensor']['camera_position'])}, "
+        f"pitch {piles['sensor']['camera_pitch']}.\n",
+        "| pile | candidate | true costs | random's expected MSE, r = 5 |",
+        "|---|---|---|---|",
+    ]
+    for k, p in enumerate(piles["piles"]):
+        lines.append(
+            f"| {k + 1} | {p['candidate']} | {p['true_costs']} | {p['random_mse_r5']:.3f} |"
+        )
+    for name, cond in piles["conditions"].items():
+        pos, yaw, size = cond["registration"]
+        lines.append(
+            f"\n### {name} (sd: position {100 * pos:.0f} cm, yaw {yaw:.0f} deg, size "
+            f"{100 * size:.0f} cm)\n"
+        )
+        per = cond["per_size"]
+        makers = list(next(iter(per.values()))["summary"]["makers"])
+        lines.append(
+            "| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |"
+        )
+        lines.append("|---" * (len(makers) + 3) + "|")
+        for r, entry in per.items():
+            s = entry["summary"]["makers"]
+            cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
+            paper = PAPER_REAL["correct_rate"].get(int(r))
+            lines.append(
+                f"| {r} | {entry['summary']['sets']} | "
+                + " | ".join(cells)
+                + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
+            )
+        worst = {
+            m: max(max(entry["per_pile_mse"][m]) for entry in per.values())
+            for m in ("SVM+payoff", "random")
+        }
+        lines.append(
+            f"\nWorst-case MSE(cost) over piles and r: SVM+payoff {worst['SVM+payoff']:.3f} "
+            f"(paper ~0.5), random {worst['random']:.3f} (paper ~3.5)."
+        )
+        for r, entry in per.items():
+            lines.append(
+                f"\nPaired comparisons, the {entry['summary']['sets']} sets of r = {r} of all "
+                "piles (subsets of a few piles: not independent draws):\n"
+            )
+            lines.append(comparison_table(entry["paired"]))
+    return lines
+
+
 def _markdown(results: dict) -> str:
     lines = []
     for key in ("simulated", "simulated_local"):
@@ -1308,6 +1478,8 @@ def _markdown(results: dict) -> str:
                     f"| {100 * entry['position_sigma']:.0f} cm / {entry['yaw_sigma']:.0f} deg | "
                     f"{entry['draws']} | {r} | " + " | ".join(cells) + " |"
                 )
+    if results.get("piles"):
+        lines.extend(_piles_markdown(results["piles"]))
     lines.append(f"\nNote on the paper's numbers: {PAPER_INCONSISTENCIES}")
     t = results["timing_s"]
     lines.append("\nWall time (s): " + ", ".join(f"{k} {v:.0f}" for k, v in t.items()))
@@ -1332,13 +1504,18 @@ def reproduce(
     cartons, never used in training, ``sim_num_sets`` incomplete sets of 5; (2)
     the real configuration rebuilt (Fig. 6): a classifier trained on
     configurations of 10-20 cartons of its four sizes in the mock-up container,
-    every set of r = 3, 4, 5 of its 7 boxes.
+    every set of r = 3, 4, 5 of its 7 boxes; (3) Fig. 6 on ``piles`` piles drawn in
+    advance (:func:`prsr.sim.piles.accepted_piles`: kept by their cost structure
+    only), scanned by another sensor than the training scenes', every set of r =
+    3, 4, 5 of every pile, once with the exact boxes and once with registration
+    errors in pose and size (``pile_registration``: position m, yaw degrees, size m).
 
     Parameters
     ----------
     out_dir : path
         Receives ``results.json``, ``results.md``, ``figures/eval_fig4.png``,
-        ``figures/eval_fig6.png``, and the simulated scenes under ``cache/``
+        ``figures/eval_fig4_local.png``, ``figures/eval_fig6.png``,
+        ``figures/eval_fig6_piles.png``, and the simulated scenes under ``cache/``
         (a rerun reuses them).
     small : bool, default False
         The reduced run of :data:`REPRODUCTION_SETTINGS` (a minute or two).
@@ -1549,6 +1726,58 @@ def reproduce(
         )
     timing["real: registration errors"] = time.perf_counter() - t0
 
+    # (3) Fig. 6 on piles nobody tuned: drawn in advance, kept by their cost structure
+    t0 = time.perf_counter()
+    piles_result = None
+    if settings["piles"]:
+        from .sim.piles import PILE_ACCEPTANCE, PILE_SENSOR, accepted_piles
+
+        sensor = {**PILE_SENSOR, **settings["pile_sensor"]}
+        drawn = accepted_piles(seed=seed, count=settings["piles"], **sensor)
+        piles = [scene for _, scene, _ in drawn]
+        timing["piles: simulation"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        conditions = {
+            "exact boxes": (0.0, 0.0, 0.0),
+            "registration errors": tuple(settings["pile_registration"]),
+        }
+        piles_result = {
+            "acceptance_rule": PILE_ACCEPTANCE,
+            "sensor": sensor,
+            "piles": [
+                {
+                    "candidate": k,
+                    "seed": int(scene.seed),
+                    "true_costs": true_costs(scene.support).tolist(),
+                    "support": scene.support.astype(int).tolist(),
+                    "points": len(scene.points),
+                    **record,
+                }
+                for k, scene, record in drawn
+            ],
+            "conditions": {},
+        }
+        for name, noise in conditions.items():
+            with _serial_numba():
+                per = piles_experiment(piles, real_clf, registration=noise, random_state=seed)
+            piles_result["conditions"][name] = {
+                "registration": list(noise),
+                "per_size": {
+                    str(r): {
+                        "summary": ev.summary(),
+                        "paired": compare_makers(ev, random_state=seed),
+                        "per_pile_mse": {
+                            m: [ev.subset(ev.scene == p.seed).mse(m) for p in piles]
+                            for m in ev.makers
+                        },
+                    }
+                    for r, ev in per.items()
+                },
+            }
+            if name == "registration errors":
+                _fig6_piles(per, out / "figures" / "eval_fig6_piles.png", len(piles), noise)
+        timing["piles: evaluation"] = time.perf_counter() - t0
+
     results = {
         "settings": {"small": small, "seed": seed, "protocol": protocol, **settings},
         **simulated,
@@ -1577,6 +1806,7 @@ def reproduce(
             "registration_errors": registration,
             "paper": PAPER_REAL,
         },
+        **({"piles": piles_result} if piles_result is not None else {}),
         "timing_s": timing,
     }
     (out / "results.json").write_text(json.dumps(results, indent=1, default=float))

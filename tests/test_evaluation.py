@@ -273,6 +273,8 @@ TINY = {
     "sim_train_sets_per_scene": 10,
     "sim_layout": {"min_boxes": 10, "max_boxes": 14},
     "real_train_scenes": 4,
+    "piles": 1,
+    "pile_sensor": {"resolution": [160, 120]},
     "classifier_options": {"param_grid": {"C": [10.0], "gamma": [0.03]}, "cv": 2},
 }
 
@@ -339,6 +341,21 @@ def test_reduced_reproduction_end_to_end(tiny_reproduction):
         _check_directions(s, s["random_expected_mse"])
     assert counts == {"3": 35, "4": 35, "5": 21}
     assert real["worst_mse"]["SVM+payoff"] < real["worst_mse"]["random_expected"]
+    # the drawn piles: accepted by their cost structure, every set of every pile
+    piles = results["piles"]
+    assert len(piles["piles"]) == 1 and piles["piles"][0]["accepted"]
+    assert max(piles["piles"][0]["true_costs"]) >= 4
+    assert (out / "figures" / "eval_fig6_piles.png").stat().st_size > 10_000
+    assert "## Fig. 6 on 1 drawn piles" in md
+    for cond in piles["conditions"].values():
+        for r, entry in cond["per_size"].items():
+            s = entry["summary"]
+            assert s["sets"] == {"3": 35, "4": 35, "5": 21}[r]
+            assert s["makers"]["oracle"]["mse"] == 0.0
+            for m, per_pile in entry["per_pile_mse"].items():
+                assert per_pile == [pytest.approx(s["makers"][m]["mse"])]  # one pile
+    r5 = piles["conditions"]["exact boxes"]["per_size"]["5"]["summary"]
+    assert r5["random_expected_mse"] == pytest.approx(piles["piles"][0]["random_mse_r5"])
 
 
 @pytest.mark.slow
@@ -445,3 +462,18 @@ def test_registration_errors_have_the_requested_spread():
     assert registration_errors(boxes[:3], 0.0, 0.0, random_state=0) == boxes[:3]
     with pytest.raises(InvalidInputError, match="position_sigma"):
         registration_errors(boxes, -1.0, 0.0)
+
+
+def test_registration_errors_in_size_keep_the_pose_draws():
+    from prsr.evaluation import registration_errors
+
+    boxes = [Box(CARTON, (0.0, 1.0, 0.2))] * 2000
+    pose_only = registration_errors(boxes, 0.02, 5.0, random_state=1)
+    both = registration_errors(boxes, 0.02, 5.0, random_state=1, size_sigma=0.01)
+    # the first box's pose is drawn before its size: identical
+    assert both[0].position == pose_only[0].position
+    sizes = np.array([b.size for b in both]) - np.asarray(CARTON)
+    np.testing.assert_allclose(sizes.std(axis=0), 0.01, rtol=0.05)
+    np.testing.assert_allclose(sizes.mean(axis=0), 0.0, atol=0.002)
+    with pytest.raises(InvalidInputError, match="size_sigma"):
+        registration_errors(boxes, 0.0, 0.0, size_sigma=-0.1)
