@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint docs bench clean
+.PHONY: demo test test-fast lint docs bench reproduction clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,6 +35,22 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_exact.py
 	$(BIN)/python benchmarks/bench_mcmc.py
 	$(BIN)/python benchmarks/bench_sim.py
+
+# Every table and figure of docs/learning.md and docs/reproduction.md, from scratch (seed 0):
+# about 25 minutes on 2 cores.  `prsr evaluate --small` is the reduced run (under 2 minutes).
+LEARN := --data paper200 --evaluate --num-sets 1 --test-sets 5 --quiet
+reproduction: $(STAMP)
+	test -f paper200/manifest.json || $(BIN)/prsr simulate --scenes 200 --seed 0 --out paper200 --workers 2
+	$(BIN)/prsr train $(LEARN) --models svm,svm-libsvm,hist-gradient-boosting --protocol both \
+		--report docs/figures/learning
+	$(BIN)/prsr train $(LEARN) --models svm,svm-libsvm,hist-gradient-boosting --protocol both \
+		--not-supp-ratio 2 --report docs/figures/learning/paper-mix
+	$(BIN)/prsr train $(LEARN) --pairs all --models hist-gradient-boosting \
+		--report docs/figures/learning/all-pairs
+	$(BIN)/prsr evaluate --classifier train --protocol both --out prsr-evaluation --quiet
+	mkdir -p prsr-evaluation-default && cp -r prsr-evaluation/cache prsr-evaluation-default/
+	$(BIN)/prsr evaluate --classifier default --protocol both --out prsr-evaluation-default --quiet
+	cp prsr-evaluation/figures/*.png docs/figures/
 
 clean:
 	rm -rf $(VENV) site build *.egg-info
