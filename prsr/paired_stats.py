@@ -34,6 +34,11 @@ __all__ = [
 ]
 
 
+#: Up to this many sets that differ, the Wilcoxon test enumerates all sign flips
+#: (2**13 = 8192 < scipy's 9999 resamples, so ``PermutationMethod`` is exact).
+_EXACT_WILCOXON = 13
+
+
 def squared_gaps(evaluation, maker: str) -> np.ndarray:
     """Per-set loss of one maker in an :class:`prsr.evaluation.Evaluation`: (DMC - MPC)^2.
 
@@ -76,7 +81,8 @@ def paired_comparison(
         (sets where a < b, a > b, a == b); ``sign_test_p``, two-sided
         ``scipy.stats.binomtest`` of ``a_better`` among the sets that differ (1.0
         when none differ); ``wilcoxon_p``, two-sided ``scipy.stats.wilcoxon``
-        dropping the ties (1.0 when none differ).
+        dropping the ties (1.0 when none differ), exact over all sign flips when at
+        most 13 sets differ, else scipy's default (normal approximation with ties).
 
     Examples
     --------
@@ -113,7 +119,14 @@ def paired_comparison(
         ci = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
     differ = better + worse
     sign_p = stats.binomtest(better, differ, 0.5).pvalue if differ else 1.0
-    wilcoxon_p = stats.wilcoxon(d, zero_method="wilcox").pvalue if differ else 1.0
+    if not differ:
+        wilcoxon_p = 1.0
+    elif differ <= _EXACT_WILCOXON:
+        # every one of the 2**differ sign flips: exact, ties among |d| included (scipy's
+        # default falls back to the normal approximation when there are ties)
+        wilcoxon_p = stats.wilcoxon(d[d != 0], method=stats.PermutationMethod()).pvalue
+    else:
+        wilcoxon_p = stats.wilcoxon(d, zero_method="wilcox").pvalue
     return {
         "sets": int(d.size),
         "mean_difference": float(d.mean()),

@@ -76,3 +76,11 @@ def test_identical_makers_have_a_point_interval_and_p_one():
 def test_bad_input(a, b, kwargs, match):
     with pytest.raises(InvalidInputError, match=match):
         paired_comparison(a, b, **kwargs)
+
+
+def test_wilcoxon_with_few_tied_differences_is_exact():
+    # four sets, all won by one: every sign flip of four equal |d| -> p = 2 / 16, as the
+    # sign test; the normal approximation would say 0.046
+    r = paired_comparison([0.0] * 4 + [1.0] * 489, [1.0] * 493, random_state=0)
+    assert r["wilcoxon_p"] == pytest.approx(0.125)
+    assert r["sign_test_p"] == pytest.approx(0.125)
