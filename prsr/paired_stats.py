@@ -119,7 +119,7 @@ def paired_comparison(
         ci = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
     differ = better + worse
     sign_p = stats.binomtest(better, differ, 0.5).pvalue if differ else 1.0
-    if not differ:
+    if differ <= 1:  # no set, or one: either sign is as extreme
         wilcoxon_p = 1.0
     elif differ <= _EXACT_WILCOXON:
         # every one of the 2**differ sign flips: exact, ties among |d| included (scipy's

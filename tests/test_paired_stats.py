@@ -84,3 +84,5 @@ def test_wilcoxon_with_few_tied_differences_is_exact():
     r = paired_comparison([0.0] * 4 + [1.0] * 489, [1.0] * 493, random_state=0)
     assert r["wilcoxon_p"] == pytest.approx(0.125)
     assert r["sign_test_p"] == pytest.approx(0.125)
+    one = paired_comparison([0.0] + [1.0] * 9, [1.0] * 10, random_state=0)
+    assert (one["wilcoxon_p"], one["sign_test_p"], one["a_better"]) == (1.0, 1.0, 1)
