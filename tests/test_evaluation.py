@@ -419,7 +419,7 @@ def test_simulated_experiment_tops_up_from_scenes_with_more_sets():
     with pytest.raises(InvalidInputError, match="only 83 distinct random sets"):
         simulated_experiment(scenes, LowerSupportsHigher(), num_sets=84)
     # local sets of boxes in a row: each box and its 4 nearest, distinct ones only
-    from prsr.local_sets import local_incomplete_sets
+    from prsr.scene.local_sets import local_incomplete_sets
 
     local = simulated_experiment(
         scenes, LowerSupportsHigher(), num_sets=6, protocol="local", random_state=0

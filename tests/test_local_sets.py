@@ -8,7 +8,7 @@ import pytest
 
 from prsr import Box
 from prsr.exceptions import InvalidInputError
-from prsr.local_sets import local_incomplete_sets, local_sets
+from prsr.scene.local_sets import local_incomplete_sets, local_sets
 
 
 def _brute_force(centres, detected, size):

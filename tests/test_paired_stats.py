@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from prsr.exceptions import InvalidInputError
-from prsr.paired_stats import paired_comparison
+from prsr.experiments.paired_stats import paired_comparison
 
 
 def _sign_test_p(wins, losses):

@@ -8,7 +8,7 @@ from sklearn.model_selection import StratifiedGroupKFold, cross_val_predict
 
 from prsr.classifier import SupportClassifier
 from prsr.exceptions import InvalidInputError
-from prsr.thresholds import threshold_rule
+from prsr.learning.thresholds import threshold_rule
 
 
 @pytest.fixture(scope="module")

@@ -57,8 +57,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..evaluation import _markdown, reproduce
     from ..exceptions import InvalidInputError
+    from ..experiments.reproduction import markdown_report, reproduce
 
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
@@ -81,6 +81,6 @@ def run(args) -> int:
             executor=cluster,
         )
     if not args.quiet:
-        sys.stdout.write(_markdown(results))
+        sys.stdout.write(markdown_report(results))
         print(f"\nwritten to {args.out}/ (results.json, results.md, figures/)")
     return 0

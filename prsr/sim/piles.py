@@ -32,7 +32,7 @@ import numpy as np
 
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SimulationError
-from ..geometry import Box
+from ..scene.geometry import Box
 
 __all__ = [
     "PILE_ACCEPTANCE",
@@ -361,7 +361,7 @@ def pile_acceptance(scene, settle_displacement=None, settle_rotation=None) -> di
     >>> r["largest_cost"], round(r["random_mse_r5"], 3), r["accepted"]
     (6, 6.0, False)
     """
-    from ..metrics import random_expected_mse, true_costs
+    from ..experiments.metrics import random_expected_mse, true_costs
 
     support = np.asarray(scene.support, dtype=bool)
     n = support.shape[0]
