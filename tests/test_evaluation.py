@@ -393,6 +393,9 @@ def test_cli_evaluate_bad_input(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["evaluate", "--classifier", "svm"])
     assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", "--protocol", "near"])
+    assert exc.value.code == 2
 
 
 def test_simulated_experiment_tops_up_from_scenes_with_more_sets():

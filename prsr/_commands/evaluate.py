@@ -20,11 +20,12 @@ def register(subparsers) -> None:
         "evaluate",
         help=HELP,
         description=(
-            "Simulate test containers and the rebuilt 7-box real configuration, train the "
-            "classifiers, let every decision maker (SVM+payoff, independent, height, random, "
-            "oracle) choose in every incomplete set, and write results.json, results.md and "
-            "figures/eval_fig4.png (eval_fig4_local.png for local sets), figures/eval_fig6.png "
-            "to --out. Seeded: the same command "
+            "Simulate test containers, the rebuilt 7-box real configuration and five drawn "
+            "piles, train the classifiers, let every decision maker (SVM+payoff, independent, "
+            "height, random, oracle) choose in every incomplete set, and write results.json, "
+            "results.md (with paired tests) and figures/eval_fig4.png (eval_fig4_local.png "
+            "for local sets), figures/eval_fig6.png, figures/eval_fig6_piles.png to --out. "
+            "Seeded: the same command "
             "gives the same numbers. Simulated scenes are cached under OUT/cache."
         ),
     )
