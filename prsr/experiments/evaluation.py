@@ -27,8 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
-from ..policies import (
+from ..decision.policies import (
     DecisionMaker,
     HeightDecisionMaker,
     IndependentDecisionMaker,
@@ -36,6 +35,8 @@ from ..policies import (
     PayoffDecisionMaker,
     RandomDecisionMaker,
 )
+from ..exceptions import InvalidInputError
+from ..plotting import binned_mse, plot_binned_mse
 from .metrics import (
     correct_selection_rate,
     mse_cost,
@@ -256,7 +257,6 @@ class Evaluation:
             NaN for empty bins.
         counts : ndarray of int, shape (b,)
         """
-        from ..plotting import binned_mse
 
         x = self._criterion(criterion)
         edges = fig4_edges(criterion, x) if bins is None else bins
@@ -275,7 +275,6 @@ class Evaluation:
 
         Uses :func:`prsr.plotting.plot_binned_mse`; returns its (Axes, Axes).
         """
-        from ..plotting import plot_binned_mse
 
         x = self._criterion(criterion)
         keep = np.isfinite(x)

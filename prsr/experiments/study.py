@@ -11,8 +11,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import check_positive_int
-from ..exceptions import ConvergenceWarning, InvalidInputError
+from ..decision import decide
+from ..decision import policies as makers
+from ..exceptions import ConvergenceWarning, InvalidInputError, SimulationError
 from ..scene.geometry import Box
+from ..scene.simulated import SimulatedScene, derive_seed
+from ..scene.simulation_options import make_options
+from ..sim.batch import generate_scenes
 from ._loop_policies import SAMPLER_OPTIONS, make_policy
 from .detection import DetectionModel, detection_model, detection_params
 from .results import METRICS, STAGES
@@ -110,10 +115,13 @@ class UnloadStudy:
         }
 
 
-def _scene_task(task: dict):
-    from ..sim import derive_seed, generate_scene
+def _container_seed(seed: int, container: int) -> int:
+    return derive_seed(seed, container, 0)
 
-    return generate_scene(derive_seed(task["seed"], task["container"], 0), **task["scene_options"])
+
+def _scene_task(task: dict):
+    seed = _container_seed(task["seed"], task["container"])
+    return generate_scenes([seed], task["scene_options"], processes=1)[0]
 
 
 def container_scenes(
@@ -138,17 +146,15 @@ def container_scenes(
     -------
     list of prsr.sim.SimulatedScene
     """
-    from ..scene.simulation_options import make_options
 
     containers = check_positive_int(containers, "containers", minimum=1)
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})
     make_options(scene_options, where="scene_options")  # fail here, not in a worker
-    tasks = [
-        {"seed": seed, "container": c, "scene_options": scene_options} for c in range(containers)
-    ]
-    mapper = map if executor is None else executor.map
-    return list(mapper(_scene_task, tasks))
+    seeds = [_container_seed(seed, c) for c in range(containers)]
+    if executor is None:
+        return generate_scenes(seeds, scene_options, processes=1)
+    return generate_scenes(seeds, scene_options, executor=executor)
 
 
 _WARM: set = set()
@@ -160,11 +166,9 @@ def _warm_up(policies, classifier, decide_options) -> None:
     needs = {"payoff", "independent"} & set(policies) - _WARM
     if not needs:
         return
-    from ..decision import decide
 
     boxes = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6))]
     points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
-    from .. import policies as makers
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
     if "payoff" in needs:
@@ -177,7 +181,6 @@ def _warm_up(policies, classifier, decide_options) -> None:
 
 def _container_task(task: dict) -> tuple[list, list]:
     """Unload one container with every (policy, detection) of the task."""
-    from ..exceptions import SimulationError
 
     _warm_up([p for p, _ in task["runs"]], task["classifier"], task["decide_options"])
     scene = task["scene"] if task["scene"] is not None else _scene_task(task)
@@ -269,8 +272,6 @@ def unload_containers(
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
-    from ..scene.simulation_options import make_options
-    from ..sim import SimulatedScene, derive_seed
 
     seed = check_positive_int(seed, "seed", minimum=0)
     scene_options = dict(scene_options or {})

@@ -361,7 +361,11 @@ def pile_acceptance(scene, settle_displacement=None, settle_rotation=None) -> di
     >>> r["largest_cost"], round(r["random_mse_r5"], 3), r["accepted"]
     (6, 6.0, False)
     """
-    from ..experiments.metrics import random_expected_mse, true_costs
+    from ..scene.support import true_costs
+
+    def random_expected_mse(sub):  # the random maker's closed form (prsr.experiments.metrics)
+        c = true_costs(sub).astype(np.float64)
+        return float(np.mean((c - c.min()) ** 2))
 
     support = np.asarray(scene.support, dtype=bool)
     n = support.shape[0]
