@@ -42,6 +42,11 @@ MOVED = {
         "evaluation": "experiments.evaluation",
         "unload": "experiments.unload",
         "metrics": "experiments.metrics",
+        # issue 15's modules, written before the layout landed
+        "local_sets": "scene.local_sets",
+        "paired_stats": "experiments.paired_stats",
+        "thresholds": "learning.thresholds",
+        "pair_sampling": "learning.pair_sampling",
     }.items()
 }
 

@@ -29,7 +29,10 @@ def print_report(result: dict) -> None:
             f"{100 * r['roc']['supp_success_at_paper_not_supp']:.1f}%"
         )
     for name, r in result["results"].items():
-        for label, rates in ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"])):
+        rules = ((f"{name} @0.5", r), (f"{name} @prior", r["at_prior"]))
+        if "at_tuned" in r:
+            rules += ((f"{name} @tuned {r['at_tuned']['threshold']:.3f}", r["at_tuned"]),)
+        for label, rates in rules:
             extra = f"{r['brier']:>8.4f}{r['ece']:>8.4f}" if rates is r else ""
             print(
                 f"{label:<30}{100 * rates['supp_success']:>7.1f}%"

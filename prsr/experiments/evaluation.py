@@ -63,6 +63,8 @@ _MOVED = {
     "scene_seeds": "prsr.experiments.reproduction",
     "generate_scenes": "prsr.sim.batch",
     "draw_sets": "prsr.scene.incomplete",
+    "PROTOCOLS": "prsr.scene.incomplete",
+    "piles_experiment": "prsr.experiments.paper",
     "train_classifier": "prsr.learning.training",
 }
 

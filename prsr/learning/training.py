@@ -125,7 +125,13 @@ def train_support_classifier(
 
 
 def train_classifier(
-    scenes, *, pairs: str = "all", sets_per_scene: int = 5, random_state=0, **classifier_options
+    scenes,
+    *,
+    pairs: str = "all",
+    sets_per_scene: int = 5,
+    protocol: str = "random",
+    random_state=0,
+    **classifier_options,
 ):
     """Fit a :class:`prsr.classifier.SupportClassifier` on the labelled pairs of some scenes.
 
@@ -140,6 +146,9 @@ def train_classifier(
     scenes : sequence of prsr.sim.SimulatedScene
     pairs : {"all", "sets"}, default "all"
     sets_per_scene : int, default 5
+    protocol : {"random", "local"}, default "random"
+        The kind of incomplete sets for ``pairs="sets"``
+        (:func:`prsr.scene.incomplete.draw_sets`).
     random_state : int, default 0
         Seeds the set draws and the classifier (fold shuffling).
     **classifier_options
@@ -151,6 +160,10 @@ def train_classifier(
         Fitted by :func:`train_support_classifier` (the one trainer); ``training_``
         records the scenes, pairs and SUPP pairs used.
     """
+    from functools import partial
+
+    from ..scene.incomplete import check_protocol
+
     scenes = list(scenes)
     clf = train_support_classifier(
         scenes,
@@ -159,12 +172,13 @@ def train_classifier(
         set_size=5,
         num_sets=sets_per_scene,
         random_state=random_state,
-        draw_sets=draw_sets,
+        draw_sets=partial(draw_sets, protocol=check_protocol(protocol)),
     )
     clf.training_ = {
         "scenes": len(scenes),
         "scene_seeds": [int(s.seed) for s in scenes],
         "pairs": clf.metadata_["training"]["num_pairs"],
         "supp_pairs": clf.metadata_["training"]["num_supp"],
+        "pairs_from": pairs if pairs == "all" else f"{protocol} sets",
     }
     return clf
