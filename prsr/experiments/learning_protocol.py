@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import check_random_state
+from ..exceptions import InvalidInputError
 from ..learning.calibration import PAPER_FIG5A, fit_and_report
 from ..learning.features import check_feature_params
 from ..learning.pairs import pair_dataset, split_by_configuration, training_pairs
@@ -26,6 +27,8 @@ def evaluate_protocol(
     train_num_sets: int | None = None,
     random_state=0,
     draw_sets=None,
+    protocol: str = "random",
+    not_supp_per_supp: float | None = None,
     progress=None,
     **feature_params,
 ) -> dict:
@@ -44,7 +47,17 @@ def evaluate_protocol(
         Training pairs from ISets (``train_num_sets`` per scene, default
         ``num_sets``) or every detected pair of the training scenes.
     random_state : int or Generator
-        Seeds the split and the ISets (classifiers carry their own seeds).
+        Seeds the split, the ISets and the subsampling (classifiers carry their own
+        seeds).
+    protocol : {"random", "local"}, default "random"
+        ISets of random detected boxes (the paper) or local ones, a detected box and
+        its nearest detected neighbours
+        (:func:`prsr.scene.local_sets.local_incomplete_sets`).  Ignored when
+        ``draw_sets`` is given.
+    not_supp_per_supp : float, optional
+        Keep every SUPP pair and this many not-SUPP pairs per SUPP pair, drawn at
+        random, in the training and the test pairs alike
+        (:func:`prsr.learning.pair_sampling.subsample_not_supp`; the paper's mix is 2).
 
     Returns
     -------
@@ -56,6 +69,10 @@ def evaluate_protocol(
     ----------
     .. [1] Mojtahedzadeh et al., ICRA 2014, Section V.A and Fig. 5a.
     """
+    if protocol not in ("random", "local"):
+        raise InvalidInputError(f"protocol must be 'random' or 'local'; got {protocol!r}.")
+    if draw_sets is None and protocol == "local":
+        from ..scene.local_sets import local_incomplete_sets as draw_sets
     rng = check_random_state(random_state)
     scenes = list(scenes)
     train_idx, test_idx = split_by_configuration(len(scenes), test_fraction, rng)
@@ -75,6 +92,11 @@ def evaluate_protocol(
         progress=progress,
         **feature_params,
     )
+    if not_supp_per_supp is not None:
+        from ..learning.pair_sampling import subsample_not_supp
+
+        test = subsample_not_supp(test, not_supp_per_supp, rng)
+        train = subsample_not_supp(train, not_supp_per_supp, rng)
     results = {name: fit_and_report(clf, train, test) for name, clf in classifiers.items()}
     return {
         "split": {"train": train_idx.tolist(), "test": test_idx.tolist()},
@@ -90,6 +112,8 @@ def evaluate_protocol(
             "set_size": set_size,
             "num_sets": num_sets,
             "train_pairs": train_pairs,
+            "protocol": protocol,
+            "not_supp_per_supp": not_supp_per_supp,
             "train_num_sets": num_sets if train_num_sets is None else train_num_sets,
             "features": check_feature_params(**feature_params),
         },

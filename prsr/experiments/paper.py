@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box, check_boxes
-from ..scene.incomplete import count_incomplete_sets, draw_sets
+from ..scene.incomplete import check_protocol, count_incomplete_sets, draw_sets
 from ..sim import simulate_configuration
 from .evaluation import Evaluation, default_makers
 from .isets import evaluate_sets, sets_from_scene
@@ -127,6 +127,7 @@ def simulated_experiment(
     *,
     num_sets: int = 493,
     set_size: int = 5,
+    protocol: str = "random",
     random_state=0,
     progress=None,
 ) -> Evaluation:
@@ -134,7 +135,8 @@ def simulated_experiment(
 
     ``num_sets`` incomplete sets of ``set_size`` detected boxes, spread evenly over
     the test scenes (configurations never used to train ``classifier``), scored for
-    every default decision maker.
+    every default decision maker.  ``protocol`` chooses random sets (the paper's) or
+    local ones (:func:`prsr.scene.incomplete.draw_sets`).
 
     Parameters
     ----------
@@ -155,6 +157,7 @@ def simulated_experiment(
     """
 
     num_sets = check_positive_int(num_sets, "num_sets")
+    check_protocol(protocol)
     scenes = list(scenes)
     if not scenes:
         raise InvalidInputError("scenes is empty: give the test configurations.")
@@ -165,16 +168,16 @@ def simulated_experiment(
     per_scene = math.ceil(num_sets / len(scenes))
     while True:
         draws = check_random_state(seed)
-        picks = [draw_sets(scene, set_size, per_scene, draws) for scene in scenes]
+        picks = [draw_sets(scene, set_size, per_scene, draws, protocol) for scene in scenes]
         total = sum(len(p) for p in picks)
-        capacity = sum(count_incomplete_sets(scene, set_size) for scene in scenes)
+        capacity = sum(count_incomplete_sets(scene, set_size, protocol) for scene in scenes)
         if total >= num_sets or total >= capacity:
             break
         per_scene += 1
     if total < num_sets:
         raise InvalidInputError(
-            f"the {len(scenes)} scenes hold only {total} distinct sets of {set_size} "
-            f"detectable boxes; num_sets = {num_sets}. Give more scenes."
+            f"the {len(scenes)} scenes hold only {total} distinct {protocol} sets of "
+            f"{set_size} detectable boxes; num_sets = {num_sets}. Give more scenes."
         )
     # keep num_sets: round-robin over the scenes (every scene's first sets first)
     ranked = []
@@ -187,13 +190,16 @@ def simulated_experiment(
     return evaluate_sets(sets, makers, random_state=rng, progress=progress)
 
 
-def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_state=None):
+def registration_errors(
+    boxes, position_sigma: float, yaw_sigma: float, random_state=None, size_sigma: float = 0.0
+):
     """The boxes as a registration from a real scan might give them: poses with errors.
 
     Each centre moves by a Gaussian of ``position_sigma`` metres along every axis
     and each box turns about the vertical by a Gaussian of ``yaw_sigma`` degrees;
-    sizes are kept.  Models the cuboid fitting of the paper's Fig. 6b, which the
-    simulated pile does not have.
+    with ``size_sigma`` > 0 each extent also changes by a Gaussian of that many
+    metres (kept at 2 cm or more).  Models the cuboid fitting of the paper's Fig.
+    6b, which the simulated pile does not have.
 
     Parameters
     ----------
@@ -203,6 +209,8 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
     yaw_sigma : float
         Standard deviation (degrees) of the yaw error.
     random_state : None, int or numpy.random.Generator
+    size_sigma : float, default 0
+        Standard deviation (m) of the error of each extent.
 
     Returns
     -------
@@ -215,7 +223,11 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
     True
     """
 
-    for name, value in (("position_sigma", position_sigma), ("yaw_sigma", yaw_sigma)):
+    for name, value in (
+        ("position_sigma", position_sigma),
+        ("yaw_sigma", yaw_sigma),
+        ("size_sigma", size_sigma),
+    ):
         if not (np.isfinite(value) and value >= 0):
             raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
     rng = check_random_state(random_state)
@@ -224,9 +236,70 @@ def registration_errors(boxes, position_sigma: float, yaw_sigma: float, random_s
         shift = rng.normal(0.0, position_sigma, 3) if position_sigma > 0 else np.zeros(3)
         yaw = rng.normal(0.0, yaw_sigma) if yaw_sigma > 0 else 0.0
         q = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat(b.orientation)
-        out.append(
-            b.moved(position=tuple(np.add(b.position, shift)), orientation=tuple(q.as_quat()))
+        moved = b.moved(position=tuple(np.add(b.position, shift)), orientation=tuple(q.as_quat()))
+        if size_sigma > 0:  # drawn after the pose, so that pose-only draws stay as they were
+            size = np.maximum(np.add(b.size, rng.normal(0.0, size_sigma, 3)), 0.02)
+            moved = Box(
+                size=tuple(size),
+                position=moved.position,
+                orientation=moved.orientation,
+                mass=b.mass,
+            )
+        out.append(moved)
+    return out
+
+
+def piles_experiment(
+    piles,
+    classifier,
+    *,
+    sizes: Sequence[int] = (3, 4, 5),
+    registration: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    random_state=0,
+) -> dict[int, Evaluation]:
+    """Fig. 6c on several piles: every set of r boxes of every pile, pooled per r.
+
+    Parameters
+    ----------
+    piles : sequence of prsr.sim.SimulatedScene
+        E.g. the scenes of :func:`prsr.sim.piles.accepted_piles`.
+    classifier : fitted classifier
+    sizes : sequence of int, default (3, 4, 5)
+    registration : (float, float, float), default (0, 0, 0)
+        Position (m), yaw (degrees) and size (m) standard deviations of the
+        registration errors the makers see (:func:`registration_errors`, one draw per
+        pile); the ground truth stays that of the true boxes.
+    random_state : int, default 0
+        Seeds the registration errors and the random decision maker.
+
+    Returns
+    -------
+    dict of int to Evaluation
+        The sets of all piles for each r (``Evaluation.scene`` names the pile).
+    """
+    from types import SimpleNamespace
+
+    from .._validation import check_random_state
+
+    rng = check_random_state(random_state)
+    position_sigma, yaw_sigma, size_sigma = registration
+    seen = []
+    for pile in piles:
+        boxes = registration_errors(
+            pile.boxes, position_sigma, yaw_sigma, random_state=rng, size_sigma=size_sigma
         )
+        seen.append(
+            SimpleNamespace(boxes=boxes, points=pile.points, support=pile.support, seed=pile.seed)
+        )
+    out = {}
+    for r in sizes:
+        sets = []
+        for pile in seen:
+            n = len(pile.boxes)
+            if not 1 <= int(r) <= n:
+                raise InvalidInputError(f"set sizes must lie in 1..{n}; got {r}.")
+            sets.extend(sets_from_scene(pile, itertools.combinations(range(n), int(r)), pile.seed))
+        out[int(r)] = evaluate_sets(sets, default_makers(classifier, rng), random_state=rng)
     return out
 
 

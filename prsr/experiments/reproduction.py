@@ -18,10 +18,11 @@ from .._validation import check_random_state
 from ..exceptions import InvalidInputError, ModelFileError
 from ..learning.model_file import load_default_classifier, save_classifier
 from ..learning.training import train_classifier
+from ..scene.incomplete import PROTOCOLS
 from ..scene.simulated import derive_seed
 from ..scene.support import true_costs
 from ..sim.batch import generate_scenes
-from ._report import fig4_figure, fig6_figure, markdown_report
+from ._report import fig4_figure, fig6_figure, fig6_piles_figure, markdown_report
 from .evaluation import CRITERIA, default_makers
 from .isets import evaluate_sets, sets_from_scene
 from .paper import (
@@ -29,6 +30,7 @@ from .paper import (
     PAPER_REAL,
     REAL_BOX_TYPES,
     REAL_TRAINING_LAYOUT,
+    piles_experiment,
     real_configuration_experiment,
     real_configuration_scene,
     simulated_experiment,
@@ -45,6 +47,9 @@ REPRODUCTION_SETTINGS = {
         "real_train_scenes": 20,
         "registration_noise": [[0.01, 2.0], [0.02, 5.0], [0.04, 10.0]],
         "registration_draws": 10,
+        "piles": 5,
+        "pile_registration": [0.02, 5.0, 0.02],
+        "pile_sensor": {},
         "classifier_options": {},
     },
     "small": {
@@ -56,6 +61,9 @@ REPRODUCTION_SETTINGS = {
         "real_train_scenes": 6,
         "registration_noise": [[0.02, 5.0]],
         "registration_draws": 2,
+        "piles": 2,
+        "pile_registration": [0.02, 5.0, 0.02],
+        "pile_sensor": {"resolution": [320, 240]},
         "classifier_options": {"param_grid": {"C": [1.0, 10.0], "gamma": [0.01, 0.1]}, "cv": 3},
     },
 }
@@ -132,6 +140,7 @@ def reproduce(
     settings: Mapping | None = None,
     seed: int = 0,
     classifier: str = "auto",
+    protocol: str = "both",
     processes: int | None = None,
     quiet: bool = False,
     executor=None,
@@ -142,13 +151,18 @@ def reproduce(
     cartons, never used in training, ``sim_num_sets`` incomplete sets of 5; (2)
     the real configuration rebuilt (Fig. 6): a classifier trained on
     configurations of 10-20 cartons of its four sizes in the mock-up container,
-    every set of r = 3, 4, 5 of its 7 boxes.
+    every set of r = 3, 4, 5 of its 7 boxes; (3) Fig. 6 on ``piles`` piles drawn in
+    advance (:func:`prsr.sim.piles.accepted_piles`: kept by their cost structure
+    only), scanned by another sensor than the training scenes', every set of r =
+    3, 4, 5 of every pile, once with the exact boxes and once with registration
+    errors in pose and size (``pile_registration``: position m, yaw degrees, size m).
 
     Parameters
     ----------
     out_dir : path
         Receives ``results.json``, ``results.md``, ``figures/eval_fig4.png``,
-        ``figures/eval_fig6.png``, and the simulated scenes under ``cache/``
+        ``figures/eval_fig4_local.png``, ``figures/eval_fig6.png``,
+        ``figures/eval_fig6_piles.png``, and the simulated scenes under ``cache/``
         (a rerun reuses them).
     small : bool, default False
         The reduced run of :data:`REPRODUCTION_SETTINGS` (a minute or two).
@@ -162,6 +176,12 @@ def reproduce(
         Classifier of the simulated evaluation: the shipped default model, one
         trained here on ``sim_train_scenes`` fresh configurations, or "auto" (the
         default model where it loads, else train).
+    protocol : {"random", "local", "both"}, default "both"
+        The incomplete sets of the simulated evaluation: random detected boxes (the
+        paper's), local ones (a detected box and its 4 nearest detected neighbours,
+        :mod:`prsr.scene.local_sets`), or both on the same test scenes.  A classifier
+        trained here is trained on sets of the same kind.  Results of the local sets
+        are under ``simulated_local`` and in ``figures/eval_fig4_local.png``.
     processes : int, optional
         Simulation worker processes (default: the number of cores).
     quiet : bool, default False
@@ -180,6 +200,9 @@ def reproduce(
         raise InvalidInputError(
             f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
         )
+    if protocol not in (*PROTOCOLS, "both"):
+        raise InvalidInputError(f"protocol must be 'random', 'local' or 'both'; got {protocol!r}.")
+    protocols = PROTOCOLS if protocol == "both" else (protocol,)
     preset = REPRODUCTION_SETTINGS["small" if small else "full"]
     unknown = sorted(set(settings or {}) - set(preset))
     if unknown:
@@ -202,52 +225,87 @@ def reproduce(
             progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
         )
 
-    # (1) the simulated evaluation
-    t0 = time.perf_counter()
-    clf, source = None, "trained"
+    # (1) the simulated evaluation, for each kind of incomplete set
+    from .paired_stats import compare_makers
+
+    default_clf = None
     if classifier in ("auto", "default"):
         try:
-            clf, source = load_default_classifier(), "default model"
+            default_clf = load_default_classifier()
         except (ModelFileError, FileNotFoundError):
             if classifier == "default":
                 raise
-    if clf is None:
-        train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
-        clf = train_classifier(
-            train,
-            random_state=seed,
-            pairs="sets",
-            sets_per_scene=settings["sim_train_sets_per_scene"],
-            **settings["classifier_options"],
-        )
-        save_classifier(
-            clf, out / "classifier-simulated.skops", metadata={"training": clf.training_}
-        )
-    timing["simulated: classifier"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
-    used = {
-        "metadata": getattr(clf, "metadata_", None),
-        "training": getattr(clf, "training_", None),
-    }
-    overlap = _metadata_seeds(used) & {s.seed for s in test}
-    if overlap:
-        raise InvalidInputError(
-            f"test scenes {sorted(overlap)} were used to train the classifier; pass another "
-            "seed or classifier='train'."
-        )
-    timing["simulated: test scenes"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    with _serial_numba():
-        sim = simulated_experiment(
-            test,
-            clf,
-            num_sets=settings["sim_num_sets"],
-            random_state=seed,
-            progress=_progress(quiet, "deciding (simulated)", settings["sim_num_sets"]),
-        )
-    fig4_figure(sim, out / "figures" / "eval_fig4.png")
-    timing["simulated: evaluation"] = time.perf_counter() - t0
+    train, test, simulated = None, None, {}
+    for kind in protocols:
+        tag = "" if kind == "random" else f"_{kind}"
+        t0 = time.perf_counter()
+        if default_clf is not None:
+            clf, source = default_clf, "default model"
+        else:
+            if train is None:
+                train = scenes("sim_train", settings["sim_train_scenes"], settings["sim_layout"])
+            clf, source = (
+                train_classifier(
+                    train,
+                    random_state=seed,
+                    pairs="sets",
+                    sets_per_scene=settings["sim_train_sets_per_scene"],
+                    protocol=kind,
+                    **settings["classifier_options"],
+                ),
+                "trained",
+            )
+            save_classifier(
+                clf, out / f"classifier-simulated{tag}.skops", metadata={"training": clf.training_}
+            )
+        timing[f"simulated{tag}: classifier"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        if test is None:
+            test = scenes("sim_test", settings["sim_test_scenes"], settings["sim_layout"])
+            timing["simulated: test scenes"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+        used = {
+            "metadata": getattr(clf, "metadata_", None),
+            "training": getattr(clf, "training_", None),
+        }
+        overlap = _metadata_seeds(used) & {s.seed for s in test}
+        if overlap:
+            raise InvalidInputError(
+                f"test scenes {sorted(overlap)} were used to train the classifier; pass "
+                "another seed or classifier='train'."
+            )
+        with _serial_numba():
+            sim = simulated_experiment(
+                test,
+                clf,
+                num_sets=settings["sim_num_sets"],
+                protocol=kind,
+                random_state=seed,
+                progress=_progress(
+                    quiet, f"deciding (simulated, {kind} sets)", settings["sim_num_sets"]
+                ),
+            )
+        fig4_figure(sim, out / "figures" / f"eval_fig4{tag}.png", kind)
+        timing[f"simulated{tag}: evaluation"] = time.perf_counter() - t0
+        simulated[f"simulated{tag}"] = {
+            "protocol": kind,
+            "classifier": {"source": source, **getattr(clf, "training_", {})},
+            "scene_seeds": [s.seed for s in test],
+            "summary": sim.summary(),
+            "paired": compare_makers(sim, random_state=seed),
+            "binned": {
+                crit: {
+                    name: dict(
+                        zip(
+                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
+                        )
+                    )
+                    for name in sim.makers
+                }
+                for crit in CRITERIA
+            },
+            "sets": sim.to_dict(),
+        }
 
     # (2) the real configuration, rebuilt
     t0 = time.perf_counter()
@@ -306,25 +364,61 @@ def reproduce(
         )
     timing["real: registration errors"] = time.perf_counter() - t0
 
-    results = {
-        "settings": {"small": small, "seed": seed, **settings},
-        "simulated": {
-            "classifier": {"source": source, **getattr(clf, "training_", {})},
-            "scene_seeds": [s.seed for s in test],
-            "summary": sim.summary(),
-            "binned": {
-                crit: {
-                    name: dict(
-                        zip(
-                            ("edges", "mse", "counts"), (a.tolist() for a in sim.binned(crit, name))
-                        )
-                    )
-                    for name in sim.makers
+    # (3) Fig. 6 on piles nobody tuned: drawn in advance, kept by their cost structure
+    t0 = time.perf_counter()
+    piles_result = None
+    if settings["piles"]:
+        from ..sim.piles import PILE_ACCEPTANCE, PILE_SENSOR, accepted_piles
+
+        sensor = {**PILE_SENSOR, **settings["pile_sensor"]}
+        drawn = accepted_piles(seed=seed, count=settings["piles"], **sensor)
+        piles = [scene for _, scene, _ in drawn]
+        timing["piles: simulation"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        conditions = {
+            "exact boxes": (0.0, 0.0, 0.0),
+            "registration errors": tuple(settings["pile_registration"]),
+        }
+        piles_result = {
+            "acceptance_rule": PILE_ACCEPTANCE,
+            "sensor": sensor,
+            "piles": [
+                {
+                    "candidate": k,
+                    "seed": int(scene.seed),
+                    "true_costs": true_costs(scene.support).tolist(),
+                    "support": scene.support.astype(int).tolist(),
+                    "points": len(scene.points),
+                    **record,
                 }
-                for crit in CRITERIA
-            },
-            "sets": sim.to_dict(),
-        },
+                for k, scene, record in drawn
+            ],
+            "conditions": {},
+        }
+        for name, noise in conditions.items():
+            with _serial_numba():
+                per = piles_experiment(piles, real_clf, registration=noise, random_state=seed)
+            piles_result["conditions"][name] = {
+                "registration": list(noise),
+                "per_size": {
+                    str(r): {
+                        "summary": ev.summary(),
+                        "paired": compare_makers(ev, random_state=seed),
+                        "per_pile_mse": {
+                            m: [ev.subset(ev.scene == p.seed).mse(m) for p in piles]
+                            for m in ev.makers
+                        },
+                    }
+                    for r, ev in per.items()
+                },
+            }
+            if name == "registration errors":
+                fig6_piles_figure(per, out / "figures" / "eval_fig6_piles.png", len(piles), noise)
+        timing["piles: evaluation"] = time.perf_counter() - t0
+
+    results = {
+        "settings": {"small": small, "seed": seed, "protocol": protocol, **settings},
+        **simulated,
         "real": {
             "classifier": {
                 "training": getattr(real_clf, "training_", {}),
@@ -333,7 +427,13 @@ def reproduce(
             "true_costs": true_costs(pile.support).tolist(),
             "support": pile.support.astype(int).tolist(),
             "all_pairs_classifier": full.classifier_summary(),
-            "per_size": {str(r): {"summary": ev.summary()} for r, ev in per_size.items()},
+            "per_size": {
+                str(r): {
+                    "summary": ev.summary(),
+                    "paired": compare_makers(ev, random_state=seed),
+                }
+                for r, ev in per_size.items()
+            },
             "worst_mse": {
                 "SVM+payoff": max(ev.mse("SVM+payoff") for ev in per_size.values()),
                 "random": max(ev.mse("random") for ev in per_size.values()),
@@ -344,6 +444,7 @@ def reproduce(
             "registration_errors": registration,
             "paper": PAPER_REAL,
         },
+        **({"piles": piles_result} if piles_result is not None else {}),
         "timing_s": timing,
     }
     (out / "results.json").write_text(json.dumps(results, indent=1, default=float))

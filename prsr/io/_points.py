@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError
-from ._files import _atomic_target
 from ._scene import _fmt
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply", ".pcd", ".xyz", ".csv", ".txt")
@@ -114,6 +114,8 @@ def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
 
 
 def _read_ply(path: Path) -> np.ndarray:
+    # plyfile and pypcd4 (which pulls in pydantic) load with their formats only: every
+    # command imports prsr.io when it starts.
     from plyfile import PlyData, PlyListProperty
 
     try:

@@ -141,8 +141,14 @@ def positive_probabilities(classifier, X) -> np.ndarray:
     return classifier.predict_proba(X)[:, positive_column(classifier)]
 
 
-def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=True) -> dict:
-    """Fit on ``train`` (folds grouped by scene where supported), report on ``test``."""
+def fit_and_report(
+    classifier, train: PairDataset, test: PairDataset, *, groups=True, rules=("prior", "tuned")
+) -> dict:
+    """Fit on ``train`` (folds grouped by scene where supported), report on ``test``.
+
+    The report is at ``P >= 0.5`` and, under ``at_<rule>``, at each rule of
+    :func:`prsr.learning.thresholds.threshold_rule` (thresholds from ``train`` only).
+    """
     t0 = time.perf_counter()
     if groups and "groups" in inspect.signature(classifier.fit).parameters:
         classifier.fit(train.X, train.y, groups=train.scene)
@@ -153,15 +159,27 @@ def fit_and_report(classifier, train: PairDataset, test: PairDataset, *, groups=
     p = positive_probabilities(classifier, test.X)
     predict_s = time.perf_counter() - t0
     report = classification_report(test.y, p)
-    # For calibrated p, "p >= training SUPP rate" is the rule with the least balanced
-    # error (the Bayes rule under equal priors); chosen from training data only.
-    prior = float(train.y.mean())
-    balanced = classification_report(test.y, p, threshold=prior)
-    report["at_prior"] = {
-        key: balanced[key]
-        for key in ("confusion", "supp_success", "not_supp_success", "balanced_error_rate")
-    }
-    report["at_prior"]["threshold"] = prior
+    # Rules fixed from the training pairs only (prsr.learning.thresholds): "prior" (p >=
+    # training SUPP rate, the Bayes rule for the balanced error under calibrated p) and
+    # "tuned" (best balanced accuracy over folds of the training scenes); p is unchanged.
+    from ..exceptions import InvalidInputError
+    from .thresholds import threshold_rule
+
+    for rule in rules:
+        note = ""
+        try:
+            fixed = threshold_rule(classifier, train.X, train.y, rule, groups=train.scene)
+        except InvalidInputError as error:  # too little data to tune: the prior rule, said so
+            fixed = threshold_rule(classifier, train.X, train.y, "prior")
+            note = f"{error} The prior rule was used instead."
+        at = classification_report(test.y, p, threshold=fixed.threshold)
+        report[f"at_{rule}"] = {
+            key: at[key]
+            for key in ("confusion", "supp_success", "not_supp_success", "balanced_error_rate")
+        }
+        report[f"at_{rule}"]["threshold"] = float(fixed.threshold)
+        if note:
+            report[f"at_{rule}"]["note"] = note
     report.update(
         fit_seconds=fit_s,
         predict_seconds_per_pair=predict_s / max(1, len(test)),

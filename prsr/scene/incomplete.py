@@ -65,18 +65,40 @@ def incomplete_sets(
     return out
 
 
-def count_incomplete_sets(scene, size: int) -> int:
+#: The two kinds of incomplete sets: random detected boxes (the paper's ISets) and
+#: local ones, a detected box and its nearest detected neighbours (:mod:`prsr.scene.local_sets`).
+PROTOCOLS = ("random", "local")
+
+
+def check_protocol(protocol: str) -> str:
+    """``protocol`` if it names a kind of incomplete set of :data:`PROTOCOLS`."""
+    if protocol not in PROTOCOLS:
+        raise InvalidInputError(f"protocol must be one of {list(PROTOCOLS)}; got {protocol!r}.")
+    return protocol
+
+
+def count_incomplete_sets(scene, size: int, protocol: str = "random") -> int:
     """Distinct incomplete sets of ``size`` boxes (strict subsets of the detectable ones)."""
     c = len(scene.detectable)
-    return math.comb(c, size) if size < c else 0
+    if size >= c:
+        return 0
+    if protocol == "local":
+        from .local_sets import local_incomplete_sets
+
+        return len(local_incomplete_sets(scene, size=size, num_sets=None))
+    return math.comb(c, size)
 
 
-def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.ndarray]:
+def draw_sets(
+    scene, size: int, num_sets: int, random_state=None, protocol: str = "random"
+) -> list[np.ndarray]:
     """Up to ``num_sets`` distinct incomplete sets of ``size`` detectable boxes of a scene.
 
-    :func:`prsr.sim.incomplete_sets` (the simulator's definition of the paper's
-    ISets: random strict subsets of the detectable boxes), capped at the number of
-    distinct sets the scene holds instead of refusing more.
+    ``protocol="random"``: :func:`incomplete_sets` (the simulator's definition of the
+    paper's ISets: random strict subsets of the detectable boxes); ``"local"``:
+    :func:`prsr.scene.local_sets.local_incomplete_sets` (a detected box and its
+    ``size - 1`` nearest detected neighbours).  Capped at the number of distinct sets
+    the scene holds instead of refusing more.
 
     Parameters
     ----------
@@ -86,19 +108,26 @@ def draw_sets(scene, size: int, num_sets: int, random_state=None) -> list[np.nda
     num_sets : int
         Sets wanted; fewer come back when the scene has fewer distinct sets.
     random_state : None, int or numpy.random.Generator
+    protocol : {"random", "local"}, default "random"
 
     Returns
     -------
     list of ndarray of int
         Sorted scene indices of each set's boxes.
     """
+    check_protocol(protocol)
     size = check_positive_int(size, "size", minimum=1)
     num_sets = min(
-        check_positive_int(num_sets, "num_sets", minimum=1), count_incomplete_sets(scene, size)
+        check_positive_int(num_sets, "num_sets", minimum=1),
+        count_incomplete_sets(scene, size, protocol),
     )
     if num_sets == 0:
         return []
-    return incomplete_sets(scene, size=size, num_sets=num_sets, random_state=random_state)
+    if protocol == "local":
+        from .local_sets import local_incomplete_sets as draw
+    else:
+        draw = incomplete_sets
+    return draw(scene, size=size, num_sets=num_sets, random_state=random_state)
 
 
 def draw_incomplete_sets(scenes, *, set_size=5, num_sets=1, random_state=None, draw_sets=None):
