@@ -74,7 +74,9 @@ def main(argv=None) -> None:
     for policy in POLICIES:
         limit = args.oracle_steps if policy == "oracle" else None
         t0 = time.perf_counter()
-        r = unload(scene, policy, seed=args.seed, max_steps=limit, record_frames=policy == "payoff")
+        r = unload(
+            scene, policy, random_state=args.seed, max_steps=limit, record_frames=policy == "payoff"
+        )
         total = time.perf_counter() - t0
         runs[policy] = r
         per = r.stage_seconds()

@@ -26,7 +26,7 @@ options = {"min_boxes": 8, "max_boxes": 10} if SMOKE else {}
 # Frame: metres, z up, the door at y = 0, the back wall at y = L.
 
 # %%
-scene = generate_scene(seed=3, **options)
+scene = generate_scene(random_state=3, **options)
 print(f"{scene.n} boxes, {len(scene.points)} points, {len(scene.detectable)} detectable")
 frac = nontransitive_fraction(scene.support)  # NaN when no chain i -> j -> k exists
 print(f"{scene.support.sum()} support relations; non-transitive chains in the ground truth: "
@@ -42,7 +42,7 @@ ax.set_title("settled container and its scan")
 # With the sensor noise switched off, every point of a box lies on that box's surface.
 
 # %%
-quiet = generate_scene(seed=3, noise=False, **options)
+quiet = generate_scene(random_state=3, noise=False, **options)
 on_box = quiet.point_box >= 0
 k = int(quiet.point_box[on_box][0])
 box = quiet.boxes[k]
@@ -57,7 +57,7 @@ assert gap.max() < 1e-4
 
 # %%
 tower = [Box(size=(0.6, 0.4, 0.4), position=(0.0, 1.5, 0.2 + 0.4 * k)) for k in range(3)]
-t = simulate_configuration(tower, seed=0)
+t = simulate_configuration(tower, random_state=0)
 print(t.support.astype(int))
 assert t.support.tolist() == [[False, True, True], [False, False, True], [False, False, False]]
 fig, ax = plt.subplots()

@@ -29,7 +29,7 @@ options = {"min_boxes": 12, "max_boxes": 16} if SMOKE else {}
 # ## Features of one incomplete set
 
 # %%
-scene = generate_scene(seed=100, **options)
+scene = generate_scene(random_state=100, **options)
 subset = incomplete_sets(scene, size=5, num_sets=1, random_state=0)[0]
 boxes = [scene.boxes[i] for i in subset]
 F = pair_features(boxes, scene.points)
@@ -44,8 +44,8 @@ assert np.allclose(F[..., 1:7], -F.transpose(1, 0, 2)[..., 1:7])
 # train and test split by container.
 
 # %%
-train_scenes = [generate_scene(seed=s, **options) for s in range(num_train)]
-test_scenes = [generate_scene(seed=1000 + s, **options) for s in range(num_test)]
+train_scenes = [generate_scene(random_state=s, **options) for s in range(num_train)]
+test_scenes = [generate_scene(random_state=1000 + s, **options) for s in range(num_test)]
 
 
 def sets_of(scenes, seed):

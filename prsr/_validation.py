@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import numbers
+import warnings
 
 import numpy as np
 
@@ -33,6 +36,69 @@ def check_random_state(random_state) -> np.random.Generator:
         "random_state must be None, a non-negative int or a numpy.random.Generator; "
         f"got {random_state!r} of type {type(random_state).__name__}."
     )
+
+
+def recorded_seed(random_state, name: str = "random_state") -> int:
+    """The int seed recorded as the identity of a scene or run, from ``random_state``.
+
+    An int is taken as it is (so results are bit-for-bit those of the same int
+    passed as ``seed=`` before); a ``numpy.random.Generator`` gives one draw of
+    ``random_state.integers(2**63)`` (advancing it), the int that is then used and
+    recorded.  Anything else, None included, is refused: a recorded identity needs
+    a seed.
+
+    >>> recorded_seed(7)
+    7
+    >>> g1, g2 = np.random.default_rng(1), np.random.default_rng(1)
+    >>> recorded_seed(g1) == recorded_seed(g2) == int(np.random.default_rng(1).integers(2**63))
+    True
+    """
+    if isinstance(random_state, np.random.Generator):
+        return int(random_state.integers(2**63))
+    if isinstance(random_state, numbers.Integral) and not isinstance(
+        random_state, (bool, np.bool_)
+    ):
+        if random_state < 0:
+            raise InvalidInputError(
+                f"{name} must be a non-negative int or a numpy.random.Generator; got "
+                f"{random_state}. Pass e.g. {name}=0."
+            )
+        return int(random_state)
+    raise InvalidInputError(
+        f"{name} must be a non-negative int or a numpy.random.Generator (the seed is recorded "
+        f"as the identity of the result, so None is not accepted); got {random_state!r} of "
+        f"type {type(random_state).__name__}. Pass e.g. {name}=0."
+    )
+
+
+def seed_alias(func):
+    """Let ``func(..., seed=...)`` keep working as a deprecated alias of ``random_state=``.
+
+    ``seed=`` is passed on as ``random_state=`` with a ``FutureWarning``; passing both
+    is an :class:`InvalidInputError`.
+    """
+    signature = inspect.signature(func)
+    where = func.__name__
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        if "seed" in kwargs:
+            seed = kwargs.pop("seed")
+            bound = signature.bind_partial(*args, **kwargs).arguments
+            if "random_state" in bound:
+                raise InvalidInputError(
+                    f"{where}: got both random_state={bound['random_state']!r} and seed={seed!r}; "
+                    "seed is the deprecated name of random_state, pass random_state only."
+                )
+            warnings.warn(
+                f"{where}(seed=...) is deprecated; pass random_state={seed!r} instead.",
+                FutureWarning,
+                stacklevel=2,
+            )
+            kwargs["random_state"] = seed
+        return func(*args, **kwargs)
+
+    return wrapper
 
 
 def check_probability_matrix(P, name: str = "P") -> np.ndarray:

@@ -59,8 +59,8 @@ def _check_invariants(result, scene):
 
 @pytest.mark.parametrize("policy", POLICIES)
 def test_every_policy_unloads_a_small_container_reproducibly(small_scene, policy):
-    first = unload(small_scene, policy, "incomplete+noisy", seed=7)
-    again = unload(small_scene, policy, "incomplete+noisy", seed=7)
+    first = unload(small_scene, policy, "incomplete+noisy", random_state=7)
+    again = unload(small_scene, policy, "incomplete+noisy", random_state=7)
     assert _without_times(first) == _without_times(again)
     _check_invariants(first, small_scene)
     assert first.steps and first.stop_reason in ("empty", "none visible")
@@ -79,8 +79,8 @@ def test_every_policy_unloads_a_small_container_reproducibly(small_scene, policy
 
 
 def test_another_seed_changes_the_random_parts(small_scene):
-    a = unload(small_scene, "random", "incomplete", seed=1)
-    b = unload(small_scene, "random", "incomplete", seed=2)
+    a = unload(small_scene, "random", "incomplete", random_state=1)
+    b = unload(small_scene, "random", "incomplete", random_state=2)
     assert [s.detected for s in a.steps] != [s.detected for s in b.steps] or [
         s.chosen for s in a.steps
     ] != [s.chosen for s in b.steps]
@@ -94,7 +94,10 @@ def oracle_and_random():
     runs = {}
     for seed in ORACLE_SEEDS:
         scene = generate_scene(seed, min_boxes=12, max_boxes=12, resolution=(80, 60))
-        runs[seed] = (unload(scene, "oracle", seed=seed), unload(scene, "random", seed=seed))
+        runs[seed] = (
+            unload(scene, "oracle", random_state=seed),
+            unload(scene, "random", random_state=seed),
+        )
     return runs
 
 
@@ -219,7 +222,7 @@ def test_mean_ci_is_the_student_t_interval():
 def test_study_summary_matches_the_runs_and_pairs_containers():
     tiny = {**SMALL, "min_boxes": 4, "max_boxes": 4}
     study = unload_containers(
-        3, ["height", "random"], ["perfect", "incomplete"], seed=3, scene_options=tiny
+        3, ["height", "random"], ["perfect", "incomplete"], random_state=3, scene_options=tiny
     )
     assert len(study.results) == 12 and not study.failures
     rows = {(r["policy"], r["detection"]): r for r in study.summary()}
@@ -236,8 +239,8 @@ def test_study_summary_matches_the_runs_and_pairs_containers():
     diff = study.paired_difference("steps", "height", "random", "perfect")
     assert diff == pytest.approx(mean_ci([h[s] - q[s] for s in h]))
     # given scenes: the same containers, the same runs
-    scenes = container_scenes(3, seed=3, scene_options=tiny)
-    again = unload_containers(scenes, ["height"], ["perfect"], seed=3)
+    scenes = container_scenes(3, random_state=3, scene_options=tiny)
+    again = unload_containers(scenes, ["height"], ["perfect"], random_state=3)
     assert [_without_times(r) for r in again.results] == [
         _without_times(r) for r in study.select("height", "perfect")
     ]
@@ -280,7 +283,7 @@ def test_plot_unloading_draws_one_panel_per_step(small_scene):
         (lambda s: unload(s, "greedy"), "policy must be one of payoff"),
         (lambda s: unload(s, detection="partial"), "detection must be one of perfect"),
         (lambda s: unload(s, max_steps=0), "max_steps"),
-        (lambda s: unload(s, seed=-1), "seed"),
+        (lambda s: unload(s, random_state=-1), "random_state must be a non-negative int"),
         (lambda s: unload(list(s.boxes)), "scene must be a prsr.sim.SimulatedScene"),
         (lambda s: unload(s, "height", num_samples=10), "apply to policy 'payoff' only"),
         (lambda s: unload(s, record_frames="yes"), "record_frames"),
@@ -351,7 +354,7 @@ def test_command_writes_the_results_it_prints(tmp_path, capsys):
         2,
         ["height", "random"],
         [DetectionModel(rate=0.6)],
-        seed=2,
+        random_state=2,
         scene_options={"min_boxes": 4, "max_boxes": 4},
     )
     assert [r["metrics"]["damage"] for r in data["results"]] == [

@@ -71,7 +71,7 @@ def test_acceptance_reads_the_cost_structure(seed):
 
 
 def test_accepted_pile_is_at_rest_and_has_a_box_on_two_others():
-    ((k, scene, record),) = accepted_piles(seed=0, count=1, resolution=(160, 120))
+    ((k, scene, record),) = accepted_piles(random_state=0, count=1, resolution=(160, 120))
     assert record["accepted"] and record["candidates_tried"] == k + 1
     assert len(scene.boxes) == 7 and len(scene.detectable) == 7
     assert max(scene.diagnostics["settle_displacement"]) <= 0.05
@@ -83,5 +83,5 @@ def test_accepted_pile_is_at_rest_and_has_a_box_on_two_others():
         for a, b in itertools.combinations(range(7), 2)
     )
     assert pile_acceptance(scene)["random_mse_r5"] == pytest.approx(_brute_random_mse(s, 5))
-    again = accepted_piles(seed=0, count=1, resolution=(160, 120))[0][1]
+    again = accepted_piles(random_state=0, count=1, resolution=(160, 120))[0][1]
     np.testing.assert_array_equal(again.support, s)

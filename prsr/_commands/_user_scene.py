@@ -98,7 +98,7 @@ def simulate(scene, path, options: dict, seed: int):
     from ..sim import simulate_configuration
 
     try:
-        return simulate_configuration(list(scene.boxes), seed=seed, **options)
+        return simulate_configuration(list(scene.boxes), random_state=seed, **options)
     except SimulationError as exc:
         raise SimulationError(f"{path}: {_named(str(exc), scene.ids)}") from None
 

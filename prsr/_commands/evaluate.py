@@ -74,7 +74,7 @@ def run(args) -> int:
         results = reproduce(
             args.out,
             small=args.small,
-            seed=args.seed,
+            random_state=args.seed,
             classifier=args.classifier,
             protocol=args.protocol,
             processes=args.processes,

@@ -301,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
             write_report(
                 Path(args.out),
                 containers=args.containers,
-                seed=args.seed,
+                random_state=args.seed,
                 jobs=args.jobs,
                 scene_options=_scene_options(args),
                 progress=not args.quiet,
@@ -337,7 +337,7 @@ def run(args: argparse.Namespace) -> int:
                 containers,
                 policies,
                 models,
-                seed=args.seed,
+                random_state=args.seed,
                 scene_options=scene_options,
                 max_steps=args.max_steps,
                 classifier=classifier,

@@ -19,7 +19,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .._validation import check_positive_int, check_random_state
+from .._validation import check_positive_int, check_random_state, seed_alias
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box, check_boxes
 from ..scene.incomplete import check_protocol, count_incomplete_sets, draw_sets
@@ -105,20 +105,22 @@ def real_configuration() -> list:
     return boxes
 
 
-def real_configuration_scene(seed: int = 0):
+@seed_alias
+def real_configuration_scene(random_state=0):
     """The rebuilt real configuration, settled, scanned and labelled (default labeller).
 
     Parameters
     ----------
-    seed : int, default 0
-        Seed of the sensor noise.
+    random_state : int or numpy.random.Generator, default 0
+        Seed of the sensor noise, as in :func:`prsr.sim.simulate_configuration`
+        (``seed=`` is a deprecated alias).
 
     Returns
     -------
     prsr.sim.SimulatedScene
     """
 
-    return simulate_configuration(real_configuration(), seed=seed, **MOCKUP_OPTIONS)
+    return simulate_configuration(real_configuration(), random_state=random_state, **MOCKUP_OPTIONS)
 
 
 def simulated_experiment(

@@ -14,7 +14,7 @@ import numba
 import numpy as np
 from tqdm import tqdm
 
-from .._validation import check_random_state
+from .._validation import check_random_state, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, ModelFileError
 from ..learning.model_file import load_default_classifier, save_classifier
 from ..learning.training import train_classifier
@@ -133,12 +133,13 @@ def _serial_numba():
         numba.set_num_threads(before)
 
 
+@seed_alias
 def reproduce(
     out_dir,
     *,
     small: bool = False,
     settings: Mapping | None = None,
-    seed: int = 0,
+    random_state=0,
     classifier: str = "auto",
     protocol: str = "both",
     processes: int | None = None,
@@ -170,8 +171,11 @@ def reproduce(
         Overrides of the chosen :data:`REPRODUCTION_SETTINGS` entries (e.g.
         ``{"sim_test_scenes": 10}``; ``sim_layout`` holds simulator options of the
         simulated scenes, default the paper's 30-40 cartons of two sizes).
-    seed : int, default 0
-        Seeds every scene, set draw, classifier and the random decision maker.
+    random_state : int or numpy.random.Generator, default 0
+        Seeds every scene, set draw, classifier and the random decision maker: an
+        int, recorded in ``results.json`` as ``settings.seed``, or a Generator, from
+        which one int is drawn (``integers(2**63)``) and used and recorded in the
+        same way.  ``seed=`` is a deprecated alias.
     classifier : {"auto", "default", "train"}, default "auto"
         Classifier of the simulated evaluation: the shipped default model, one
         trained here on ``sim_train_scenes`` fresh configurations, or "auto" (the
@@ -196,6 +200,7 @@ def reproduce(
         What ``results.json`` holds.
     """
 
+    seed = recorded_seed(random_state)
     if classifier not in ("auto", "default", "train"):
         raise InvalidInputError(
             f"classifier must be 'auto', 'default' or 'train'; got {classifier!r}."
@@ -320,7 +325,7 @@ def reproduce(
     )
     timing["real: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    pile = real_configuration_scene(seed=seed)
+    pile = real_configuration_scene(random_state=seed)
     with _serial_numba():
         per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
         full = evaluate_sets(
@@ -371,7 +376,7 @@ def reproduce(
         from ..sim.piles import PILE_ACCEPTANCE, PILE_SENSOR, accepted_piles
 
         sensor = {**PILE_SENSOR, **settings["pile_sensor"]}
-        drawn = accepted_piles(seed=seed, count=settings["piles"], **sensor)
+        drawn = accepted_piles(random_state=seed, count=settings["piles"], **sensor)
         piles = [scene for _, scene, _ in drawn]
         timing["piles: simulation"] = time.perf_counter() - t0
         t0 = time.perf_counter()

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_positive_int
+from .._validation import check_positive_int, recorded_seed, seed_alias
 from ..decision import decide
 from ..decision import policies as makers
 from ..exceptions import ConvergenceWarning, InvalidInputError, SimulationError
@@ -124,8 +124,9 @@ def _scene_task(task: dict):
     return generate_scenes([seed], task["scene_options"], processes=1)[0]
 
 
+@seed_alias
 def container_scenes(
-    containers: int, *, seed: int = 0, scene_options: dict | None = None, executor=None
+    containers: int, *, random_state=0, scene_options: dict | None = None, executor=None
 ) -> list:
     """The seeded containers of :func:`unload_containers`, generated once.
 
@@ -136,7 +137,9 @@ def container_scenes(
     Parameters
     ----------
     containers : int >= 1
-    seed : int, default 0
+    random_state : int or numpy.random.Generator, default 0
+        The study's seed: an int, or a Generator from which one int is drawn
+        (``integers(2**63)``).  ``seed=`` is a deprecated alias.
     scene_options : dict, optional
         Options of :func:`prsr.sim.generate_scene` (``min_boxes``, ``max_boxes``, ...).
     executor : concurrent.futures.Executor, optional
@@ -148,7 +151,7 @@ def container_scenes(
     """
 
     containers = check_positive_int(containers, "containers", minimum=1)
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     scene_options = dict(scene_options or {})
     make_options(scene_options, where="scene_options")  # fail here, not in a worker
     seeds = [_container_seed(seed, c) for c in range(containers)]
@@ -192,7 +195,7 @@ def _container_task(task: dict) -> tuple[list, list]:
                     scene,
                     policy,
                     DetectionModel(**det),
-                    seed=task["loop_seed"],
+                    random_state=task["loop_seed"],
                     max_steps=task["max_steps"],
                     classifier=task["classifier"],
                     method=task["method"],
@@ -213,13 +216,14 @@ def _container_task(task: dict) -> tuple[list, list]:
     return results, failures
 
 
+@seed_alias
 def unload_containers(
     containers,
     policies: Sequence[str] = ("payoff",),
     detections: Sequence = ("perfect",),
     *,
     combinations: Sequence | None = None,
-    seed: int = 0,
+    random_state=0,
     scene_options: dict | None = None,
     max_steps: int | None = None,
     classifier=None,
@@ -246,7 +250,10 @@ def unload_containers(
         Names of :data:`DETECTIONS` (with their default parameters) or models.
     combinations : sequence of (policy, detection) pairs, optional
         The runs to make instead of every policy under every detection.
-    seed : int, default 0
+    random_state : int or numpy.random.Generator, default 0
+        The study's seed, recorded as :attr:`UnloadStudy.seed`: an int, or a
+        Generator from which one int is drawn (``integers(2**63)``).  ``seed=`` is
+        a deprecated alias.
     scene_options : dict, optional
         Options of :func:`prsr.sim.generate_scene` (``min_boxes``, ``max_boxes``,
         ...); only when ``containers`` is a number.
@@ -266,14 +273,14 @@ def unload_containers(
 
     Examples
     --------
-    >>> study = unload_containers(2, ["height", "random"], seed=1,
+    >>> study = unload_containers(2, ["height", "random"], random_state=1,
     ...                           scene_options={"min_boxes": 3, "max_boxes": 3,
     ...                                          "resolution": (40, 30)})
     >>> [(row["policy"], row["containers"]) for row in study.summary()]
     [('height', 2), ('random', 2)]
     """
 
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     scene_options = dict(scene_options or {})
     if isinstance(containers, numbers.Integral) and not isinstance(containers, bool):
         scenes = [None] * check_positive_int(containers, "containers", minimum=1)

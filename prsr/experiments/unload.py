@@ -42,7 +42,7 @@ import time
 
 import numpy as np
 
-from .._validation import check_positive_int
+from .._validation import check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box
 from ..scene.simulated import SimulatedScene, derive_seed
@@ -112,12 +112,13 @@ def _outside(boxes: list[Box], container, tol: float) -> np.ndarray:
     )
 
 
+@seed_alias
 def unload(
     scene,
     policy: str = "payoff",
     detection: str | DetectionModel = "perfect",
     *,
-    seed: int = 0,
+    random_state=0,
     max_steps: int | None = None,
     classifier=None,
     method: str = "auto",
@@ -146,9 +147,12 @@ def unload(
         highest box).
     detection : str or DetectionModel, default "perfect"
         See :func:`detection_model`.
-    seed : int, default 0
+    random_state : int or numpy.random.Generator, default 0
         Seed of the loop's random parts (sensor noise, detection, random choice,
-        sampler); each step draws from sub-streams derived from (seed, step).
+        sampler); each step draws from sub-streams derived from (seed, step).  An
+        int is the seed, recorded as :attr:`UnloadResult.seed`; a Generator gives
+        one draw of ``integers(2**63)``, used and recorded in the same way.
+        ``seed=`` is a deprecated alias.
     max_steps : int, optional
         Stop after this many steps (default: until empty or nothing visible).
     classifier : fitted classifier, optional
@@ -188,7 +192,7 @@ def unload(
     """
 
     scene = _check_scene(scene)
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     if max_steps is not None:
         max_steps = check_positive_int(max_steps, "max_steps", minimum=1)
     if not isinstance(record_frames, bool):

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from .._validation import recorded_seed, seed_alias
 from ..io import atomic_write_text
 from ._unload_plot import plot_unloading
 from .detection import DetectionModel
@@ -69,11 +70,12 @@ def _sweep_plot(rows, policies, xs, xlabel, path, title):
     plt.close(fig)
 
 
+@seed_alias
 def write_report(
     out: Path,
     *,
     containers: int,
-    seed: int,
+    random_state,
     jobs: int,
     scene_options: dict,
     progress: bool,
@@ -88,9 +90,12 @@ def write_report(
     ``unload_report.json`` (every run), ``unload_damage_vs_rate.png``,
     ``unload_damage_vs_noise.png``, ``unload_frames.png``.  The containers run on
     ``executor`` when given (e.g. a Dask cluster's), else on ``jobs`` processes.
-    Returns the wall-clock seconds of its parts.
+    ``random_state`` (int, or a Generator from which one int is drawn with
+    ``integers(2**63)``; ``seed=`` is a deprecated alias) seeds the containers and
+    the loops.  Returns the wall-clock seconds of its parts.
     """
 
+    seed = recorded_seed(random_state)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -108,7 +113,7 @@ def write_report(
     try:
         t0 = time.perf_counter()
         scenes = container_scenes(
-            containers, seed=seed, scene_options=scene_options, executor=executor
+            containers, random_state=seed, scene_options=scene_options, executor=executor
         )
         clock["containers"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -116,7 +121,7 @@ def write_report(
             scenes,
             POLICIES,
             table_models + sweep_models,
-            seed=seed,
+            random_state=seed,
             classifier=classifier,
             record_frames=True,
             executor=executor,

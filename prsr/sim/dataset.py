@@ -26,7 +26,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from .._validation import check_positive_int
+from .._validation import check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, PrsrError, SimulationError
 from ..scene.dataset import (
     DATASET_FORMAT,
@@ -67,7 +67,7 @@ def _generate_one(index: int, seed: int, params: dict) -> tuple[dict, bytes]:
     so it pickles).  The caller writes the file, so that workers on other machines
     need no access to the caller's file system."""
     start = time.perf_counter()
-    scene = generate_scene(seed, **params)
+    scene = generate_scene(random_state=seed, **params)
     return _summary(index, scene, time.perf_counter() - start), scene._npz_bytes()
 
 
@@ -99,10 +99,11 @@ def default_executor(max_workers: int | None = None) -> concurrent.futures.Execu
     )
 
 
+@seed_alias
 def generate_dataset(
     out_dir,
     num_scenes: int,
-    seed: int,
+    random_state,
     *,
     executor: concurrent.futures.Executor | None = None,
     progress: bool = True,
@@ -121,8 +122,10 @@ def generate_dataset(
         Directory (created if needed).
     num_scenes : int
         Number of scenes (the paper's protocol: 200).
-    seed : int
-        Seed of the data set; scene k has seed ``derive_seed(seed, k)``.
+    random_state : int or numpy.random.Generator
+        Seed of the data set, recorded in the manifest: an int, or a Generator
+        from which one int is drawn (``integers(2**63)``); scene k has seed
+        ``derive_seed(seed, k)``.  ``seed=`` is a deprecated alias.
     executor : concurrent.futures.Executor, optional
         Where scenes are made: any Executor, e.g. a Dask ``client.get_executor()``
         (the workers send each scene back; this process writes the files).
@@ -150,7 +153,7 @@ def generate_dataset(
     to 40 carton boxes.
     """
     num_scenes = check_positive_int(num_scenes, "num_scenes", minimum=1)
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     if not isinstance(progress, bool):
         raise InvalidInputError(f"progress must be True or False; got {progress!r}.")
     if executor is not None and not isinstance(executor, concurrent.futures.Executor):

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from .._validation import check_positive_int, check_random_state
+from .._validation import check_positive_int, check_random_state, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, SimulationError
 from ..scene.geometry import Box
 
@@ -398,8 +398,18 @@ def _at_rest(displacement, rotation) -> bool:
     )
 
 
-def pile_scene(boxes, seed: int = 0, **options):
+@seed_alias
+def pile_scene(boxes, random_state=0, **options):
     """Settle, scan (with :data:`PILE_SENSOR` unless overridden) and label a pile.
+
+    Parameters
+    ----------
+    boxes : sequence of Box
+    random_state : int or numpy.random.Generator, default 0
+        Seed of the sensor noise, as in :func:`prsr.sim.simulate_configuration`
+        (``seed=`` is a deprecated alias).
+    **options
+        Simulator options.
 
     Returns
     -------
@@ -407,19 +417,24 @@ def pile_scene(boxes, seed: int = 0, **options):
     """
     from .scene import simulate_configuration
 
-    return simulate_configuration(boxes, seed=seed, **{**PILE_CONTAINER, **PILE_SENSOR, **options})
+    return simulate_configuration(
+        boxes, random_state=random_state, **{**PILE_CONTAINER, **PILE_SENSOR, **options}
+    )
 
 
-def accepted_piles(seed: int = 0, count: int = 5, max_candidates: int = 80, **options) -> list:
+@seed_alias
+def accepted_piles(random_state=0, count: int = 5, max_candidates: int = 80, **options) -> list:
     """The first ``count`` piles of a seeded candidate stream that pass :func:`pile_acceptance`.
 
     Candidate k is :func:`random_pile` of ``derive_seed(seed, 4, k)``; the sensor noise
     of its scan is seeded by the same number.  Candidates are tried in order, so the
-    piles are fixed by ``seed`` alone, before anything is evaluated on them.
+    piles are fixed by the seed alone, before anything is evaluated on them.
 
     Parameters
     ----------
-    seed : int, default 0
+    random_state : int or numpy.random.Generator, default 0
+        The seed: an int, or a Generator from which one int is drawn
+        (``integers(2**63)``).  ``seed=`` is a deprecated alias.
     count : int, default 5
     max_candidates : int, default 80
     **options
@@ -435,7 +450,7 @@ def accepted_piles(seed: int = 0, count: int = 5, max_candidates: int = 80, **op
     from .physics import settle
     from .scene import derive_seed
 
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     count = check_positive_int(count, "count")
     max_candidates = check_positive_int(max_candidates, "max_candidates")
     out = []
@@ -447,7 +462,7 @@ def accepted_piles(seed: int = 0, count: int = 5, max_candidates: int = 80, **op
             rest = settle(boxes, **PILE_CONTAINER)
             if not _at_rest(rest.displacement, rest.rotation):
                 continue
-            scene = pile_scene(boxes, seed=s, **options)
+            scene = pile_scene(boxes, random_state=s, **options)
         except (SimulationError, InvalidInputError):  # unstable or overlapping draws
             continue
         d = scene.diagnostics

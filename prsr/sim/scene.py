@@ -9,7 +9,7 @@ from importlib import metadata
 import numpy as np
 
 from .. import __version__
-from .._validation import check_positive_int, check_random_state
+from .._validation import check_random_state, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, SimulationError
 from ..scene.geometry import Box, yaw_quaternion
 from ..scene.options import Container, LayoutOptions
@@ -141,10 +141,11 @@ def _build_scene(boxes, separation, seed, opts, kind, diagnostics, sensor_rng) -
     )
 
 
-def generate_scene(seed: int, **options) -> SimulatedScene:
+@seed_alias
+def generate_scene(random_state, **options) -> SimulatedScene:
     """A random stack of cartons in the container, settled, scanned and labelled.
 
-    The layout (:class:`LayoutOptions`) is drawn from ``seed``, settled under
+    The layout (:class:`LayoutOptions`) is drawn from ``random_state``, settled under
     gravity (:class:`PhysicsOptions`), labelled by removal tests
     (:class:`GroundTruthOptions`) and scanned from the door (:class:`SensorOptions`).
     A draw that does not settle, loses a carton out of the container or fails the
@@ -153,8 +154,11 @@ def generate_scene(seed: int, **options) -> SimulatedScene:
 
     Parameters
     ----------
-    seed : int
-        Non-negative seed.
+    random_state : int or numpy.random.Generator
+        The scene's seed: a non-negative int, used and recorded as
+        :attr:`SimulatedScene.seed`, or a Generator, from which one int is drawn
+        (``integers(2**63)``) and used and recorded in the same way.  ``seed=`` is
+        a deprecated alias.
     **options
         Fields of :class:`Container`, :class:`LayoutOptions`, :class:`PhysicsOptions`,
         :class:`SensorOptions`, :class:`GroundTruthOptions` as keywords, or whole
@@ -183,7 +187,7 @@ def generate_scene(seed: int, **options) -> SimulatedScene:
     >>> s.n, s.support.shape
     (3, (3, 3))
     """
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     opts = make_options(options, where="generate_scene")
     errors = []
     for attempt in range(opts.layout.max_attempts):
@@ -223,13 +227,14 @@ def generate_scene(seed: int, **options) -> SimulatedScene:
         except SimulationError as exc:
             errors.append(f"attempt {attempt}: {exc}")
     raise SimulationError(
-        f"generate_scene(seed={seed}) found no valid scene in max_attempts="
+        f"generate_scene(random_state={seed}) found no valid scene in max_attempts="
         f"{opts.layout.max_attempts} draws: " + "; ".join(errors)
     )
 
 
+@seed_alias
 def simulate_configuration(
-    boxes: Sequence[Box], *, seed: int = 0, settle: bool = True, **options
+    boxes: Sequence[Box], *, random_state=0, settle: bool = True, **options
 ) -> SimulatedScene:
     """Settle, scan and label a given configuration (e.g. boxes registered from a real scan).
 
@@ -237,8 +242,10 @@ def simulate_configuration(
     ----------
     boxes : sequence of Box (or dicts in ``Box.to_dict`` form)
         Boxes inside the container (frame: see :class:`Container`).
-    seed : int, default 0
-        Seed of the sensor noise.
+    random_state : int or numpy.random.Generator, default 0
+        Seed of the sensor noise: an int, recorded as :attr:`SimulatedScene.seed`,
+        or a Generator, from which one int is drawn (``integers(2**63)``) and
+        recorded.  ``seed=`` is a deprecated alias.
     settle : bool, default True
         Let the boxes settle under gravity first (registered poses float or
         interpenetrate slightly); with False they must already be at rest.
@@ -268,7 +275,7 @@ def simulate_configuration(
     array([[False,  True],
            [False, False]])
     """
-    seed = check_positive_int(seed, "seed", minimum=0)
+    seed = recorded_seed(random_state)
     if not isinstance(settle, bool):
         raise InvalidInputError(f"settle must be True or False; got {settle!r}.")
     opts = make_options(options, _CONFIG_GROUPS, where="simulate_configuration")
