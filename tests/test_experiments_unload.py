@@ -247,7 +247,7 @@ def test_study_summary_matches_the_runs_and_pairs_containers():
 
 
 def test_process_pool_gives_the_serial_results():
-    kw = {"seed": 5, "scene_options": {**SMALL, "min_boxes": 4, "max_boxes": 4}}
+    kw = {"random_state": 5, "scene_options": {**SMALL, "min_boxes": 4, "max_boxes": 4}}
     serial = unload_containers(2, ["random", "height"], ["incomplete"], **kw)
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
         pooled = unload_containers(2, ["random", "height"], ["incomplete"], executor=pool, **kw)

@@ -385,7 +385,7 @@ def test_unknown_option_is_named_with_the_valid_ones(call, name):
         (lambda: SensorOptions(resolution=(10,)), r"resolution must be \(columns, rows\)"),
         (lambda: SensorOptions(min_range=3, max_range=2), "max_range must exceed min_range"),
         (lambda: Container(width=-1), "width must be > 0"),
-        (lambda: generate_scene(-1), "seed must be an integer >= 0"),
+        (lambda: generate_scene(-1), "random_state must be a non-negative int"),
     ],
 )
 def test_invalid_option_values(factory, match):

@@ -103,13 +103,13 @@ def test_load_dataset_errors(tmp_path):
     ("kwargs", "match"),
     [
         ({"num_scenes": 0}, "num_scenes must be an integer >= 1"),
-        ({"seed": -2}, "seed must be an integer >= 0"),
+        ({"random_state": -2}, "random_state must be a non-negative int"),
         ({"executor": "pool"}, "executor must be a concurrent.futures.Executor"),
         ({"boxes": 3}, "unknown option 'boxes'"),
     ],
 )
 def test_generate_dataset_bad_input(tmp_path, kwargs, match):
-    args = {"out_dir": tmp_path, "num_scenes": 1, "seed": 0, "progress": False, **kwargs}
+    args = {"out_dir": tmp_path, "num_scenes": 1, "random_state": 0, "progress": False, **kwargs}
     with pytest.raises(InvalidInputError, match=match):
         generate_dataset(**args)
 
