@@ -51,6 +51,7 @@ __all__ = [
     "PayoffDecisionMaker",
     "ProbabilityDecisionMaker",
     "RandomDecisionMaker",
+    "recommended",
 ]
 
 
@@ -368,3 +369,21 @@ class OracleDecisionMaker(DecisionMaker):
             )
         c = true_costs(truth)
         return Choice(index=argmin_cost(c), expected_costs=c.astype(np.float64))
+
+
+def recommended(classifier=None, **options):
+    """The recommended decision maker (:class:`prsr.recommended.RecommendedDecisionMaker`).
+
+    The paper's world model and payoff, with physically impossible support ruled
+    out, the undetected boxes the point cloud shows in the expected cost, and ties
+    to the highest box.  Same ``choose(boxes, points, random_state=...)`` as the
+    other makers.
+
+    Examples
+    --------
+    >>> recommended().name
+    'recommended'
+    """
+    from .recommended import RecommendedDecisionMaker
+
+    return RecommendedDecisionMaker(classifier, **options)

@@ -68,7 +68,7 @@ __all__ = [
 ]
 
 #: Policy names accepted by :func:`unload` (the decision makers of :mod:`prsr.policies`).
-POLICIES = ("payoff", "independent", "height", "random", "oracle")
+POLICIES = ("payoff", "independent", "height", "random", "oracle", "recommended")
 #: Detection model names accepted by :func:`detection_model`.
 DETECTIONS = ("perfect", "incomplete", "noisy", "incomplete+noisy")
 #: The parts of an unloading step that are timed.
@@ -350,6 +350,11 @@ class _MakerPolicy:
         if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
             maker = self.large
         P = _timed(step, "features", maker.probabilities, step.detected, step.points)
+        # the recommended maker also reads the boxes' geometry and the cloud
+        scene = {}
+        if self.name == "recommended":
+            bounds = step.sim_options["container"].bounds
+            scene = {"boxes": step.detected, "points": step.points, "bounds": bounds}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConvergenceWarning)
             choice = _timed(
@@ -358,6 +363,7 @@ class _MakerPolicy:
                 maker.choose_from_probabilities,
                 P,
                 random_state=step.random_state,
+                **scene,
             )
         unconverged = 0
         for w in caught:
@@ -434,6 +440,11 @@ def _make_policy(name: str, classifier, method: str, decide_options: dict):
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
+    if name == "recommended":
+        from .recommended import RecommendedDecisionMaker
+
+        options = {**SAMPLER_OPTIONS, **decide_options}
+        return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
@@ -986,12 +997,16 @@ def container_scenes(
 
 
 _WARM: set = set()
+#: The policies that take ``decide_options`` (sampler settings; the recommended
+#: maker's switches too, see :class:`prsr.recommended.RecommendedDecisionMaker`).
+_TAKES_OPTIONS = ("payoff", "recommended")
+_SAMPLER_KEYS = ("num_samples", "num_warmup", "num_chains", "thin", "target_mcse", "max_sweeps")
 
 
 def _warm_up(policies, classifier, decide_options) -> None:
     """Compile the numba kernels and load the classifier once per process, so that
     a worker's first step is not timed with them (what the benchmark excludes too)."""
-    needs = {"payoff", "independent"} & set(policies) - _WARM
+    needs = {"payoff", "independent", "recommended"} & set(policies) - _WARM
     if not needs:
         return
     from .decision import decide
@@ -1001,11 +1016,13 @@ def _warm_up(policies, classifier, decide_options) -> None:
     from . import policies as makers
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
-    if "payoff" in needs:
+    if {"payoff", "recommended"} & needs:
         decide(np.full((4, 4), 0.2), method="exact")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            decide(np.full((9, 9), 0.2), "mcmc", 0, **(decide_options or SAMPLER_OPTIONS))
+            options = {k: v for k, v in (decide_options or SAMPLER_OPTIONS).items()}
+            options = {k: v for k, v in options.items() if k in _SAMPLER_KEYS}
+            decide(np.full((9, 9), 0.2), "mcmc", 0, **options)
     _WARM.update(needs)
 
 
@@ -1028,7 +1045,7 @@ def _container_task(task: dict) -> tuple[list, list]:
                     classifier=task["classifier"],
                     method=task["method"],
                     record_frames=task["record_frames"],
-                    **(task["decide_options"] if policy == "payoff" else {}),
+                    **(task["decide_options"] if policy in _TAKES_OPTIONS else {}),
                 )
             )
         except SimulationError as exc:
@@ -1145,7 +1162,7 @@ def unload_containers(
     if not runs:
         raise InvalidInputError("no runs to make: give at least one policy and one detection.")
     for p, _ in runs:
-        _make_policy(p, None, method, decide_options if p == "payoff" else {})
+        _make_policy(p, None, method, decide_options if p in _TAKES_OPTIONS else {})
     task = {
         "seed": seed,
         "runs": [(p, _params(m.to_dict())) for p, m in runs],

@@ -81,7 +81,9 @@ def fake_classifier(monkeypatch):
 
 
 def run_cli(capsys, *args):
-    code = cli.main(["decide", *map(str, args)])
+    # these tests check the paper's payoff path; test_recommended_cli checks the default
+    policy = () if "--policy" in args else ("--policy", "payoff")
+    code = cli.main(["decide", *map(str, args), *policy])
     out, err = capsys.readouterr()
     return code, out, err
 

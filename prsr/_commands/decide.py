@@ -52,6 +52,14 @@ def register(subparsers) -> None:
         default="auto",
         help="inference: exact enumeration, the sampler, or auto (exact for small sets)",
     )
+    p.add_argument(
+        "--policy",
+        choices=("recommended", "payoff"),
+        default="recommended",
+        help="recommended (default): the payoff over consistent worlds with support from above "
+        "ruled out, the undetected boxes the cloud shows on each box counted, ties to the "
+        "highest box (prsr.policies.recommended); payoff: the paper's Eq. 12-13 unchanged",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
     p.add_argument(
@@ -193,12 +201,20 @@ def run(args: argparse.Namespace) -> int:
 
     if "progress" not in options:  # the sampler draws its own bar
         say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
-    decision = decide(P, method=args.method, random_state=args.seed, **options)
+    if args.policy == "payoff":
+        decision = decide(P, method=args.method, random_state=args.seed, **options)
+    else:
+        decision = _recommended(args, scene, P, points, options)
 
     report = decision_to_dict(
         decision, scene.ids, P, probabilities_source=source, domain_warnings=outside
     )
     report["input"] = checks.to_dict()
+    report["policy"] = args.policy
+    if args.policy == "recommended":
+        report["unseen_load"] = {
+            i: float(u) for i, u in zip(scene.ids, decision.unseen_load, strict=True)
+        }
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
         sys.stdout.write(text)
@@ -216,6 +232,28 @@ def run(args: argparse.Namespace) -> int:
         for line in _choice_lines(report):
             print(f"prsr decide: {line}", file=sys.stderr)
     return 0
+
+
+def _recommended(args, scene, P, points, options):
+    """The recommended maker's decision; the container's interior from the scene's frame."""
+    import numpy as np
+
+    from ..recommended import DEFAULT_BOUNDS, RecommendedDecisionMaker
+
+    frame = dict(scene.frame or {})
+    width = frame.get("width", 2 * DEFAULT_BOUNDS[3])
+    height = frame.get("height", DEFAULT_BOUNDS[5])
+    # without a length the back wall lies at least behind the farthest box
+    length = frame.get("length", max(float(b.aabb[4]) for b in scene.boxes))
+    bounds = (-width / 2, 0.0, 0.0, width / 2, length, height)
+    maker = RecommendedDecisionMaker(method=args.method, **options)
+    return maker.decide(
+        P,
+        list(scene.boxes),
+        points=None if points is None else np.asarray(points),
+        random_state=args.seed,
+        bounds=bounds,
+    )
 
 
 def _choice_lines(report: dict) -> list:

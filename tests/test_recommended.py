@@ -1,0 +1,150 @@
+"""The recommended decision maker (issue 16): hard geometry, unseen load, height ties."""
+
+import numpy as np
+import pytest
+
+from prsr import Box
+from prsr.exceptions import InvalidInputError
+from prsr.policies import PayoffDecisionMaker, recommended
+from prsr.recommended import RecommendedDecisionMaker, impossible_support, unseen_load
+from prsr.sim import simulate_configuration
+
+CARTON = (0.4, 0.4, 0.4)
+
+
+def _random_boxes(rng, n):
+    out = []
+    for _ in range(n):
+        size = rng.uniform(0.2, 0.6, 3)
+        pos = (rng.uniform(-1, 1), rng.uniform(1, 3), rng.uniform(0.1, 1.5))
+        yaw = rng.uniform(-0.3, 0.3)
+        out.append(Box(size, pos, (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))))
+    return out
+
+
+def test_default_bounds_are_the_default_container():
+    from prsr.recommended import DEFAULT_BOUNDS
+    from prsr.sim import Container
+
+    np.testing.assert_allclose(DEFAULT_BOUNDS, Container().bounds)
+
+
+def test_impossible_support_is_bottom_above_top_by_corners():
+    rng = np.random.default_rng(0)
+    boxes = _random_boxes(rng, 12)
+    got = impossible_support(boxes, tol=0.02)
+    for i, a in enumerate(boxes):
+        for j, b in enumerate(boxes):
+            # independent reference: the lowest corner of i against the highest corner of j
+            expect = i != j and a.corners[:, 2].min() >= b.corners[:, 2].max() - 0.02
+            assert got[i, j] == expect
+
+
+def test_unseen_load_sees_the_undetected_box_on_a_detected_one():
+    # a two-box tower and a lone box beside it, scanned by the simulated sensor
+    boxes = [
+        Box(CARTON, (-0.3, 2.5, 0.2), mass=5.0),
+        Box(CARTON, (-0.3, 2.5, 0.6), mass=5.0),
+        Box(CARTON, (0.5, 2.5, 0.2), mass=5.0),
+    ]
+    scene = simulate_configuration(boxes)
+    assert scene.support[0, 1] and not scene.support[2].any()  # the physics agrees
+    low, top, lone = scene.boxes
+    # only the bottom of the tower and the lone box are detected
+    load = unseen_load([low, lone], scene.points)
+    assert load.tolist() == [1.0, 0.0]
+    # with the top box detected too, its points are explained
+    assert unseen_load([low, top, lone], scene.points).tolist() == [0.0, 0.0, 0.0]
+    # a three-box tower of which only the bottom is seen carries two unseen boxes
+    three = simulate_configuration([Box(CARTON, (0.0, 2.5, 0.2 + 0.4 * k)) for k in range(3)])
+    assert unseen_load([three.boxes[0]], three.points).tolist() == [2.0]
+
+
+def test_the_recommended_maker_takes_the_free_box_not_the_loaded_one():
+    boxes = [
+        Box(CARTON, (-0.3, 2.5, 0.2), mass=5.0),
+        Box(CARTON, (-0.3, 2.5, 0.6), mass=5.0),
+        Box(CARTON, (0.5, 2.5, 0.2), mass=5.0),
+    ]
+    scene = simulate_configuration(boxes)
+    detected = [scene.boxes[0], scene.boxes[2]]
+    P = np.array([[0.0, 0.05], [0.1, 0.0]])  # the classifier sees nothing between them
+    choice = RecommendedDecisionMaker().choose_from_probabilities(P, detected, points=scene.points)
+    assert choice.index == 1  # the lone box: the tower's bottom carries an unseen box
+    assert choice.expected_costs[0] >= 1.0
+    # the paper's payoff cannot tell them apart and takes the lowest index
+    assert PayoffDecisionMaker().choose_from_probabilities(P).index == 0
+    # switched off, the unseen load no longer counts
+    off = RecommendedDecisionMaker(use_unseen_load=False, tie_tolerance=0.0)
+    assert off.choose_from_probabilities(P, detected, points=scene.points).index == 0
+
+
+def test_with_every_ingredient_off_it_is_the_payoff_decision():
+    rng = np.random.default_rng(3)
+    boxes = [Box(CARTON, (0.5 * k, 2.0, 0.2)) for k in range(5)]
+    plain = RecommendedDecisionMaker(rule_out_above=False, use_unseen_load=False, tie_tolerance=0)
+    for _ in range(20):
+        P = rng.uniform(0, 1, (5, 5))
+        np.fill_diagonal(P, 0)
+        ref = PayoffDecisionMaker().choose_from_probabilities(P)
+        got = plain.choose_from_probabilities(P, boxes)
+        assert got.index == ref.index
+        np.testing.assert_allclose(got.expected_costs, ref.expected_costs, atol=1e-12)
+
+
+def test_the_unseen_load_propagates_to_the_carrier_of_the_carrier():
+    # box 0 surely carries box 1 (detected), and box 1 carries one unseen box
+    boxes = [Box(CARTON, (0.0, 2.0, 0.2)), Box(CARTON, (0.0, 2.0, 0.6)), Box(CARTON, (1, 2, 0.2))]
+    patch = np.column_stack([np.zeros(30), np.full(30, 1.85), np.linspace(0.9, 1.1, 30)])
+    P = np.array([[0, 0.999, 0.0], [0.0, 0, 0.0], [0.0, 0.0, 0]])
+    c = RecommendedDecisionMaker().choose_from_probabilities(P, boxes, points=patch)
+    # C_0 = 0 + P(0->1) (1 + 1), C_1 = 1, C_2 = 0
+    np.testing.assert_allclose(c.expected_costs, [2 * 0.999 / (0.999 + 0.001), 1.0, 0.0], atol=1e-3)
+    assert c.index == 2
+
+
+def test_out_of_training_sizes_and_tilts_still_prefer_a_box_with_nothing_on_top():
+    """A pile unlike the training data: flat wide cartons, a tilted one, a small cube on top."""
+    tilt = np.deg2rad(12) / 2
+    boxes = [
+        Box((0.9, 0.7, 0.25), (-0.35, 2.6, 0.125), mass=8.0),
+        Box((0.9, 0.7, 0.25), (0.6, 2.6, 0.125), mass=8.0),
+        Box((0.8, 0.6, 0.2), (0.1, 2.6, 0.36), mass=4.0),  # bridges the two
+        Box((0.25, 0.25, 0.25), (0.1, 2.6, 0.6), mass=1.0),  # small cube on the bridge
+        Box((0.35, 0.5, 0.5), (-0.99, 2.6, 0.3), (np.sin(tilt), 0, 0, np.cos(tilt)), mass=3.0),
+    ]
+    scene = simulate_configuration(boxes)
+    truth = scene.support
+    free = {k for k in range(scene.n) if not truth[k].any()}
+    assert free and len(free) < scene.n
+    for seed in range(2):
+        choice = recommended().choose(scene.boxes, scene.points, random_state=seed)
+        assert choice.index in free
+    # with only the two bottom boxes and the bridge detected, the bridge carries the
+    # unseen cube: the bridge is not taken
+    detected = [scene.boxes[k] for k in (0, 1, 2)]
+    choice = recommended().choose(detected, scene.points, random_state=0)
+    assert choice.expected_costs[2] >= 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"tie_tolerance": -1}, "tie_tolerance must be a finite number >= 0; got -1"),
+        ({"rule_out_above": "yes"}, "rule_out_above must be True or False"),
+        ({"method": "fast"}, "method must be one of"),
+    ],
+)
+def test_bad_options_are_refused(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        RecommendedDecisionMaker(**kwargs)
+
+
+def test_bad_calls_are_refused():
+    dm = RecommendedDecisionMaker()
+    with pytest.raises(InvalidInputError, match="pass boxes= with P"):
+        dm.choose_from_probabilities([[0, 0.5], [0.5, 0]])
+    with pytest.raises(InvalidInputError, match="P describes 2 objects but 1 boxes"):
+        dm.choose_from_probabilities([[0, 0.5], [0.5, 0]], [Box(CARTON, (0, 2, 0.2))])
+    with pytest.raises(InvalidInputError, match="box_height must be > 0"):
+        unseen_load([Box(CARTON, (0, 2, 0.2))], np.zeros((1, 3)), box_height=0)
