@@ -15,6 +15,7 @@ nav:
   - Learning support relations: learning.md
   - The sampler: sampler.md
   - Unloading whole containers: unloading.md
+  - Decisions that beat highest first: decisions.md
   - Command line: cli.md
   - JSON schemas: schema.md
   - Architecture: architecture.md

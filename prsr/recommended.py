@@ -40,7 +40,6 @@ References
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 from dataclasses import dataclass
@@ -48,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import check_probability_matrix
-from .exceptions import InvalidInputError, ModelFileError
+from .exceptions import InvalidInputError
 from .policies import Choice, ProbabilityDecisionMaker, _check_boxes, _check_points
 from .posterior import Decision, argmin_cost, best_two
 
@@ -110,21 +109,6 @@ def impossible_support(boxes, tol: float = ABOVE_TOLERANCE) -> np.ndarray:
     out = aabbs[:, None, 2] >= aabbs[None, :, 5] - tol
     np.fill_diagonal(out, False)
     return out
-
-
-def tilts(boxes) -> np.ndarray:
-    """How far (degrees) each box is tipped over: the angle between the vertical and
-    the box axis nearest to it (0 for a box lying flat on any face).
-
-    >>> from prsr import Box
-    >>> import math
-    >>> q = (math.sin(math.radians(15)), 0.0, 0.0, math.cos(math.radians(15)))
-    >>> np.round(tilts([Box((0.4, 0.4, 0.4), (0, 1, 0.2)), Box((0.4, 0.4, 0.4), (0, 1, 1), q)]), 6)
-    array([ 0., 30.])
-    """
-    boxes = _check_boxes(boxes)
-    up = np.array([np.max(np.abs(b.rotation[2])) for b in boxes])
-    return np.degrees(np.arccos(np.clip(up, -1.0, 1.0)))
 
 
 def _inside(points: np.ndarray, box, margin: float) -> np.ndarray:
@@ -291,136 +275,6 @@ class RecommendedDecision(Decision):
         return float(np.hypot(mcse[self.action], mcse[k]))
 
 
-_RISK = None
-
-
-def _risk_model() -> dict:
-    global _RISK
-    if _RISK is None:
-        from importlib.resources import files
-
-        _RISK = json.loads(files("prsr").joinpath("data/removal_risk.json").read_text())
-        if list(_RISK["features"]) != list(FEATURES):
-            raise ModelFileError(
-                f"prsr/data/removal_risk.json was fitted on features {_RISK['features']}, not "
-                f"{list(FEATURES)}: refit it with benchmarks/fit_removal_risk.py."
-            )
-    return _RISK
-
-
-def removal_risk(features) -> np.ndarray:
-    """P(removing the box moves at least one other box), per row of :func:`removal_features`.
-
-    The logistic regression of ``prsr/data/removal_risk.json``, fitted on removal
-    tests of simulated containers by ``benchmarks/fit_removal_risk.py``.
-    """
-    m = _risk_model()
-    X = (np.asarray(features, dtype=np.float64) - np.asarray(m["mean"])) / np.asarray(m["scale"])
-    return 1.0 / (1.0 + np.exp(-(X @ np.asarray(m["coef"]) + m["intercept"])))
-
-
-#: Names of the per-box features of :func:`removal_features`, in column order.
-FEATURES = (
-    "cost",
-    "unseen_load",
-    "height_rank",
-    "below_top",
-    "bottom",
-    "tilt",
-    "neighbour_tilt",
-    "side_neighbours",
-    "side_points",
-    "front_points",
-    "max_supports",
-    "supported_by",
-)
-
-
-def removal_features(boxes, points, P, costs, load, *, bounds=DEFAULT_BOUNDS) -> np.ndarray:
-    """Per detected box, what the robot knows about what its removal could disturb.
-
-    Columns (:data:`FEATURES`): the cost :math:`C_j`; the unseen load
-    :math:`u_j`; the height rank among the detected boxes (0 = the highest centre)
-    over n; how far (m) its top lies below the highest top; its bottom's height;
-    its tilt (degrees, :func:`tilts`); the largest tilt of a detected box within
-    5 cm of it; how many detected boxes lie within 5 cm of its sides; the
-    unexplained cloud points (hundreds) within 10 cm of its left and right faces,
-    and in front of its front face, at its height; the largest ``P[j, y]`` and the
-    sum of ``P[y, j]``.
-
-    Parameters
-    ----------
-    boxes : sequence of prsr.Box, length n
-    points : array_like of shape (N, 3)
-    P : ndarray of shape (n, n)
-        ``P[i, j]`` = probability that box i supports box j (after hard factors).
-    costs, load : ndarray of shape (n,)
-        :math:`C` and :math:`u` of :meth:`RecommendedDecisionMaker.decide`.
-    bounds : sequence of 6 floats
-
-    Returns
-    -------
-    ndarray of shape (n, len(FEATURES))
-    """
-    boxes = _check_boxes(boxes)
-    pts = _check_points(points)
-    n = len(boxes)
-    aabbs = np.array([b.aabb for b in boxes])
-    z = np.array([b.position[2] for b in boxes])
-    rank = np.argsort(np.argsort(-z, kind="stable"), kind="stable") / max(1, n)
-    tilt = tilts(boxes)
-    lo, hi = aabbs[:, :3], aabbs[:, 3:]
-    gap = np.maximum(
-        0.0, np.maximum(lo[:, None, :] - hi[None, :, :], lo[None, :, :] - hi[:, None, :])
-    )
-    near = np.all(gap <= 0.05, axis=2)
-    np.fill_diagonal(near, False)
-    side = near & (gap[:, :, 0] > 0) & np.all(gap[:, :, 1:] <= 0.0, axis=2)
-    lo_hi = np.asarray(bounds, dtype=np.float64)
-    if len(pts):
-        keep = (pts[:, 0] > lo_hi[0] + LOAD_MARGIN) & (pts[:, 0] < lo_hi[3] - LOAD_MARGIN)
-        keep &= (pts[:, 1] < lo_hi[4] - WALL_MARGIN) & (pts[:, 2] < lo_hi[5] - WALL_MARGIN)
-        keep &= pts[:, 2] > LOAD_MARGIN  # the floor
-        pts = pts[keep]
-        explained = np.zeros(len(pts), dtype=bool)
-        for b in boxes:
-            explained |= _inside(pts, b, LOAD_MARGIN)
-        pts = pts[~explained]
-    side_pts = np.zeros(n)
-    front_pts = np.zeros(n)
-    for j in range(n):
-        xmin, ymin, zmin, xmax, ymax, zmax = aabbs[j]
-        if not len(pts):
-            break
-        zin = (pts[:, 2] > zmin) & (pts[:, 2] < zmax)
-        yin = (pts[:, 1] > ymin - LOAD_MARGIN) & (pts[:, 1] < ymax)
-        left = (pts[:, 0] > xmin - 0.1) & (pts[:, 0] < xmin)
-        right = (pts[:, 0] > xmax) & (pts[:, 0] < xmax + 0.1)
-        side_pts[j] = np.count_nonzero(zin & yin & (left | right)) / 100.0
-        xin = (pts[:, 0] > xmin) & (pts[:, 0] < xmax)
-        front = (pts[:, 1] > ymin - 0.15) & (pts[:, 1] < ymin - LOAD_MARGIN)
-        front_pts[j] = np.count_nonzero(zin & xin & front) / 100.0
-    Pz = np.array(P, dtype=np.float64)
-    np.fill_diagonal(Pz, 0.0)
-    neighbour_tilt = np.array([tilt[near[j]].max(initial=0.0) for j in range(n)])
-    return np.column_stack(
-        [
-            costs,
-            load,
-            rank,
-            aabbs[:, 5].max() - aabbs[:, 5],
-            aabbs[:, 2],
-            tilt,
-            neighbour_tilt,
-            side.sum(axis=1),
-            side_pts,
-            front_pts,
-            Pz.max(axis=1, initial=0.0),
-            Pz.sum(axis=0),
-        ]
-    )
-
-
 class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     """The recommended decision maker: payoff + hard geometry + unseen load + height ties.
 
@@ -466,7 +320,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         rule_out_above: bool = True,
         use_unseen_load: bool = True,
         tie_tolerance: float = 0.05,
-        risk_weight: float = 0.0,
         method: str = "auto",
         load_options: dict | None = None,
         **sampler_options,
@@ -483,7 +336,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         self.rule_out_above = rule_out_above
         self.use_unseen_load = use_unseen_load
         self.tie_tolerance = _nonneg("tie_tolerance", tie_tolerance)
-        self.risk_weight = _nonneg("risk_weight", risk_weight)
         self.method = method
         self.load_options = dict(load_options or {})
         self.sampler_options = sampler_options
@@ -569,18 +421,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 options["bounds"] = bounds
             u = unseen_load(boxes, points, **options)
         costs = u + M @ (1.0 + u)
-        risk = None
-        if self.risk_weight:
-            features = removal_features(
-                boxes,
-                points if points is not None else np.zeros((0, 3)),
-                P,
-                costs,
-                u,
-                bounds=DEFAULT_BOUNDS if bounds is None else bounds,
-            )
-            risk = removal_risk(features)
-            costs = costs + self.risk_weight * risk
         if self.tie_tolerance == 0:
             index = argmin_cost(costs)
         else:

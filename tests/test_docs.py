@@ -83,7 +83,7 @@ def test_decision_example_is_what_decide_prints(tmp_path, capsys):
     shown = json.loads(_blocks("schema.md", "json")[1])
     np.save(tmp_path / "P.npy", np.array([[0, 0.9, 0.1], [0.05, 0, 0.04], [0.03, 0.02, 0]]))
     args = ["decide", str(tmp_path / "scene.json"), "--probabilities", str(tmp_path / "P.npy")]
-    assert cli.main([*args, "--quiet"]) == 0
+    assert cli.main([*args, "--policy", "payoff", "--quiet"]) == 0
     real = json.loads(capsys.readouterr().out)
     assert real["chosen"] == shown["chosen"] and real["ids"] == shown["ids"]
     for key in (

@@ -1,5 +1,7 @@
 """The recommended decision maker (issue 16): hard geometry, unseen load, height ties."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -148,3 +150,75 @@ def test_bad_calls_are_refused():
         dm.choose_from_probabilities([[0, 0.5], [0.5, 0]], [Box(CARTON, (0, 2, 0.2))])
     with pytest.raises(InvalidInputError, match="box_height must be > 0"):
         unseen_load([Box(CARTON, (0, 2, 0.2))], np.zeros((1, 3)), box_height=0)
+
+
+def test_unload_command_runs_the_recommended_policy(tmp_path, capsys):
+    from prsr import cli
+
+    argv = ["unload", "--containers", "1", "--policy", "recommended,height", "--max-steps", "3"]
+    argv += ["--min-boxes", "8", "--max-boxes", "8", "--quiet", "--out", str(tmp_path)]
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "| recommended |" in out and "| height |" in out
+    results = json.loads((tmp_path / "unload_results.json").read_text())["results"]
+    rec = [r for r in results if r["policy"] == "recommended"]
+    assert len(rec) == 1 and len(rec[0]["steps"]) == 3
+    # every step chose a detected box and says how it inferred
+    for step in rec[0]["steps"]:
+        assert step["chosen"] in step["detected"]
+        assert step["info"]["method"] in ("exact", "mcmc")
+
+
+def test_unload_command_refuses_a_bad_policy_name(capsys):
+    from prsr import cli
+
+    assert cli.main(["unload", "--quiet", "--policy", "recomended"]) == 2
+    err = capsys.readouterr().err
+    assert "--policy must be one of" in err and "recommended" in err and "'recomended'" in err
+    assert "Traceback" not in err
+
+
+def test_decide_command_defaults_to_recommended_and_keeps_payoff(tmp_path, capsys):
+    """A tower of two boxes and a lone box; only the tower's bottom and the lone box are
+    in the scene file: the cloud shows the undetected top box."""
+    from prsr import cli
+    from prsr.io import json_schema
+
+    properties = set(json_schema("decision")["properties"])
+
+    boxes = [
+        Box(CARTON, (-0.3, 2.5, 0.2), mass=5.0),
+        Box(CARTON, (-0.3, 2.5, 0.6), mass=5.0),
+        Box(CARTON, (0.5, 2.5, 0.2), mass=5.0),
+    ]
+    scene = simulate_configuration(boxes)
+    low, _, lone = scene.boxes
+    doc = {
+        "schema": "prsr.scene/1",
+        "boxes": [
+            {"id": "low", "size": list(low.size), "position": list(low.position),
+             "orientation": list(low.orientation)},
+            {"id": "lone", "size": list(lone.size), "position": list(lone.position),
+             "orientation": list(lone.orientation)},
+        ],
+    }  # fmt: skip
+    (tmp_path / "s.json").write_text(json.dumps(doc))
+    np.save(tmp_path / "c.npy", scene.points)
+    np.save(tmp_path / "P.npy", np.array([[0.0, 0.05], [0.1, 0.0]]))
+    base = ["decide", str(tmp_path / "s.json"), "--quiet"]
+    assert cli.main([*base, "--points", str(tmp_path / "c.npy")]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) <= properties
+    assert report["policy"] == "recommended"
+    assert report["unseen_load"]["low"] >= 1.0 and report["unseen_load"]["lone"] == 0.0
+    assert report["chosen"] == "lone"
+    assert report["expected_costs"]["low"] >= 1.0
+    # --policy payoff is the paper's Eq. 13 on the given P: box 'low' (0.05 < 0.1)
+    assert cli.main([*base, "--probabilities", str(tmp_path / "P.npy"), "--policy", "payoff"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) <= properties
+    assert report["policy"] == "payoff" and report["chosen"] == "low"
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([*base, "--policy", "best"])
+    assert exit_.value.code == 2
+    assert "--policy: invalid choice: 'best'" in capsys.readouterr().err

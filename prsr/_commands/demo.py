@@ -38,6 +38,13 @@ def register(sub):
         help="number of boxes in the container (default: 30-40 at random, as in the paper)",
     )
     p.add_argument("--method", choices=["auto", "exact", "mcmc"], default="auto")
+    p.add_argument(
+        "--policy",
+        choices=["recommended", "payoff"],
+        default="recommended",
+        help="decision maker: recommended (default; prsr.policies.recommended) or the paper's "
+        "payoff (Eq. 12-13)",
+    )
     p.add_argument("--out", default="out/demo", help="folder for the figure (created)")
     p.add_argument("--no-figure", action="store_true", help="skip the figure")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -123,7 +130,19 @@ def run(args) -> int:
     if not sampler:
         say(f"exact inference over the consistent worlds of {size} boxes ...")
     extra = {"progress": not args.quiet} if sampler else {}
-    d = decide(P, method=args.method, random_state=args.seed, **extra)
+    if args.policy == "payoff":
+        d = decide(P, method=args.method, random_state=args.seed, **extra)
+    else:
+        from ..recommended import RecommendedDecisionMaker
+
+        maker = RecommendedDecisionMaker(method=args.method, **extra)
+        d = maker.decide(
+            P,
+            boxes,
+            points=scene.points,
+            random_state=args.seed,
+            bounds=scene.options.container.bounds,
+        )
     times["inference"] = time.perf_counter() - t0
 
     truth = scene.support[np.ix_(subset, subset)]
@@ -148,7 +167,7 @@ def run(args) -> int:
     verdict = "optimal" if chosen_cost == best else f"{chosen_cost - best} more than the best"
     print(
         f"\nremove box {int(subset[d.action])}: true cost {chosen_cost} ({verdict}); "
-        f"method {d.method}"
+        f"policy {args.policy}, method {d.method}"
     )
     if d.method == "mcmc":
         print(

@@ -1,0 +1,133 @@
+"""The recommended policy beside the old ones on whole containers, written as it goes.
+
+Run: ``python benchmarks/study_recommended.py run --seed 1616 --containers 30 --jobs 2 --out FILE``
+then ``python benchmarks/study_recommended.py table --out FILE``.
+
+``run`` unloads the containers of ``prsr unload --seed SEED`` (container c:
+``derive_seed(seed, c, 0)``, loop seed ``derive_seed(seed, c, 1)``, exactly as
+:func:`prsr.unload.unload_containers`) with the recommended, height, payoff and
+oracle policies under perfect and incomplete (rate 0.5) detection, one container
+per task, and appends each container's runs to ``FILE`` (JSON lines) as soon as it
+is done, so that a study cut short keeps its finished containers (in container
+order they are the first ones: chosen before looking).  ``table`` prints the mean
+damage per policy and the paired differences (mean, 95 % Student-t interval,
+containers fewer / equal / more, two-sided sign test).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+import numpy as np
+
+POLICIES = ("recommended", "height", "payoff", "oracle")
+DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
+
+
+def _container(task):
+    from prsr.sim import derive_seed, generate_scene
+    from prsr.unload import DetectionModel, unload
+
+    seed, c = task
+    warnings.simplefilter("ignore")
+    scene = generate_scene(derive_seed(seed, c, 0))
+    rows = []
+    for label, det in DETECTIONS.items():
+        for policy in POLICIES:
+            t0 = time.perf_counter()
+            r = unload(scene, policy, DetectionModel(**det), seed=derive_seed(seed, c, 1))
+            m = r.metrics()
+            rows.append(
+                {
+                    "container": c,
+                    "scene_seed": int(scene.seed),
+                    "boxes": scene.n,
+                    "detection": label,
+                    "policy": policy,
+                    "damage": m["damage"],
+                    "displacement_sum": m["displacement_sum"],
+                    "steps": m["steps"],
+                    "unreachable": m["unreachable"],
+                    "seconds": time.perf_counter() - t0,
+                }
+            )
+    return rows
+
+
+def run(args) -> None:
+    done = set()
+    try:
+        with open(args.out) as fh:
+            done = {json.loads(line)["container"] for line in fh if line.strip()}
+    except FileNotFoundError:
+        pass
+    tasks = [(args.seed, c) for c in range(args.containers) if c not in done]
+    with ProcessPoolExecutor(args.jobs) as ex, open(args.out, "a") as fh:
+        for fut in as_completed([ex.submit(_container, t) for t in tasks]):
+            for row in fut.result():
+                fh.write(json.dumps(row) + "\n")
+            fh.flush()
+            print(f"container {row['container']} done", flush=True)
+
+
+def table(args) -> None:
+    from scipy.stats import binomtest
+
+    from prsr.unload import mean_ci
+
+    with open(args.out) as fh:
+        rows = [json.loads(line) for line in fh if line.strip()]
+    dmg = {}
+    for r in rows:
+        dmg.setdefault((r["detection"], r["policy"]), {})[r["container"]] = r["damage"]
+    containers = sorted({r["container"] for r in rows})
+    print(f"{len(containers)} containers of seed {args.seed}\n")
+    print("| detection | policy | damage (boxes moved) [95 % CI] |")
+    print("|---|---|---|")
+    for det in DETECTIONS:
+        for p in POLICIES:
+            v = [dmg[(det, p)][c] for c in containers]
+            m, lo, hi = mean_ci(v)
+            print(f"| {det} | {p} | {m:.2f} [{lo:.2f}, {hi:.2f}] |")
+    print()
+    print(
+        "| detection | policy - baseline | difference [95 % CI] | fewer / equal / more | sign p |"
+    )
+    print("|---|---|---|---|---|")
+    pairs = [("recommended", "height"), ("recommended", "payoff"), ("oracle", "recommended")]
+    pairs += [("payoff", "height"), ("oracle", "payoff")]
+    for det in DETECTIONS:
+        for a, b in pairs:
+            d = np.array([dmg[(det, a)][c] - dmg[(det, b)][c] for c in containers], float)
+            m, lo, hi = mean_ci(d)
+            fewer, equal, more = int((d < 0).sum()), int((d == 0).sum()), int((d > 0).sum())
+            p = binomtest(fewer, fewer + more).pvalue if fewer + more else 1.0
+            print(
+                f"| {det} | {a} - {b} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] | "
+                f"{fewer} / {equal} / {more} | {p:.2g} |"
+            )
+        gap = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "oracle")][c] for c in containers])
+        won = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "recommended")][c] for c in containers])
+        print(f"| {det} | share of the payoff - oracle gap closed | {won / gap:.2f} | | |")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mode", choices=("run", "table"))
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--containers", type=int, default=30)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    if args.containers < 1 or args.jobs < 1:
+        sys.exit("--containers and --jobs must be >= 1")
+    (run if args.mode == "run" else table)(args)
+
+
+if __name__ == "__main__":
+    main()
