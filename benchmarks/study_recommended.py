@@ -66,7 +66,8 @@ def run(args) -> None:
             done = {json.loads(line)["container"] for line in fh if line.strip()}
     except FileNotFoundError:
         pass
-    tasks = [(args.seed, c) for c in range(args.containers) if c not in done]
+    first = args.first or 0
+    tasks = [(args.seed, c) for c in range(first, args.containers) if c not in done]
     with ProcessPoolExecutor(args.jobs) as ex, open(args.out, "a") as fh:
         for fut in as_completed([ex.submit(_container, t) for t in tasks]):
             for row in fut.result():
@@ -80,8 +81,10 @@ def table(args) -> None:
 
     from prsr.unload import mean_ci
 
-    with open(args.out) as fh:
-        rows = [json.loads(line) for line in fh if line.strip()]
+    rows = []
+    for path in args.out.split(","):
+        with open(path) as fh:
+            rows += [json.loads(line) for line in fh if line.strip()]
     dmg = {}
     for r in rows:
         dmg.setdefault((r["detection"], r["policy"]), {})[r["container"]] = r["damage"]
@@ -122,7 +125,8 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--containers", type=int, default=30)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", required=True)
+    parser.add_argument("--out", required=True, help="JSON lines; table: several, comma-separated")
+    parser.add_argument("--first", type=int, default=0, help="run: start at this container")
     args = parser.parse_args(argv)
     if args.containers < 1 or args.jobs < 1:
         sys.exit("--containers and --jobs must be >= 1")

@@ -449,8 +449,8 @@ def write_report(
     import matplotlib.pyplot as plt
 
     from ..io import atomic_write_text
+    from ..unload import POLICIES as ALL_POLICIES
     from ..unload import (
-        POLICIES,
         STAGES,
         DetectionModel,
         container_scenes,
@@ -459,6 +459,9 @@ def write_report(
         unload_containers,
     )
 
+    # the report of docs/unloading.md: the paper's policies and its baselines, as
+    # documented (the recommended policy has its own study, docs/decisions.md)
+    POLICIES = tuple(p for p in ALL_POLICIES if p != "recommended")
     out.mkdir(parents=True, exist_ok=True)
     clock = {}
     load_before = os.getloadavg()
