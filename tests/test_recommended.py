@@ -8,7 +8,7 @@ import pytest
 from prsr import Box
 from prsr.exceptions import InvalidInputError
 from prsr.policies import PayoffDecisionMaker, recommended
-from prsr.recommended import RecommendedDecisionMaker, impossible_support, unseen_load
+from prsr.decision.recommended import RecommendedDecisionMaker, impossible_support, unseen_load
 from prsr.sim import simulate_configuration
 
 CARTON = (0.4, 0.4, 0.4)
@@ -25,7 +25,7 @@ def _random_boxes(rng, n):
 
 
 def test_default_bounds_are_the_default_container():
-    from prsr.recommended import DEFAULT_BOUNDS
+    from prsr.decision.recommended import DEFAULT_BOUNDS
     from prsr.sim import Container
 
     np.testing.assert_allclose(DEFAULT_BOUNDS, Container().bounds)
