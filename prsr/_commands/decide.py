@@ -238,7 +238,7 @@ def _recommended(args, scene, P, points, options):
     """The recommended maker's decision; the container's interior from the scene's frame."""
     import numpy as np
 
-    from ..recommended import DEFAULT_BOUNDS, RecommendedDecisionMaker
+    from ..decision.recommended import DEFAULT_BOUNDS, RecommendedDecisionMaker
 
     frame = dict(scene.frame or {})
     width = frame.get("width", 2 * DEFAULT_BOUNDS[3])

@@ -97,7 +97,7 @@ def run(args) -> int:
         if args.boxes < 2:
             raise InvalidInputError(f"--boxes must be an integer >= 2; got {args.boxes}.")
         options = {"min_boxes": args.boxes, "max_boxes": args.boxes}
-    from ..sim._options import make_options
+    from ..scene.simulation_options import make_options
 
     try:
         make_options(options)
@@ -106,8 +106,8 @@ def run(args) -> int:
     if not args.no_figure:
         check_output_folder(args.out, "--out")
 
-    from ..classifier import load_default_classifier, support_probabilities
     from ..decision import decide
+    from ..learning.classifier import load_default_classifier, support_probabilities
     from ..sim import generate_scene
 
     load_default_classifier()  # a broken installation fails now, not after the simulation
@@ -133,7 +133,7 @@ def run(args) -> int:
     if args.policy == "payoff":
         d = decide(P, method=args.method, random_state=args.seed, **extra)
     else:
-        from ..recommended import RecommendedDecisionMaker
+        from ..decision.recommended import RecommendedDecisionMaker
 
         maker = RecommendedDecisionMaker(method=args.method, **extra)
         d = maker.decide(

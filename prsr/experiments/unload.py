@@ -1,0 +1,275 @@
+"""Closed-loop unloading of whole containers in simulation, with imperfect detection.
+
+The paper judges one decision at a time (Mojtahedzadeh et al., ICRA 2014, section
+V.B).  A logistics user cares about the whole job: a container unloaded box by box,
+and how many boxes were knocked over on the way.  :func:`unload` runs that job in
+the simulator, one step at a time, until the container is empty, no box is visible
+any more, or a step limit is reached:
+
+1. **sensing** -- the range sensor at the door scans the current scene
+   (:func:`prsr.sim.scan`); the boxes hit by at least ``min_points`` points are
+   *visible*, and a :class:`DetectionModel` turns them into detected boxes
+   (every one, a random subset, and/or noisy poses and sizes);
+2. **features** -- the support probabilities P of the detected set, by the
+   classifier (:func:`prsr.classifier.support_probabilities`), for the policies
+   that read P;
+3. **inference** -- what the policy knows about support: the posterior over
+   consistent worlds (paper), row sums of P (independent), removal tests of the
+   true current state (oracle);
+4. **decision** -- the box chosen (one of the detected boxes);
+5. **physics** -- the chosen box is taken out, as a gripper would, and the rest
+   settle (:func:`prsr.sim.remove_box`).  Every box whose centre moved more than
+   the ground-truth ``position_threshold`` (2 cm by default) or that turned more
+   than ``rotation_threshold`` (5 degrees) while the rest settled counts as
+   *moved*: the damage.  Boxes that end outside the container (fallen out of the
+   door) are taken away with it.
+
+The policies are the decision makers of :mod:`prsr.policies` (:data:`POLICIES`);
+per-container metrics (:class:`UnloadResult`) are averaged over many seeded
+containers, with Student-t 95 % confidence intervals, by :func:`unload_containers`.
+
+References
+----------
+.. [1] R. Mojtahedzadeh, A. Bouguerra, E. Schaffernicht, A. J. Lilienthal,
+   "Probabilistic Relational Scene Representation and Decision Making Under
+   Incomplete Information for Robotic Manipulation Tasks", ICRA 2014.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+
+import numpy as np
+
+from .._validation import check_positive_int
+from ..exceptions import InvalidInputError
+from ..scene.geometry import Box
+from ._loop_policies import POLICIES, Step, make_policy
+from .detection import DetectionModel, detection_model
+from .results import STAGES, StepRecord, UnloadResult
+
+__all__ = ["POLICIES", "STAGES", "unload"]
+
+# Names this module held before issue 12 split it; ``prsr.unload.X`` keeps working.
+_MOVED = {
+    "DETECTIONS": "prsr.experiments.detection",
+    "DEFAULT_RATE": "prsr.experiments.detection",
+    "DEFAULT_POS_NOISE": "prsr.experiments.detection",
+    "DEFAULT_YAW_NOISE": "prsr.experiments.detection",
+    "DEFAULT_SIZE_NOISE": "prsr.experiments.detection",
+    "MIN_DETECTED_SIZE": "prsr.experiments.detection",
+    "DetectionModel": "prsr.experiments.detection",
+    "detection_model": "prsr.experiments.detection",
+    "METRICS": "prsr.experiments.results",
+    "StepRecord": "prsr.experiments.results",
+    "UnloadResult": "prsr.experiments.results",
+    "SAMPLER_OPTIONS": "prsr.experiments._loop_policies",
+    "mean_ci": "prsr.experiments.stats",
+    "UnloadStudy": "prsr.experiments.study",
+    "container_scenes": "prsr.experiments.study",
+    "format_table": "prsr.experiments.study",
+    "unload_containers": "prsr.experiments.study",
+    "plot_unloading": "prsr.experiments._unload_plot",
+}
+
+
+def __getattr__(name: str):
+    if name in _MOVED:
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+# Sub-streams of a step's seed: each random part draws from its own stream, so
+# that what one part consumes does not shift the draws of another.
+_SENSOR, _DETECT, _POLICY = 0, 1, 2
+
+
+def _check_scene(scene):
+    from ..sim import SimulatedScene
+
+    if not isinstance(scene, SimulatedScene):
+        raise InvalidInputError(
+            f"scene must be a prsr.sim.SimulatedScene (from prsr.sim.generate_scene or "
+            f"prsr.sim.simulate_configuration); got {type(scene).__name__}."
+        )
+    return scene
+
+
+def _outside(boxes: list[Box], container, tol: float) -> np.ndarray:
+    """Boxes whose centre left the interior or that poke out of it beyond ``tol``."""
+    if not boxes:
+        return np.zeros(0, dtype=bool)
+    bounds = np.asarray(container.bounds)
+    centres = np.array([b.position for b in boxes])
+    aabbs = np.array([b.aabb for b in boxes])
+    return (
+        np.any(centres < bounds[:3], axis=1)
+        | np.any(centres > bounds[3:], axis=1)
+        | np.any(aabbs[:, :3] < bounds[:3] - tol, axis=1)
+        | np.any(aabbs[:, 3:] > bounds[3:] + tol, axis=1)
+    )
+
+
+def unload(
+    scene,
+    policy: str = "payoff",
+    detection: str | DetectionModel = "perfect",
+    *,
+    seed: int = 0,
+    max_steps: int | None = None,
+    classifier=None,
+    method: str = "auto",
+    record_frames: bool = False,
+    **decide_options,
+) -> UnloadResult:
+    """Unload a simulated container box by box with one policy.
+
+    Each step scans the scene, detects boxes, lets the policy choose one of the
+    detected boxes, takes it out and lets the rest settle (see the module's
+    docstring for the stages), until the container is empty, no box is visible,
+    or ``max_steps`` steps were taken.
+
+    Parameters
+    ----------
+    scene : prsr.sim.SimulatedScene
+        The container at rest (its options -- container, physics, sensor and
+        ground-truth thresholds -- are used for every step).
+    policy : {"payoff", "independent", "height", "random", "oracle"}, default "payoff"
+        "payoff": the paper's minimum expected cost over consistent worlds
+        (:class:`prsr.policies.PayoffDecisionMaker`, exact inference or the
+        sampler as :func:`prsr.decide` picks); "independent": expected costs as
+        row sums of P; "height": highest centre first; "random": uniform;
+        "oracle": among the detected boxes, the one whose removal test (on the
+        true current state) moves the fewest boxes of the container (ties: the
+        highest box).
+    detection : str or DetectionModel, default "perfect"
+        See :func:`detection_model`.
+    seed : int, default 0
+        Seed of the loop's random parts (sensor noise, detection, random choice,
+        sampler); each step draws from sub-streams derived from (seed, step).
+    max_steps : int, optional
+        Stop after this many steps (default: until empty or nothing visible).
+    classifier : fitted classifier, optional
+        For "payoff" and "independent"; default
+        :func:`prsr.classifier.load_default_classifier`.
+    method : {"auto", "exact", "mcmc"}, default "auto"
+        Inference method of "payoff"; "auto" enumerates the sets of up to 7
+        detected boxes exactly and samples the larger ones, as :func:`prsr.decide`.
+    record_frames : bool, default False
+        Keep the true boxes before every step (for :func:`plot_unloading`).
+    **decide_options
+        Options of :func:`prsr.sample_posterior` for the sets the sampler decides
+        ("payoff" only; default :data:`SAMPLER_OPTIONS`).
+
+    Returns
+    -------
+    UnloadResult
+
+    Raises
+    ------
+    InvalidInputError
+        Unknown policy or detection, bad seed or step limit, options that do not
+        apply to the policy.
+    SimulationError
+        The boxes did not settle after a removal.
+
+    Examples
+    --------
+    A tower of two boxes: the height policy takes the top one first, nothing falls.
+
+    >>> from prsr import Box
+    >>> from prsr.sim import simulate_configuration
+    >>> tower = [Box((0.4, 0.4, 0.4), (0.0, 2.5, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.5, 0.6))]
+    >>> r = unload(simulate_configuration(tower, resolution=(40, 30)), "height")
+    >>> [s.chosen for s in r.steps], r.metrics()["damage"], r.stop_reason
+    ([1, 0], 0, 'empty')
+    """
+    from ..sim import derive_seed, remove_box, scan
+
+    scene = _check_scene(scene)
+    seed = check_positive_int(seed, "seed", minimum=0)
+    if max_steps is not None:
+        max_steps = check_positive_int(max_steps, "max_steps", minimum=1)
+    if not isinstance(record_frames, bool):
+        raise InvalidInputError(f"record_frames must be True or False; got {record_frames!r}.")
+    model = detection_model(detection)
+    chooser = make_policy(policy, classifier, method, decide_options)
+    opts = scene.options
+    sim_options = {
+        "container": opts.container,
+        "physics": opts.physics,
+        "ground_truth": opts.ground_truth,
+    }
+    scan_options = {"container": opts.container, "sensor": opts.sensor}
+    tol = opts.physics.overlap_tolerance
+
+    boxes = list(scene.boxes)
+    ids = list(range(len(boxes)))
+    records: list[StepRecord] = []
+    frames: list[dict] = []
+    stop = "empty"
+    while boxes:
+        k = len(records)
+        if max_steps is not None and k >= max_steps:
+            stop = "step limit"
+            break
+        if record_frames:
+            frames.append(dict(zip(ids, boxes, strict=True)))
+        times: dict = {}
+        t0 = time.perf_counter()
+        points, point_box = scan(boxes, random_state=derive_seed(seed, k, _SENSOR), **scan_options)
+        counts = np.bincount(point_box[point_box >= 0], minlength=len(boxes))
+        visible = np.flatnonzero(counts >= opts.sensor.min_points)
+        if not len(visible):
+            stop = "none visible"
+            if record_frames:
+                frames.pop()
+            break
+        det_index, detected = model.detect(boxes, visible, derive_seed(seed, k, _DETECT))
+        times["sensing"] = time.perf_counter() - t0
+        step = Step(
+            boxes=boxes,
+            detected_index=det_index,
+            detected=detected,
+            points=points,
+            random_state=derive_seed(seed, k, _POLICY),
+            sim_options=sim_options,
+            times=times,
+        )
+        pick = int(det_index[chooser.choose(step)])
+        t0 = time.perf_counter()
+        removal = remove_box(boxes, pick, **sim_options)
+        kept = [int(i) for i in removal.kept]
+        out = _outside(removal.boxes, opts.container, tol)
+        times["physics"] = time.perf_counter() - t0
+        moved = np.flatnonzero(removal.moved | out)
+        records.append(
+            StepRecord(
+                step=k,
+                boxes_before=len(boxes),
+                visible=tuple(ids[i] for i in visible),
+                detected=tuple(ids[i] for i in det_index),
+                chosen=ids[pick],
+                moved=tuple(ids[kept[m]] for m in moved),
+                displacement=tuple(float(removal.displacement[m]) for m in moved),
+                fell_out=tuple(ids[kept[m]] for m in np.flatnonzero(out)),
+                times={s: float(times.get(s, 0.0)) for s in STAGES},
+                info=dict(step.info),
+            )
+        )
+        boxes = [b for b, o in zip(removal.boxes, out, strict=True) if not o]
+        ids = [ids[i] for i, o in zip(kept, out, strict=True) if not o]
+    if record_frames:
+        frames.append(dict(zip(ids, boxes, strict=True)))
+    return UnloadResult(
+        policy=policy,
+        detection=model.to_dict(),
+        seed=seed,
+        scene_seed=int(scene.seed),
+        initial_boxes=scene.n,
+        steps=tuple(records),
+        stop_reason=stop,
+        remaining=tuple(ids),
+        frames=tuple(frames) if record_frames else None,
+    )
