@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from prsr import Box
+from prsr.decision.recommended import RecommendedDecisionMaker, impossible_support, unseen_load
 from prsr.exceptions import InvalidInputError
 from prsr.policies import PayoffDecisionMaker, recommended
-from prsr.decision.recommended import RecommendedDecisionMaker, impossible_support, unseen_load
 from prsr.sim import simulate_configuration
 
 CARTON = (0.4, 0.4, 0.4)
