@@ -53,6 +53,7 @@ __all__ = [
     "PayoffDecisionMaker",
     "ProbabilityDecisionMaker",
     "RandomDecisionMaker",
+    "recommended",
 ]
 
 
@@ -333,3 +334,21 @@ class OracleDecisionMaker(DecisionMaker):
             )
         c = true_costs(truth)
         return Decision(action=argmin_cost(c), expected_costs=c.astype(np.float64))
+
+
+def recommended(classifier=None, **options):
+    """The recommended decision maker (:class:`prsr.decision.recommended.RecommendedDecisionMaker`).
+
+    The paper's world model and payoff, with physically impossible support ruled
+    out, the undetected boxes the point cloud shows in the expected cost, and ties
+    to the highest box.  Same ``choose(boxes, points, random_state=...)`` as the
+    other makers.
+
+    Examples
+    --------
+    >>> recommended().name
+    'recommended'
+    """
+    from .recommended import RecommendedDecisionMaker
+
+    return RecommendedDecisionMaker(classifier, **options)

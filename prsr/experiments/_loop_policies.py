@@ -61,6 +61,11 @@ class _MakerPolicy:
         if self.large is not None and len(step.detected) > AUTO_EXACT_MAX_N:
             maker = self.large
         P = timed(step, "features", maker.probabilities, step.detected, step.points)
+        # the recommended maker also reads the boxes' geometry and the cloud
+        scene = {}
+        if self.name == "recommended":
+            bounds = step.sim_options["container"].bounds
+            scene = {"boxes": step.detected, "points": step.points, "bounds": bounds}
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConvergenceWarning)
             choice = timed(
@@ -69,6 +74,7 @@ class _MakerPolicy:
                 maker.choose_from_probabilities,
                 P,
                 random_state=step.random_state,
+                **scene,
             )
         unconverged = 0
         for w in caught:
@@ -143,6 +149,11 @@ def make_policy(name: str, classifier, method: str, decide_options: dict):
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
+    if name == "recommended":
+        from ..decision.recommended import RecommendedDecisionMaker
+
+        options = {**SAMPLER_OPTIONS, **decide_options}
+        return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "

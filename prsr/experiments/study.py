@@ -161,12 +161,16 @@ def container_scenes(
 
 
 _WARM: set = set()
+#: The policies that take ``decide_options`` (sampler settings; the recommended
+#: maker's switches too, see :class:`prsr.decision.recommended.RecommendedDecisionMaker`).
+_TAKES_OPTIONS = ("payoff", "recommended")
+_SAMPLER_KEYS = ("num_samples", "num_warmup", "num_chains", "thin", "target_mcse", "max_sweeps")
 
 
 def _warm_up(policies, classifier, decide_options) -> None:
     """Compile the numba kernels and load the classifier once per process, so that
     a worker's first step is not timed with them (what the benchmark excludes too)."""
-    needs = {"payoff", "independent"} & set(policies) - _WARM
+    needs = {"payoff", "independent", "recommended"} & set(policies) - _WARM
     if not needs:
         return
 
@@ -174,11 +178,13 @@ def _warm_up(policies, classifier, decide_options) -> None:
     points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
-    if "payoff" in needs:
+    if {"payoff", "recommended"} & needs:
         decide(np.full((4, 4), 0.2), method="exact")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            decide(np.full((9, 9), 0.2), "mcmc", 0, **(decide_options or SAMPLER_OPTIONS))
+            options = decide_options or SAMPLER_OPTIONS
+            options = {k: v for k, v in options.items() if k in _SAMPLER_KEYS}
+            decide(np.full((9, 9), 0.2), "mcmc", 0, **options)
     _WARM.update(needs)
 
 
@@ -200,7 +206,7 @@ def _container_task(task: dict) -> tuple[list, list]:
                     classifier=task["classifier"],
                     method=task["method"],
                     record_frames=task["record_frames"],
-                    **(task["decide_options"] if policy == "payoff" else {}),
+                    **(task["decide_options"] if policy in _TAKES_OPTIONS else {}),
                 )
             )
         except SimulationError as exc:
@@ -319,7 +325,7 @@ def unload_containers(
     if not runs:
         raise InvalidInputError("no runs to make: give at least one policy and one detection.")
     for p, _ in runs:
-        make_policy(p, None, method, decide_options if p == "payoff" else {})
+        make_policy(p, None, method, decide_options if p in _TAKES_OPTIONS else {})
     task = {
         "seed": seed,
         "runs": [(p, detection_params(m.to_dict())) for p, m in runs],

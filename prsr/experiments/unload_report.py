@@ -21,7 +21,8 @@ from ._unload_plot import plot_unloading
 from .detection import DetectionModel
 from .stats import format_ci
 from .study import container_scenes, format_table, unload_containers
-from .unload import POLICIES, STAGES
+from .unload import POLICIES as ALL_POLICIES
+from .unload import STAGES
 
 
 def process_executor(jobs: int):
@@ -101,6 +102,9 @@ def write_report(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # the report of docs/unloading.md: the paper's policies and its baselines, as
+    # documented (the recommended policy has its own study, docs/decisions.md)
+    POLICIES = tuple(p for p in ALL_POLICIES if p != "recommended")
     out.mkdir(parents=True, exist_ok=True)
     clock = {}
     load_before = os.getloadavg()
