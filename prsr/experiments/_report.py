@@ -6,6 +6,7 @@ import numpy as np
 
 from ..plotting import plot_scene
 from .evaluation import CRITERIA, Evaluation
+from .paired_stats import comparison_table
 from .paper import PAPER_REAL
 
 
@@ -123,8 +124,6 @@ def _simulated_markdown(sim: dict) -> list[str]:
             f"{c['mean_set_average_entropy']:.3f} nats."
         )
     if sim.get("paired"):
-        from .paired_stats import comparison_table
-
         lines.append(
             "\nPaired comparisons, set by set (difference of squared cost gaps; percentile "
             "bootstrap CI over the sets; sign test on the sets where the two differ; Wilcoxon "
@@ -171,8 +170,6 @@ def fig6_piles_figure(results: dict[int, Evaluation], path, count: int, noise) -
 
 
 def _piles_markdown(piles: dict) -> list[str]:
-    from .paired_stats import comparison_table
-
     rule = piles["acceptance_rule"]
     lines = [
         f"\n## Fig. 6 on {len(piles['piles'])} drawn piles (7 cartons of 4 sizes)\n",
@@ -247,8 +244,6 @@ def markdown_report(results: dict) -> str:
             + " | ".join(cells)
             + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
         )
-    from .paired_stats import comparison_table
-
     for r, entry in real["per_size"].items():
         if entry.get("paired"):
             lines.append(

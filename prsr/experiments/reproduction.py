@@ -6,15 +6,11 @@ import hashlib
 import json
 import time
 from collections.abc import Mapping
-from contextlib import contextmanager
-from functools import partial
 from pathlib import Path
 
-import numba
 import numpy as np
-from tqdm import tqdm
 
-from .._validation import check_random_state, recorded_seed, seed_alias
+from .._validation import recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, ModelFileError
 from ..learning.model_file import load_default_classifier, save_classifier
 from ..learning.training import train_classifier
@@ -22,15 +18,16 @@ from ..scene.incomplete import PROTOCOLS
 from ..scene.simulated import derive_seed
 from ..scene.support import true_costs
 from ..sim.batch import generate_scenes
-from ._report import fig4_figure, fig6_figure, fig6_piles_figure, markdown_report
+from ._report import fig4_figure, fig6_figure, markdown_report
+from ._reproduction_steps import piles_step, progress_bar, registration_step, serial_numba
 from .evaluation import CRITERIA, default_makers
 from .isets import evaluate_sets, sets_from_scene
+from .paired_stats import compare_makers
 from .paper import (
     MOCKUP_OPTIONS,
     PAPER_REAL,
     REAL_BOX_TYPES,
     REAL_TRAINING_LAYOUT,
-    piles_experiment,
     real_configuration_experiment,
     real_configuration_scene,
     simulated_experiment,
@@ -106,31 +103,6 @@ def _options_key(options: Mapping) -> str:
 
     text = json.dumps(dict(options), sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:10]
-
-
-def _progress(quiet: bool, desc: str, total: int | None = None):
-    if quiet:
-        return None
-
-    return partial(tqdm, desc=desc, total=total, leave=False)
-
-
-@contextmanager
-def _serial_numba():
-    """Run numba's parallel kernels on one thread for the duration (restored after).
-
-    The sets hold at most 7 boxes, where exact inference takes well under a
-    millisecond serially; its parallel kernel then costs more in thread start-up
-    than it saves, hundreds of times more on a loaded machine (measured 0.27 s
-    against 0.5 ms per 5-box set at load average 8 on 2 cores).
-    """
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
 
 
 @seed_alias
@@ -227,12 +199,10 @@ def reproduce(
             processes=processes,
             executor=executor,
             cache_dir=out / "cache" / f"{stream}-{_options_key(options)}",
-            progress=_progress(quiet, f"simulating {stream} scenes", len(seeds)),
+            progress=progress_bar(quiet, f"simulating {stream} scenes", len(seeds)),
         )
 
     # (1) the simulated evaluation, for each kind of incomplete set
-    from .paired_stats import compare_makers
-
     default_clf = None
     if classifier in ("auto", "default"):
         try:
@@ -279,14 +249,14 @@ def reproduce(
                 f"test scenes {sorted(overlap)} were used to train the classifier; pass "
                 "another seed or classifier='train'."
             )
-        with _serial_numba():
+        with serial_numba():
             sim = simulated_experiment(
                 test,
                 clf,
                 num_sets=settings["sim_num_sets"],
                 protocol=kind,
                 random_state=seed,
-                progress=_progress(
+                progress=progress_bar(
                     quiet, f"deciding (simulated, {kind} sets)", settings["sim_num_sets"]
                 ),
             )
@@ -326,7 +296,7 @@ def reproduce(
     timing["real: classifier"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pile = real_configuration_scene(random_state=seed)
-    with _serial_numba():
+    with serial_numba():
         per_size = real_configuration_experiment(pile, real_clf, random_state=seed)
         full = evaluate_sets(
             sets_from_scene(pile, [range(len(pile.boxes))], pile.seed),
@@ -335,91 +305,11 @@ def reproduce(
     fig6_figure(pile, per_size, out / "figures" / "eval_fig6.png")
     timing["real: evaluation"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    registration = []
-    draws = check_random_state(seed)
-    for position_sigma, yaw_sigma in settings["registration_noise"]:
-        with _serial_numba():
-            runs = [
-                real_configuration_experiment(
-                    pile,
-                    real_clf,
-                    registration_noise=(position_sigma, yaw_sigma),
-                    random_state=draws,
-                )
-                for _ in range(settings["registration_draws"])
-            ]
-        registration.append(
-            {
-                "position_sigma": position_sigma,
-                "yaw_sigma": yaw_sigma,
-                "draws": len(runs),
-                "per_size": {
-                    str(r): {
-                        name: {
-                            "mse": float(np.mean([run[r].mse(name) for run in runs])),
-                            "correct_rate": float(
-                                np.mean([run[r].correct_rate(name) for run in runs])
-                            ),
-                        }
-                        for name in runs[0][r].makers
-                    }
-                    for r in runs[0]
-                },
-            }
-        )
+    registration = registration_step(pile, real_clf, settings, seed)
     timing["real: registration errors"] = time.perf_counter() - t0
 
     # (3) Fig. 6 on piles nobody tuned: drawn in advance, kept by their cost structure
-    t0 = time.perf_counter()
-    piles_result = None
-    if settings["piles"]:
-        from ..sim.piles import PILE_ACCEPTANCE, PILE_SENSOR, accepted_piles
-
-        sensor = {**PILE_SENSOR, **settings["pile_sensor"]}
-        drawn = accepted_piles(random_state=seed, count=settings["piles"], **sensor)
-        piles = [scene for _, scene, _ in drawn]
-        timing["piles: simulation"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        conditions = {
-            "exact boxes": (0.0, 0.0, 0.0),
-            "registration errors": tuple(settings["pile_registration"]),
-        }
-        piles_result = {
-            "acceptance_rule": PILE_ACCEPTANCE,
-            "sensor": sensor,
-            "piles": [
-                {
-                    "candidate": k,
-                    "seed": int(scene.seed),
-                    "true_costs": true_costs(scene.support).tolist(),
-                    "support": scene.support.astype(int).tolist(),
-                    "points": len(scene.points),
-                    **record,
-                }
-                for k, scene, record in drawn
-            ],
-            "conditions": {},
-        }
-        for name, noise in conditions.items():
-            with _serial_numba():
-                per = piles_experiment(piles, real_clf, registration=noise, random_state=seed)
-            piles_result["conditions"][name] = {
-                "registration": list(noise),
-                "per_size": {
-                    str(r): {
-                        "summary": ev.summary(),
-                        "paired": compare_makers(ev, random_state=seed),
-                        "per_pile_mse": {
-                            m: [ev.subset(ev.scene == p.seed).mse(m) for p in piles]
-                            for m in ev.makers
-                        },
-                    }
-                    for r, ev in per.items()
-                },
-            }
-            if name == "registration errors":
-                fig6_piles_figure(per, out / "figures" / "eval_fig6_piles.png", len(piles), noise)
-        timing["piles: evaluation"] = time.perf_counter() - t0
+    piles_result = piles_step(settings, seed, real_clf, out, timing)
 
     results = {
         "settings": {"small": small, "seed": seed, "protocol": protocol, **settings},
