@@ -9,14 +9,14 @@ SVM and a gradient-boosting baseline, and writes a JSON report and figures.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 from pathlib import Path
 
 from ..exceptions import InvalidInputError
 from . import _cluster
-from ._train_report import box_types, command_line, print_report
+from ._train_models import classifiers, make_classifier
+from ._train_report import box_types, command_line
 
 DEFAULT_OUT = "support_classifier.skops"
 
@@ -135,23 +135,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def make_classifier(args=None):
-    """The SupportClassifier the options describe (defaults without ``args``)."""
-    from ..learning.classifier import SupportClassifier
-
-    if args is None:
-        return SupportClassifier(scoring="roc_auc", random_state=0)
-    return SupportClassifier(
-        C=args.C,
-        gamma=args.gamma,
-        cv=args.cv,
-        class_weight=None if args.class_weight == "none" else "balanced",
-        calibration=args.calibration,
-        scoring=args.scoring,
-        random_state=args.model_seed,
-    )
-
-
 def load_scenes(args, progress: bool, executor=None):
     """The data set of ``--data``, simulated first where asked or missing (through
     ``executor`` when given, e.g. a Dask cluster's)."""
@@ -199,96 +182,6 @@ def _sim_options(args) -> dict:
     if args.max_boxes is not None:
         options["max_boxes"] = args.max_boxes
     return options
-
-
-def _classifiers(args) -> dict:
-    """The classifiers --evaluate compares, by name (checked before any work starts)."""
-    from sklearn.ensemble import HistGradientBoostingClassifier
-
-    available = {
-        "svm": lambda: make_classifier(args),
-        "svm-libsvm": lambda: make_classifier(args).set_params(calibration="libsvm"),
-        "svm-balanced": lambda: make_classifier(args).set_params(class_weight="balanced"),
-        "hist-gradient-boosting": lambda: HistGradientBoostingClassifier(
-            random_state=args.model_seed
-        ),
-    }
-    names = [name.strip() for name in args.models.split(",") if name.strip()]
-    unknown = [name for name in names if name not in available]
-    if unknown or not names:
-        raise InvalidInputError(
-            f"--models must list some of {sorted(available)}; got {args.models!r}."
-        )
-    classifiers = {name: available[name]() for name in names}
-    return classifiers
-
-
-def _evaluate(args, dataset, params, progress) -> int:
-    protocols = ["random", "local"] if args.protocol == "both" else [args.protocol]
-    for protocol in protocols:
-        if len(protocols) > 1 and not args.quiet:
-            print(f"\n== {protocol} incomplete sets ==")
-        report = args.report
-        if report and len(protocols) > 1:
-            report = str(Path(report) / protocol)
-        _evaluate_one(args, dataset, params, progress, protocol, report)
-    return 0
-
-
-def _evaluate_one(args, dataset, params, progress, protocol, report) -> None:
-    from ..experiments.learning_protocol import (
-        evaluate_protocol,
-        plot_confusion,
-        plot_reliability,
-        plot_roc,
-    )
-
-    classifiers = _classifiers(args)
-    result = evaluate_protocol(
-        dataset,
-        classifiers,
-        set_size=args.set_size,
-        num_sets=args.test_sets,
-        train_pairs=args.pairs,
-        train_num_sets=args.num_sets,
-        random_state=args.pair_seed,
-        protocol=protocol,
-        not_supp_per_supp=args.not_supp_ratio,
-        progress=progress,
-        **params,
-    )
-    result["data"] = {
-        "directory": str(dataset.directory),
-        "seed": dataset.seed,
-        "num_scenes": len(dataset),
-        "box_types": box_types(dataset),
-    }
-    if not args.quiet:
-        print_report(result)
-    if report:
-        folder = Path(report)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / "report.json").write_text(json.dumps(result, indent=1, default=float))
-        for name, r in result["results"].items():
-            plot_confusion(
-                r["at_prior"],
-                folder / f"confusion_{name}_prior.png",
-                title=f"{name}, P >= {r['at_prior']['threshold']:.3f} (training SUPP rate)",
-            )
-            plot_confusion(
-                r,
-                folder / f"confusion_{name}.png",
-                title=f"{name}, P >= 0.5, {len(result['split']['test'])} test scenes",
-            )
-            plot_confusion(
-                r["at_tuned"],
-                folder / f"confusion_{name}_tuned.png",
-                title=f"{name}, P >= {r['at_tuned']['threshold']:.3f} (tuned on training folds)",
-            )
-        plot_reliability(result["results"], folder / "reliability.png")
-        plot_roc(result["results"], folder / "roc.png")
-        if not args.quiet:
-            print(f"report and figures in {folder}")
 
 
 def _check_before_work(args) -> bool:
@@ -352,7 +245,7 @@ def _check_before_work(args) -> bool:
         check_writable(args.out, "--out")
     make_classifier(args)._validate_params()  # imports scikit-learn: after the cheap checks
     if args.evaluate:
-        _classifiers(args)
+        classifiers(args)
     return wants_sim
 
 
@@ -385,7 +278,9 @@ def run(args) -> int:
         return tqdm(it, desc="features", unit="scene", disable=args.quiet)
 
     if args.evaluate:
-        return _evaluate(args, dataset, params, progress)
+        from ._train_evaluate import evaluate  # loads the protocol's stack
+
+        return evaluate(args, dataset, params, progress)
     if args.classifier == "svm":
         classifier = make_classifier(args)
     else:
