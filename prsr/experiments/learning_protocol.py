@@ -11,9 +11,11 @@ from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from ..learning.calibration import PAPER_FIG5A, fit_and_report
 from ..learning.features import check_feature_params
+from ..learning.pair_sampling import subsample_not_supp
 from ..learning.pairs import pair_dataset, split_by_configuration, training_pairs
 from ..plotting import plot_confusion_matrix
 from ..scene.incomplete import draw_incomplete_sets
+from ..scene.local_sets import local_incomplete_sets
 
 
 def evaluate_protocol(
@@ -72,7 +74,7 @@ def evaluate_protocol(
     if protocol not in ("random", "local"):
         raise InvalidInputError(f"protocol must be 'random' or 'local'; got {protocol!r}.")
     if draw_sets is None and protocol == "local":
-        from ..scene.local_sets import local_incomplete_sets as draw_sets
+        draw_sets = local_incomplete_sets
     rng = check_random_state(random_state)
     scenes = list(scenes)
     train_idx, test_idx = split_by_configuration(len(scenes), test_fraction, rng)
@@ -93,8 +95,6 @@ def evaluate_protocol(
         **feature_params,
     )
     if not_supp_per_supp is not None:
-        from ..learning.pair_sampling import subsample_not_supp
-
         test = subsample_not_supp(test, not_supp_per_supp, rng)
         train = subsample_not_supp(train, not_supp_per_supp, rng)
     results = {name: fit_and_report(clf, train, test) for name, clf in classifiers.items()}

@@ -279,10 +279,6 @@ def piles_experiment(
     dict of int to Evaluation
         The sets of all piles for each r (``Evaluation.scene`` names the pile).
     """
-    from types import SimpleNamespace
-
-    from .._validation import check_random_state
-
     rng = check_random_state(random_state)
     position_sigma, yaw_sigma, size_sigma = registration
     seen = []

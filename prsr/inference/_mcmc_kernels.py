@@ -1,7 +1,3 @@
-# Longer than the 400-line rule on purpose (issue 12): one cohesive numba kernel file. Every move
-# of docs/sampler.md works on the same bit-mask world and per-chain generator defined here, and
-# its acceptance rule reads best next to the primitives it uses; split, one chain's logic would
-# sit in several files.
 """Numba kernels of the constrained sampler (private; see :mod:`prsr.mcmc` and docs/sampler.md).
 
 A world on n <= 64 objects is held as two arrays of uint64 bit masks:
@@ -14,6 +10,11 @@ caller from a ``numpy.random.Generator``, so results do not depend on how
 the chains are spread over threads.  The kernels release the GIL
 (``nogil``): :mod:`prsr.mcmc` runs one chain per Python thread, which
 compiles several seconds faster than a numba ``prange`` (docs/benchmarks.md).
+
+Kernel file, longer than the 400-line rule on purpose (issue 12): one cohesive numba
+kernel file.  Every move of docs/sampler.md works on the same bit-mask world and
+per-chain generator defined here, and its acceptance rule reads best next to the
+primitives it uses; split, one chain's logic would sit in several files.
 """
 
 from __future__ import annotations

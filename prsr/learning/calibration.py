@@ -17,8 +17,10 @@ from sklearn.metrics import (
     roc_curve,
 )
 
+from ..exceptions import InvalidInputError
 from .pairs import PairDataset
 from .probabilities import positive_column
+from .thresholds import threshold_rule
 
 
 def expected_calibration_error(y_true, p, n_bins: int = 10) -> float:
@@ -162,9 +164,6 @@ def fit_and_report(
     # Rules fixed from the training pairs only (prsr.learning.thresholds): "prior" (p >=
     # training SUPP rate, the Bayes rule for the balanced error under calibrated p) and
     # "tuned" (best balanced accuracy over folds of the training scenes); p is unchanged.
-    from ..exceptions import InvalidInputError
-    from .thresholds import threshold_rule
-
     for rule in rules:
         note = ""
         try:

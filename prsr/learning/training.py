@@ -18,9 +18,10 @@ from __future__ import annotations
 import importlib
 import inspect
 from collections.abc import Sequence
+from functools import partial
 
 from .._validation import check_random_state
-from ..scene.incomplete import draw_sets
+from ..scene.incomplete import check_protocol, draw_sets
 from .classifier import SupportClassifier
 from .features import check_feature_params
 from .pairs import training_pairs
@@ -160,10 +161,6 @@ def train_classifier(
         Fitted by :func:`train_support_classifier` (the one trainer); ``training_``
         records the scenes, pairs and SUPP pairs used.
     """
-    from functools import partial
-
-    from ..scene.incomplete import check_protocol
-
     scenes = list(scenes)
     clf = train_support_classifier(
         scenes,

@@ -9,6 +9,7 @@ import numpy as np
 
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError
+from .local_sets import local_incomplete_sets
 from .simulated import SimulatedScene
 
 
@@ -83,8 +84,6 @@ def count_incomplete_sets(scene, size: int, protocol: str = "random") -> int:
     if size >= c:
         return 0
     if protocol == "local":
-        from .local_sets import local_incomplete_sets
-
         return len(local_incomplete_sets(scene, size=size, num_sets=None))
     return math.comb(c, size)
 
@@ -124,7 +123,7 @@ def draw_sets(
     if num_sets == 0:
         return []
     if protocol == "local":
-        from .local_sets import local_incomplete_sets as draw
+        draw = local_incomplete_sets
     else:
         draw = incomplete_sets
     return draw(scene, size=size, num_sets=num_sets, random_state=random_state)
