@@ -150,3 +150,102 @@ def test_code_inside_prsr_imports_the_new_paths():
             if name in prsr._moved.MOVED
         ]
     assert not old, old
+
+
+# issue 12 item 2: no module over 400 lines, and module-level imports
+MAX_LINES = 400
+#: A file longer than MAX_LINES says so in its module docstring, with the reason after it.
+KERNEL_MARKER = "Kernel file, longer than the 400-line rule on purpose"
+#: Optional heavy dependencies, imported where they are used so that ``import prsr`` and the
+#: CLI start without them (docs/architecture.md).
+LAZY_ALLOWED = ("matplotlib", "mpl_toolkits", "plotly", "networkx", "plyfile", "pypcd4")
+LAZY_ALLOWED += ("pybullet", "torch", "pyro")
+#: Files whose function bodies may import anything: the CLI starts light on purpose (bad
+#: arguments are refused before numpy and scikit-learn load, tests/test_cli_checks.py),
+#: the numba warm-up imports what it compiles, and ``decide`` loads only the method it runs.
+LAZY_FILES = ("prsr/cli.py", "prsr/inference/_warmup.py", "prsr/decision/_decide.py")
+LAZY_FOLDERS = ("prsr/_commands/",)
+
+
+def _long_modules(root: Path) -> list[str]:
+    import ast
+
+    long = []
+    for path in sorted((root / "prsr").rglob("*.py")):
+        text = path.read_text()
+        lines = len(text.splitlines())
+        if lines <= MAX_LINES:
+            continue
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        reason = doc.partition(KERNEL_MARKER)[2].strip(" :.\n")
+        kernel = KERNEL_MARKER in doc and len(reason) > 20 and "numba" in text
+        if not kernel:
+            long.append(f"{path.relative_to(root)}: {lines} lines")
+    return long
+
+
+def _function_body_imports(root: Path) -> list[str]:
+    import ast
+
+    found = []
+    for path in sorted((root / "prsr").rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel in LAZY_FILES or rel.startswith(LAZY_FOLDERS):
+            continue
+        for func in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(func):
+                if isinstance(node, ast.Import):
+                    names = [alias.name for alias in node.names]
+                elif isinstance(node, ast.ImportFrom) and not node.level:
+                    names = [node.module]
+                elif isinstance(node, ast.ImportFrom):  # relative: a module of prsr itself
+                    names = ["." * node.level + (node.module or "")]
+                else:
+                    continue
+                for name in names:
+                    if name.split(".")[0] not in LAZY_ALLOWED:
+                        found.append(f"{rel}:{node.lineno} in {func.name}(): {name}")
+    return found
+
+
+def test_no_module_is_over_400_lines():
+    long = _long_modules(ROOT)
+    assert not long, long
+    # the one excused file is excused by its marker, not by its name
+    assert len((ROOT / "prsr/inference/_mcmc_kernels.py").read_text().splitlines()) > MAX_LINES
+
+
+def test_the_line_rule_sees_a_long_module_and_honours_only_a_kernel_marker(tmp_path):
+    (tmp_path / "prsr").mkdir()
+    body = "x = 1\n" * MAX_LINES
+    (tmp_path / "prsr" / "long.py").write_text('"""A module."""\n' + body)
+    (tmp_path / "prsr" / "short.py").write_text('"""A module."""\n' + "x = 1\n" * 10)
+    marked = f'"""Kernels.\n\n{KERNEL_MARKER}: one numba kernel file, split it reads worse."""\n'
+    (tmp_path / "prsr" / "kernels.py").write_text(marked + "import numba\n" + body)
+    # the marker as a comment, not in the docstring, does not count
+    (tmp_path / "prsr" / "comment.py").write_text(f"# {KERNEL_MARKER}: numba\n" + body)
+    assert _long_modules(tmp_path) == [
+        f"prsr/comment.py: {MAX_LINES + 1} lines",
+        f"prsr/long.py: {MAX_LINES + 1} lines",
+    ]
+
+
+def test_imports_are_at_module_level_except_optional_heavy_ones():
+    lazy = _function_body_imports(ROOT)
+    assert not lazy, lazy
+
+
+def test_the_import_rule_sees_imports_in_function_bodies(tmp_path):
+    (tmp_path / "prsr" / "_commands").mkdir(parents=True)
+    (tmp_path / "prsr" / "m.py").write_text(
+        "import numpy\n\n\ndef f():\n    import matplotlib.pyplot as plt\n"
+        "    from scipy import stats\n\n\nclass C:\n    def g(self):\n"
+        "        from .x import y\n        from plotly import graph_objects\n"
+    )
+    (tmp_path / "prsr" / "_commands" / "c.py").write_text("def run():\n    import sklearn\n")
+    assert _function_body_imports(tmp_path) == [
+        "prsr/m.py:6 in f(): scipy",
+        "prsr/m.py:11 in g(): .x",
+    ]

@@ -142,3 +142,36 @@ def test_every_page_is_in_the_nav():
     listed = set(re.findall(r":\s*([\w-]+\.md)\s*$", nav, flags=re.MULTILINE))
     assert listed == {p.name for p in DOCS.glob("*.md")}
     assert np.all([(DOCS / p).is_file() for p in listed])
+
+
+#: The lines git writes around a conflict ("=======" alone is also a setext heading).
+_CONFLICT = re.compile(r"^(<{7}|>{7}) ", re.MULTILINE)
+
+
+def _conflict_markers(paths) -> list[str]:
+    return [
+        f"{path.name}:{text[: m.start()].count(chr(10)) + 1}: {m.group(0).strip()}"
+        for path in paths
+        for text in [path.read_text()]
+        for m in _CONFLICT.finditer(text)
+    ]
+
+
+def test_no_git_conflict_markers_in_the_docs():
+    pages = [*sorted(DOCS.glob("*.md")), ROOT / "README.md"]
+    assert len(pages) > 5
+    found = _conflict_markers(pages)
+    assert not found, found
+
+
+def test_the_conflict_check_sees_markers(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(
+        "text\n<<<<<<< HEAD\nours\n=======\ntheirs\n>>>>>>> main\n"
+        "a heading\n=======\n"  # a setext heading, not a marker
+        "`<<<<<<< ` inside a line is fine\n"
+    )
+    assert _conflict_markers([page]) == [
+        "page.md:2: <<<<<<<",
+        "page.md:6: >>>>>>>",
+    ]
