@@ -239,7 +239,8 @@ def _recommended(args, scene, P, points, options):
     """The recommended maker's decision; the container's interior from the scene's frame."""
     import numpy as np
 
-    from ..decision.recommended import DEFAULT_BOUNDS, RecommendedDecisionMaker
+    from ..decision.evidence import DEFAULT_BOUNDS
+    from ..decision.recommended import RecommendedDecisionMaker
 
     frame = dict(scene.frame or {})
     width = frame.get("width", 2 * DEFAULT_BOUNDS[3])

@@ -279,7 +279,8 @@ def _progress(args, desc: str):
 
 def run(args: argparse.Namespace) -> int:
     from ..experiments._names import POLICIES
-    from ..experiments.study import format_table, unload_containers
+    from ..experiments.stats import format_table
+    from ..experiments.study import unload_containers
     from ..experiments.unload_report import process_executor, write_report
 
     if args.containers is None:

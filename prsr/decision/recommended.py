@@ -40,18 +40,24 @@ References
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError
+from ..inference.exact import exact_posterior
+from ..inference.mcmc import sample_posterior
 from ..inference.posterior import argmin_cost, best_two
 from ..scene import check_boxes, check_points
+from ._decide import METHODS, choose_method
 from ._result import Decision
-from .policies import ProbabilityDecisionMaker
+from .evidence import (
+    check_nonnegative,
+    impossible_support,
+    unseen_load,
+)
+from .makers import ProbabilityDecisionMaker
 
 __all__ = [
     "RecommendedDecision",
@@ -59,166 +65,6 @@ __all__ = [
     "impossible_support",
     "unseen_load",
 ]
-
-#: Bottom-over-top tolerance (m) of :func:`impossible_support`: box i counts as lying
-#: wholly above box j when i's lowest point is no more than this below j's highest.
-ABOVE_TOLERANCE = 0.02
-#: Defaults of :func:`unseen_load`.
-LOAD_MARGIN = 0.03
-LOAD_MIN_POINTS = 15
-LOAD_BOX_HEIGHT = 0.4
-#: Interior (xmin, ymin, zmin, xmax, ymax, zmax) of the simulator's default container
-#: (:class:`prsr.sim.Container`): its walls and ceiling are in the cloud too.
-DEFAULT_BOUNDS = (-1.175, 0.0, 0.0, 1.175, 4.0, 2.39)
-#: Points this close (m) to the back wall or the ceiling are the container's.
-WALL_MARGIN = 0.1
-
-
-def _nonneg(name: str, value, *, integer: bool = False):
-    ok = isinstance(value, numbers.Integral if integer else numbers.Real) and not isinstance(
-        value, bool
-    )
-    if not ok or not math.isfinite(value) or value < 0:
-        kind = "a non-negative integer" if integer else "a finite number >= 0"
-        raise InvalidInputError(f"{name} must be {kind}; got {value!r}.")
-    return int(value) if integer else float(value)
-
-
-def impossible_support(boxes, tol: float = ABOVE_TOLERANCE) -> np.ndarray:
-    """Pairs where support is physically impossible: box i lies wholly above box j.
-
-    Parameters
-    ----------
-    boxes : sequence of prsr.Box, length n
-    tol : float, default :data:`ABOVE_TOLERANCE`
-        Box i is above box j when ``aabb_i.zmin >= aabb_j.zmax - tol``.
-
-    Returns
-    -------
-    ndarray of bool, shape (n, n)
-        ``out[i, j]``: box i cannot support box j (it lies wholly above it).
-
-    Examples
-    --------
-    >>> from prsr import Box
-    >>> low, high = Box((0.4, 0.4, 0.4), (0, 1, 0.2)), Box((0.4, 0.4, 0.4), (0, 1, 0.6))
-    >>> impossible_support([low, high]).tolist()
-    [[False, False], [True, False]]
-    """
-    boxes = check_boxes(boxes)
-    tol = _nonneg("tol", tol)
-    aabbs = np.array([b.aabb for b in boxes])
-    out = aabbs[:, None, 2] >= aabbs[None, :, 5] - tol
-    np.fill_diagonal(out, False)
-    return out
-
-
-def _inside(points: np.ndarray, box, margin: float) -> np.ndarray:
-    local = (points - np.asarray(box.position)) @ box.rotation
-    return np.all(np.abs(local) <= 0.5 * np.asarray(box.size) + margin, axis=1)
-
-
-def unseen_load(
-    boxes,
-    points,
-    *,
-    margin: float = LOAD_MARGIN,
-    min_points: int = LOAD_MIN_POINTS,
-    box_height: float = LOAD_BOX_HEIGHT,
-    bounds=DEFAULT_BOUNDS,
-) -> np.ndarray:
-    """Estimated number of undetected boxes resting on each detected box.
-
-    The unexplained points of box j are the cloud points above its top
-    (``z > aabb.zmax + margin``) and inside its footprint (its axis-aligned
-    footprint, ``margin`` wider towards the door, y = 0, whence the sensor looks,
-    and ``margin`` narrower at the sides) that lie in no detected box grown by
-    ``margin``; a point above several detected boxes counts for the highest of
-    them only (the lower ones carry it through the support model).  Points
-    within ``margin`` of the container's side walls and within
-    :data:`WALL_MARGIN` of its back wall and ceiling are dropped first.  With at
-    least ``min_points`` of them, box j carries ``max(1, round(extent /
-    box_height))`` unseen boxes, ``extent`` being the height of the highest
-    unexplained point above box j's top; else 0.
-
-    Parameters
-    ----------
-    boxes : sequence of prsr.Box, length n
-        The detected boxes.
-    points : array_like of shape (N, 3)
-        The scene's point cloud (container surfaces included: they lie outside the
-        footprints or below the tops).
-    margin : float >= 0, default :data:`LOAD_MARGIN` (m)
-    min_points : int >= 0, default :data:`LOAD_MIN_POINTS`
-    box_height : float > 0, default :data:`LOAD_BOX_HEIGHT` (m)
-    bounds : sequence of 6 floats, default :data:`DEFAULT_BOUNDS`
-        The container's interior (xmin, ymin, zmin, xmax, ymax, zmax): points within
-        ``margin`` of its walls and ceiling are the container's, not load.
-
-    Returns
-    -------
-    ndarray of float, shape (n,)
-
-    Examples
-    --------
-    A detected box with a 40-point patch 0.3 m above its top that no detected
-    box explains carries one unseen box; the other detected box none.
-
-    >>> from prsr import Box
-    >>> a, b = Box((0.4, 0.4, 0.4), (0, 2, 0.2)), Box((0.4, 0.4, 0.4), (1, 2, 0.2))
-    >>> patch = np.column_stack([np.zeros(40), np.full(40, 1.85), np.linspace(0.5, 0.7, 40)])
-    >>> unseen_load([a, b], patch).tolist()
-    [1.0, 0.0]
-    """
-    boxes = check_boxes(boxes)
-    pts = check_points(points)
-    margin = _nonneg("margin", margin)
-    min_points = _nonneg("min_points", min_points, integer=True)
-    box_height = _nonneg("box_height", box_height)
-    if box_height <= 0:
-        raise InvalidInputError(f"box_height must be > 0 metres; got {box_height!r}.")
-    lo_hi = np.asarray(bounds, dtype=np.float64)
-    if lo_hi.shape != (6,) or not np.all(np.isfinite(lo_hi)) or np.any(lo_hi[3:] <= lo_hi[:3]):
-        raise InvalidInputError(
-            f"bounds must be 6 finite numbers (xmin, ymin, zmin, xmax, ymax, zmax) with each "
-            f"max above its min; got {bounds!r}. Pass container.bounds."
-        )
-    load = np.zeros(len(boxes))
-    # the sensor's depth noise grows with the square of the distance (about 3 cm at
-    # the back wall): the far surfaces get a wider berth than the side walls
-    inside = (
-        (pts[:, 0] > lo_hi[0] + margin)
-        & (pts[:, 0] < lo_hi[3] - margin)
-        & (pts[:, 1] < lo_hi[4] - WALL_MARGIN)
-        & (pts[:, 2] < lo_hi[5] - WALL_MARGIN)
-    )
-    pts = pts[inside]
-    if not len(pts):
-        return load
-    explained = np.zeros(len(pts), dtype=bool)
-    for b in boxes:
-        explained |= _inside(pts, b, margin)
-    free = pts[~explained]
-    aabbs = np.array([b.aabb for b in boxes])
-    xmin, ymin, _, xmax, ymax, zmax = (aabbs[:, k, None] for k in range(6))
-    above = (
-        (free[None, :, 2] > zmax + margin)
-        & (free[None, :, 0] > xmin + margin)
-        & (free[None, :, 0] < xmax - margin)
-        & (free[None, :, 1] > ymin - margin)
-        & (free[None, :, 1] < ymax)
-    )
-    # a point is the load of the highest detected box below it: what lies above a
-    # stack of detected boxes counts for the top one, and reaches the lower ones
-    # through the support model
-    carrier = np.argmax(np.where(above, zmax, -np.inf), axis=0)
-    carrier[~above.any(axis=0)] = -1
-    for j in range(len(boxes)):
-        mine = carrier == j
-        if int(mine.sum()) >= max(1, min_points):
-            extent = float(free[mine, 2].max() - zmax[j, 0])
-            load[j] = max(1.0, math.floor(extent / box_height + 0.5))
-    return load
 
 
 @dataclass(frozen=True)
@@ -326,8 +172,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         load_options: dict | None = None,
         **sampler_options,
     ):
-        from ._decide import METHODS
-
         super().__init__(classifier)
         flags = (("rule_out_above", rule_out_above), ("use_unseen_load", use_unseen_load))
         for name, flag in flags:
@@ -337,7 +181,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             raise InvalidInputError(f"method must be one of {METHODS}; got {method!r}.")
         self.rule_out_above = rule_out_above
         self.use_unseen_load = use_unseen_load
-        self.tie_tolerance = _nonneg("tie_tolerance", tie_tolerance)
+        self.tie_tolerance = check_nonnegative("tie_tolerance", tie_tolerance)
         self.method = method
         self.load_options = dict(load_options or {})
         self.sampler_options = sampler_options
@@ -380,14 +224,12 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             Seed of the sampler.
         bounds : sequence of 6 floats, optional
             The container's interior, for :func:`unseen_load` (default: as in
-            ``load_options``, else :data:`DEFAULT_BOUNDS`).
+            ``load_options``, else :data:`prsr.decision.evidence.DEFAULT_BOUNDS`).
 
         Returns
         -------
         RecommendedDecision
         """
-        from ._decide import AUTO_EXACT_MAX_N
-
         P = check_probability_matrix(P)
         if boxes is None:
             raise InvalidInputError(
@@ -403,16 +245,10 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         P = P.copy()
         if self.rule_out_above:
             P[impossible_support(boxes)] = 0.0
-        method = self.method
-        if method == "auto":
-            method = "exact" if n <= AUTO_EXACT_MAX_N else "mcmc"
+        method = "exact" if choose_method(n, self.method) == "exact" else "mcmc"
         if method == "exact":
-            from ..inference.exact import exact_posterior
-
             posterior = exact_posterior(P)
         else:
-            from ..inference.mcmc import sample_posterior
-
             posterior = sample_posterior(P, random_state=random_state, **self.sampler_options)
         M = np.array(posterior.marginals, dtype=np.float64)
         np.fill_diagonal(M, 0.0)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..decision import AUTO_EXACT_MAX_N, policies
+from ..decision.recommended import RecommendedDecisionMaker
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
 from ._names import POLICIES
@@ -150,8 +151,6 @@ def make_policy(name: str, classifier, method: str, decide_options: dict):
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
     if name == "recommended":
-        from ..decision.recommended import RecommendedDecisionMaker
-
         options = {**SAMPLER_OPTIONS, **decide_options}
         return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
     if decide_options and name != "payoff":

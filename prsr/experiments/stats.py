@@ -4,6 +4,7 @@ differences, and their formatting."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import stats
@@ -52,3 +53,34 @@ def format_ci(triple, digits: int) -> str:
     if math.isnan(lo):
         return f"{mean:.{digits}f}"
     return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def format_table(rows: Sequence[dict]) -> str:
+    """A Markdown table of :meth:`UnloadStudy.summary` rows.
+
+    Columns: detection, policy, containers, damage (distinct boxes moved), sum of
+    their displacements (m), steps, unreachable boxes -- each a mean with its 95 %
+    confidence interval in brackets -- and the mean seconds per step.
+
+    Examples
+    --------
+    >>> row = {"detection": "perfect", "policy": "height", "containers": 2,
+    ...        "damage": (1.0, 0.0, 2.0), "displacement_sum": (0.5, 0.1, 0.9),
+    ...        "steps": (3.0, 3.0, 3.0), "unreachable": (0.0, 0.0, 0.0),
+    ...        "seconds_per_step": (0.25, 0.2, 0.3)}
+    >>> format_table([row]).splitlines()[2].split(" | ")[2:5]
+    ['2', '1.0 [0.0, 2.0]', '0.50 [0.10, 0.90]']
+    """
+    lines = [
+        "| detection | policy | containers | damage (boxes moved) | displacement sum [m] "
+        "| steps | unreachable | s / step |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['detection']} | {r['policy']} | {r['containers']} | "
+            f"{format_ci(r['damage'], 1)} | {format_ci(r['displacement_sum'], 2)} | "
+            f"{format_ci(r['steps'], 1)} | {format_ci(r['unreachable'], 1)} | "
+            f"{r['seconds_per_step'][0]:.2f} |"
+        )
+    return "\n".join(lines)

@@ -21,7 +21,7 @@ from ..sim.batch import generate_scenes
 from ._loop_policies import SAMPLER_OPTIONS, make_policy
 from .detection import DetectionModel, detection_model, detection_params
 from .results import METRICS, STAGES
-from .stats import format_ci, mean_ci
+from .stats import mean_ci
 from .unload import unload
 
 
@@ -364,37 +364,6 @@ def unload_containers(
         params=params,
         failures=tuple(failures),
     )
-
-
-def format_table(rows: Sequence[dict]) -> str:
-    """A Markdown table of :meth:`UnloadStudy.summary` rows.
-
-    Columns: detection, policy, containers, damage (distinct boxes moved), sum of
-    their displacements (m), steps, unreachable boxes -- each a mean with its 95 %
-    confidence interval in brackets -- and the mean seconds per step.
-
-    Examples
-    --------
-    >>> row = {"detection": "perfect", "policy": "height", "containers": 2,
-    ...        "damage": (1.0, 0.0, 2.0), "displacement_sum": (0.5, 0.1, 0.9),
-    ...        "steps": (3.0, 3.0, 3.0), "unreachable": (0.0, 0.0, 0.0),
-    ...        "seconds_per_step": (0.25, 0.2, 0.3)}
-    >>> format_table([row]).splitlines()[2].split(" | ")[2:5]
-    ['2', '1.0 [0.0, 2.0]', '0.50 [0.10, 0.90]']
-    """
-    lines = [
-        "| detection | policy | containers | damage (boxes moved) | displacement sum [m] "
-        "| steps | unreachable | s / step |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['detection']} | {r['policy']} | {r['containers']} | "
-            f"{format_ci(r['damage'], 1)} | {format_ci(r['displacement_sum'], 2)} | "
-            f"{format_ci(r['steps'], 1)} | {format_ci(r['unreachable'], 1)} | "
-            f"{r['seconds_per_step'][0]:.2f} |"
-        )
-    return "\n".join(lines)
 
 
 def _plain(value):

@@ -70,7 +70,7 @@ _MOVED = {
     "mean_ci": "prsr.experiments.stats",
     "UnloadStudy": "prsr.experiments.study",
     "container_scenes": "prsr.experiments.study",
-    "format_table": "prsr.experiments.study",
+    "format_table": "prsr.experiments.stats",
     "unload_containers": "prsr.experiments.study",
     "plot_unloading": "prsr.experiments._unload_plot",
 }

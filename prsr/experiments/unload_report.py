@@ -19,8 +19,8 @@ from .._validation import recorded_seed, seed_alias
 from ..io import atomic_write_text
 from ._unload_plot import plot_unloading
 from .detection import DetectionModel
-from .stats import format_ci
-from .study import container_scenes, format_table, unload_containers
+from .stats import format_ci, format_table
+from .study import container_scenes, unload_containers
 from .unload import POLICIES as ALL_POLICIES
 from .unload import STAGES
 

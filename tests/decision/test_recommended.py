@@ -25,7 +25,7 @@ def _random_boxes(rng, n):
 
 
 def test_default_bounds_are_the_default_container():
-    from prsr.decision.recommended import DEFAULT_BOUNDS
+    from prsr.decision.evidence import DEFAULT_BOUNDS
     from prsr.sim import Container
 
     np.testing.assert_allclose(DEFAULT_BOUNDS, Container().bounds)
