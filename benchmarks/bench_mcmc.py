@@ -263,9 +263,9 @@ OLD_FULL = "gibbs+split-merge+class+node"  # the full kernel before issue 14
 
 def _old_spread(P, seed):
     """The starts of init="spread" before issue 14: empty, full, then random worlds."""
-    model = mcmc._model(P)
+    model = mcmc.world_model_of(P)
     rng = np.random.default_rng(seed)
-    worlds = [mcmc._initial_worlds(name, model, 1, rng)[0][0]
+    worlds = [mcmc.initial_worlds(name, model, 1, rng)[0][0]
               for name in ("empty", "full", "random", "random")]  # fmt: skip
     return np.stack(worlds)
 

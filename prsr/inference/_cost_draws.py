@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._diagnostic_kernels import _ess, _split
+from ._diagnostic_kernels import chain_ess, split_chains
 from .posterior import best_two
 
 # Draws per block when turning int8 codes into float costs (bounds the memory).
@@ -49,7 +49,7 @@ def mcse_columns(x):
             out[q] = np.nan
         else:
             sd = math.sqrt(np.var(col) * col.size / (col.size - 1.0))
-            out[q] = sd / math.sqrt(_ess(_split(col)))
+            out[q] = sd / math.sqrt(chain_ess(split_chains(col)))
     return out
 
 

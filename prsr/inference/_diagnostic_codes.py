@@ -8,7 +8,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._diagnostic_kernels import _degenerate, _ess, _ndtri, _rhat_from
+from ._diagnostic_kernels import chain_ess, is_degenerate, normal_quantile, rhat_from
 from ._threads import run_threads
 
 
@@ -46,7 +46,7 @@ def _code_scores(vals, counts, size):
         for t in range(start, stop):
             tied += counts[order[t]]
         if tied > 0:
-            score = _ndtri((below + (tied + 1.0) / 2.0 - 0.375) / (size + 0.25))
+            score = normal_quantile((below + (tied + 1.0) / 2.0 - 0.375) / (size + 0.25))
             for t in range(start, stop):
                 scores[order[t]] = score
         below += tied
@@ -100,7 +100,7 @@ def _rhat_counts(chain_counts, score, n):
         for q in range(k):
             ss += chain_counts[i, q] * (score[q] - means[i]) ** 2
         within += ss / (n - 1)
-    return _rhat_from(means, within / m, n)
+    return rhat_from(means, within / m, n)
 
 
 @njit(cache=True)
@@ -124,7 +124,7 @@ def _summarize_codes_one(col, vals, out, rhat_only):
                 first = vals[q]
             elif vals[q] != first:
                 constant = False
-    if _degenerate(constant, c * d, d, out):
+    if is_degenerate(constant, c * d, d, out):
         return
     mean /= total
     ss = 0.0
@@ -165,8 +165,8 @@ def _summarize_codes_one(col, vals, out, rhat_only):
             q = split[i, t]
             z[i, t] = z_of[q]
             raw[i, t] = vals[q]
-    out[1] = _ess(z)
-    out[2] = sd / math.sqrt(_ess(raw))
+    out[1] = chain_ess(z)
+    out[2] = sd / math.sqrt(chain_ess(raw))
 
 
 @njit(cache=True, nogil=True)

@@ -38,7 +38,7 @@ def _scipy_ndtri(typingctx, p):
 
 
 @njit(cache=True)
-def _ndtri(p):
+def normal_quantile(p):
     """Inverse standard normal CDF: ``scipy.special.ndtri``, called from numba."""
     return _scipy_ndtri(p)
 
@@ -90,7 +90,7 @@ def _average_ranks(x):
 
 
 @njit(cache=True)
-def _split(x):
+def split_chains(x):
     """(C, D) -> (2C, D // 2): first and last halves of every chain."""
     c, d = x.shape
     half = d // 2
@@ -117,14 +117,14 @@ def _z_scale(x):
         scores = np.empty(nv)
         below = 0.0
         for q in range(nv):
-            scores[q] = _ndtri((below + (counts[q] + 1.0) / 2.0 - 0.375) / (size + 0.25))
+            scores[q] = normal_quantile((below + (counts[q] + 1.0) / 2.0 - 0.375) / (size + 0.25))
             below += counts[q]
         for k in range(size):
             z[k] = scores[idx[k]]
         return z.reshape(x.shape)
     ranks = _average_ranks(flat)
     for k in range(size):
-        z[k] = _ndtri((ranks[k] - 0.375) / (size + 0.25))
+        z[k] = normal_quantile((ranks[k] - 0.375) / (size + 0.25))
     return z.reshape(x.shape)
 
 
@@ -146,7 +146,7 @@ def _chain_means(z):
 
 
 @njit(cache=True)
-def _rhat_from(means, within, n):
+def rhat_from(means, within, n):
     """R-hat from the chain means and the mean within-chain variance, n draws per chain."""
     m = means.size
     grand = means.mean()
@@ -170,7 +170,7 @@ def _rhat(z):
         for k in range(n):
             ss += (z[c, k] - means[c]) ** 2
         within += ss / (n - 1)
-    return _rhat_from(means, within / m, n)
+    return rhat_from(means, within / m, n)
 
 
 # Reassociation lets LLVM vectorise the long sums; the strict left-to-right order is
@@ -223,7 +223,7 @@ _LAZY_LAGS = 200
 
 
 @njit(cache=True)
-def _ess(z):
+def chain_ess(z):
     """Effective sample size of split chains (M, N): Geyer's initial monotone sequence."""
     m, n = z.shape
     means = _chain_means(z)
@@ -293,7 +293,7 @@ def _ess(z):
 
 
 @njit(cache=True)
-def _degenerate(constant, total, d, out):
+def is_degenerate(constant, total, d, out):
     """Fill ``out`` for a constant quantity (R-hat 1, ESS = draws, MCSE 0) or too few draws."""
     if constant:
         out[0] = 1.0
@@ -312,9 +312,9 @@ def _summarize_one(x, out):
     c, d = x.shape
     lo = x.min()
     hi = x.max()
-    if _degenerate(lo == hi, c * d, d, out):
+    if is_degenerate(lo == hi, c * d, d, out):
         return
-    split = _split(x)
+    split = split_chains(x)
     z = _z_scale(split)
     # The median of the split draws, as in Vehtari et al.'s code and ArviZ (for an odd
     # number of draws the middle one, dropped by the split, is not counted).
@@ -323,13 +323,13 @@ def _summarize_one(x, out):
     rhat_bulk = _rhat(z)
     rhat_tail = _rhat(_z_scale(folded))
     out[0] = max(rhat_bulk, rhat_tail)
-    out[1] = _ess(z)
+    out[1] = chain_ess(z)
     sd = math.sqrt(np.var(x) * x.size / (x.size - 1.0))
-    out[2] = sd / math.sqrt(_ess(split))
+    out[2] = sd / math.sqrt(chain_ess(split))
 
 
 @njit(cache=True, parallel=True)
-def _summarize_columns(x):
+def summarize_columns(x):
     """(C, D, V) float draws -> (V, 3) [rhat, ess_bulk, mcse]."""
     v = x.shape[2]
     out = np.empty((v, 3))

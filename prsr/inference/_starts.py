@@ -13,7 +13,7 @@ from ._mcmc_options import INITS
 from .model import WorldModel, as_world_model, is_consistent, transitive_closure
 
 
-def _model(P) -> WorldModel:
+def world_model_of(P) -> WorldModel:
     """``P`` as a :class:`WorldModel` the bit-set kernels can hold (n <= 64)."""
 
     def too_large(n):
@@ -93,7 +93,7 @@ def _score_order(model: WorldModel) -> np.ndarray:
 NUM_REFERENCE_ORDERS = 4
 
 
-def _spread_starts(model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+def spread_starts(model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
     """Successor masks of the chains' starts and of the reference modes, (C, n) and (R, n).
 
     Chains come in pairs started from an order and its reverse: the score order
@@ -119,13 +119,13 @@ def _spread_starts(model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray,
     return starts, np.concatenate([starts, np.stack(modes), _masks(np.stack(extremes))])
 
 
-def _initial_worlds(init, model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
+def initial_worlds(init, model: WorldModel, num_chains: int, rng) -> tuple[np.ndarray, np.ndarray]:
     """The chains' starting worlds (C, n, n) and the reference worlds of the mode check."""
     n = model.n
     pairs = _all_pairs(n)
     empty = transitive_closure(model.certain)
     if isinstance(init, str) and init == "spread":
-        starts, refs = _spread_starts(model, num_chains, rng)
+        starts, refs = spread_starts(model, num_chains, rng)
         return K.worlds_from_masks(starts, n), refs
     if isinstance(init, str):
         if init not in INITS:
@@ -183,7 +183,7 @@ def _initial_worlds(init, model: WorldModel, num_chains: int, rng) -> tuple[np.n
 
 def _references(model: WorldModel, worlds: np.ndarray, rng) -> np.ndarray:
     """The chains' starts and the local modes of the spread starts: the mode check's worlds."""
-    return np.concatenate([_masks(worlds), _spread_starts(model, 0, rng)[1]])
+    return np.concatenate([_masks(worlds), spread_starts(model, 0, rng)[1]])
 
 
 def _masks(worlds: np.ndarray) -> np.ndarray:

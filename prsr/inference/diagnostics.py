@@ -32,7 +32,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ._diagnostic_codes import summarize_codes as summarize_codes
-from ._diagnostic_kernels import _summarize_columns
+from ._diagnostic_kernels import summarize_columns
 
 __all__ = ["ess_bulk", "mcse_mean", "split_rhat", "summary"]
 
@@ -86,7 +86,7 @@ def summary(draws) -> dict:
     x = _check_draws(draws)
     shape = x.shape[2:]
     flat = np.ascontiguousarray(x.reshape(x.shape[0], x.shape[1], -1))
-    out = _summarize_columns(flat)
+    out = summarize_columns(flat)
     return {
         "rhat": out[:, 0].reshape(shape),
         "ess": out[:, 1].reshape(shape),

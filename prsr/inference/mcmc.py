@@ -70,7 +70,7 @@ from ._mcmc_summaries import (  # noqa: F401
     _Run,
     _warn_if_unconverged,
 )
-from ._starts import _initial_worlds, _model, _spread_starts, log_weight  # noqa: F401
+from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
 from ._threads import run_threads
 from .model import WorldModel
 from .posterior import Posterior
@@ -110,7 +110,7 @@ def _run(
     diagnose=True,
     moves=None,
 ) -> _Run:
-    model = _model(P)
+    model = world_model_of(P)
     if num_samples is None:
         num_samples = DEFAULT_NUM_SAMPLES_SMALL if model.n <= SMALL_N else DEFAULT_NUM_SAMPLES
     num_samples = check_positive_int(num_samples, "num_samples", 1)
@@ -128,7 +128,7 @@ def _run(
         max_sweeps = 8 * max(budget, num_warmup + 2 * num_samples)
     else:
         max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
-    worlds, references = _initial_worlds(init, model, num_chains, rng)
+    worlds, references = initial_worlds(init, model, num_chains, rng)
     succ = np.zeros((num_chains, n), dtype=np.uint64)
     pred = np.zeros((num_chains, n), dtype=np.uint64)
     for c in range(num_chains):

@@ -9,7 +9,7 @@ import numpy as np
 from .._validation import check_positive_int, check_random_state
 from ..exceptions import TooLargeError
 from . import _mcmc_kernels as K
-from ._starts import _model
+from ._starts import world_model_of
 from .posterior import Posterior
 
 
@@ -55,7 +55,7 @@ def rejection_posterior(
     >>> post.diagnostics["acceptance_rate"]     # every 2-object world is consistent
     1.0
     """
-    model = _model(P)
+    model = world_model_of(P)
     num_samples = check_positive_int(num_samples, "num_samples", 1)
     max_proposals = check_positive_int(max_proposals, "max_proposals", 1)
     rng = check_random_state(random_state)

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError
-from ._scene import _fmt
+from ._scene import quote
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply", ".pcd", ".xyz", ".csv", ".txt")
 _SAVE_SUFFIXES = (".npy", ".npz", ".ply")
@@ -84,12 +84,12 @@ def load_points(path, *, return_dropped: bool = False):
     elif suffix in _TEXT_SUFFIXES:
         arr = _read_text_table(path)
     else:
-        arr = _read_numpy(path, "points", "point-cloud")
+        arr = read_numpy_points(path, "points", "point-cloud")
     points, dropped = _check_points(arr, path, drop_nonfinite=True)
     return (points, dropped) if return_dropped else points
 
 
-def _read_numpy(path: Path, key: str, what: str) -> np.ndarray:
+def read_numpy_points(path: Path, key: str, what: str) -> np.ndarray:
     try:
         loaded = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
@@ -190,7 +190,7 @@ def _read_text_table(path: Path) -> np.ndarray:
                 if lineno >= MAX_HEADER_LINES:
                     raise InvalidInputError(
                         f"{path}: no row of three numbers (x, y, z) in the first "
-                        f"{MAX_HEADER_LINES} lines; line {lineno + 1} reads {_fmt(stripped)}."
+                        f"{MAX_HEADER_LINES} lines; line {lineno + 1} reads {quote(stripped)}."
                     )
             else:
                 return np.zeros((0, 3))  # header only: an empty cloud

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError
-from ._points import _read_numpy
+from ._points import read_numpy_points
 
 
 def load_probabilities(path, n: int | None = None) -> np.ndarray:
@@ -41,7 +41,7 @@ def load_probabilities(path, n: int | None = None) -> np.ndarray:
         except ValueError as exc:
             raise InvalidInputError(f"{path}: could not read the CSV file ({exc}).") from None
     else:
-        arr = _read_numpy(path, "P", "probability-matrix")
+        arr = read_numpy_points(path, "P", "probability-matrix")
     try:
         P = check_probability_matrix(arr, name=str(path))
     except InvalidInputError as exc:

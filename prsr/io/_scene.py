@@ -96,7 +96,7 @@ class Scene:
 # --------------------------------------------------------------------------- scene files
 
 
-def _fmt(value) -> str:
+def quote(value) -> str:
     """A value as it would appear in JSON, shortened, for error messages."""
     try:
         text = json.dumps(value)
@@ -116,7 +116,7 @@ class _Reader:
 
     def keys(self, obj, where: str, allowed: set, required: Sequence[str] = ()):
         if not isinstance(obj, Mapping):
-            self.fail(where, f"must be a JSON object; got {_fmt(obj)}")
+            self.fail(where, f"must be a JSON object; got {quote(obj)}")
         for key in obj:
             if key not in allowed:
                 close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
@@ -133,20 +133,20 @@ class _Reader:
         check = _is_real if bounded else _is_number
         ok = isinstance(value, list) and len(value) == length and all(check(v) for v in value)
         if not ok:
-            self.fail(where, f"must be a list of {length} numbers; got {_fmt(value)}")
+            self.fail(where, f"must be a list of {length} numbers; got {quote(value)}")
         for k, v in enumerate(value if bounded else ()):
             # abs() of an int is exact: a 400-digit integer is out of range, not an overflow
             if not abs(v) <= MAX_COORDINATE:
                 self.fail(
                     f"{where}[{k}]",
                     f"out of range: coordinates and sizes must lie within +/-{MAX_COORDINATE:g} "
-                    f"m; got {_fmt(v)}. Are the units metres?",
+                    f"m; got {quote(v)}. Are the units metres?",
                 )
         return [float(v) for v in value]
 
     def positive(self, value, where: str) -> float:
         if not _is_number(value) or not value > 0:
-            self.fail(where, f"must be a positive number; got {_fmt(value)}")
+            self.fail(where, f"must be a positive number; got {quote(value)}")
         return float(value)
 
 
@@ -201,7 +201,7 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
     if data["schema"] != SCENE_SCHEMA:
         r.fail(
             "schema",
-            f"must be {SCENE_SCHEMA!r}; got {_fmt(data['schema'])}. "
+            f"must be {SCENE_SCHEMA!r}; got {quote(data['schema'])}. "
             "This version of prsr reads only that format.",
         )
 
@@ -212,11 +212,11 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
 
     metadata = data.get("metadata", {})
     if not isinstance(metadata, Mapping):
-        r.fail("metadata", f"must be a JSON object; got {_fmt(metadata)}")
+        r.fail("metadata", f"must be a JSON object; got {quote(metadata)}")
 
     raw = data["boxes"]
     if not isinstance(raw, list) or not raw:
-        r.fail("boxes", f"must be a non-empty list of box objects; got {_fmt(raw)}")
+        r.fail("boxes", f"must be a non-empty list of box objects; got {quote(raw)}")
 
     ids: list[str] = []
     boxes: list[Box] = []
@@ -226,18 +226,24 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
         r.keys(entry, where, _BOX_KEYS, required=_BOX_REQUIRED)
         box_id = entry["id"]
         if isinstance(box_id, bool) or not isinstance(box_id, (str, int)) or box_id == "":
-            r.fail(f"{where}.id", f"must be a non-empty string or an integer; got {_fmt(box_id)}")
+            r.fail(
+                f"{where}.id",
+                f"must be a non-empty string or an integer; got {quote(box_id)}",
+            )
         box_id = str(box_id)
         if box_id in seen:
             r.fail(
                 f"{where}.id",
-                f"duplicate id {_fmt(box_id)} (also boxes[{seen[box_id]}].id); ids must be unique",
+                f"duplicate id {quote(box_id)} (also boxes[{seen[box_id]}].id); ids must be unique",
             )
         seen[box_id] = k
 
         size = r.vector(entry["size"], f"{where}.size", 3, bounded=True)
         if min(size) <= 0:
-            r.fail(f"{where}.size", f"must be positive along every axis; got {_fmt(entry['size'])}")
+            r.fail(
+                f"{where}.size",
+                f"must be positive along every axis; got {quote(entry['size'])}",
+            )
         position = r.vector(entry["position"], f"{where}.position", 3, bounded=True)
         q = [0.0, 0.0, 0.0, 1.0]
         if "orientation" in entry:
@@ -246,7 +252,7 @@ def scene_from_dict(data, source: str | None = None) -> Scene:
             if abs(norm - 1.0) > QUATERNION_TOLERANCE:
                 r.fail(
                     f"{where}.orientation",
-                    f"must be a unit quaternion (x, y, z, w); got {_fmt(entry['orientation'])} "
+                    f"must be a unit quaternion (x, y, z, w); got {quote(entry['orientation'])} "
                     f"with norm {norm:.6g}",
                 )
             if abs(norm - 1.0) > 1e-9:  # leave unit quaternions bit-identical (round trips)

@@ -5,7 +5,7 @@ import numpy as np
 from ..exceptions import InvalidInputError
 
 
-def _new_axes(ax, projection=None, figsize=(6.0, 5.0)):
+def new_axes(ax, projection=None, figsize=(6.0, 5.0)):
     if ax is not None:
         return ax
     import matplotlib.pyplot as plt
@@ -15,14 +15,14 @@ def _new_axes(ax, projection=None, figsize=(6.0, 5.0)):
     return fig.add_subplot(projection=projection)
 
 
-def _square_matrix(matrix, name: str) -> np.ndarray:
+def square_matrix(matrix, name: str) -> np.ndarray:
     arr = np.asarray(matrix, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
         raise InvalidInputError(f"{name} must be a square (n, n) matrix; got shape {arr.shape}.")
     return arr
 
 
-def _labels(labels, n: int, name: str = "labels") -> list[str]:
+def matrix_labels(labels, n: int, name: str = "labels") -> list[str]:
     if labels is None:
         return [str(k) for k in range(n)]
     labels = [str(v) for v in labels]

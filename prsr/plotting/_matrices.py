@@ -7,7 +7,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..inference.posterior import argmin_cost
-from ._common import _labels, _new_axes, _square_matrix
+from ._common import matrix_labels, new_axes, square_matrix
 
 
 def _heatmap(ax, data, row_labels, col_labels, fmt, cmap, vmin, vmax, annotate, cbar_label):
@@ -67,11 +67,11 @@ def plot_marginals(
     ['0.80', '0.10']
     >>> plt.close(ax.figure)
     """
-    arr = _square_matrix(M, "M").copy()
+    arr = square_matrix(M, "M").copy()
     n = arr.shape[0]
-    names = _labels(labels, n)
+    names = matrix_labels(labels, n)
     np.fill_diagonal(arr, np.nan)
-    ax = _new_axes(ax)
+    ax = new_axes(ax)
     _heatmap(
         ax,
         arr,
@@ -123,14 +123,14 @@ def plot_payoff_matrix(payoff, labels=None, max_worlds: int = 20, ax=None):
             f"{costs.shape}."
         )
     n = costs.shape[1]
-    names = _labels(labels, n)
+    names = matrix_labels(labels, n)
     expected = probs @ costs
     order = np.argsort(-probs, kind="stable")[:max_worlds]
     data = np.vstack([costs[order], expected[None, :]])
     rows = [f"w{k + 1}  p={probs[k]:.3f}" for k in order] + ["expected cost"]
     if len(order) < len(probs):
         rows[-2] += f"  (+{len(probs) - len(order)} more)"
-    ax = _new_axes(ax, figsize=(3.5 + 0.6 * n, 1.5 + 0.3 * len(rows)))
+    ax = new_axes(ax, figsize=(3.5 + 0.6 * n, 1.5 + 0.3 * len(rows)))
     _heatmap(
         ax,
         data,
@@ -193,13 +193,13 @@ def plot_confusion_matrix(
     ['145', '78.4%']
     >>> plt.close(ax.figure)
     """
-    counts = _square_matrix(cm, "cm")
+    counts = square_matrix(cm, "cm")
     if np.any(counts < 0):
         raise InvalidInputError("cm must hold non-negative counts.")
-    names = _labels(labels, counts.shape[0])
+    names = matrix_labels(labels, counts.shape[0])
     totals = counts.sum(axis=1, keepdims=True)
     rates = np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
-    ax = _new_axes(ax, figsize=(4.5, 3.8))
+    ax = new_axes(ax, figsize=(4.5, 3.8))
     im = ax.imshow(rates, cmap="Greens", vmin=0.0, vmax=1.0)
     for (a, p), c in np.ndenumerate(counts):
         ax.text(

@@ -5,7 +5,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..exceptions import InvalidInputError
-from ._common import _labels, _new_axes, _square_matrix
+from ._common import matrix_labels, new_axes, square_matrix
 
 # Box faces as indices into Box.corners, whose order is (sx, sy, sz) in {-1, 1}^3
 # with sz varying fastest.
@@ -62,7 +62,7 @@ def plot_scene(
 
     boxes = list(boxes)
     n = len(boxes)
-    names = _labels(labels, n)
+    names = matrix_labels(labels, n)
     if costs is not None:
         costs = np.asarray(costs, dtype=np.float64)
         if costs.shape != (n,):
@@ -70,7 +70,7 @@ def plot_scene(
     if chosen is not None and not 0 <= int(chosen) < n:
         raise InvalidInputError(f"chosen must be a box index in [0, {n}); got {chosen}.")
 
-    ax = _new_axes(ax, projection="3d", figsize=(7.0, 6.0))
+    ax = new_axes(ax, projection="3d", figsize=(7.0, 6.0))
     colormap = mpl.colormaps[cmap]
     norm = None
     if costs is not None:
@@ -192,9 +192,9 @@ def plot_support_graph(
     """
     import networkx as nx
 
-    M = _square_matrix(matrix, "matrix")
+    M = square_matrix(matrix, "matrix")
     n = M.shape[0]
-    names = _labels(labels, n)
+    names = matrix_labels(labels, n)
     if not 0.0 <= threshold <= 1.0 or not 0.0 <= min_probability <= 1.0:
         raise InvalidInputError(
             f"threshold and min_probability must be in [0, 1]; got {threshold}, {min_probability}."
@@ -216,7 +216,7 @@ def plot_support_graph(
             raise InvalidInputError(f"pos must have shape ({n}, 2); got {arr.shape}.")
         layout = {k: arr[k] for k in range(n)}
 
-    ax = _new_axes(ax)
+    ax = new_axes(ax)
     nx.draw_networkx_nodes(
         graph, layout, ax=ax, node_color="#f2d7a6", edgecolors="0.2", node_size=600
     )
@@ -320,7 +320,7 @@ def plot_decision(boxes, decision, points=None, labels=None, threshold: float = 
     import matplotlib.pyplot as plt
 
     boxes = list(boxes)
-    names = _labels(labels, len(boxes))
+    names = matrix_labels(labels, len(boxes))
     if fig is None:
         fig = plt.figure(figsize=(14, 6))
     ax3d = fig.add_subplot(1, 2, 1, projection="3d")

@@ -8,7 +8,7 @@ from scipy.special import ndtri
 from scipy.stats import rankdata
 
 from prsr.exceptions import InvalidInputError
-from prsr.inference._diagnostic_kernels import _ndtri
+from prsr.inference._diagnostic_kernels import normal_quantile
 from prsr.inference.diagnostics import (
     ess_bulk,
     mcse_mean,
@@ -186,7 +186,7 @@ def test_codes_path_equals_values_path():
 def test_inverse_normal_cdf():
     p = np.concatenate([np.logspace(-12, -1, 200), np.linspace(0.05, 0.95, 301)])
     p = np.concatenate([p, 1 - p])
-    got = np.array([_ndtri(v) for v in p])
+    got = np.array([normal_quantile(v) for v in p])
     np.testing.assert_array_equal(got, ndtri(p))  # scipy.special.ndtri itself, from numba
 
 

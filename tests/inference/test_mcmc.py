@@ -38,11 +38,11 @@ from prsr.exceptions import (
 from prsr.inference import _mcmc_kernels as K
 from prsr.inference.exact import exact_posterior
 from prsr.inference.mcmc import (
-    _model,
-    _spread_starts,
     rejection_posterior,
     sample_posterior,
     sample_worlds,
+    spread_starts,
+    world_model_of,
 )
 from prsr.inference.reference import filtered_worlds
 
@@ -142,7 +142,7 @@ def test_kernel_moves_stay_inside_their_definitions():
     n = 4
     P = np.full((n, n), 0.5)
     np.fill_diagonal(P, 0)
-    model = _model(P)
+    model = world_model_of(P)
     codes = encode(inserted_worlds(n))
     index = {int(c): k for k, c in enumerate(codes)}
     allowed = {
@@ -232,7 +232,7 @@ def test_fused_placement_walk_equals_two_separate_walks(regime):
     # placement must be a valid path.
     n = 5
     P = regime_matrix(regime, n, 2)
-    model = _model(P)
+    model = world_model_of(P)
     rng = np.random.default_rng(0)
     worlds = K.worlds_from_masks(inserted_worlds(n), n)
     # States of positive probability: they respect the hard evidence.
@@ -291,10 +291,10 @@ def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
         "frustrated": lambda: frustrated_matrix(7, 0.01),
         "hard": lambda: hard_container_matrix(40, random_state=0),
     }[name]()
-    model = _model(P)
+    model = world_model_of(P)
     n = model.n
     counts = np.zeros((4, K.NUM_COUNTERS), dtype=np.int64)
-    for c, start in enumerate(_spread_starts(model, 4, np.random.default_rng(0))[0]):
+    for c, start in enumerate(spread_starts(model, 4, np.random.default_rng(0))[0]):
         succ = start.copy()
         pred = K.masks_from_world(K.worlds_from_masks(succ[None], n)[0])[1]
         state = np.array([11, 13, 17, 19 + c], dtype=np.uint64)
@@ -325,7 +325,7 @@ def test_module_reversal_is_a_symmetric_proposal_and_matches_the_kernel():
     n = 4
     P = np.full((n, n), 0.5)
     np.fill_diagonal(P, 0)
-    model = _model(P)
+    model = world_model_of(P)
     codes = encode(inserted_worlds(n))
     targets = {int(c): _reversal_targets(decode(int(c), n)) for c in codes}
     for src, out in targets.items():
@@ -350,7 +350,7 @@ def test_module_reversal_is_a_symmetric_proposal_and_matches_the_kernel():
 
 def test_module_reversal_swaps_the_frustrated_modes_in_one_step():
     P = frustrated_matrix(6, 0.01)
-    model = _model(P)
+    model = world_model_of(P)
     A = np.zeros((6, 6), dtype=bool)
     A[:3, 3:] = True  # the first group supports the second
     succ, pred = K.masks_from_world(A)
@@ -543,7 +543,7 @@ def _local_mode(W, P, pos=None):
 @pytest.mark.parametrize("regime", ["uniform", "confident", "dense"])
 def test_spread_starts_are_opposite_local_modes(regime):
     P = regime_matrix(regime, 6, 0)
-    starts, refs = _spread_starts(_model(P), 4, np.random.default_rng(0))
+    starts, refs = spread_starts(world_model_of(P), 4, np.random.default_rng(0))
     W = K.worlds_from_masks(starts, 6)
     # Chains 0 and 1 start from one order and its reverse; each start is a local mode
     # among the worlds whose edges point forward in its order, and they share no edge.
@@ -570,7 +570,7 @@ def test_spread_starts_are_opposite_local_modes(regime):
 
 def test_spread_starts_cover_both_frustrated_modes():
     P = frustrated_matrix(7, 0.05)
-    starts, _ = _spread_starts(_model(P), 4, np.random.default_rng(0))
+    starts, _ = spread_starts(world_model_of(P), 4, np.random.default_rng(0))
     W = K.worlds_from_masks(starts, 7)
     A = np.zeros((7, 7), dtype=bool)
     A[:3, 3:] = True
