@@ -74,7 +74,7 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     for det in ("perfect", "incomplete"):
         t0 = time.perf_counter()
-        r = unload(scene, "recommended", det, seed=args.seed)
+        r = unload(scene, "recommended", det, random_state=args.seed)
         total = time.perf_counter() - t0
         per = r.stage_seconds()
         print(
