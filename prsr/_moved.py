@@ -106,3 +106,18 @@ def install() -> None:
     """Put the finder on :data:`sys.meta_path` (once)."""
     if not any(isinstance(f, MovedModuleFinder) for f in sys.meta_path):
         sys.meta_path.append(MovedModuleFinder())
+
+
+def moved_names(module_name: str, table: dict):
+    """A module ``__getattr__`` for names that left a split module.
+
+    ``table`` maps each name to the module that now defines it; the name is looked
+    up there on first use, so the old ``from module import name`` keeps working.
+    """
+
+    def __getattr__(name: str):
+        if name in table:
+            return getattr(importlib.import_module(table[name]), name)
+        raise AttributeError(f"module {module_name!r} has no attribute {name!r}")
+
+    return __getattr__

@@ -32,6 +32,17 @@ def fig4_figure(ev: Evaluation, path, protocol: str = "random") -> None:
     plt.close(fig)
 
 
+def _fig6_axes(ax, ax2, x, sizes) -> None:
+    """Ticks, labels, grid and legends of a Fig. 6c pair: MSE (ax) and correct rate (ax2)."""
+    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
+        a.set_xticks(x, [f"r = {r}" for r in sizes])
+        a.set_ylabel(ylabel)
+        a.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, loc="upper left")
+    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    ax2.set_ylim(0, 105)
+
+
 def fig6_figure(scene, results: dict[int, Evaluation], path) -> None:
     import matplotlib
 
@@ -71,13 +82,7 @@ def fig6_figure(scene, results: dict[int, Evaluation], path) -> None:
         mew=2,
         label="paper, SVM+payoff",
     )
-    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
-        a.set_xticks(x, [f"r = {r}" for r in sizes])
-        a.set_ylabel(ylabel)
-        a.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, loc="upper left")
-    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
-    ax2.set_ylim(0, 105)
+    _fig6_axes(ax, ax2, x, sizes)
     ax.set_title("(c) MSE(cost), all sets of r of the 7 boxes")
     ax2.set_title("correct selections (minimum true cost)")
     fig.savefig(path, dpi=110)
@@ -153,13 +158,7 @@ def fig6_piles_figure(results: dict[int, Evaluation], path, count: int, noise) -
     paper = PAPER_REAL["correct_rate"]
     ax2.plot(x, [100 * paper.get(r, np.nan) for r in sizes], "r_", ms=30, mew=2,
              label="paper, SVM+payoff")  # fmt: skip
-    for a, ylabel in ((ax, "MSE(cost)"), (ax2, "correct selections (%)")):
-        a.set_xticks(x, [f"r = {r}" for r in sizes])
-        a.set_ylabel(ylabel)
-        a.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, loc="upper left")
-    ax2.legend(fontsize=7, loc="lower left", framealpha=0.9)
-    ax2.set_ylim(0, 105)
+    _fig6_axes(ax, ax2, x, sizes)
     pos, yaw, size = noise
     fig.suptitle(
         f"Fig. 6c on {count} drawn piles, 640 x 480 sensor, registration errors "

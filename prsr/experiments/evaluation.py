@@ -21,12 +21,12 @@ References
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._moved import moved_names
 from ..decision.policies import (
     DecisionMaker,
     HeightDecisionMaker,
@@ -68,11 +68,7 @@ _MOVED = {
     "train_classifier": "prsr.learning.training",
 }
 
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)
 
 
 #: The criteria of Fig. 4: attribute name -> (axis label, bin-edge grid).  Per-set

@@ -37,11 +37,11 @@ References
 
 from __future__ import annotations
 
-import importlib
 import time
 
 import numpy as np
 
+from .._moved import moved_names
 from .._validation import check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box
@@ -75,11 +75,7 @@ _MOVED = {
     "plot_unloading": "prsr.experiments._unload_plot",
 }
 
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)
 
 
 # Sub-streams of a step's seed: each random part draws from its own stream, so

@@ -17,7 +17,6 @@ reads model files and loads the model shipped with prsr.
 
 from __future__ import annotations
 
-import importlib
 import numbers
 import warnings
 
@@ -39,6 +38,7 @@ from sklearn.utils.class_weight import compute_sample_weight
 from sklearn.utils.multiclass import check_classification_targets, unique_labels
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._moved import moved_names
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError, NotFittedError
 
@@ -61,11 +61,7 @@ _MOVED = {
     )
 }
 
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)
 
 
 #: Grid searched when neither C nor gamma is fixed (features are standardised first).

@@ -15,11 +15,11 @@ A *scene* is anything with ``boxes`` (n prsr.Box), ``points`` (N, 3), ``support`
 
 from __future__ import annotations
 
-import importlib
 import inspect
 from collections.abc import Sequence
 from functools import partial
 
+from .._moved import moved_names
 from .._validation import check_random_state
 from ..scene.incomplete import check_protocol, draw_sets
 from .classifier import SupportClassifier
@@ -51,11 +51,7 @@ _MOVED = (
     | {"draw_incomplete_sets": "prsr.scene.incomplete"}
 )
 
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)
 
 
 def train_support_classifier(

@@ -7,9 +7,9 @@ and turns flat keyword arguments into it (:func:`make_options`).
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 
+from .._moved import moved_names
 from ..exceptions import InvalidInputError
 from ._option_fields import (
     OptionGroup,
@@ -25,11 +25,7 @@ _MOVED = {
     for name in ("SimulationOptions", "make_options", "valid_option_names", "with_labeller")
 }
 
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = moved_names(__name__, _MOVED)
 
 
 @dataclass(frozen=True)

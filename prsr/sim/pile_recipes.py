@@ -108,6 +108,20 @@ def _tilted(kind, x, edge, foot, yaw) -> Box:
     return _make(kind, rot, bottom + normal * (thick / 2 + _GAP))
 
 
+def _spanning_cartons(runs, dz: float) -> list[tuple[int, float, float]]:
+    """The long carton kinds (0, 2) that can lie tilted across a horizontal gap of
+    ``runs`` = (shortest, longest) run at height difference ``dz``, each with the range
+    (lo, hi) of lengths along the carton from its foot to the edge it rests on."""
+    options = []
+    for kind in (0, 2):
+        long_side = PILE_BOX_TYPES[kind][0][0]
+        lo = max(long_side / 2 + 0.05, math.hypot(runs[0], dz))
+        hi = min(long_side - 0.1, math.hypot(runs[1], dz))
+        if lo < hi:
+            options.append((kind, lo, hi))
+    return options
+
+
 def random_pile(random_state=None) -> list[Box]:
     """Draw the poses of a pile of 7 cartons of the four :data:`PILE_BOX_TYPES` (unsettled).
 
@@ -200,13 +214,7 @@ def random_pile(random_state=None) -> list[Box]:
         # the tilted carton's foot on the lower carton's top, its centre between the supports
         dz = bz - fz
         runs = (base_front - f.aabb[4] + 0.03, base_front - f.aabb[1] - 0.05)
-        options = []
-        for kind in (0, 2):
-            long_side = PILE_BOX_TYPES[kind][0][0]
-            lo = max(long_side / 2 + 0.05, math.hypot(runs[0], dz))
-            hi = min(long_side - 0.1, math.hypot(runs[1], dz))
-            if lo < hi:
-                options.append((kind, lo, hi))
+        options = _spanning_cartons(runs, dz)
         if not options:
             raise SimulationError("no carton lies across the two supports")
         kind, lo, hi = options[int(rng.integers(len(options)))]
@@ -242,13 +250,7 @@ def random_pile(random_state=None) -> list[Box]:
         hi_x = min(on.aabb[3], bridge_box.aabb[3])
         dz = edge[1] - bz
         runs = (0.05, edge[0] - on.aabb[1] - 0.04)
-        options = []
-        for kind in (0, 2):
-            long_side = PILE_BOX_TYPES[kind][0][0]
-            lo = max(long_side / 2 + 0.05, math.hypot(runs[0], dz))
-            hi = min(long_side - 0.1, math.hypot(runs[1], dz))
-            if lo < hi:
-                options.append((kind, lo, hi))
+        options = _spanning_cartons(runs, dz)
         if not options or hi_x - lo_x < 0.1:
             raise SimulationError("no carton leans from the bridge onto a floor carton")
         kind, lo, hi = options[int(rng.integers(len(options)))]
