@@ -52,6 +52,12 @@ def register(subparsers) -> None:
     p.add_argument(
         "--processes", type=int, default=None, metavar="N", help="simulation worker processes"
     )
+    p.add_argument(
+        "--recommended",
+        action="store_true",
+        help="also evaluate the recommended decision maker (as it is and without unseen load) "
+        "in the simulated evaluation; the paper's makers' numbers do not change",
+    )
     _cluster.add_option(p, "simulations")
     p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
     p.set_defaults(func=run)
@@ -80,6 +86,7 @@ def run(args) -> int:
             processes=args.processes,
             quiet=args.quiet,
             executor=cluster,
+            recommended=args.recommended,
         )
     if not args.quiet:
         sys.stdout.write(markdown_report(results))

@@ -68,8 +68,12 @@ class ProbabilityDecisionMaker(DecisionMaker):
 
     ``choose`` estimates P with :func:`prsr.classifier.support_probabilities`
     (``classifier=None``: the default model, loaded once) and passes it to
-    :meth:`choose_from_probabilities`.
+    :meth:`choose_from_probabilities`.  A maker whose ``reads_points`` is True also
+    reads the cloud there (``points=``), as the recommended maker does.
     """
+
+    #: Whether :meth:`choose_from_probabilities` takes ``points=`` (the scene's cloud).
+    reads_points = False
 
     def __init__(self, classifier=None):
         self.classifier = classifier

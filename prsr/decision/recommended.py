@@ -160,6 +160,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     """
 
     name = "recommended"
+    reads_points = True
 
     def __init__(
         self,

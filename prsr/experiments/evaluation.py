@@ -35,6 +35,7 @@ from ..decision.policies import (
     PayoffDecisionMaker,
     RandomDecisionMaker,
 )
+from ..decision.recommended import RecommendedDecisionMaker
 from ..exceptions import InvalidInputError
 from ..plotting import binned_mse, plot_binned_mse
 from .metrics import (
@@ -42,7 +43,7 @@ from .metrics import (
     mse_cost,
 )
 
-__all__ = ["CRITERIA", "Evaluation", "default_makers", "fig4_edges"]
+__all__ = ["CRITERIA", "Evaluation", "default_makers", "fig4_edges", "recommended_makers"]
 
 # Names this module held before issue 12 split it; ``prsr.evaluation.X`` keeps working.
 _MOVED = {
@@ -121,6 +122,36 @@ def default_makers(classifier=None, random_state=0) -> dict[str, DecisionMaker]:
         OracleDecisionMaker(),
     ]
     return {m.name: m for m in makers}
+
+
+def recommended_makers(classifier=None) -> dict[str, DecisionMaker]:
+    """The recommended decision maker for in-set evaluations, as it is and without unseen load.
+
+    In an incomplete set every box of the scene outside the set counts as undetected:
+    the cloud sees it, and the recommended maker charges its load to the set box it
+    rests on (:func:`prsr.decision.evidence.unseen_load`), while the in-set cost
+    counts only the boxes of the set.  "recommended, no unseen load" is the same
+    maker with that term off (``use_unseen_load=False``: hard factors and height
+    ties only), the variant the in-set cost can judge on its own terms.
+
+    Both decide sets of up to :data:`prsr.decision.AUTO_EXACT_MAX_N` boxes by exact
+    enumeration, which draws no random numbers: evaluated beside
+    :func:`default_makers`, they leave the random maker's draws unchanged.
+
+    Parameters
+    ----------
+    classifier : fitted classifier, optional
+        As in :func:`default_makers`.
+
+    Returns
+    -------
+    dict of str to DecisionMaker
+        "recommended", "recommended, no unseen load".
+    """
+    return {
+        "recommended": RecommendedDecisionMaker(classifier),
+        "recommended, no unseen load": RecommendedDecisionMaker(classifier, use_unseen_load=False),
+    }
 
 
 @dataclass(frozen=True)

@@ -159,7 +159,9 @@ def evaluate_sets(
     makers : dict of str to DecisionMaker, or sequence of DecisionMaker, optional
         Default: :func:`default_makers` (``classifier``, seed 0).  Makers sharing
         a classifier share one computation of ``P`` per set; the oracle gets the
-        set's ground truth.
+        set's ground truth; the makers that read the cloud (``reads_points``, the
+        recommended maker) get the whole scene's cloud, in which every box of the
+        scene outside the set is an undetected box.
     classifier : fitted classifier, optional
         For the default makers only.
     random_state : None, int or numpy.random.Generator, default 0
@@ -211,7 +213,8 @@ def evaluate_sets(
                 P = cache[key]
                 if P_ref is None:
                     P_ref = P
-                choice = m.choose_from_probabilities(P, s.boxes, random_state=rng)
+                cloud = {"points": s.points} if m.reads_points else {}
+                choice = m.choose_from_probabilities(P, s.boxes, random_state=rng, **cloud)
             else:
                 choice = m.choose(s.boxes, s.points, support=s.support)
             chosen[k].append(choice.index)

@@ -147,6 +147,10 @@ DEFAULT_COMPARISONS = (
     ("SVM+payoff", "independent"),
     ("independent", "height"),
     ("height", "random"),
+    # last: the bootstraps share one stream, so the pairs above keep their intervals
+    ("recommended", "SVM+payoff"),
+    ("recommended, no unseen load", "SVM+payoff"),
+    ("recommended", "height"),
 )
 
 

@@ -132,6 +132,7 @@ def simulated_experiment(
     protocol: str = "random",
     random_state=0,
     progress=None,
+    extra_makers=None,
 ) -> Evaluation:
     """The paper's simulated evaluation (section V.B.1, Fig. 4).
 
@@ -152,6 +153,11 @@ def simulated_experiment(
         Seeds the set draws and the random decision maker.
     progress : callable, optional
         Wraps the iterator over sets.
+    extra_makers : dict of str to DecisionMaker, optional
+        Evaluated after the default makers in every set (e.g.
+        :func:`prsr.experiments.evaluation.recommended_makers`).  The sets and the
+        default makers' choices do not depend on them as long as they draw no random
+        numbers (exact inference).
 
     Returns
     -------
@@ -189,6 +195,12 @@ def simulated_experiment(
     keep = sorted(ranked, key=lambda t: (t[0], t[1]))[:num_sets]
     sets = [one for _, _, one in sorted(keep, key=lambda t: t[1])]
     makers = default_makers(classifier, random_state=rng)
+    for name, maker in dict(extra_makers or {}).items():
+        if name in makers:
+            raise InvalidInputError(
+                f"extra_makers[{name!r}]: the default makers already hold that name; rename it."
+            )
+        makers[name] = maker
     return evaluate_sets(sets, makers, random_state=rng, progress=progress)
 
 

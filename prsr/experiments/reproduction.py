@@ -20,7 +20,7 @@ from ..scene.support import true_costs
 from ..sim.batch import generate_scenes
 from ._report import fig4_figure, fig6_figure, markdown_report
 from ._reproduction_steps import piles_step, progress_bar, registration_step, serial_numba
-from .evaluation import CRITERIA, default_makers
+from .evaluation import CRITERIA, default_makers, recommended_makers
 from .isets import evaluate_sets, sets_from_scene
 from .paired_stats import compare_makers
 from .paper import (
@@ -117,6 +117,7 @@ def reproduce(
     processes: int | None = None,
     quiet: bool = False,
     executor=None,
+    recommended: bool = False,
 ) -> dict:
     """Run the paper's section V.B experiments and write the numbers and figures.
 
@@ -165,6 +166,11 @@ def reproduce(
     executor : concurrent.futures.Executor, optional
         Simulates the scenes instead of a process pool (e.g. a Dask cluster's
         ``client.get_executor()``); ``processes`` must then be None.
+    recommended : bool, default False
+        Also evaluate the recommended decision maker in the simulated evaluation,
+        as it is and without unseen load
+        (:func:`prsr.experiments.evaluation.recommended_makers`), after the paper's
+        makers: their numbers do not change.
 
     Returns
     -------
@@ -187,6 +193,8 @@ def reproduce(
             f"unknown settings {unknown}; valid: {sorted(preset)} (REPRODUCTION_SETTINGS)."
         )
     settings = {**preset, **(settings or {})}
+    if not isinstance(recommended, bool):
+        raise InvalidInputError(f"recommended must be True or False; got {recommended!r}.")
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     timing: dict[str, float] = {}
@@ -259,6 +267,7 @@ def reproduce(
                 progress=progress_bar(
                     quiet, f"deciding (simulated, {kind} sets)", settings["sim_num_sets"]
                 ),
+                extra_makers=recommended_makers(clf) if recommended else None,
             )
         fig4_figure(sim, out / "figures" / f"eval_fig4{tag}.png", kind)
         timing[f"simulated{tag}: evaluation"] = time.perf_counter() - t0
@@ -312,7 +321,13 @@ def reproduce(
     piles_result = piles_step(settings, seed, real_clf, out, timing)
 
     results = {
-        "settings": {"small": small, "seed": seed, "protocol": protocol, **settings},
+        "settings": {
+            "small": small,
+            "seed": seed,
+            "protocol": protocol,
+            **({"recommended": True} if recommended else {}),
+            **settings,
+        },
         **simulated,
         "real": {
             "classifier": {
