@@ -27,10 +27,7 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from _docs_block import replace_block
-
-#: Seeds that judge the maker; never ablate (tune) on them.
-EVALUATION_SEEDS = (1616, 5150)
+from _shared import parse_seeds, replace_block
 
 #: The maker's switches (:class:`prsr.decision.recommended.RecommendedDecisionMaker`).
 VARIANTS = {
@@ -39,29 +36,6 @@ VARIANTS = {
     "no unseen load": {"use_unseen_load": False},
     "no height ties": {"tie_tolerance": 0.0},
 }
-
-
-def parse_seeds(text: str) -> list[tuple[int, int]]:
-    """``"7:6,8:8"`` -> ``[(7, 6), (8, 8)]``, refusing the evaluation seeds.
-
-    >>> parse_seeds("7:6, 8:8")
-    [(7, 6), (8, 8)]
-    """
-    out = []
-    for item in text.split(","):
-        try:
-            seed, count = (int(x) for x in item.split(":"))
-        except ValueError:
-            raise SystemExit(
-                f"--seeds must be SEED:CONTAINERS items separated by commas; got {item!r}."
-            ) from None
-        if seed in EVALUATION_SEEDS or count < 1 or seed < 0:
-            raise SystemExit(
-                f"--seeds: seed {seed} with {count} containers is refused (evaluation seeds "
-                f"{EVALUATION_SEEDS} are never ablated on; containers must be >= 1)."
-            )
-        out.append((seed, count))
-    return out
 
 
 def paired_rows(damage: dict, detections, variants) -> tuple[list[dict], dict]:

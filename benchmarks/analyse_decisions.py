@@ -1,14 +1,17 @@
 """Failure analysis of the unloading policies: why a step moved boxes the oracle would not have.
 
-Run: ``python benchmarks/analyse_decisions.py [--containers 3] [--seed 7] [--out FILE.md]``
+Run: ``python benchmarks/analyse_decisions.py [--seeds 7:6,8:8] [--json FILE] [--out FILE.md]``
+or, to aggregate runs made separately: ``python benchmarks/analyse_decisions.py
+--from-json A.json B.json --out FILE.md``.
 
-Containers ``derive_seed(seed, c, 0)`` of :func:`prsr.unload.container_scenes`
-(the development seeds, never the evaluation seed) are unloaded by every policy
-of ``--policy`` under perfect and incomplete (rate 0.5) detection with
-``record_frames``.  At every step where the policy's removal moved boxes, the
-greedy oracle (removal tests of the detected boxes on the true state, as in
-:mod:`prsr.unload`) is asked what its choice would have moved; when that is
-fewer, the step is a *failure* and each moved box gets one cause:
+The containers of ``prsr unload --seed SEED --containers N`` for every ``SEED:N`` of
+``--seeds`` (development seeds only: the evaluation seeds 1616 and 5150 are refused)
+are unloaded by every policy of ``--policy`` under perfect and incomplete (rate 0.5)
+detection with ``record_frames``, each with the loop seed of ``prsr unload``.  At
+every step where the policy's removal moved boxes, the greedy oracle (removal tests
+of the detected boxes on the true state, as in :mod:`prsr.experiments.unload`) is
+asked what its choice would have moved; when that is fewer, the step is a *failure*
+and each moved box gets one cause:
 
 - **undetected**: the moved box was not detected at that step: the policy could
   not see the load it was taking the support from;
@@ -19,15 +22,22 @@ fewer, the step is a *failure* and each moved box gets one cause:
 - **SUPP missed**: the ground truth says the chosen box directly supports the
   moved box, and the classifier's P[chosen, moved] < 0.5;
 - **propagation**: the chosen box supports the moved box only through others
-  (transitively) and the policy's estimate of that support was < 0.5: the world
-  model did not carry the support through the chain (or the chain ran through
+  (transitively) and the classifier's P[chosen, moved] < 0.5: the support runs
+  along a chain, which the world model has to carry (or the chain ran through
   undetected boxes);
 - **supported, estimated**: the support was there and estimated >= 0.5, yet the
   box was chosen (every candidate looked costly);
 
 and per step, **spurious SUPP**: the oracle's box had a classifier P >= 0.5 of
 supporting a detected box it does not support (what made the policy avoid it).
-The tables are printed and written, with the command, to ``--out``.
+
+The policies share states: every policy starts from the same container with the
+same detections (common random numbers), and two policies that chose alike reach
+the same state.  The oracle's answer, the ground truth and the classifier's P of a
+state are computed once per state (:class:`StateCache`).  The tables, aggregated
+per detection model over every container, are printed and written, with the
+command, the run time and the load, between the ``<!-- analysis:start -->`` and
+``<!-- analysis:end -->`` markers of ``--out``.
 """
 
 from __future__ import annotations
@@ -43,36 +53,99 @@ import time
 import warnings
 
 import numpy as np
+from _shared import parse_seeds, replace_block
 
 CAUSES = ("undetected", "label artefact", "SUPP missed", "propagation", "supported, estimated")
+DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
 
 
-def _oracle_cost(boxes, detected_index, sim_options):
-    from prsr.sim import removal_test
-
-    heights = np.array([boxes[int(i)].position[2] for i in detected_index])
-    best_k, best = -1, math.inf
-    for k in np.argsort(-heights, kind="stable"):
-        cost = int(removal_test(boxes, remove=int(detected_index[k]), **sim_options).moved.sum())
-        if cost < best:
-            best_k, best = int(k), cost
-        if cost == 0:
-            break
-    return best_k, best
+def state_key(boxes, detected_index=()) -> bytes:
+    """The true state (every box's pose and size) and the detected set, as bytes."""
+    data = [np.concatenate([b.position, b.orientation, b.size]) for b in boxes]
+    rounded = np.round(np.asarray(data, dtype=np.float64), 9)
+    return rounded.tobytes() + np.asarray(detected_index, dtype=np.int64).tobytes()
 
 
-def analyse_run(result, scene, classifier):
+class StateCache:
+    """Oracle answers, ground truths and classifier probabilities, one per state."""
+
+    def __init__(self, sim_options, scan_options, classifier):
+        self.sim_options, self.scan_options = sim_options, scan_options
+        self.classifier = classifier
+        self._oracle, self._truth, self._P = {}, {}, {}
+        self.hits = collections.Counter()
+
+    def oracle(self, boxes, detected_index):
+        """(position in the detected set, boxes moved) of the oracle's choice."""
+        from prsr.sim import removal_test
+
+        key = state_key(boxes, detected_index)
+        if key in self._oracle:
+            self.hits["oracle"] += 1
+            return self._oracle[key]
+        heights = np.array([boxes[int(i)].position[2] for i in detected_index])
+        best_k, best = -1, math.inf
+        for k in np.argsort(-heights, kind="stable"):
+            removal = removal_test(boxes, remove=int(detected_index[k]), **self.sim_options)
+            cost = int(removal.moved.sum())
+            if cost < best:
+                best_k, best = int(k), cost
+            if cost == 0:
+                break
+        self._oracle[key] = (best_k, best)
+        return best_k, best
+
+    def truth(self, boxes):
+        from prsr.sim import support_ground_truth
+
+        key = state_key(boxes)
+        if key not in self._truth:
+            self._truth[key] = support_ground_truth(boxes, **self.sim_options)
+        else:
+            self.hits["truth"] += 1
+        return self._truth[key]
+
+    def probabilities(self, boxes, detected_index, scan_seed):
+        from prsr.learning.probabilities import support_probabilities
+        from prsr.sim import scan
+
+        key = state_key(boxes, detected_index) + int(scan_seed).to_bytes(8, "little")
+        if key not in self._P:
+            points, _ = scan(boxes, random_state=scan_seed, **self.scan_options)
+            detected = [boxes[int(i)] for i in detected_index]
+            self._P[key] = support_probabilities(detected, points, self.classifier)
+        else:
+            self.hits["P"] += 1
+        return self._P[key]
+
+
+def classify(moved, chosen, detected, truth, P, pos) -> collections.Counter:
+    """The cause of every moved box of one failure step (ids as in :class:`StepRecord`).
+
+    ``detected``: ids of the detected boxes, in the order of ``P``'s rows; ``pos``:
+    id -> index in the state's boxes (the ground truth's order).
+    """
+    causes = collections.Counter()
+    d_of = {b: k for k, b in enumerate(detected)}
+    for m in moved:
+        if m not in d_of:
+            causes["undetected"] += 1
+        elif not truth.support[pos[chosen], pos[m]]:
+            causes["label artefact"] += 1
+        elif P[d_of[chosen], d_of[m]] >= 0.5:
+            causes["supported, estimated"] += 1
+        elif truth.direct is not None and truth.direct[pos[chosen], pos[m]]:
+            causes["SUPP missed"] += 1
+        else:
+            causes["propagation"] += 1
+    return causes
+
+
+def analyse_run(result, cache) -> list[dict]:
     """Failure steps of one unloading run (``record_frames=True``)."""
-    from prsr.classifier import support_probabilities
-    from prsr.sim import derive_seed, scan, support_ground_truth
-    from prsr.unload import _SENSOR
+    from prsr.experiments.unload import _SENSOR
+    from prsr.sim import derive_seed
 
-    opts = scene.options
-    sim_options = {
-        "container": opts.container,
-        "physics": opts.physics,
-        "ground_truth": opts.ground_truth,
-    }
     rows = []
     for rec, frame in zip(result.steps, result.frames, strict=False):
         if not rec.moved:
@@ -81,141 +154,203 @@ def analyse_run(result, scene, classifier):
         boxes = [frame[i] for i in ids]
         pos = {b: k for k, b in enumerate(ids)}
         det_index = np.array([pos[i] for i in rec.detected])
-        k_oracle, oracle_cost = _oracle_cost(boxes, det_index, sim_options)
+        k_oracle, oracle_cost = cache.oracle(boxes, det_index)
         if oracle_cost >= len(rec.moved):
             continue
-        points, _ = scan(
-            boxes,
-            random_state=derive_seed(result.seed, rec.step, _SENSOR),
-            container=opts.container,
-            sensor=opts.sensor,
-        )
-        detected = [boxes[int(i)] for i in det_index]
-        P = support_probabilities(detected, points, classifier)
-        chosen = pos[rec.chosen]
-        c_det = int(np.flatnonzero(det_index == chosen)[0])
-        need_truth = any(m in rec.detected for m in rec.moved)
-        truth = support_ground_truth(boxes, **sim_options) if need_truth else None
-        causes = collections.Counter()
-        for m in rec.moved:
-            if m not in rec.detected:
-                causes["undetected"] += 1
-                continue
-            mi = pos[m]
-            m_det = int(np.flatnonzero(det_index == mi)[0])
-            if not truth.support[chosen, mi]:
-                causes["label artefact"] += 1
-            elif truth.direct is not None and truth.direct[chosen, mi]:
-                causes["SUPP missed" if P[c_det, m_det] < 0.5 else "supported, estimated"] += 1
-            else:
-                causes["propagation" if P[c_det, m_det] < 0.5 else "supported, estimated"] += 1
-        spurious = False
-        if truth is None:
-            truth = support_ground_truth(boxes, **sim_options)
+        P = cache.probabilities(boxes, det_index, derive_seed(result.seed, rec.step, _SENSOR))
+        truth = cache.truth(boxes)
+        causes = classify(rec.moved, rec.chosen, rec.detected, truth, P, pos)
         o = int(det_index[k_oracle])
-        for y_det, y in enumerate(det_index):
-            if y_det != k_oracle and P[k_oracle, y_det] >= 0.5 and not truth.support[o, int(y)]:
-                spurious = True
+        spurious = any(
+            y_det != k_oracle and P[k_oracle, y_det] >= 0.5 and not truth.support[o, int(y)]
+            for y_det, y in enumerate(det_index)
+        )
         rows.append(
             {
                 "step": rec.step,
                 "moved": len(rec.moved),
                 "oracle_moved": oracle_cost,
                 "causes": dict(causes),
-                "spurious": spurious,
+                "spurious": bool(spurious),
             }
         )
     return rows
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--containers", type=int, default=3)
-    parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--first", type=int, default=0, help="skip the containers before this")
-    parser.add_argument("--policy", default="payoff,height,recommended")
-    parser.add_argument("--out", default=None, help="write the markdown report here")
-    parser.add_argument("--json", default=None, help="write the per-step rows here")
-    args = parser.parse_args(argv)
-    if args.seed == 1616:
-        sys.exit("seed 1616 is the frozen evaluation seed: analyse on development seeds only")
+def aggregate(records: list[dict]) -> dict:
+    """Counts per (detection, policy) over the per-run records of :func:`run_all`."""
+    table = {}
+    for r in records:
+        agg = table.setdefault((r["detection"], r["policy"]), collections.Counter())
+        agg["containers"] += 1
+        agg["damage"] += r["damage"]
+        agg["move steps"] += r["move_steps"]
+        for row in r["failures"]:
+            agg["failure steps"] += 1
+            agg["boxes moved"] += row["moved"]
+            agg["oracle would move"] += row["oracle_moved"]
+            agg["spurious SUPP"] += int(row["spurious"])
+            for cause, count in row["causes"].items():
+                agg[cause] += count
+    return table
 
-    from prsr.classifier import load_default_classifier
-    from prsr.sim import derive_seed
-    from prsr.unload import DetectionModel, container_scenes, unload
 
-    classifier = load_default_classifier()
-    policies = [p.strip() for p in args.policy.split(",") if p.strip()]
-    detections = {"perfect": DetectionModel(), "incomplete (rate 0.5)": DetectionModel(rate=0.5)}
-    t0 = time.perf_counter()
-    scenes = container_scenes(args.containers, seed=args.seed)
-    table, per_step = {}, []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # sampler convergence warnings: counted by unload
-        for label, det in detections.items():
-            for policy in policies:
-                agg = collections.Counter()
-                for c, scene in enumerate(scenes):
-                    if c < args.first:
-                        continue
-                    loop_seed = derive_seed(args.seed, c, 1)  # as unload_containers
-                    r = unload(scene, policy, det, seed=loop_seed, record_frames=True)
-                    agg["damage"] += r.metrics()["damage"]
-                    agg["move steps"] += sum(1 for s in r.steps if s.moved)
-                    for row in analyse_run(r, scene, classifier):
-                        agg["failure steps"] += 1
-                        agg["boxes moved"] += row["moved"]
-                        agg["oracle would move"] += row["oracle_moved"]
-                        agg["spurious SUPP"] += int(row["spurious"])
-                        for cause, count in row["causes"].items():
-                            agg[cause] += count
-                        per_step.append({"detection": label, "policy": policy, "container": c})
-                        per_step[-1].update(row)
-                table[(label, policy)] = agg
-                print(label, policy, dict(agg), flush=True)
-    seconds = time.perf_counter() - t0
-    command = "python benchmarks/analyse_decisions.py " + " ".join(
-        argv if argv is not None else sys.argv[1:]
-    )
+def format_table(table: dict) -> str:
     lines = [
-        "| detection | policy | damage | steps that moved boxes | failure steps | boxes moved "
-        "in them | oracle's choice would move | "
+        "| detection | policy | containers | damage | steps that moved boxes | failure steps | "
+        "boxes moved in them | oracle's choice would move | "
         + " | ".join(CAUSES)
         + " | steps with spurious SUPP on the oracle's box |",
-        "|---|---|---|---|---|---|---|" + "---|" * len(CAUSES) + "---|",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(CAUSES) + "---|",
     ]
     for (label, policy), agg in table.items():
         lines.append(
-            f"| {label} | {policy} | {agg['damage']} | {agg['move steps']} | "
-            f"{agg['failure steps']} | {agg['boxes moved']} | {agg['oracle would move']} | "
+            f"| {label} | {policy} | {agg['containers']} | {agg['damage']} | "
+            f"{agg['move steps']} | {agg['failure steps']} | {agg['boxes moved']} | "
+            f"{agg['oracle would move']} | "
             + " | ".join(str(agg[c]) for c in CAUSES)
             + f" | {agg['spurious SUPP']} |"
         )
-    report = "\n".join(lines)
-    print(report)
-    print(f"{seconds:.0f} s on {platform.node()} ({os.cpu_count()} cores)")
+    return "\n".join(lines)
+
+
+def shares(table: dict) -> str:
+    """One sentence per detection: the share of failure-step boxes of each cause."""
+    out = []
+    for det in dict.fromkeys(label for label, _ in table):
+        parts = []
+        for (label, policy), agg in table.items():
+            if label != det:
+                continue
+            total = agg["boxes moved"]
+            if total:
+                counted = ", ".join(f"{agg[c]} {c}" for c in CAUSES if agg[c])
+                parts.append(f"{policy} {total} ({counted})")
+            else:
+                parts.append(f"{policy} none")
+        out.append(f"- {det}: boxes moved in failure steps: " + "; ".join(parts) + ".")
+    return "\n".join(out)
+
+
+def damage_per_container(records: list[dict]) -> str:
+    rows = collections.defaultdict(list)
+    for r in records:
+        rows[(r["detection"], r["policy"])].append(r["damage"])
+    return "\n".join(
+        f"- {det}, {policy}: {', '.join(map(str, d))} (mean {np.mean(d):.2f})"
+        for (det, policy), d in rows.items()
+    )
+
+
+def run_all(seeds, policies, progress=print) -> list[dict]:
+    """Unload and analyse every container of ``seeds`` with every policy and detection."""
+    from prsr.exceptions import ConvergenceWarning, SimulationError
+    from prsr.experiments.detection import DetectionModel
+    from prsr.experiments.study import container_scenes
+    from prsr.experiments.unload import unload
+    from prsr.learning.model_file import load_default_classifier
+    from prsr.sim import derive_seed
+
+    classifier = load_default_classifier()
+    records = []
+    for seed, count in seeds:
+        scenes = container_scenes(count, random_state=seed)
+        for c, scene in enumerate(scenes):
+            t0 = time.perf_counter()
+            opts = scene.options
+            cache = StateCache(
+                {
+                    "container": opts.container,
+                    "physics": opts.physics,
+                    "ground_truth": opts.ground_truth,
+                },
+                {"container": opts.container, "sensor": opts.sensor},
+                classifier,
+            )
+            loop_seed = derive_seed(seed, c, 1)  # as unload_containers
+            for label, params in DETECTIONS.items():
+                for policy in policies:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", ConvergenceWarning)  # counted by unload
+                        try:
+                            r = unload(
+                                scene,
+                                policy,
+                                DetectionModel(**params),
+                                random_state=loop_seed,
+                                record_frames=True,
+                            )
+                        except SimulationError as exc:
+                            progress(f"seed {seed} container {c} {label} {policy}: failed ({exc})")
+                            continue
+                    records.append(
+                        {
+                            "seed": seed,
+                            "container": c,
+                            "boxes": len(scene.boxes),
+                            "detection": label,
+                            "policy": policy,
+                            "damage": r.metrics()["damage"],
+                            "move_steps": sum(1 for s in r.steps if s.moved),
+                            "failures": analyse_run(r, cache),
+                        }
+                    )
+            progress(
+                f"seed {seed} container {c} ({len(scene.boxes)} boxes): "
+                f"{time.perf_counter() - t0:.0f} s, cache hits {dict(cache.hits)}"
+            )
+    return records
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="7:6,8:8", help="SEED:CONTAINERS,... (7:6,8:8)")
+    parser.add_argument("--policy", default="payoff,height,recommended")
+    parser.add_argument("--out", default=None, help="docs page to write the section into")
+    parser.add_argument("--json", default=None, help="write the per-run records here")
+    parser.add_argument(
+        "--from-json", nargs="+", default=None, help="aggregate these records instead of running"
+    )
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    if args.from_json:
+        records, notes = [], []
+        for path in args.from_json:
+            with open(path) as fh:
+                saved = json.load(fh)
+            records += saved["records"]
+            notes.append(saved["note"])
+        note = "Runs: " + " ".join(notes)
+    else:
+        seeds = parse_seeds(args.seeds)
+        policies = [p.strip() for p in args.policy.split(",") if p.strip()]
+        records = run_all(seeds, policies, progress=lambda s: print(s, flush=True))
+        seconds = time.perf_counter() - t0
+        load = os.getloadavg()
+        command = "python benchmarks/analyse_decisions.py " + " ".join(
+            argv if argv is not None else sys.argv[1:]
+        )
+        where = ", ".join(f"containers 0 to {n - 1} of seed {s}" for s, n in seeds)
+        note = (
+            f"`{command.strip()}`: {where} ({seconds / 60:.0f} min with one process on "
+            f"{platform.node()}, {os.cpu_count()} cores shared with other jobs; load average at "
+            f"the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})."
+        )
+    table = aggregate(records)
+    body = "\n\n".join(
+        [
+            note,
+            format_table(table),
+            shares(table),
+            "Damage per container (boxes knocked over):\n\n" + damage_per_container(records),
+        ]
+    )
+    print(body)
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(per_step, fh, indent=1)
+            json.dump({"note": note, "records": records}, fh, indent=1)
     if args.out:
-        _write(args.out, report, command, args, seconds)
-
-
-def _write(path, table, command, args, seconds):
-    text = open(path).read() if os.path.exists(path) else ""
-    start, end = "<!-- analysis:start -->", "<!-- analysis:end -->"
-    block = (
-        f"{start}\n\nRegenerated by `{command.strip()}` ({seconds / 60:.0f} min; "
-        f"containers {args.first} to {args.containers - 1} of seed {args.seed}, loop seeds as "
-        "`prsr unload`).\n\n"
-        f"{table}\n\n{end}"
-    )
-    if start in text and end in text:
-        text = text[: text.index(start)] + block + text[text.index(end) + len(end) :]
-    else:
-        text = (text + "\n" if text else "") + block + "\n"
-    with open(path, "w") as fh:
-        fh.write(text)
+        replace_block(args.out, "analysis", body)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ import platform
 import sys
 import time
 
-from _docs_block import replace_block
+from _shared import replace_block
 
 
 def main(argv=None) -> None:

@@ -1,0 +1,144 @@
+"""The pure parts of the development-run scripts of ``benchmarks/`` that regenerate
+sections of docs/decisions.md: markers, seeds, the ablation's paired statistics and
+the failure analysis's causes and totals."""
+
+import collections
+import doctest
+import importlib
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def scripts():
+    sys.path.insert(0, str(BENCHMARKS))
+    try:
+        yield SimpleNamespace(
+            shared=importlib.import_module("_shared"),
+            ablation=importlib.import_module("ablation_recommended"),
+            analysis=importlib.import_module("analyse_decisions"),
+        )
+    finally:
+        sys.path.remove(str(BENCHMARKS))
+
+
+def test_the_doctests_of_the_shared_helpers_pass(scripts):
+    assert doctest.testmod(scripts.shared).failed == 0
+
+
+def test_a_block_replaces_only_what_lies_between_its_markers(scripts, tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("# T\n\nbefore\n<!-- a:start -->\nold\n<!-- a:end -->\nafter\n")
+    scripts.shared.replace_block(page, "a", "new\ntable")
+    assert page.read_text() == (
+        "# T\n\nbefore\n<!-- a:start -->\n\nnew\ntable\n\n<!-- a:end -->\nafter\n"
+    )
+    scripts.shared.replace_block(page, "b", "other")  # absent: appended
+    assert page.read_text().endswith("after\n\n<!-- b:start -->\n\nother\n\n<!-- b:end -->\n")
+    page.write_text("<!-- a:start -->\n<!-- a:end -->\n<!-- a:start -->\n")
+    with pytest.raises(SystemExit, match="once each"):
+        scripts.shared.replace_block(page, "a", "x")
+
+
+@pytest.mark.parametrize("text", ["1616:30", "7:6,5150:30", "7:0", "7-6"])
+def test_the_evaluation_seeds_and_bad_items_are_refused(scripts, text):
+    with pytest.raises(SystemExit, match="--seeds"):
+        scripts.shared.parse_seeds(text)
+
+
+def test_the_ablation_pairs_by_container_as_a_paired_t_test_does(scripts, rng):
+    keys = [(7, s) for s in range(9)]
+    full = rng.integers(0, 10, size=9)
+    other = full + rng.integers(-3, 4, size=9)
+    damage = {
+        ("perfect", "recommended"): dict(zip(keys, full.tolist())),
+        ("perfect", "no unseen load"): dict(zip(keys, other.tolist())),
+    }
+    # a container that one variant did not unload (a failed run) is left out
+    damage[("perfect", "no unseen load")][(8, 99)] = 3
+    rows, dropped = scripts.ablation.paired_rows(
+        damage, ["perfect"], ["recommended", "no unseen load"]
+    )
+    assert dropped == {"perfect": [(8, 99)]}
+    base, row = rows
+    assert base["damage"] == pytest.approx(full.mean()) and "difference" not in base
+    ci = stats.ttest_rel(other, full).confidence_interval(0.95)
+    mean, lo, hi = row["difference"]
+    assert mean == pytest.approx((other - full).mean())
+    assert (lo, hi) == pytest.approx((ci.low, ci.high))
+    d = other - full
+    assert (row["fewer"], row["equal"], row["more"]) == (
+        int((d < 0).sum()),
+        int((d == 0).sum()),
+        int((d > 0).sum()),
+    )
+    table = scripts.ablation.format_rows(rows)
+    assert f"{row['fewer']} / {row['equal']} / {row['more']}" in table.splitlines()[-1]
+
+
+def test_each_moved_box_gets_the_cause_the_truth_and_p_give(scripts):
+    # state of 5 boxes (ids 10..14); 10 chosen; detected 10, 11, 12, 13 (14 is not).
+    # truth: 10 directly supports 11 and 12, 12 supports 13 (so 10 supports 13 through 12)
+    ids = [10, 11, 12, 13, 14]
+    pos = {b: k for k, b in enumerate(ids)}
+    direct = np.zeros((5, 5), bool)
+    direct[0, 1] = direct[0, 2] = direct[2, 3] = True
+    support = direct.copy()
+    support[0, 3] = True
+    truth = SimpleNamespace(support=support, direct=direct)
+    detected = [10, 11, 12, 13]
+    P = np.full((4, 4), 0.1)
+    P[0, 2] = 0.8  # 10 -> 12 estimated; 10 -> 11 missed; 10 -> 13 (chain) under 0.5
+    moved = (11, 12, 13, 14)
+    causes = scripts.analysis.classify(moved, 10, detected, truth, P, pos)
+    assert causes == collections.Counter(
+        {"SUPP missed": 1, "supported, estimated": 1, "propagation": 1, "undetected": 1}
+    )
+    # a detected box the chosen one does not support: a label artefact
+    truth.support[0, 3] = False
+    causes = scripts.analysis.classify((13,), 10, detected, truth, P, pos)
+    assert causes == collections.Counter({"label artefact": 1})
+
+
+def test_the_totals_add_up_over_containers(scripts):
+    rec = {
+        "detection": "perfect",
+        "policy": "height",
+        "damage": 3,
+        "move_steps": 2,
+        "failures": [
+            {
+                "moved": 3,
+                "oracle_moved": 0,
+                "causes": {"undetected": 2, "label artefact": 1},
+                "spurious": True,
+            },
+        ],
+    }
+    other = {**rec, "damage": 1, "move_steps": 1, "failures": []}
+    table = scripts.analysis.aggregate([rec, other, {**rec, "policy": "payoff"}])
+    agg = table[("perfect", "height")]
+    assert (agg["containers"], agg["damage"], agg["move steps"]) == (2, 4, 3)
+    assert (agg["failure steps"], agg["boxes moved"], agg["undetected"]) == (1, 3, 2)
+    assert agg["spurious SUPP"] == 1 and agg["SUPP missed"] == 0
+    line = scripts.analysis.format_table(table).splitlines()[2]
+    assert line.startswith("| perfect | height | 2 | 4 | 3 | 1 | 3 | 0 | 2 | 1 | 0 | 0 | 0 | 1 |")
+    assert "height 3 (2 undetected, 1 label artefact)" in scripts.analysis.shares(table)
+
+
+def test_a_state_key_tells_states_and_detected_sets_apart(scripts):
+    from prsr import Box
+
+    a = [Box((0.4, 0.4, 0.4), (0, 2, 0.2)), Box((0.4, 0.4, 0.4), (0, 2, 0.6))]
+    moved = [a[0], Box((0.4, 0.4, 0.4), (0, 2, 0.6001))]
+    key = scripts.analysis.state_key
+    assert key(a, [0, 1]) == key(list(a), np.array([0, 1]))
+    assert key(a, [0, 1]) != key(moved, [0, 1])
+    assert key(a, [0, 1]) != key(a, [1])
