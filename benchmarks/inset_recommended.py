@@ -1,6 +1,6 @@
 """In-set evaluation of the recommended decision maker against the paper's payoff maker.
 
-Run: ``python benchmarks/inset_recommended.py [--seed 0] [--processes 1] [--out FILE.md]``
+Run: ``python benchmarks/inset_recommended.py [--seed 0] [--processes 1] [--out FILE.md ...]``
 
 The simulated evaluation of ``prsr evaluate --classifier default --seed SEED`` (the
 same test containers, ``scene_seeds(SEED, "sim_test", 50)``, the same 493 random and
@@ -13,7 +13,7 @@ boxes of the set.  Prints per protocol every maker's MSE(cost) and correct
 selections, and the paired comparisons (bootstrap CI of the difference in
 MSE(cost), sets better / worse, sign test, Wilcoxon); ``--out`` writes them, with
 the command and the run time, between the ``<!-- inset:start -->`` and
-``<!-- inset:end -->`` markers of that page.
+``<!-- inset:end -->`` markers of each page given.
 """
 
 from __future__ import annotations
@@ -34,7 +34,9 @@ def main(argv=None) -> None:
     parser.add_argument("--sets", type=int, default=493, help="sets per protocol (493)")
     parser.add_argument("--processes", type=int, default=1)
     parser.add_argument("--cache", default=None, help="folder of cached scenes (reused)")
-    parser.add_argument("--out", default=None, help="docs page to write the tables into")
+    parser.add_argument(
+        "--out", action="append", default=[], help="docs page to write the tables into (repeat)"
+    )
     args = parser.parse_args(argv)
 
     from prsr.experiments.evaluation import recommended_makers
@@ -90,8 +92,8 @@ def main(argv=None) -> None:
         f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})."
     )
     print(note)
-    if args.out:
-        replace_block(args.out, "inset", "\n\n".join([note, *blocks]))
+    for page in args.out:
+        replace_block(page, "inset", "\n\n".join([note, *blocks]))
 
 
 if __name__ == "__main__":

@@ -373,6 +373,38 @@ def test_reduced_reproduction_reuses_its_scenes_and_repeats(tiny_reproduction):
     )
 
 
+@pytest.mark.slow
+def test_reduced_reproduction_with_the_recommended_maker_keeps_the_papers_numbers(
+    tiny_reproduction,
+):
+    from prsr.evaluation import reproduce
+
+    out, first = tiny_reproduction
+    extra = reproduce(
+        out, small=True, settings=TINY, classifier="train", quiet=True, recommended=True
+    )
+    assert extra["settings"]["recommended"] is True and "recommended" not in first["settings"]
+    for key in ("simulated", "simulated_local"):
+        old, new = first[key], extra[key]
+        assert list(new["summary"]["makers"]) == [
+            *old["summary"]["makers"],
+            "recommended",
+            "recommended, no unseen load",
+        ]
+        for name, numbers in old["summary"]["makers"].items():
+            assert new["summary"]["makers"][name] == numbers
+        assert new["paired"][: len(old["paired"])] == old["paired"]
+        assert {(c["maker"], c["baseline"]) for c in new["paired"][len(old["paired"]) :]} == {
+            ("recommended", "SVM+payoff"),
+            ("recommended, no unseen load", "SVM+payoff"),
+            ("recommended", "height"),
+        }
+        for name, costs in old["sets"]["chosen_costs"].items():
+            assert new["sets"]["chosen_costs"][name] == costs
+    assert extra["real"]["per_size"] == first["real"]["per_size"]  # not evaluated there
+    assert "| recommended - SVM+payoff |" in (out / "results.md").read_text()
+
+
 def test_reproduce_rejects_bad_settings(tmp_path):
     from prsr.evaluation import reproduce
 
@@ -382,6 +414,8 @@ def test_reproduce_rejects_bad_settings(tmp_path):
         reproduce(tmp_path, classifier="svm", quiet=True)
     with pytest.raises(InvalidInputError, match="protocol must be"):
         reproduce(tmp_path, protocol="near", quiet=True)
+    with pytest.raises(InvalidInputError, match="recommended must be True or False"):
+        reproduce(tmp_path, recommended="yes", quiet=True)
 
 
 def test_cli_evaluate_bad_input(capsys):
