@@ -242,7 +242,7 @@ def damage_per_container(records: list[dict]) -> str:
     )
 
 
-def run_all(seeds, policies, progress=print) -> list[dict]:
+def run_all(*, seeds, policies, progress=print) -> list[dict]:
     """Unload and analyse every container of ``seeds`` with every policy and detection."""
     from prsr.exceptions import ConvergenceWarning, SimulationError
     from prsr.experiments.detection import DetectionModel
@@ -324,7 +324,7 @@ def main(argv=None) -> None:
     else:
         seeds = parse_seeds(args.seeds)
         policies = [p.strip() for p in args.policy.split(",") if p.strip()]
-        records = run_all(seeds, policies, progress=lambda s: print(s, flush=True))
+        records = run_all(seeds=seeds, policies=policies, progress=lambda s: print(s, flush=True))
         seconds = time.perf_counter() - t0
         load = os.getloadavg()
         command = "python benchmarks/analyse_decisions.py " + " ".join(
