@@ -27,6 +27,8 @@ and each moved box gets one cause:
   undetected boxes);
 - **supported, estimated**: the support was there and estimated >= 0.5, yet the
   box was chosen (every candidate looked costly);
+- **unlabelled**: the moved box was detected but the state has no ground truth (its
+  control test moved: a box was still settling, so the contact labels refuse it);
 
 and per step, **spurious SUPP**: the oracle's box had a classifier P >= 0.5 of
 supporting a detected box it does not support (what made the policy avoid it).
@@ -55,7 +57,14 @@ import warnings
 import numpy as np
 from _shared import parse_seeds, replace_block
 
-CAUSES = ("undetected", "label artefact", "SUPP missed", "propagation", "supported, estimated")
+CAUSES = (
+    "undetected",
+    "label artefact",
+    "SUPP missed",
+    "propagation",
+    "supported, estimated",
+    "unlabelled",
+)
 DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
 
 
@@ -96,11 +105,16 @@ class StateCache:
         return best_k, best
 
     def truth(self, boxes):
+        """The state's ground truth, or None where it is not at rest (no labels)."""
+        from prsr.exceptions import SimulationError
         from prsr.sim import support_ground_truth
 
         key = state_key(boxes)
         if key not in self._truth:
-            self._truth[key] = support_ground_truth(boxes, **self.sim_options)
+            try:
+                self._truth[key] = support_ground_truth(boxes, **self.sim_options)
+            except SimulationError:
+                self._truth[key] = None
         else:
             self.hits["truth"] += 1
         return self._truth[key]
@@ -123,13 +137,16 @@ def classify(moved, chosen, detected, truth, P, pos) -> collections.Counter:
     """The cause of every moved box of one failure step (ids as in :class:`StepRecord`).
 
     ``detected``: ids of the detected boxes, in the order of ``P``'s rows; ``pos``:
-    id -> index in the state's boxes (the ground truth's order).
+    id -> index in the state's boxes (the ground truth's order); ``truth`` None: the
+    state has no labels.
     """
     causes = collections.Counter()
     d_of = {b: k for k, b in enumerate(detected)}
     for m in moved:
         if m not in d_of:
             causes["undetected"] += 1
+        elif truth is None:
+            causes["unlabelled"] += 1
         elif not truth.support[pos[chosen], pos[m]]:
             causes["label artefact"] += 1
         elif P[d_of[chosen], d_of[m]] >= 0.5:
@@ -161,7 +178,7 @@ def analyse_run(result, cache) -> list[dict]:
         truth = cache.truth(boxes)
         causes = classify(rec.moved, rec.chosen, rec.detected, truth, P, pos)
         o = int(det_index[k_oracle])
-        spurious = any(
+        spurious = truth is not None and any(
             y_det != k_oracle and P[k_oracle, y_det] >= 0.5 and not truth.support[o, int(y)]
             for y_det, y in enumerate(det_index)
         )
@@ -172,6 +189,7 @@ def analyse_run(result, cache) -> list[dict]:
                 "oracle_moved": oracle_cost,
                 "causes": dict(causes),
                 "spurious": bool(spurious),
+                "labelled": truth is not None,
             }
         )
     return rows
@@ -242,8 +260,11 @@ def damage_per_container(records: list[dict]) -> str:
     )
 
 
-def run_all(*, seeds, policies, progress=print) -> list[dict]:
-    """Unload and analyse every container of ``seeds`` with every policy and detection."""
+def run_all(*, seeds, policies, progress=print, save=None) -> list[dict]:
+    """Unload and analyse every container of ``seeds`` with every policy and detection.
+
+    ``save``, when given, is called with the records after every container (so that
+    a long run that stops keeps what it did)."""
     from prsr.exceptions import ConvergenceWarning, SimulationError
     from prsr.experiments.detection import DetectionModel
     from prsr.experiments.study import container_scenes
@@ -295,6 +316,8 @@ def run_all(*, seeds, policies, progress=print) -> list[dict]:
                             "failures": analyse_run(r, cache),
                         }
                     )
+            if save is not None:
+                save(records)
             progress(
                 f"seed {seed} container {c} ({len(scene.boxes)} boxes): "
                 f"{time.perf_counter() - t0:.0f} s, cache hits {dict(cache.hits)}"
@@ -324,7 +347,15 @@ def main(argv=None) -> None:
     else:
         seeds = parse_seeds(args.seeds)
         policies = [p.strip() for p in args.policy.split(",") if p.strip()]
-        records = run_all(seeds=seeds, policies=policies, progress=lambda s: print(s, flush=True))
+
+        def save(records):
+            if args.json:
+                with open(args.json, "w") as fh:
+                    json.dump({"note": "(partial run)", "records": records}, fh, indent=1)
+
+        records = run_all(
+            seeds=seeds, policies=policies, progress=lambda s: print(s, flush=True), save=save
+        )
         seconds = time.perf_counter() - t0
         load = os.getloadavg()
         command = "python benchmarks/analyse_decisions.py " + " ".join(

@@ -9,7 +9,8 @@ after the paper's makers (:func:`prsr.experiments.evaluation.recommended_makers`
 it is, and without unseen load).  In a 5-box set every other box of the container
 is undetected: the cloud sees it and the recommended maker charges its load to the
 set box it rests on, while the in-set cost (the paper's, Eq. 14) counts only the
-boxes of the set.  Prints per protocol every maker's MSE(cost) and correct
+boxes of the set.  ``--ablation`` adds the maker with its hard factors or its
+height ties switched off.  Prints per protocol every maker's MSE(cost) and correct
 selections, and the paired comparisons (bootstrap CI of the difference in
 MSE(cost), sets better / worse, sign test, Wilcoxon); ``--out`` writes them, with
 the command and the run time, between the ``<!-- inset:start -->`` and
@@ -35,12 +36,22 @@ def main(argv=None) -> None:
     parser.add_argument("--processes", type=int, default=1)
     parser.add_argument("--cache", default=None, help="folder of cached scenes (reused)")
     parser.add_argument(
+        "--ablation",
+        action="store_true",
+        help="also the recommended maker with one ingredient off (hard factors, height ties)",
+    )
+    parser.add_argument(
         "--out", action="append", default=[], help="docs page to write the tables into (repeat)"
     )
     args = parser.parse_args(argv)
 
+    from prsr.decision.recommended import RecommendedDecisionMaker
     from prsr.experiments.evaluation import recommended_makers
-    from prsr.experiments.paired_stats import compare_makers, comparison_table
+    from prsr.experiments.paired_stats import (
+        DEFAULT_COMPARISONS,
+        compare_makers,
+        comparison_table,
+    )
     from prsr.experiments.paper import simulated_experiment
     from prsr.experiments.reproduction import scene_seeds
     from prsr.learning.model_file import load_default_classifier
@@ -54,6 +65,15 @@ def main(argv=None) -> None:
     # the same containers as prsr evaluate --classifier default, which checks them
     # disjoint from the default model's training seeds
     clf = load_default_classifier()
+    extra = recommended_makers(clf)
+    comparisons = list(DEFAULT_COMPARISONS)
+    if args.ablation:
+        for name, options in (
+            ("recommended, no hard factors", {"rule_out_above": False}),
+            ("recommended, no height ties", {"tie_tolerance": 0.0}),
+        ):
+            extra[name] = RecommendedDecisionMaker(clf, **options)
+            comparisons.append((name, "SVM+payoff"))
     blocks = []
     for protocol in PROTOCOLS:
         ev = simulated_experiment(
@@ -62,7 +82,7 @@ def main(argv=None) -> None:
             num_sets=args.sets,
             protocol=protocol,
             random_state=args.seed,
-            extra_makers=recommended_makers(clf),
+            extra_makers=extra,
         )
         s = ev.summary()
         lines = [
@@ -77,7 +97,7 @@ def main(argv=None) -> None:
                 f"| {name} | {m['mse']:.3f} | {100 * m['correct_rate']:.1f} % | "
                 f"{m['mean_cost_gap']:.3f} |"
             )
-        lines += ["", comparison_table(compare_makers(ev, random_state=args.seed))]
+        lines += ["", comparison_table(compare_makers(ev, comparisons, random_state=args.seed))]
         blocks.append("\n".join(lines))
         print(blocks[-1], "\n", flush=True)
     seconds = time.perf_counter() - t0

@@ -105,6 +105,9 @@ def test_each_moved_box_gets_the_cause_the_truth_and_p_give(scripts):
     truth.support[0, 3] = False
     causes = scripts.analysis.classify((13,), 10, detected, truth, P, pos)
     assert causes == collections.Counter({"label artefact": 1})
+    # a state without labels (not at rest): only the undetected boxes get a cause
+    causes = scripts.analysis.classify(moved, 10, detected, None, P, pos)
+    assert causes == collections.Counter({"unlabelled": 3, "undetected": 1})
 
 
 def test_the_totals_add_up_over_containers(scripts):
@@ -129,7 +132,7 @@ def test_the_totals_add_up_over_containers(scripts):
     assert (agg["failure steps"], agg["boxes moved"], agg["undetected"]) == (1, 3, 2)
     assert agg["spurious SUPP"] == 1 and agg["SUPP missed"] == 0
     line = scripts.analysis.format_table(table).splitlines()[2]
-    assert line.startswith("| perfect | height | 2 | 4 | 3 | 1 | 3 | 0 | 2 | 1 | 0 | 0 | 0 | 1 |")
+    assert line == "| perfect | height | 2 | 4 | 3 | 1 | 3 | 0 | 2 | 1 | 0 | 0 | 0 | 0 | 1 |"
     assert "height 3 (2 undetected, 1 label artefact)" in scripts.analysis.shares(table)
 
 
