@@ -67,12 +67,14 @@ def frustrated_matrix(n: int, eps: float, group: int = 3) -> np.ndarray:
     return P
 
 
-def hard_container_matrix(n: int = 40, num_pairs: int = 120, random_state=None) -> np.ndarray:
+def hard_container_matrix(n: int = 40, num_pairs: int = 120, *, random_state=None) -> np.ndarray:
     """The hard whole-container P of issue 14: mostly confident non-supports, some doubt.
 
     Every pair is U(0.001, 0.03) except ``num_pairs`` random ordered pairs, each
     U(0.3, 0.7) or U(0.85, 0.99) with probability 1/2 (pairs drawn without
-    replacement; both directions of a pair may be drawn).
+    replacement; both directions of a pair may be drawn).  ``random_state`` is
+    keyword-only: ``hard_container_matrix(40, 0)`` once meant seed 0 but set
+    ``num_pairs``.
     """
     rng = check_random_state(random_state)
     P = rng.uniform(0.001, 0.03, (n, n))
