@@ -18,42 +18,42 @@ Rao-Blackwell code of every edge (:mod:`prsr.mcmc`).  From them:
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
-from ._diagnostic_kernels import chain_ess, split_chains
+from ._ess import split_ess, split_halves
 from .posterior import best_two
 
 # Draws per block when turning int8 codes into float costs (bounds the memory).
 _BLOCK = 512
 
 
-@njit(cache=True)
 def mcse_columns(x):
     """MCSE of the mean of every column of (C, D, V) draws, as :func:`prsr.diagnostics.summary`.
 
     The same estimator (standard deviation over the square root of the ESS of the
     raw split chains) without the R-hat and the rank-normalised bulk ESS, which
-    the decision quantities do not need and which cost three times as much.
-    Constant columns have MCSE 0; fewer than 4 draws per chain give NaN.
+    the decision quantities do not need.  Constant columns have MCSE 0; fewer
+    than 4 draws per chain give NaN.  numpy only (:mod:`prsr.inference._ess`), so
+    nothing is compiled for it.
     """
-    v = x.shape[2]
-    out = np.empty(v)
-    for q in range(v):
-        col = np.ascontiguousarray(x[:, :, q])
-        if col.min() == col.max():
-            out[q] = 0.0
-        elif col.shape[1] < 4:
-            out[q] = np.nan
-        else:
-            sd = math.sqrt(np.var(col) * col.size / (col.size - 1.0))
-            out[q] = sd / math.sqrt(chain_ess(split_chains(col)))
+    x = np.asarray(x, dtype=np.float64)
+    c, d, v = x.shape
+    out = np.zeros(v)
+    if v == 0:
+        return out
+    varies = x.min(axis=(0, 1)) != x.max(axis=(0, 1))
+    if d < 4:
+        out[varies] = np.nan
+        return out
+    cols = np.flatnonzero(varies)
+    if cols.size:
+        xt = np.moveaxis(x[:, :, cols], 2, 0)  # (Q, C, D)
+        sd = np.sqrt(xt.reshape(cols.size, -1).var(axis=1) * (c * d) / (c * d - 1.0))
+        out[cols] = sd / np.sqrt(split_ess(split_halves(xt)))
     return out
 
 
-def _rb_costs(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
+def rb_costs(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
     """Rao-Blackwellised cost of every object in every draw, shape (C, D, n)."""
     C, D, n, _ = codes.shape
     out = np.empty((C, D, n))
@@ -110,7 +110,7 @@ def sampled_cost_summaries(
     cost = np.bitwise_count(succ).astype(np.int64)
     best = (cost == cost.min(axis=2, keepdims=True)).astype(np.float64)
     zero = (cost == 0).astype(np.float64)
-    rb = _rb_costs(codes, p_on)
+    rb = rb_costs(codes, p_on)
     first, second = best_two(rb.mean(axis=(0, 1)) if expected_costs is None else expected_costs)
     columns = [rb, best, zero]
     if second is not None:

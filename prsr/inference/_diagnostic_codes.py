@@ -1,183 +1,56 @@
 """The diagnostics of sampler draws held as small integer codes (:func:`summarize_codes`):
-ranks, medians and variances from code counts, so the draws are never materialised as floats."""
+ranks, medians and variances from code counts, the ESS by one FFT per block of edges,
+all in numpy, so that a fresh process compiles nothing for them."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
+from scipy.special import ndtri
 
-from ._diagnostic_kernels import chain_ess, is_degenerate, normal_quantile, rhat_from
+from ._ess import split_ess
 from ._threads import run_threads
 
-
-@njit(cache=True)
-def _small_argsort(vals):
-    """Stable insertion-sort argsort of a handful of values (numba's np.argsort alone
-    takes over a second to compile)."""
-    k = vals.size
-    order = np.empty(k, dtype=np.int64)
-    for t in range(k):
-        order[t] = t
-    for t in range(1, k):
-        c = order[t]
-        u = t - 1
-        while u >= 0 and vals[order[u]] > vals[c]:
-            order[u + 1] = order[u]
-            u -= 1
-        order[u + 1] = c
-    return order
+# Edges per block of the ESS: bounds the float draws materialised at once.
+_ESS_EDGES = 64
 
 
-@njit(cache=True)
-def _code_scores(vals, counts, size):
-    """Normal score of each code's value among ``size`` pooled draws with these code counts."""
-    k = vals.size
-    scores = np.zeros(k)
-    order = _small_argsort(vals)
-    below = 0.0
-    start = 0
-    while start < k:
-        stop = start + 1
-        while stop < k and vals[order[stop]] == vals[order[start]]:
-            stop += 1
-        tied = 0.0
-        for t in range(start, stop):
-            tied += counts[order[t]]
-        if tied > 0:
-            score = normal_quantile((below + (tied + 1.0) / 2.0 - 0.375) / (size + 0.25))
-            for t in range(start, stop):
-                scores[order[t]] = score
-        below += tied
-        start = stop
-    return scores
+def _code_scores(vals: np.ndarray, counts: np.ndarray, size: int) -> np.ndarray:
+    """Normal score of each code's value among ``size`` pooled draws with these code
+    counts (ties share their average rank), shape (V, K)."""
+    less = vals[:, None, :] < vals[:, :, None]  # [v, a, b]: value b below value a
+    tied = vals[:, None, :] == vals[:, :, None]
+    below = (less * counts[:, None, :]).sum(axis=2)
+    same = (tied * counts[:, None, :]).sum(axis=2)
+    return ndtri((below + (same + 1.0) / 2.0 - 0.375) / (size + 0.25))
 
 
-@njit(cache=True)
-def _code_median(vals, counts, size):
-    """numpy.median of ``size`` draws taking value vals[c] counts[c] times."""
-    order = _small_argsort(vals)
-    lo_pos = (size - 1) // 2
-    hi_pos = size // 2
-    lo = hi = np.nan
-    seen = 0.0
-    for t in range(vals.size):
-        c = order[t]
-        if counts[c] == 0:
-            continue
-        if np.isnan(lo) and seen + counts[c] > lo_pos:
-            lo = vals[c]
-        if seen + counts[c] > hi_pos:
-            hi = vals[c]
-            break
-        seen += counts[c]
+def _code_median(vals: np.ndarray, counts: np.ndarray, size: int) -> np.ndarray:
+    """numpy.median of ``size`` draws taking value vals[v, k] counts[v, k] times, (V,)."""
+    order = np.argsort(vals, axis=1, kind="stable")
+    sv = np.take_along_axis(vals, order, axis=1)
+    cum = np.cumsum(np.take_along_axis(counts, order, axis=1), axis=1)
+    rows = np.arange(len(vals))
+    lo = sv[rows, (cum > (size - 1) // 2).argmax(axis=1)]
+    hi = sv[rows, (cum > size // 2).argmax(axis=1)]
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
-def _rhat_counts(chain_counts, score, n):
-    """:func:`_rhat` of split chains given how often each chain takes each score."""
-    m, k = chain_counts.shape
-    means = np.empty(m)
-    within = 0.0
-    for i in range(m):
-        s = 0.0
-        first = np.nan
-        moved = False
-        for q in range(k):
-            if chain_counts[i, q] > 0:
-                s += chain_counts[i, q] * score[q]
-                if np.isnan(first):
-                    first = score[q]
-                elif score[q] != first:
-                    moved = True
-        means[i] = s / n
-        if not moved:  # a chain that never moved: exactly zero variance
-            means[i] = first
-            continue
-        ss = 0.0
-        for q in range(k):
-            ss += chain_counts[i, q] * (score[q] - means[i]) ** 2
-        within += ss / (n - 1)
-    return rhat_from(means, within / m, n)
-
-
-@njit(cache=True)
-def _summarize_codes_one(col, vals, out, rhat_only):
-    """As :func:`_summarize_one` for draws ``vals[col]`` given as small integer codes
-    (ESS and MCSE left NaN when ``rhat_only``)."""
-    c, d = col.shape
-    k = vals.size
-    counts = np.zeros(k)
-    for i in range(c):
-        for t in range(d):
-            counts[col[i, t]] += 1.0
-    total = float(c * d)
-    first = -1.0
-    constant = True
-    mean = 0.0
-    for q in range(k):
-        if counts[q] > 0:
-            mean += counts[q] * vals[q]
-            if first == -1.0:
-                first = vals[q]
-            elif vals[q] != first:
-                constant = False
-    if is_degenerate(constant, c * d, d, out):
-        return
-    mean /= total
-    ss = 0.0
-    for q in range(k):
-        ss += counts[q] * (vals[q] - mean) ** 2
-    sd = math.sqrt(ss / (total - 1.0))
-    half = d // 2
-    m = 2 * c
-    split = np.empty((m, half), dtype=np.int8)
-    chain_counts = np.zeros((m, k))
-    for i in range(c):
-        for t in range(half):
-            split[2 * i, t] = col[i, t]
-            split[2 * i + 1, t] = col[i, d - half + t]
-    for i in range(m):
-        for t in range(half):
-            chain_counts[i, split[i, t]] += 1.0
-    split_counts = np.zeros(k)
-    for i in range(m):
-        for q in range(k):
-            split_counts[q] += chain_counts[i, q]
-    size = float(m * half)
-    z_of = _code_scores(vals, split_counts, size)
-    median = _code_median(vals, split_counts, size)  # of the split draws, as ArviZ
-    folded = np.empty(k)
-    for q in range(k):
-        folded[q] = abs(vals[q] - median)
-    zf_of = _code_scores(folded, split_counts, size)
-    out[0] = max(_rhat_counts(chain_counts, z_of, half), _rhat_counts(chain_counts, zf_of, half))
-    if rhat_only:
-        out[1] = np.nan
-        out[2] = np.nan
-        return
-    z = np.empty((m, half))
-    raw = np.empty((m, half))
-    for i in range(m):
-        for t in range(half):
-            q = split[i, t]
-            z[i, t] = z_of[q]
-            raw[i, t] = vals[q]
-    out[1] = chain_ess(z)
-    out[2] = sd / math.sqrt(chain_ess(raw))
-
-
-@njit(cache=True, nogil=True)
-def _summarize_code_columns(codes_t, table, rhat_only, out, start, stop):
-    for q in range(start, stop):
-        _summarize_codes_one(codes_t[q], table[q], out[q], rhat_only)
-
-
-#: Columns per task of :func:`summarize_codes`: small enough to balance the threads
-#: (slowly mixing edges cost far more than the rest), large enough to amortise a task.
-_COLUMNS_PER_TASK = 64
+def _rhat_counts(chain_counts: np.ndarray, score: np.ndarray, n: int) -> np.ndarray:
+    """Split R-hat given how often each split chain takes each code, (V, M, K) -> (V,)."""
+    m = chain_counts.shape[1]
+    s = score[:, None, :]
+    present = chain_counts > 0
+    top = np.where(present, s, -np.inf).max(axis=2)
+    bottom = np.where(present, s, np.inf).min(axis=2)
+    moved = top != bottom
+    # A chain that never moved: its mean is its value, its variance exactly zero.
+    means = np.where(moved, (chain_counts * s).sum(axis=2) / n, top)
+    ss = (chain_counts * (s - means[..., None]) ** 2).sum(axis=2)
+    within = np.where(moved, ss / (n - 1), 0.0).sum(axis=1) / m
+    between = n * ((means - means.mean(axis=1, keepdims=True)) ** 2).sum(axis=1) / (m - 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rhat = np.sqrt((between / within + n - 1.0) / n)
+    return np.where(within == 0.0, np.where(between == 0.0, 1.0, np.inf), rhat)
 
 
 def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
@@ -186,18 +59,67 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     ``codes`` (C, D, V) int8, ``table`` (V, K) float64 -> (V, 3) [rhat, ess_bulk, mcse],
     the same numbers as :func:`summary` of the values.  Ranks, medians and
     variances come from code counts, so a sampler run's draws are never
-    materialised as floats.  ``rhat_only`` skips the ESS and MCSE (NaN), the
-    expensive part for slowly mixing quantities.
+    materialised as floats but for the ESS, a block of edges at a time.
+    ``rhat_only`` skips the ESS and MCSE (NaN), the expensive part.
     """
-    codes_t = np.ascontiguousarray(np.moveaxis(np.asarray(codes, dtype=np.int8), 2, 0))
+    codes = np.asarray(codes, dtype=np.int8)
     table = np.ascontiguousarray(table, dtype=np.float64)
-    v = codes_t.shape[0]
-    out = np.empty((v, 3))
-    starts = range(0, v, _COLUMNS_PER_TASK)
-    run_threads(
-        lambda a: _summarize_code_columns(
-            codes_t, table, bool(rhat_only), out, a, min(a + _COLUMNS_PER_TASK, v)
-        ),
-        starts,
+    c, d, v = codes.shape
+    k = table.shape[1]
+    out = np.full((v, 3), np.nan)
+    counts = np.stack([(codes == q).sum(axis=(0, 1)) for q in range(k)], axis=1).astype(float)
+    present = counts > 0
+    constant = np.where(present, table, -np.inf).max(axis=1) == np.where(
+        present, table, np.inf
+    ).min(axis=1)
+    out[constant] = (1.0, float(c * d), 0.0)
+    live = np.flatnonzero(~constant) if d >= 4 else np.zeros(0, dtype=np.int64)
+    if live.size == 0:
+        return out
+    vals = table[live]
+    total = float(c * d)
+    cnt = counts[live]
+    mean = (cnt * vals).sum(axis=1) / total
+    sd = np.sqrt((cnt * (vals - mean[:, None]) ** 2).sum(axis=1) / (total - 1.0))
+    half = d // 2
+    m = 2 * c
+    split = np.concatenate([codes[:, :half, live], codes[:, d - half :, live]], axis=1)
+    split = split.reshape(c, 2, half, live.size).reshape(m, half, live.size)
+    chain_counts = np.stack([(split == q).sum(axis=1) for q in range(k)], axis=2)
+    chain_counts = np.moveaxis(chain_counts, 1, 0).astype(float)  # (V, M, K)
+    split_counts = chain_counts.sum(axis=1)
+    size = m * half
+    z_of = _code_scores(vals, split_counts, size)
+    median = _code_median(vals, split_counts, size)  # of the split draws, as ArviZ
+    zf_of = _code_scores(np.abs(vals - median[:, None]), split_counts, size)
+    out[live, 0] = np.maximum(
+        _rhat_counts(chain_counts, z_of, half), _rhat_counts(chain_counts, zf_of, half)
     )
+    if rhat_only:
+        return out
+    # Two codes of distinct values on the split draws: the normal scores and the raw
+    # draws are affine images of the codes, and share their autocorrelations, so ESS.
+    present = split_counts > 0
+    lo_val = np.where(present, vals, np.inf).min(axis=1)
+    hi_val = np.where(present, vals, -np.inf).max(axis=1)
+    two = (present.sum(axis=1) == 2) & (lo_val != hi_val)
+    ess = np.empty(live.size)
+    ess_raw = np.empty(live.size)
+
+    def block_ess(a):  # numpy and scipy.fft release the GIL: blocks run on threads
+        b = min(a + _ESS_EDGES, live.size)
+        block = np.moveaxis(split[:, :, a:b], 2, 0)  # (E, M, half) codes
+        x = block.astype(np.float64)
+        other = np.flatnonzero(~two[a:b])
+        if other.size:
+            flat = block[other].reshape(other.size, -1).astype(np.intp)
+            x[other] = np.take_along_axis(z_of[a + other], flat, 1).reshape(x[other].shape)
+        ess[a:b] = ess_raw[a:b] = split_ess(x)
+        if other.size:
+            raw = np.take_along_axis(vals[a + other], flat, 1).reshape(x[other].shape)
+            ess_raw[a + other] = split_ess(raw)
+
+    run_threads(block_ess, range(0, live.size, _ESS_EDGES))
+    out[live, 1] = ess
+    out[live, 2] = sd / np.sqrt(ess_raw)
     return out
