@@ -32,6 +32,7 @@ class _Run:
     stats: np.ndarray | None  # (n * n, 3) rhat, ess, mcse of the last round
     seconds: float
     references: np.ndarray  # (R, n) successor masks of the mode check's reference worlds
+    settled: bool = False  # stopped by ``settle``: the decision's margin is many MCSEs
 
 
 def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:

@@ -70,6 +70,7 @@ from ._mcmc_summaries import (  # noqa: F401
     _Run,
     _warn_if_unconverged,
 )
+from ._settle import check_settle, is_settled
 from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
 from ._threads import run_threads
 from .model import WorldModel
@@ -94,22 +95,11 @@ def _stats(codes: np.ndarray, table: np.ndarray, rhat_only: bool = False) -> np.
     return summarize_codes(codes.reshape(C, D, n * n), table, rhat_only=rhat_only)
 
 
-def _run(
-    P,
-    *,
-    num_samples,
-    num_warmup,
-    num_chains,
-    thin,
-    target_mcse,
-    max_sweeps,
-    random_state,
-    init,
-    kernel,
-    progress,
-    diagnose=True,
-    moves=None,
-) -> _Run:
+# fmt: off
+def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweeps,
+         random_state, init, kernel, progress, diagnose=True, moves=None,
+         settle=None) -> _Run:
+    # fmt: on
     model = world_model_of(P)
     if num_samples is None:
         num_samples = DEFAULT_NUM_SAMPLES_SMALL if model.n <= SMALL_N else DEFAULT_NUM_SAMPLES
@@ -120,6 +110,7 @@ def _run(
     thin = 1 if adaptive else check_positive_int(thin, "thin", 1)
     target_mcse = _check_target_mcse(target_mcse)
     move_set = _move_set(kernel)
+    settle = check_settle(settle)
     rng = check_random_state(random_state)
     start = time.perf_counter()
     n = model.n
@@ -186,11 +177,19 @@ def _run(
             np.all(stats[off, 1][short] >= 0.5 * num_chains * num_samples)
         )
 
-    stats, partial = None, False
+    stats, partial, settled = None, False, False
     while adaptive and num_samples >= 4:
-        # Once the work budget is spent only R-hat decides, and R-hat alone is cheap:
-        # the ESS of slowly mixing edges is computed for the last round only.
+        # Once the work budget is spent, or when a settled decision may end the run,
+        # only R-hat decides, and R-hat alone is cheap: the ESS and MCSE of the edges
+        # are computed when needed, for the last round.
         partial = sweeps >= num_warmup + budget
+        if settle is not None and not partial:
+            stats = _stats(codes, table, rhat_only=True)
+            if bool(np.all(stats[off, 0] <= RHAT_THRESHOLD)) and is_settled(
+                codes, model.p_on, settle
+            ):
+                partial = settled = True
+                break
         stats = _stats(codes, table, rhat_only=partial)
         if finished(stats) or num_warmup + 2 * (sweeps - num_warmup) > max_sweeps:
             break
@@ -207,18 +206,8 @@ def _run(
         stats = _stats(codes, table)
     if bar is not None:
         bar.close()
-    return _Run(
-        model,
-        codes,
-        kept,
-        counts,
-        thin,
-        sweeps,
-        rounds,
-        stats,
-        time.perf_counter() - start,
-        references,
-    )
+    return _Run(model, codes, kept, counts, thin, sweeps, rounds, stats,
+                time.perf_counter() - start, references, settled)  # fmt: skip
 
 
 def sample_posterior(
@@ -234,6 +223,7 @@ def sample_posterior(
     init="spread",
     kernel: str = "full",
     progress: bool = False,
+    settle: float | None = None,
 ) -> Posterior:
     r"""Posterior support marginals by constrained MCMC over consistent worlds.
 
@@ -288,6 +278,12 @@ def sample_posterior(
         objects matter (an ablation).
     progress : bool, default False
         Show a tqdm progress bar.
+    settle : float or None, default None
+        Adaptive runs only: also stop at the end of a round when every edge has
+        split R-hat <= 1.01 and the runner-up's expected cost exceeds the best
+        object's by at least ``settle`` MCSEs of their per-draw difference (ESS
+        >= 400), however large the MCSE of other edges: the decision is taken,
+        the marginals may be coarser than ``target_mcse`` (docs/sampler.md).
 
     Returns
     -------
@@ -300,8 +296,9 @@ def sample_posterior(
         of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
         ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
         ``"mode_check"`` (expected and observed visits of the reference worlds,
-        see Warns), ``"seconds"``; ``prob_best``, ``prob_zero_cost``,
-        ``expected_cost_mcse`` and ``margin_mcse`` from the kept draws (their
+        see Warns), ``"settled"`` (stopped by ``settle``), ``"seconds"``;
+        ``prob_best``, ``prob_zero_cost``, ``expected_cost_mcse`` and
+        ``margin_mcse`` from the kept draws (their
         MCSEs in ``"prob_best_mcse"``, ``"prob_zero_cost_mcse"``).
 
     Warns
@@ -330,7 +327,8 @@ def sample_posterior(
     """
     run = _run(P, num_samples=num_samples, num_warmup=num_warmup, num_chains=num_chains,
                thin=thin, target_mcse=target_mcse, max_sweeps=max_sweeps,
-               random_state=random_state, init=init, kernel=kernel, progress=progress)  # fmt: skip
+               random_state=random_state, init=init, kernel=kernel, progress=progress,
+               settle=settle)  # fmt: skip
     model = run.model
     n = model.n
     C, D = run.codes.shape[:2]
@@ -353,6 +351,7 @@ def sample_posterior(
         "rounds": run.rounds,
         "kernel": kernel,
         "mode_check": _mode_check(run),
+        "settled": run.settled,
         "seconds": run.seconds,
     }
     _warn_if_unconverged(diagnostics)

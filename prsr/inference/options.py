@@ -43,6 +43,7 @@ class SamplerOptions:
     init: object = "spread"
     kernel: str = "full"
     progress: bool = False
+    settle: float | None = None
 
     @classmethod
     def from_keywords(cls, options: dict) -> SamplerOptions:
