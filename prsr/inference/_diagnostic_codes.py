@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import ndtri
 
-from ._ess import split_ess
+from ._ess import split_ess, split_halves
 from ._threads import run_threads
 
 # Edges per block of the ESS: bounds the float draws materialised at once.
@@ -83,10 +83,9 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     sd = np.sqrt((cnt * (vals - mean[:, None]) ** 2).sum(axis=1) / (total - 1.0))
     half = d // 2
     m = 2 * c
-    split = np.concatenate([codes[:, :half, live], codes[:, d - half :, live]], axis=1)
-    split = split.reshape(c, 2, half, live.size).reshape(m, half, live.size)
-    chain_counts = np.stack([(split == q).sum(axis=1) for q in range(k)], axis=2)
-    chain_counts = np.moveaxis(chain_counts, 1, 0).astype(float)  # (V, M, K)
+    # Edge-major, contiguous: every block below reads whole chains.
+    split = split_halves(np.ascontiguousarray(np.moveaxis(codes, 2, 0))[live])  # (V, M, half)
+    chain_counts = np.stack([(split == q).sum(axis=2) for q in range(k)], axis=2).astype(float)
     split_counts = chain_counts.sum(axis=1)
     size = m * half
     z_of = _code_scores(vals, split_counts, size)
@@ -108,16 +107,16 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
 
     def block_ess(a):  # numpy and scipy.fft release the GIL: blocks run on threads
         b = min(a + _ESS_EDGES, live.size)
-        block = np.moveaxis(split[:, :, a:b], 2, 0)  # (E, M, half) codes
+        block = split[a:b]  # (E, M, half) codes
         x = block.astype(np.float64)
         other = np.flatnonzero(~two[a:b])
         if other.size:
-            flat = block[other].reshape(other.size, -1).astype(np.intp)
-            x[other] = np.take_along_axis(z_of[a + other], flat, 1).reshape(x[other].shape)
+            # value of code q of edge e: table row e, flat index k e + q
+            flat = block[other] + (k * np.arange(other.size))[:, None, None]
+            x[other] = np.take(z_of[a + other].ravel(), flat)
         ess[a:b] = ess_raw[a:b] = split_ess(x)
         if other.size:
-            raw = np.take_along_axis(vals[a + other], flat, 1).reshape(x[other].shape)
-            ess_raw[a + other] = split_ess(raw)
+            ess_raw[a + other] = split_ess(np.take(vals[a + other].ravel(), flat))
 
     run_threads(block_ess, range(0, live.size, _ESS_EDGES))
     out[live, 1] = ess

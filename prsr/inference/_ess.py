@@ -92,9 +92,10 @@ def geyer_ess(
     return out, resolved
 
 
-#: Lags summed directly, for every quantity, before the FFT of those whose sequence
-#: goes on: most edges of a sampler run decorrelate within a few sweeps.
-_DIRECT_LAGS = 20
+#: Lags summed directly, in stages, before the FFT of the quantities whose sequence goes
+#: on: most edges of a sampler run decorrelate within a few sweeps, and each stage
+#: sums only the quantities the earlier ones left unresolved.
+_DIRECT_LAGS = (6, 12, 20)
 
 
 def split_ess(x: np.ndarray) -> np.ndarray:
@@ -104,13 +105,23 @@ def split_ess(x: np.ndarray) -> np.ndarray:
     between = means.var(axis=1, ddof=1) if m > 1 else np.zeros(q)
     centered = x - means[..., None]
     acov0 = np.einsum("qmk,qmk->q", centered, centered) / n / m
-    lags = min(n, _DIRECT_LAGS)
-    acov = np.empty((q, lags))
+    ess = np.empty(q)
+    todo = np.arange(q)
+    rows = centered
+    acov = np.empty((q, max(_DIRECT_LAGS)))
     acov[:, 0] = acov0
-    for t in range(1, lags):
-        acov[:, t] = np.einsum("qmk,qmk->q", centered[..., :-t], centered[..., t:]) / n / m
-    ess, resolved = geyer_ess(acov0, acov, between, m, n)
-    todo = np.flatnonzero(~resolved)
+    done_lags = 1
+    for stop in _DIRECT_LAGS:
+        stop = min(stop, n)
+        for t in range(done_lags, stop):
+            acov[todo, t] = np.einsum("qmk,qmk->q", rows[..., :-t], rows[..., t:]) / n / m
+        done_lags = stop
+        got, resolved = geyer_ess(acov0[todo], acov[todo, :stop], between[todo], m, n)
+        ess[todo[resolved]] = got[resolved]
+        todo = todo[~resolved]
+        if todo.size == 0 or stop == n:
+            return ess
+        rows = rows[~resolved]
     for a in range(0, todo.size, _BLOCK):
         idx = todo[a : a + _BLOCK]
         ess[idx] = geyer_ess(acov0[idx], _autocov(centered[idx]), between[idx], m, n)[0]

@@ -14,7 +14,8 @@ import numpy as np
 
 
 def warm_caches() -> float:
-    """Compile (or load) the kernels of exact inference, the sampler and its diagnostics.
+    """Compile (or load) the kernels of exact inference and of the sampler (whose
+    diagnostics are numpy: nothing to compile).
 
     Returns the seconds it took.
     """
