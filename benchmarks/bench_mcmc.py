@@ -39,6 +39,13 @@ Prints, measured side by side in one run:
    seeds 5-14 on each of its 3 matrices, and with ``--before DIR`` the same on the old
    code, with a sign test on the paired rounds.
 
+12. matrix 2 of the hard 40-box P, whose chosen box changes with the seed: the three best
+   boxes, their expected costs, the margin and its MCSE and P(best) for seeds 5-14 with the
+   defaults, and one long run (thin 16) for the margin's reference.
+
+13. ``settle=5`` against the defaults on stacked walls of 20, 26, 32 and 40 boxes (walls
+   0-3, seed 0): rounds, whether the run settled, the chosen box, seconds, side by side.
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
@@ -529,6 +536,50 @@ def compile_cost(before):
         print("    largest: " + ", ".join(f"{k.rsplit('.', 1)[-1]} {v:.2f}" for k, v in top))
 
 
+def hard_near_tie():
+    from prsr._synthetic import hard_container_matrix
+
+    print("\n12. Hard 40-box P, matrix 2: the best boxes, margin +- MCSE, P(best), by seed")
+    P = hard_container_matrix(40, random_state=2)
+
+    def row(label, post, seconds):
+        ec, pb = post.expected_costs, post.prob_best
+        top = np.argsort(ec, kind="stable")[:3]
+        likely = {int(k): round(float(pb[k]), 3) for k in np.argsort(-pb, kind="stable")[:3]}
+        print(f"  {label:>9}: boxes {top.tolist()}, expected costs {np.round(ec[top], 4).tolist()} "
+              f"(MCSE {np.round(post.expected_cost_mcse[top], 4).tolist()}), margin "
+              f"{post.margin:.4f} +- {post.margin_mcse:.4f}, P(best) {likely}, rounds "
+              f"{post.diagnostics['rounds']}, R-hat {post.diagnostics['max_rhat']:.4f}, "
+              f"{seconds:.1f} s", flush=True)  # fmt: skip
+
+    for seed in range(5, 15):
+        t0 = time.perf_counter()
+        post = quiet(sample_posterior, P, random_state=seed)
+        row(f"seed {seed}", post, time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    post = quiet(sample_posterior, P, random_state=99, num_samples=4000, thin=16)
+    row("thin 16", post, time.perf_counter() - t0)
+
+
+def settle_walls():
+    print("\n13. settle=5 against the defaults, stacked walls, seed 0")
+    print(f"{'n':>3} {'wall':>4} {'rounds':>6} {'settled':>7} {'box':>4} {'seconds':>8}"
+          f" {'default rounds':>14} {'box':>4} {'seconds':>8} {'speed-up':>8}")  # fmt: skip
+    for n in (20, 26, 32, 40):
+        for m in range(4):
+            P = stacked_scene_matrix(n, m)[0]
+            t0 = time.perf_counter()
+            fast = quiet(sample_posterior, P, random_state=0, settle=5.0)
+            t1 = time.perf_counter()
+            plain = quiet(sample_posterior, P, random_state=0)
+            t2 = time.perf_counter()
+            print(f"{n:>3} {m:>4} {fast.diagnostics['rounds']:>6} "
+                  f"{fast.diagnostics['settled']!s:>7} {fast.best_two[0]:>4} {t1 - t0:>8.2f} "
+                  f"{plain.diagnostics['rounds']:>14} {plain.best_two[0]:>4} {t2 - t1:>8.2f} "
+                  f"{(t2 - t1) / (t1 - t0):>8.2f} load {os.getloadavg()[0]:.2f}",
+                  flush=True)  # fmt: skip
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
@@ -547,7 +598,8 @@ def main():
              8: lambda: hard_posteriors(args.before),
              9: lambda: sweep_cost(args.before),
              10: lambda: compile_cost(args.before),
-             11: lambda: hard_rounds(args.before)}  # fmt: skip
+             11: lambda: hard_rounds(args.before), 12: hard_near_tie,
+             13: settle_walls}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     for k, part in parts.items():
         if k in only:
