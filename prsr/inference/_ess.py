@@ -2,9 +2,10 @@
 
 Geyer's initial monotone sequence on split chains, the estimator of
 :func:`prsr.inference._diagnostic_kernels.chain_ess` (Vehtari et al. 2021, and
-ArviZ), vectorised over the quantities: one ``numpy.fft`` gives every
-autocovariance of every chain, and the truncation and the monotone step are
-array operations.  The sampler's diagnostics run here, so that a fresh
+ArviZ), vectorised over the quantities: the first autocovariances are summed
+directly, in stages over the quantities whose sequence has not ended, one
+``scipy.fft`` per block gives every lag of the rest, and the truncation and the
+monotone step are array operations.  The sampler's diagnostics run here, so that a fresh
 process compiles no numba code for them (docs/benchmarks.md: the numba
 diagnostics cost about 6 s of compilation before the first decision).
 """
