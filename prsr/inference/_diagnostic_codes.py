@@ -1,13 +1,15 @@
 """The diagnostics of sampler draws held as small integer codes (:func:`summarize_codes`):
-ranks, medians and variances from code counts, the ESS by one FFT per block of edges,
-all in numpy, so that a fresh process compiles nothing for them."""
+ranks, medians, chain means and variances from code counts; for the ESS the deviations
+from the chain means are looked up by code, a block of edges at a time, and their
+lagged sums taken by matrix products (:mod:`prsr.inference._ess`).  All in numpy, so
+that a fresh process compiles nothing for them."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.special import ndtri
 
-from ._ess import split_ess, split_halves
+from ._ess import centered_ess, split_halves
 from ._threads import run_threads
 
 # Edges per block of the ESS: bounds the float draws materialised at once.
@@ -35,22 +37,46 @@ def _code_median(vals: np.ndarray, counts: np.ndarray, size: int) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def _rhat_counts(chain_counts: np.ndarray, score: np.ndarray, n: int) -> np.ndarray:
-    """Split R-hat given how often each split chain takes each code, (V, M, K) -> (V,)."""
-    m = chain_counts.shape[1]
+def _chain_means(chain_counts: np.ndarray, score: np.ndarray, n: int):
+    """Means of split chains taking value score[v, k] chain_counts[v, m, k] times, (V, M),
+    and whether each chain moved; the mean of a chain that never moved is exactly its
+    value (so its deviations are exactly 0)."""
     s = score[:, None, :]
     present = chain_counts > 0
     top = np.where(present, s, -np.inf).max(axis=2)
-    bottom = np.where(present, s, np.inf).min(axis=2)
-    moved = top != bottom
-    # A chain that never moved: its mean is its value, its variance exactly zero.
-    means = np.where(moved, (chain_counts * s).sum(axis=2) / n, top)
-    ss = (chain_counts * (s - means[..., None]) ** 2).sum(axis=2)
+    moved = top != np.where(present, s, np.inf).min(axis=2)
+    return np.where(moved, (chain_counts * s).sum(axis=2) / n, top), moved
+
+
+def _rhat_counts(chain_counts: np.ndarray, score: np.ndarray, n: int) -> np.ndarray:
+    """Split R-hat given how often each split chain takes each code, (V, M, K) -> (V,)."""
+    m = chain_counts.shape[1]
+    means, moved = _chain_means(chain_counts, score, n)
+    ss = (chain_counts * (score[:, None, :] - means[..., None]) ** 2).sum(axis=2)
     within = np.where(moved, ss / (n - 1), 0.0).sum(axis=1) / m
     between = n * ((means - means.mean(axis=1, keepdims=True)) ** 2).sum(axis=1) / (m - 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         rhat = np.sqrt((between / within + n - 1.0) / n)
     return np.where(within == 0.0, np.where(between == 0.0, 1.0, np.inf), rhat)
+
+
+def _code_counts(split: np.ndarray, k: int) -> np.ndarray:
+    """How often each chain of ``split`` (V, M, N) takes each of the codes 0..k-1, (V, M, K)."""
+    out = np.empty((*split.shape[:2], k))
+    for q in range(1, k):
+        out[..., q] = np.count_nonzero(split == q, axis=2)
+    out[..., 0] = split.shape[2] - out[..., 1:].sum(axis=2)
+    return out
+
+
+def _coded_ess(split, chain_counts, score, rows, n):
+    """ESS of the draws score[e, split[e, m, t]] of the edges ``rows``: the deviations
+    from the chain means are looked up per chain, so one pass makes them."""
+    m, k = split.shape[1], score.shape[1]
+    means = _chain_means(chain_counts[rows], score[rows], n)[0]
+    dev = score[rows][:, None, :] - means[..., None]  # (E, M, K)
+    flat = split[rows] + (k * np.arange(rows.size * m)).reshape(rows.size, m, 1)
+    return centered_ess(np.take(dev.ravel(), flat), means)
 
 
 def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
@@ -67,25 +93,36 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     c, d, v = codes.shape
     k = table.shape[1]
     out = np.full((v, 3), np.nan)
-    counts = np.stack([(codes == q).sum(axis=(0, 1)) for q in range(k)], axis=1).astype(float)
-    present = counts > 0
-    constant = np.where(present, table, -np.inf).max(axis=1) == np.where(
-        present, table, np.inf
-    ).min(axis=1)
-    out[constant] = (1.0, float(c * d), 0.0)
-    live = np.flatnonzero(~constant) if d >= 4 else np.zeros(0, dtype=np.int64)
-    if live.size == 0:
+    # One code in every draw: constant.  Only the other edges are read edge-major.
+    moving = np.flatnonzero(codes.min(axis=(0, 1)) != codes.max(axis=(0, 1)))
+    out[:] = (1.0, float(c * d), 0.0)
+    out[moving] = np.nan
+    if moving.size == 0:
         return out
-    vals = table[live]
-    total = float(c * d)
-    cnt = counts[live]
-    mean = (cnt * vals).sum(axis=1) / total
-    sd = np.sqrt((cnt * (vals - mean[:, None]) ** 2).sum(axis=1) / (total - 1.0))
+    edge_major = np.moveaxis(codes, 2, 0)[moving]  # (V', C, D), contiguous
     half = d // 2
     m = 2 * c
-    # Edge-major, contiguous: every block below reads whole chains.
-    split = split_halves(np.ascontiguousarray(np.moveaxis(codes, 2, 0))[live])  # (V, M, half)
-    chain_counts = np.stack([(split == q).sum(axis=2) for q in range(k)], axis=2).astype(float)
+    split = split_halves(edge_major)  # (V', M, half)
+    chain_counts = _code_counts(split, k)
+    counts = chain_counts.sum(axis=1)
+    if d % 2:  # the middle draws, dropped by the split
+        counts += np.stack([(edge_major[..., half] == q).sum(axis=1) for q in range(k)], 1)
+    vals = table[moving]
+    present = counts > 0
+    top = np.where(present, vals, -np.inf).max(axis=1)
+    constant = top == np.where(present, vals, np.inf).min(axis=1)  # codes of equal values
+    out[moving[constant]] = (1.0, float(c * d), 0.0)
+    keep = np.flatnonzero(~constant) if d >= 4 else np.zeros(0, dtype=np.int64)
+    if keep.size == 0:
+        return out
+    live = moving[keep]
+    vals = vals[keep]
+    cnt = counts[keep]
+    split = split[keep] if keep.size < moving.size else split
+    chain_counts = chain_counts[keep]
+    total = float(c * d)
+    mean = (cnt * vals).sum(axis=1) / total
+    sd = np.sqrt((cnt * (vals - mean[:, None]) ** 2).sum(axis=1) / (total - 1.0))
     split_counts = chain_counts.sum(axis=1)
     size = m * half
     z_of = _code_scores(vals, split_counts, size)
@@ -97,28 +134,26 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     if rhat_only:
         return out
     # Two codes of distinct values on the split draws: the normal scores and the raw
-    # draws are affine images of the codes, and share their autocorrelations, so ESS.
+    # draws are affine images of each other and share their autocorrelations, so ESS.
     present = split_counts > 0
     lo_val = np.where(present, vals, np.inf).min(axis=1)
     hi_val = np.where(present, vals, -np.inf).max(axis=1)
     two = (present.sum(axis=1) == 2) & (lo_val != hi_val)
     ess = np.empty(live.size)
     ess_raw = np.empty(live.size)
+    blocks = [
+        (group[a : a + _ESS_EDGES], raw)
+        for raw in (False, True)
+        for group in [np.flatnonzero(two != raw)]
+        for a in range(0, group.size, _ESS_EDGES)
+    ]
 
-    def block_ess(a):  # numpy and scipy.fft release the GIL: blocks run on threads
-        b = min(a + _ESS_EDGES, live.size)
-        block = split[a:b]  # (E, M, half) codes
-        x = block.astype(np.float64)
-        other = np.flatnonzero(~two[a:b])
-        if other.size:
-            # value of code q of edge e: table row e, flat index k e + q
-            flat = block[other] + (k * np.arange(other.size))[:, None, None]
-            x[other] = np.take(z_of[a + other].ravel(), flat)
-        ess[a:b] = ess_raw[a:b] = split_ess(x)
-        if other.size:
-            ess_raw[a + other] = split_ess(np.take(vals[a + other].ravel(), flat))
+    def block_ess(block):  # numpy's products and scipy.fft release the GIL: threads
+        rows, raw = block
+        ess[rows] = _coded_ess(split, chain_counts, z_of, rows, half)
+        ess_raw[rows] = _coded_ess(split, chain_counts, vals, rows, half) if raw else ess[rows]
 
-    run_threads(block_ess, range(0, live.size, _ESS_EDGES))
+    run_threads(block_ess, blocks)
     out[live, 1] = ess
     out[live, 2] = sd / np.sqrt(ess_raw)
     return out

@@ -2,10 +2,11 @@
 
 Geyer's initial monotone sequence on split chains, the estimator of
 :func:`prsr.inference._diagnostic_kernels.chain_ess` (Vehtari et al. 2021, and
-ArviZ), vectorised over the quantities: the first autocovariances are summed
-directly, in stages over the quantities whose sequence has not ended, one
-``scipy.fft`` per block gives every lag of the rest, and the truncation and the
-monotone step are array operations.  The sampler's diagnostics run here, so that a fresh
+ArviZ), vectorised over the quantities: the first autocovariances come from matrix
+products of chain segments (:func:`lag_sums`, one pass over the draws for 20 lags,
+then 40 for the quantities whose sequence has not ended), one ``scipy.fft`` per block
+gives every lag of the rest, and the truncation and the monotone step are array
+operations.  The sampler's diagnostics run here, so that a fresh
 process compiles no numba code for them (docs/benchmarks.md: the numba
 diagnostics cost about 6 s of compilation before the first decision).
 """
@@ -93,44 +94,82 @@ def geyer_ess(
     return out, resolved
 
 
-#: Lags summed directly, in stages, before the FFT of the quantities whose sequence goes
-#: on: most edges of a sampler run decorrelate within a few sweeps, and each stage
-#: sums only the quantities the earlier ones left unresolved.
-_DIRECT_LAGS = (6, 12, 20)
+#: Lags computed directly by :func:`lag_sums`, in stages (each over the quantities
+#: whose sequence has not ended), before the FFT of the rest: most edges of a sampler
+#: run decorrelate within a few sweeps (a stacked 40-box wall: 3 in 4 edges within 20
+#: lags, 97 in 100 within 40).
+_DIRECT_LAGS = (20, 40)
 
 
-def split_ess(x: np.ndarray) -> np.ndarray:
-    """ESS of already split chains ``x`` (Q, M, N), one value per quantity."""
-    q, m, n = x.shape
-    means = chain_means(x)
+def lag_sums(centered: np.ndarray, lags: int) -> np.ndarray:
+    """Lagged products summed over draws and chains, ``(Q, M, N) -> (Q, lags)``.
+
+    ``out[q, t]`` is the sum over chains m and draws k of
+    ``centered[q, m, k] * centered[q, m, k + t]``, for t < lags <= N.  Each chain
+    (zero-padded to whole segments) is cut into segments of ``lags`` draws: a pair at
+    lag t lies in one segment or in two consecutive ones, so two matrix products per
+    chain (BLAS) give the pairs of every lag at once, read off as diagonals.  The
+    products stay below the size at which OpenBLAS starts threads of its own (the
+    callers run blocks of quantities on threads).
+    """
+    q, m, n = centered.shape
+    s = -(-n // lags)
+    if s * lags != n:  # zero draws add nothing to any sum
+        padded = np.zeros((q, m, s * lags))
+        padded[..., :n] = centered
+        centered = padded
+    a = centered.reshape(q, m, s, lags)
+    at = a.swapaxes(2, 3)
+    same = np.matmul(at, a).sum(axis=1)  # [i, j]: draws i and j of one segment
+    out = np.empty((q, lags))
+    for t in range(lags):
+        out[:, t] = np.trace(same, offset=t, axis1=1, axis2=2)
+    if s > 1:
+        # [i, j]: draw i of a segment and draw j of the next, lag lags + j - i
+        nxt = np.matmul(at[:, :, :, :-1], a[:, :, 1:]).sum(axis=1)
+        for t in range(1, lags):
+            out[:, t] += np.trace(nxt, offset=t - lags, axis1=1, axis2=2)
+    return out
+
+
+def centered_ess(centered: np.ndarray, means: np.ndarray) -> np.ndarray:
+    """ESS of split chains given as deviations from their chain means, (Q, M, N), (Q, M).
+
+    A chain that never moved must have deviations exactly 0 (see :func:`chain_means`).
+    """
+    q, m, n = centered.shape
     between = means.var(axis=1, ddof=1) if m > 1 else np.zeros(q)
-    centered = x - means[..., None]
-    acov0 = np.einsum("qmk,qmk->q", centered, centered) / n / m
     ess = np.empty(q)
     todo = np.arange(q)
-    rows = centered
-    acov = np.empty((q, max(_DIRECT_LAGS)))
-    acov[:, 0] = acov0
-    done_lags = 1
-    for stop in _DIRECT_LAGS:
-        stop = min(stop, n)
-        for t in range(done_lags, stop):
-            acov[todo, t] = np.einsum("qmk,qmk->q", rows[..., :-t], rows[..., t:]) / n / m
-        done_lags = stop
-        got, resolved = geyer_ess(acov0[todo], acov[todo, :stop], between[todo], m, n)
+    acov0 = None
+    for lags in _DIRECT_LAGS:
+        lags = min(lags, n)
+        rows = centered if todo.size == q else centered[todo]
+        acov = lag_sums(rows, lags) / n / m
+        if acov0 is None:
+            acov0 = acov[:, 0]
+        got, resolved = geyer_ess(acov0[todo], acov, between[todo], m, n)
         ess[todo[resolved]] = got[resolved]
         todo = todo[~resolved]
-        if todo.size == 0 or stop == n:
+        if todo.size == 0 or lags == n:
             return ess
-        rows = rows[~resolved]
     for a in range(0, todo.size, _BLOCK):
         idx = todo[a : a + _BLOCK]
         ess[idx] = geyer_ess(acov0[idx], _autocov(centered[idx]), between[idx], m, n)[0]
     return ess
 
 
+def split_ess(x: np.ndarray) -> np.ndarray:
+    """ESS of already split chains ``x`` (Q, M, N), one value per quantity."""
+    means = chain_means(x)
+    return centered_ess(x - means[..., None], means)
+
+
 def split_halves(x: np.ndarray) -> np.ndarray:
     """(..., C, D) -> (..., 2C, D // 2): first and last halves of every chain."""
-    half = x.shape[-1] // 2
-    out = np.stack([x[..., :half], x[..., x.shape[-1] - half :]], axis=-2)
+    d = x.shape[-1]
+    half = d // 2
+    if d % 2 == 0:  # no middle draw to drop: a view of a contiguous x
+        return x.reshape(*x.shape[:-1], 2, half).reshape(*x.shape[:-2], 2 * x.shape[-2], half)
+    out = np.stack([x[..., :half], x[..., d - half :]], axis=-2)
     return out.reshape(*x.shape[:-2], 2 * x.shape[-2], half)
