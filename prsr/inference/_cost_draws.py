@@ -47,7 +47,7 @@ def mcse_columns(x):
         return out
     cols = np.flatnonzero(varies)
     if cols.size:
-        xt = np.moveaxis(x[:, :, cols], 2, 0)  # (Q, C, D)
+        xt = np.ascontiguousarray(np.moveaxis(x[:, :, cols], 2, 0))  # (Q, C, D)
         sd = np.sqrt(xt.reshape(cols.size, -1).var(axis=1) * (c * d) / (c * d - 1.0))
         out[cols] = sd / np.sqrt(split_ess(split_halves(xt)))
     return out
@@ -60,8 +60,9 @@ def rb_costs(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
     for c in range(C):
         for lo in range(0, D, _BLOCK):
             block = codes[c, lo : lo + _BLOCK]
-            out[c, lo : lo + _BLOCK] = (block == 2).sum(axis=2) + np.einsum(
-                "dij,ij->di", (block == 1).astype(np.float64), p_on
+            # einsum casts the free-edge mask to float in buffered chunks
+            out[c, lo : lo + _BLOCK] = np.count_nonzero(block == 2, axis=2) + np.einsum(
+                "dij,ij->di", block == 1, p_on
             )
     return out
 
