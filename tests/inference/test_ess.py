@@ -8,7 +8,7 @@ import pytest
 
 from prsr.inference._cost_draws import mcse_columns
 from prsr.inference._diagnostic_kernels import chain_ess
-from prsr.inference._ess import split_ess, split_halves
+from prsr.inference._ess import lag_sums, split_ess, split_halves
 from prsr.inference.diagnostics import summarize_codes, summary
 
 
@@ -101,3 +101,38 @@ def test_mcse_columns_equal_the_float_kernels_to_1e12():
     np.testing.assert_allclose(mcse_columns(x), summary(x)["mcse"], rtol=1e-12, atol=0)
     assert mcse_columns(x)[3] == 0.0
     assert np.isnan(mcse_columns(x[:, :3, :3])).all()
+
+
+@pytest.mark.parametrize(("chains", "draws", "lags"), [(4, 2000, 20), (3, 1003, 20), (1, 97, 40),
+                                                       (2, 40, 40), (5, 7, 3)])  # fmt: skip
+def test_lag_sums_equal_the_direct_sums(chains, draws, lags):
+    rng = np.random.default_rng(draws)
+    x = rng.normal(size=(6, chains, draws))
+    x[2] = 0.0  # a quantity that never moved
+    got = lag_sums(x, lags)
+    want = np.array([[np.sum(q[:, : draws - t] * q[:, t:]) for t in range(lags)] for q in x])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+    assert (got[2] == 0.0).all()
+
+
+@pytest.mark.parametrize("draws", [1201, 9, 5, 3])
+def test_codes_diagnostics_of_odd_and_short_chains_equal_the_float_kernels(draws):
+    # An odd number of draws drops the middle one from the split halves but not from
+    # the mean and sd; fewer than 4 draws give NaN but for constant edges.
+    rng = np.random.default_rng(draws)
+    C, V = 3, 12
+    codes = _sticky_codes(rng, C, draws, V, lo=0.05)
+    codes[:, :, 3] = 1  # constant
+    codes[:, : draws // 2 + 1, 4] = 0  # moves only in its middle draw and after
+    codes[:, draws // 2 + 1 :, 4] = 2
+    table = np.stack([np.zeros(V), rng.uniform(0.05, 0.95, V), np.ones(V)], axis=1)
+    table[5, 1] = 1.0  # codes 1 and 2 the same value
+    values = np.take_along_axis(np.broadcast_to(table, (C, draws, V, 3)), codes[..., None], -1)[
+        ..., 0
+    ]
+    got = summarize_codes(codes, table)
+    ref = summary(values)
+    for k, key in enumerate(("rhat", "ess", "mcse")):
+        np.testing.assert_allclose(got[:, k], ref[key], rtol=1e-12, atol=0)
+    assert got[3].tolist() == [1.0, C * draws, 0.0]
+    assert np.isnan(got[:, 1]).any() == (draws < 4)
