@@ -5,14 +5,16 @@ outside the chains in three calls on the kept draws: ``summarize_codes(...,
 rhat_only=True)`` (R-hat after the round), ``summarize_codes`` (R-hat, ESS, MCSE of the
 1600 edges) and ``sampled_cost_summaries`` (P(best), MCSEs of the costs).  This script
 records those draws once, from ``sample_posterior(stacked_scene_matrix(40, wall)[0],
-random_state=0)`` on this checkout (the chains are the same on both versions), then
-times the three calls on them in child processes of this checkout and of ``--before
+random_state=0)`` and of ``--hard`` hard 40-box P (``hard_container_matrix(40,
+random_state=k)``, 4-5 rounds) on this checkout (the chains are the same on both
+versions), then times the three calls on them in child processes of this checkout and of ``--before
 DIR``, in turns (``--turns``), so that both see about the same load.  Each child first
 calls everything once untimed (numba compiles, or loads its cache, there), then takes
 the best of ``--repeat`` calls.  Both children's results are compared: the largest
 relative difference of R-hat, ESS and MCSE is printed.
 
-Run: ``python benchmarks/bench_codes.py [--before DIR] [--walls 5] [--repeat 5] [--turns 3]``
+Run: ``python benchmarks/bench_codes.py [--before DIR] [--walls 5] [--hard 1] [--repeat 5]
+[--turns 3]``
 """
 
 from __future__ import annotations
@@ -62,13 +64,15 @@ _UNHOOK = (
 )
 
 
-def record_draws(walls: int, folder: str) -> list[str]:
-    """Save the draws of the last diagnostics of one decision per wall; their paths."""
-    from prsr._synthetic import stacked_scene_matrix
+def record_draws(walls: int, hard: int, folder: str) -> list[str]:
+    """Save the draws of the last diagnostics of one decision per P; their paths."""
+    from prsr._synthetic import hard_container_matrix, stacked_scene_matrix
     from prsr.inference import mcmc
 
+    matrices = [stacked_scene_matrix(40, wall)[0] for wall in range(walls)]
+    matrices += [hard_container_matrix(40, random_state=k) for k in range(hard)]
     files = []
-    for wall in range(walls):
+    for k, P in enumerate(matrices):
         seen = {}
         summarize, costs = mcmc.summarize_codes, mcmc.sampled_cost_summaries
 
@@ -83,10 +87,10 @@ def record_draws(walls: int, folder: str) -> list[str]:
 
         mcmc.summarize_codes, mcmc.sampled_cost_summaries = keep_codes, keep_costs
         try:
-            mcmc.sample_posterior(stacked_scene_matrix(40, wall)[0], random_state=0)
+            mcmc.sample_posterior(P, random_state=0)
         finally:
             mcmc.summarize_codes, mcmc.sampled_cost_summaries = summarize, costs
-        files.append(os.path.join(folder, f"wall{wall}.npz"))
+        files.append(os.path.join(folder, f"draws{k}.npz"))
         np.savez(files[-1], **seen)
     return files
 
@@ -95,6 +99,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", help="checkout of the old code to time side by side")
     parser.add_argument("--walls", type=int, default=5, help="stacked 40-box walls 0..walls-1")
+    parser.add_argument("--hard", type=int, default=1, help="hard 40-box P, matrices 0..hard-1")
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--turns", type=int, default=3)
     args = parser.parse_args(argv)
@@ -102,10 +107,11 @@ def main(argv=None) -> None:
     versions = [("after", here)] + ([("before", args.before)] if args.before else [])
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        files = record_draws(args.walls, tmp)
+        files = record_draws(args.walls, args.hard, tmp)
         d = np.load(files[0])
-        print(f"draws: {args.walls} stacked 40-box walls, seed 0, codes {d['codes'].shape} "
-              f"(chains, draws, edges) each", flush=True)  # fmt: skip
+        print(f"draws: stacked 40-box walls 0-{args.walls - 1}, then hard 40-box P "
+              f"0-{args.hard - 1}, seed 0, codes {d['codes'].shape} (chains, draws, "
+              f"edges) each; best seconds per P, in that order", flush=True)  # fmt: skip
         results, sums = {}, {}
         for turn in range(args.turns):
             for version, path in versions:
