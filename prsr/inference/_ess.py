@@ -108,9 +108,9 @@ def lag_sums(centered: np.ndarray, lags: int) -> np.ndarray:
     ``centered[q, m, k] * centered[q, m, k + t]``, for t < lags <= N.  Each chain
     (zero-padded to whole segments) is cut into segments of ``lags`` draws: a pair at
     lag t lies in one segment or in two consecutive ones, so two matrix products per
-    chain (BLAS) give the pairs of every lag at once, read off as diagonals.  The
-    products stay below the size at which OpenBLAS starts threads of its own (the
-    callers run blocks of quantities on threads).
+    chain (BLAS) give the pairs of every lag at once, read off as diagonals.  Per
+    chain rather than over all chains stacked, so that each product stays small (the
+    callers run blocks of quantities on threads of their own).
     """
     q, m, n = centered.shape
     s = -(-n // lags)
