@@ -53,11 +53,13 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--policy",
-        choices=("recommended", "payoff"),
+        choices=("recommended", "recommended-nophysics", "payoff"),
         default="recommended",
         help="recommended (default): the payoff over consistent worlds with support from above "
-        "ruled out, the undetected boxes the cloud shows on each box counted, ties to the "
-        "highest box (prsr.policies.recommended); payoff: the paper's Eq. 12-13 unchanged",
+        "ruled out, the undetected boxes the cloud shows on each box counted, removal tests on "
+        "the detected boxes among the best candidates, ties to the highest box "
+        "(prsr.policies.recommended); recommended-nophysics: the same without the removal "
+        "tests; payoff: the paper's Eq. 12-13 unchanged",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
     p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
@@ -212,9 +214,15 @@ def run(args: argparse.Namespace) -> int:
     )
     report["input"] = checks.to_dict()
     report["policy"] = args.policy
-    if args.policy == "recommended":
+    if args.policy.startswith("recommended"):
         report["unseen_load"] = {
             i: float(u) for i, u in zip(scene.ids, decision.unseen_load, strict=True)
+        }
+    if decision_movers(decision) is not None:
+        report["physics_movers"] = {
+            i: float(m)
+            for i, m in zip(scene.ids, decision.physics_movers, strict=True)
+            if m == m  # the tested candidates only (NaN: untested)
         }
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
     if args.out is None:
@@ -240,7 +248,8 @@ def _recommended(args, scene, P, points, options):
     import numpy as np
 
     from ..decision.evidence import DEFAULT_BOUNDS
-    from ..decision.recommended import RecommendedDecisionMaker
+    from ..decision.policies import recommended
+    from ..sim import Container
 
     frame = dict(scene.frame or {})
     width = frame.get("width", 2 * DEFAULT_BOUNDS[3])
@@ -248,8 +257,12 @@ def _recommended(args, scene, P, points, options):
     # without a length the back wall lies at least behind the farthest box
     length = frame.get("length", max(float(b.aabb[4]) for b in scene.boxes))
     bounds = (-width / 2, 0.0, 0.0, width / 2, length, height)
-    maker = RecommendedDecisionMaker(
-        method=args.method, **({} if options is None else options.keywords())
+    physics = args.policy == "recommended"
+    maker = recommended(
+        physics=physics,
+        container=Container(width=width, height=height, length=length) if physics else None,
+        method=args.method,
+        **({} if options is None else options.keywords()),
     )
     return maker.decide(
         P,
@@ -258,6 +271,11 @@ def _recommended(args, scene, P, points, options):
         random_state=args.seed,
         bounds=bounds,
     )
+
+
+def decision_movers(decision):
+    """The removal check's movers of a recommended decision, or None."""
+    return getattr(decision, "physics_movers", None)
 
 
 def _choice_lines(report: dict) -> list:

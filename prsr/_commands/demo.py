@@ -40,9 +40,10 @@ def register(sub):
     p.add_argument("--method", choices=["auto", "exact", "mcmc"], default="auto")
     p.add_argument(
         "--policy",
-        choices=["recommended", "payoff"],
+        choices=["recommended", "recommended-nophysics", "payoff"],
         default="recommended",
-        help="decision maker: recommended (default; prsr.policies.recommended) or the paper's "
+        help="decision maker: recommended (default; prsr.policies.recommended, with removal "
+        "tests on the detected boxes), recommended-nophysics (without them) or the paper's "
         "payoff (Eq. 12-13)",
     )
     p.add_argument("--out", default="out/demo", help="folder for the figure (created)")
@@ -134,9 +135,11 @@ def run(args) -> int:
     if args.policy == "payoff":
         d = decide(P, method=args.method, random_state=args.seed, **extra)
     else:
-        from ..decision.recommended import RecommendedDecisionMaker
+        from ..decision.policies import recommended
 
-        maker = RecommendedDecisionMaker(method=args.method, **extra)
+        physics = args.policy == "recommended"
+        container = scene.options.container if physics else None
+        maker = recommended(physics=physics, container=container, method=args.method, **extra)
         d = maker.decide(
             P,
             boxes,

@@ -317,8 +317,10 @@ def run(args: argparse.Namespace) -> int:
     models = _detections(args, _names(args.detection, DETECTIONS, "--detection"))
     decide_options = {}
     if args.samples is not None:
-        if not {"payoff", "recommended"} & set(policies):
-            raise InvalidInputError("--samples applies to --policy payoff or recommended only.")
+        if not {"payoff", "recommended", "recommended-nophysics"} & set(policies):
+            raise InvalidInputError(
+                "--samples applies to --policy payoff, recommended or recommended-nophysics only."
+            )
         decide_options["num_samples"] = args.samples
     if args.model is not None:
         classifier = load_model_option(args.model)

@@ -37,6 +37,7 @@ from ..exceptions import InvalidInputError
 from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
 from ..scene import check_boxes, check_points, check_support, true_costs
+from ..sim.detected import DetectedRemovalCheck
 from ._decide import check_method, decide
 from ._result import Decision
 from .makers import DecisionMaker, ProbabilityDecisionMaker
@@ -234,17 +235,44 @@ class OracleDecisionMaker(DecisionMaker):
         return Decision(action=argmin_cost(c), expected_costs=c.astype(np.float64))
 
 
-def recommended(classifier=None, **options):
+def recommended(classifier=None, *, physics: bool = True, container=None, **options):
     """The recommended decision maker (:class:`prsr.decision.recommended.RecommendedDecisionMaker`).
 
     The paper's world model and payoff, with physically impossible support ruled
-    out, the undetected boxes the point cloud shows in the expected cost, and ties
-    to the highest box.  Same ``choose(boxes, points, random_state=...)`` as the
-    other makers.
+    out, the undetected boxes the point cloud shows in the expected cost, ties to
+    the highest box, and (``physics=True``) removal tests on a scene rebuilt from
+    the detected boxes among the best candidates
+    (:class:`prsr.sim.detected.DetectedRemovalCheck`).  Same
+    ``choose(boxes, points, random_state=...)`` as the other makers.
+
+    Parameters
+    ----------
+    classifier : fitted classifier, optional
+    physics : bool, default True
+        Wire the simulator's removal check; False gives the maker without it (the
+        recommended maker before issue 16's physics ingredient).
+    container : prsr.sim.Container, optional
+        The container the removal check rebuilds the scene in (default: the
+        simulator's default container).
+    **options
+        Other arguments of ``RecommendedDecisionMaker`` (``removal_check`` replaces
+        the simulator's check).
 
     Examples
     --------
-    >>> recommended().name
-    'recommended'
+    >>> recommended().name, recommended().removal_check is not None
+    ('recommended', True)
+    >>> recommended(physics=False).removal_check is None
+    True
     """
+    if not isinstance(physics, bool):
+        raise InvalidInputError(f"physics must be True or False; got {physics!r}.")
+    if physics and options.get("removal_check") is None:
+        check = DetectedRemovalCheck() if container is None else DetectedRemovalCheck(container)
+        options["removal_check"] = check
+    elif container is not None:
+        raise InvalidInputError(
+            "container applies to the simulator's removal check; got physics=False or a "
+            "removal_check of your own. Drop container."
+        )
     return RecommendedDecisionMaker(classifier, **options)

@@ -28,6 +28,14 @@ paper's world model and payoff as its core and adds what the robot has:
 3. **Ties to the highest box**: boxes whose costs are within ``tie_tolerance`` of
    the minimum are told apart by the height of their centre (the highest first),
    as the "highest first" rule does, instead of by their index.
+4. **Physics on what was detected** (optional, injected): a ``removal_check``
+   callable (:class:`prsr.sim.detected.DetectedRemovalCheck`) removes each of the
+   ``physics_candidates`` boxes of lowest :math:`C_j` from a scene rebuilt from the
+   detected boxes and counts the detected boxes that move, :math:`m_j`.  The
+   choice is the candidate of least :math:`C_j + w\,m_j` (``w`` =
+   ``physics_weight``), ties to the highest.  The decision layer does not run the
+   simulator itself: the check is passed in (:func:`prsr.policies.recommended`
+   wires the simulator's).
 
 ``P[i, j]`` is everywhere the probability that box i supports box j.
 
@@ -44,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_probability_matrix
+from .._validation import check_probability_matrix, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
@@ -76,11 +84,14 @@ class RecommendedDecision(Decision):
     the detected boxes, after the hard factors; ``unseen_load`` the estimated
     undetected boxes on each detected box.  The runner-up and the margin are
     those of :math:`C`; ``prob_best`` and ``prob_zero_cost`` (of the posterior's
-    own costs, without the unseen load) are None.
+    own costs, without the unseen load) are None.  ``physics_movers``: the boxes
+    the removal check saw move for each tested candidate (NaN where untested), or
+    None without a check.
     """
 
     unseen_load: np.ndarray | None = None
     P: np.ndarray | None = None
+    physics_movers: np.ndarray | None = None
 
     @property
     def prob_best(self):
@@ -145,6 +156,14 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         Inference over the consistent worlds, as :func:`prsr.decide`.
     load_options : dict, optional
         Keyword arguments of :func:`unseen_load`.
+    removal_check : callable, optional
+        ``removal_check(boxes, candidates, random_state=...)`` -> movers per
+        candidate (:class:`prsr.sim.detected.DetectedRemovalCheck`); None: no
+        physics.
+    physics_candidates : int >= 1, default 3
+        How many boxes of lowest :math:`C_j` the check tests.
+    physics_weight : float >= 0, default 1
+        Weight ``w`` of the movers in :math:`C_j + w\,m_j`.
     **sampler_options
         Options of :func:`prsr.sample_posterior` for the sets the sampler decides.
 
@@ -170,6 +189,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         tie_tolerance: float = 0.05,
         method: str = "auto",
         load_options: dict | None = None,
+        removal_check=None,
+        physics_candidates: int = 3,
+        physics_weight: float = 1.0,
         **sampler_options,
     ):
         super().__init__(classifier)
@@ -184,6 +206,21 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         self.tie_tolerance = check_nonnegative("tie_tolerance", tie_tolerance)
         self.method = method
         self.load_options = dict(load_options or {})
+        if removal_check is not None and not callable(removal_check):
+            raise InvalidInputError(
+                f"removal_check must be a callable (boxes, candidates, random_state=...) or "
+                f"None; got {type(removal_check).__name__}. Pass a "
+                "prsr.sim.detected.DetectedRemovalCheck()."
+            )
+        self.removal_check = removal_check
+        self.physics_candidates = check_nonnegative(
+            "physics_candidates", physics_candidates, integer=True
+        )
+        if self.physics_candidates < 1:
+            raise InvalidInputError(
+                f"physics_candidates must be an integer >= 1; got {physics_candidates!r}."
+            )
+        self.physics_weight = check_nonnegative("physics_weight", physics_weight)
         self.sampler_options = sampler_options
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
@@ -259,24 +296,45 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 options["bounds"] = bounds
             u = unseen_load(boxes, points, **options)
         costs = u + M @ (1.0 + u)
-        if self.tie_tolerance == 0:
-            index = argmin_cost(costs)
-        else:
-            tied = np.flatnonzero(costs <= float(costs.min()) + self.tie_tolerance)
-            heights = np.array([boxes[int(k)].position[2] for k in tied])
-            index = int(tied[np.argmax(heights)])  # first of the highest: lowest index
+        movers = None
+        score = costs
+        if self.removal_check is not None:
+            rng = check_random_state(random_state)
+            heights = np.array([b.position[2] for b in boxes])
+            order = np.lexsort((-heights, costs))  # lowest cost, then the highest
+            tested = order[: self.physics_candidates]
+            found = np.asarray(
+                self.removal_check(boxes, tested, random_state=rng), dtype=np.float64
+            )
+            if found.shape != tested.shape:
+                raise InvalidInputError(
+                    f"removal_check must return one number per candidate ({len(tested)}); "
+                    f"got shape {found.shape}."
+                )
+            movers = np.full(n, np.nan)
+            movers[tested] = found
+            score = np.full(n, np.inf)
+            score[tested] = costs[tested] + self.physics_weight * found
         return RecommendedDecision(
-            action=index,
+            action=self._tie_broken(score, boxes),
             expected_costs=costs,
             posterior=posterior,
             method=method,
             unseen_load=u,
             P=P,
+            physics_movers=movers,
         )
+
+    def _tie_broken(self, score: np.ndarray, boxes) -> int:
+        if self.tie_tolerance == 0:
+            return argmin_cost(score)
+        tied = np.flatnonzero(score <= float(score.min()) + self.tie_tolerance)
+        heights = np.array([boxes[int(k)].position[2] for k in tied])
+        return int(tied[np.argmax(heights)])  # first of the highest: lowest index
 
     def __repr__(self) -> str:
         return (
             f"RecommendedDecisionMaker(rule_out_above={self.rule_out_above}, "
             f"use_unseen_load={self.use_unseen_load}, tie_tolerance={self.tie_tolerance}, "
-            f"method={self.method!r})"
+            f"method={self.method!r}, physics={self.removal_check is not None})"
         )

@@ -14,6 +14,7 @@ from ..decision import AUTO_EXACT_MAX_N, policies
 from ..decision.recommended import RecommendedDecisionMaker
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
+from ..sim.detected import DetectedRemovalCheck
 from ._names import POLICIES
 
 #: Sampler options of the payoff policy in the loop when none are given: 500
@@ -64,7 +65,7 @@ class _MakerPolicy:
         P = timed(step, "features", maker.probabilities, step.detected, step.points)
         # the recommended maker also reads the boxes' geometry and the cloud
         scene = {}
-        if self.name == "recommended":
+        if self.name.startswith("recommended"):
             bounds = step.sim_options["container"].bounds
             scene = {"boxes": step.detected, "points": step.points, "bounds": bounds}
         with warnings.catch_warnings(record=True) as caught:
@@ -146,13 +147,53 @@ class _OraclePolicy:
         return k
 
 
-def make_policy(name: str, classifier, method: str, decide_options: dict):
+class _TimedCheck:
+    """The removal check of the recommended policy, its time kept in the step's info."""
+
+    def __init__(self, check):
+        self.check, self.step = check, None
+
+    def __call__(self, boxes, candidates, *, random_state=None):
+        t0 = time.perf_counter()
+        out = self.check(boxes, candidates, random_state=random_state)
+        if self.step is not None:
+            info = self.step.info
+            info["physics_check_s"] = info.get("physics_check_s", 0.0) + time.perf_counter() - t0
+            info["physics_tested"] = len(candidates)
+        return out
+
+
+class _RecommendedPolicy(_MakerPolicy):
+    """The recommended maker with the removal check on the detected boxes (timed)."""
+
+    def __init__(self, name, maker, check: _TimedCheck):
+        super().__init__(name, maker)
+        self.check = check
+
+    def choose(self, step: Step) -> int:
+        self.check.step = step
+        try:
+            return super().choose(step)
+        finally:
+            self.check.step = None
+
+
+def make_policy(name: str, classifier, method: str, decide_options: dict, sim_options=None):
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
-    if name == "recommended":
+    if name.startswith("recommended"):
         options = {**SAMPLER_OPTIONS, **decide_options}
-        return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
+        if name == "recommended-nophysics":
+            return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
+        sim = sim_options or {}
+        check = _TimedCheck(
+            DetectedRemovalCheck(
+                **{k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
+            )
+        )
+        maker = RecommendedDecisionMaker(classifier, method=method, removal_check=check, **options)
+        return _RecommendedPolicy(name, maker, check)
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "

@@ -163,14 +163,14 @@ def container_scenes(
 _WARM: set = set()
 #: The policies that take ``decide_options`` (sampler settings; the recommended
 #: maker's switches too, see :class:`prsr.decision.recommended.RecommendedDecisionMaker`).
-_TAKES_OPTIONS = ("payoff", "recommended")
+_TAKES_OPTIONS = ("payoff", "recommended", "recommended-nophysics")
 _SAMPLER_KEYS = ("num_samples", "num_warmup", "num_chains", "thin", "target_mcse", "max_sweeps")
 
 
 def _warm_up(policies, classifier, decide_options) -> None:
     """Compile the numba kernels and load the classifier once per process, so that
     a worker's first step is not timed with them (what the benchmark excludes too)."""
-    needs = {"payoff", "independent", "recommended"} & set(policies) - _WARM
+    needs = {"payoff", "independent", "recommended", "recommended-nophysics"} & set(policies) - _WARM
     if not needs:
         return
 
@@ -178,7 +178,7 @@ def _warm_up(policies, classifier, decide_options) -> None:
     points = np.array([[0.0, 1.8, 0.3], [0.0, 1.8, 0.7]])
 
     makers.IndependentDecisionMaker(classifier).choose(boxes, points)
-    if {"payoff", "recommended"} & needs:
+    if {"payoff", "recommended", "recommended-nophysics"} & needs:
         decide(np.full((4, 4), 0.2), method="exact")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)

@@ -194,13 +194,13 @@ def unload(
     if not isinstance(record_frames, bool):
         raise InvalidInputError(f"record_frames must be True or False; got {record_frames!r}.")
     model = detection_model(detection)
-    chooser = make_policy(policy, classifier, method, decide_options)
     opts = scene.options
     sim_options = {
         "container": opts.container,
         "physics": opts.physics,
         "ground_truth": opts.ground_truth,
     }
+    chooser = make_policy(policy, classifier, method, decide_options, sim_options)
     scan_options = {"container": opts.container, "sensor": opts.sensor}
     tol = opts.physics.overlap_tolerance
 

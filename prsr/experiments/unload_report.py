@@ -104,7 +104,7 @@ def write_report(
 
     # the report of docs/unloading.md: the paper's policies and its baselines, as
     # documented (the recommended policy has its own study, docs/decisions.md)
-    POLICIES = tuple(p for p in ALL_POLICIES if p != "recommended")
+    POLICIES = tuple(p for p in ALL_POLICIES if not p.startswith("recommended"))
     out.mkdir(parents=True, exist_ok=True)
     clock = {}
     load_before = os.getloadavg()

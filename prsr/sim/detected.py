@@ -1,0 +1,220 @@
+"""Removal tests on the *detected* boxes only: a physics check for a decision maker.
+
+:class:`DetectedRemovalCheck` rebuilds a scene from what a detector reported (the
+detected boxes' estimated poses and sizes, never the true state), removes each
+candidate box in turn and counts how many of the other detected boxes move.  It is
+the ``removal_check`` of :class:`prsr.decision.recommended.RecommendedDecisionMaker`.
+
+Two things make a detected-only scene unlike the container it came from, and the
+check handles both:
+
+- **Boxes whose support was not detected** fall in the rebuilt scene whatever is
+  removed.  A control run (nothing removed) comes first; the boxes that move in it
+  are *held*: they stay in the scene as static bodies, so they neither fall nor
+  knock their neighbours over, and they are never blamed on a candidate.
+- **Pose and size noise** (a noisy detector): with a noise level given, the scene is
+  rebuilt ``samples`` times from poses drawn around the detected ones (Gaussian, the
+  detector's standard deviations), overlaps pushed apart first, and the movers are
+  averaged over the draws.
+
+The check runs the simulator that also makes the ground truth of the simulated
+containers (pybullet, the same contact model): on a real stack its value is an
+upper bound until checked against real removals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .._validation import check_random_state
+from ..exceptions import InvalidInputError, SceneError
+from ..scene.geometry import Box
+from ..scene.options import Container, GroundTruthOptions, PhysicsOptions
+from . import _world
+from ._checks import as_boxes, separate_boxes
+from ._pybullet import pybullet as p
+
+__all__ = ["DetectedRemovalCheck"]
+
+#: Simulated seconds of each run of the check (it stops early once nothing moves).
+CHECK_DURATION = 0.5
+#: Pose draws per check when the detector is noisy.
+NOISY_SAMPLES = 3
+
+
+def _check_level(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
+    if value < 0:
+        raise InvalidInputError(f"{name} must be a finite number >= 0; got {value!r}.")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class DetectedRemovalCheck:
+    """How many detected boxes move when each candidate is removed, in a rebuilt scene.
+
+    Parameters
+    ----------
+    container, physics, ground_truth : option objects, optional
+        The container, the simulation settings and the movement thresholds
+        (``position_threshold`` m, ``rotation_threshold`` degrees) of
+        :func:`prsr.sim.removal_test`; defaults of :mod:`prsr.sim`.
+    duration : float > 0, default :data:`CHECK_DURATION`
+        Simulated seconds of each run (with early stop once nothing moves).
+    pos_noise, yaw_noise, size_noise : float >= 0, default 0
+        The detector's standard deviations (m, degrees, m).  All zero: one
+        rebuilt scene from the detected poses.
+    samples : int >= 1, default :data:`NOISY_SAMPLES`
+        Pose draws when any noise level is above zero.
+
+    Examples
+    --------
+    A tower of two detected boxes and a box beside it: removing the bottom box of
+    the tower moves one box; removing the top one or the lone box moves none.
+
+    >>> from prsr import Box
+    >>> boxes = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6)),
+    ...          Box((0.4, 0.4, 0.4), (0.6, 2.0, 0.2))]
+    >>> DetectedRemovalCheck()(boxes, [0, 1, 2]).tolist()
+    [1.0, 0.0, 0.0]
+    """
+
+    container: Container = field(default_factory=Container)
+    physics: PhysicsOptions = field(default_factory=PhysicsOptions)
+    ground_truth: GroundTruthOptions = field(default_factory=GroundTruthOptions)
+    duration: float = CHECK_DURATION
+    pos_noise: float = 0.0
+    yaw_noise: float = 0.0
+    size_noise: float = 0.0
+    samples: int = NOISY_SAMPLES
+
+    def __post_init__(self):
+        for name, cls in (
+            ("container", Container),
+            ("physics", PhysicsOptions),
+            ("ground_truth", GroundTruthOptions),
+        ):
+            if not isinstance(getattr(self, name), cls):
+                raise InvalidInputError(
+                    f"{name} must be a prsr.sim.{cls.__name__}; got "
+                    f"{type(getattr(self, name)).__name__}."
+                )
+        duration = _check_level("duration", self.duration)
+        if duration <= 0:
+            raise InvalidInputError(f"duration must be > 0 seconds; got {self.duration!r}.")
+        object.__setattr__(self, "duration", duration)
+        for name in ("pos_noise", "yaw_noise", "size_noise"):
+            object.__setattr__(self, name, _check_level(name, getattr(self, name)))
+        ok = isinstance(self.samples, (int, np.integer)) and not isinstance(self.samples, bool)
+        if not ok or self.samples < 1:
+            raise InvalidInputError(f"samples must be an integer >= 1; got {self.samples!r}.")
+
+    @property
+    def is_noisy(self) -> bool:
+        """Whether the rebuilt scenes are drawn around the detected poses."""
+        return self.pos_noise > 0 or self.yaw_noise > 0 or self.size_noise > 0
+
+    def __call__(self, boxes, candidates, *, random_state=None) -> np.ndarray:
+        """Mean number of detected boxes moved by removing each candidate.
+
+        Parameters
+        ----------
+        boxes : sequence of prsr.Box
+            The detected boxes (estimated poses and sizes).
+        candidates : sequence of int
+            Indices into ``boxes`` of the boxes to test.
+        random_state : None, int or numpy.random.Generator
+            Seed of the pose draws (read only when the check is noisy).
+
+        Returns
+        -------
+        ndarray of float, shape (len(candidates),)
+            Boxes that move beyond the thresholds when the candidate is removed and
+            did not move in the control run (held), averaged over the pose draws.
+        """
+        boxes = as_boxes(boxes)
+        idx = np.asarray(candidates).reshape(-1)
+        if idx.size and (
+            not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0 or idx.max() >= len(boxes)
+        ):
+            raise InvalidInputError(
+                f"candidates must be indices in [0, {len(boxes) - 1}] for {len(boxes)} boxes; "
+                f"got {np.asarray(candidates).tolist()!r}."
+            )
+        if not self.is_noisy:
+            return self._movers(boxes, idx).astype(np.float64)
+        rng = check_random_state(random_state)
+        draws = [self._movers(self._drawn(boxes, rng), idx) for _ in range(int(self.samples))]
+        return np.mean(draws, axis=0)
+
+    def _drawn(self, boxes: list[Box], rng: np.random.Generator) -> list[Box]:
+        out = []
+        for b in boxes:
+            dpos = rng.normal(0.0, 1.0, 3) * self.pos_noise
+            dyaw = math.radians(rng.normal(0.0, 1.0) * self.yaw_noise)
+            dsize = rng.normal(0.0, 1.0, 3) * self.size_noise
+            q = (Rotation.from_rotvec([0.0, 0.0, dyaw]) * Rotation.from_quat(b.orientation)).as_quat()
+            out.append(
+                Box(
+                    size=np.maximum(np.asarray(b.size) + dsize, 0.01),
+                    position=np.asarray(b.position) + dpos,
+                    orientation=q / np.linalg.norm(q),
+                    mass=b.mass,
+                )
+            )
+        try:  # a detector's poses may interpenetrate; pybullet would push them apart violently
+            out, _ = separate_boxes(out, self.container, self.physics.max_separation)
+        except SceneError:
+            pass  # too deep to be pose noise: simulate as given, the control run holds them
+        return out
+
+    def _run(self, boxes: list[Box], removed: int | None, held: np.ndarray):
+        """One run: (end poses, displacement (m), rotation (degrees)) of every box.
+
+        The removed box is left out (its rows are zeros); held boxes are static.
+        """
+        physics = self.physics
+        kept = [k for k in range(len(boxes)) if k != removed]
+        with _world.physics_client() as cid:
+            walls = _world.add_container(cid, self.container, ground=True)
+            ids = _world.add_boxes(cid, [boxes[k] for k in kept], physics)
+            _world.configure(cid, physics, walls + ids)
+            for k, body in zip(kept, ids, strict=True):
+                if held[k]:
+                    p.changeDynamics(body, -1, mass=0.0, physicsClientId=cid)
+            start_pos, start_quat = _world.read_poses(cid, ids)
+            _world.step_for(cid, ids, self.duration, physics, stop_when_settled=True)
+            pos, quat = _world.read_poses(cid, ids)
+        disp, rot = np.zeros(len(boxes)), np.zeros(len(boxes))
+        disp[kept] = np.linalg.norm(pos - start_pos, axis=1)
+        rot[kept] = _world.rotation_angles(start_quat, quat)
+        ends = list(boxes)
+        for k, x, q in zip(kept, pos, quat, strict=True):
+            ends[k] = boxes[k].moved(position=x, orientation=q)
+        return ends, disp, rot
+
+    def _movers(self, boxes: list[Box], candidates: np.ndarray) -> np.ndarray:
+        gt = self.ground_truth
+        # the control run: what moves with nothing removed is held (static, at its
+        # detected pose); under pose noise a box also settles onto its neighbours by
+        # up to the noise, so the hold thresholds widen by three standard deviations
+        ends, disp, rot = self._run(boxes, None, np.zeros(len(boxes), dtype=bool))
+        held = (disp > gt.position_threshold + 3.0 * self.pos_noise) | (
+            rot > gt.rotation_threshold + 3.0 * self.yaw_noise
+        )
+        start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
+        out = []
+        for c in candidates:
+            _, disp, rot = self._run(start, int(c), held)
+            moved = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
+            out.append(int((moved & ~held).sum()))
+        return np.array(out, dtype=np.int64)
+
+    def with_options(self, **changes) -> DetectedRemovalCheck:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
