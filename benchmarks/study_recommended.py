@@ -26,21 +26,35 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 
 POLICIES = ("recommended", "height", "payoff", "oracle")
+#: Every policy ``--policies`` may name; ``NAME=JSON`` adds a variant of the recommended
+#: maker with those options (``rec5={"physics_candidates": 5}``).
+KNOWN = ("recommended", "recommended-nophysics", "height", "payoff", "oracle")
 DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
+
+
+def _policy(spec: str):
+    """(label, policy, options) of one ``--policies`` item."""
+    label, _, options = spec.partition("=")
+    if not options:
+        return label, label, {}
+    return label, "recommended", json.loads(options)
 
 
 def _container(task):
     from prsr.sim import derive_seed, generate_scene
     from prsr.unload import DetectionModel, unload
 
-    seed, c = task
+    seed, c, policies = task
     warnings.simplefilter("ignore")
     scene = generate_scene(derive_seed(seed, c, 0))
     rows = []
     for label, det in DETECTIONS.items():
-        for policy in POLICIES:
+        for spec in policies:
+            name, policy, options = _policy(spec)
             t0 = time.perf_counter()
-            r = unload(scene, policy, DetectionModel(**det), seed=derive_seed(seed, c, 1))
+            r = unload(
+                scene, policy, DetectionModel(**det), seed=derive_seed(seed, c, 1), **options
+            )
             m = r.metrics()
             rows.append(
                 {
@@ -48,7 +62,7 @@ def _container(task):
                     "scene_seed": int(scene.seed),
                     "boxes": scene.n,
                     "detection": label,
-                    "policy": policy,
+                    "policy": name,
                     "damage": m["damage"],
                     "displacement_sum": m["displacement_sum"],
                     "steps": m["steps"],
@@ -67,7 +81,8 @@ def run(args) -> None:
     except FileNotFoundError:
         pass
     first = args.first or 0
-    tasks = [(args.seed, c) for c in range(first, args.containers) if c not in done]
+    policies = args.policies.split(";")
+    tasks = [(args.seed, c, policies) for c in range(first, args.containers) if c not in done]
     with ProcessPoolExecutor(args.jobs) as ex, open(args.out, "a") as fh:
         for fut in as_completed([ex.submit(_container, t) for t in tasks]):
             for row in fut.result():
@@ -89,11 +104,15 @@ def table(args) -> None:
     for r in rows:
         dmg.setdefault((r["detection"], r["policy"]), {})[r["container"]] = r["damage"]
     containers = sorted({r["container"] for r in rows})
+    present = [_policy(p)[0] for p in args.policies.split(";")]
+    containers = [
+        c for c in containers if all(c in dmg.get((d, p), {}) for d in DETECTIONS for p in present)
+    ]
     print(f"{len(containers)} containers of seed {args.seed}\n")
     print("| detection | policy | damage (boxes moved) [95 % CI] |")
     print("|---|---|---|")
     for det in DETECTIONS:
-        for p in POLICIES:
+        for p in present:
             v = [dmg[(det, p)][c] for c in containers]
             m, lo, hi = mean_ci(v)
             print(f"| {det} | {p} | {m:.2f} [{lo:.2f}, {hi:.2f}] |")
@@ -104,6 +123,10 @@ def table(args) -> None:
     print("|---|---|---|---|---|")
     pairs = [("recommended", "height"), ("recommended", "payoff"), ("oracle", "recommended")]
     pairs += [("payoff", "height"), ("oracle", "payoff")]
+    pairs += [("recommended", "recommended-nophysics"), ("recommended-nophysics", "height")]
+    bases = ("height", "recommended-nophysics")
+    pairs += [(p, b) for p in present if p not in KNOWN for b in bases]
+    pairs = [(a, b) for a, b in pairs if a in present and b in present]
     for det in DETECTIONS:
         for a, b in pairs:
             d = np.array([dmg[(det, a)][c] - dmg[(det, b)][c] for c in containers], float)
@@ -114,6 +137,8 @@ def table(args) -> None:
                 f"| {det} | {a} - {b} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] | "
                 f"{fewer} / {equal} / {more} | {p:.2g} |"
             )
+        if not {"payoff", "oracle", "recommended"} <= set(present):
+            continue
         gap = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "oracle")][c] for c in containers])
         won = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "recommended")][c] for c in containers])
         print(f"| {det} | share of the payoff - oracle gap closed | {won / gap:.2f} | | |")
@@ -127,6 +152,11 @@ def main(argv=None) -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", required=True, help="JSON lines; table: several, comma-separated")
     parser.add_argument("--first", type=int, default=0, help="run: start at this container")
+    parser.add_argument(
+        "--policies",
+        default=";".join(POLICIES),
+        help="';'-separated policies (of KNOWN, or NAME=JSON options of the recommended maker)",
+    )
     args = parser.parse_args(argv)
     if args.containers < 1 or args.jobs < 1:
         sys.exit("--containers and --jobs must be >= 1")

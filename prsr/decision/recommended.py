@@ -32,7 +32,7 @@ paper's world model and payoff as its core and adds what the robot has:
    callable (:class:`prsr.sim.detected.DetectedRemovalCheck`) removes each of the
    ``physics_candidates`` boxes of lowest :math:`C_j` from a scene rebuilt from the
    detected boxes and counts the detected boxes that move, :math:`m_j`.  The
-   choice is the candidate of least :math:`C_j + w\,m_j` (``w`` =
+   choice is the candidate of least :math:`C_j + w\\,m_j` (``w`` =
    ``physics_weight``), ties to the highest.  The decision layer does not run the
    simulator itself: the check is passed in (:func:`prsr.policies.recommended`
    wires the simulator's).
@@ -163,7 +163,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     physics_candidates : int >= 1, default 3
         How many boxes of lowest :math:`C_j` the check tests.
     physics_weight : float >= 0, default 1
-        Weight ``w`` of the movers in :math:`C_j + w\,m_j`.
+        Weight ``w`` of the movers in :math:`C_j + w\\,m_j`.
     **sampler_options
         Options of :func:`prsr.sample_posterior` for the sets the sampler decides.
 

@@ -185,7 +185,8 @@ def make_policy(name: str, classifier, method: str, decide_options: dict, sim_op
     if name.startswith("recommended"):
         options = {**SAMPLER_OPTIONS, **decide_options}
         if name == "recommended-nophysics":
-            return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
+            maker = RecommendedDecisionMaker(classifier, method=method, **options)
+            return _MakerPolicy(name, maker)
         sim = sim_options or {}
         check = _TimedCheck(
             DetectedRemovalCheck(

@@ -170,7 +170,8 @@ _SAMPLER_KEYS = ("num_samples", "num_warmup", "num_chains", "thin", "target_mcse
 def _warm_up(policies, classifier, decide_options) -> None:
     """Compile the numba kernels and load the classifier once per process, so that
     a worker's first step is not timed with them (what the benchmark excludes too)."""
-    needs = {"payoff", "independent", "recommended", "recommended-nophysics"} & set(policies) - _WARM
+    readers = {"payoff", "independent", "recommended", "recommended-nophysics"}
+    needs = readers & set(policies) - _WARM
     if not needs:
         return
 

@@ -158,7 +158,8 @@ class DetectedRemovalCheck:
             dpos = rng.normal(0.0, 1.0, 3) * self.pos_noise
             dyaw = math.radians(rng.normal(0.0, 1.0) * self.yaw_noise)
             dsize = rng.normal(0.0, 1.0, 3) * self.size_noise
-            q = (Rotation.from_rotvec([0.0, 0.0, dyaw]) * Rotation.from_quat(b.orientation)).as_quat()
+            turned = Rotation.from_rotvec([0.0, 0.0, dyaw]) * Rotation.from_quat(b.orientation)
+            q = turned.as_quat()
             out.append(
                 Box(
                     size=np.maximum(np.asarray(b.size) + dsize, 0.01),

@@ -213,6 +213,13 @@ def test_decide_command_defaults_to_recommended_and_keeps_payoff(tmp_path, capsy
     assert report["unseen_load"]["low"] >= 1.0 and report["unseen_load"]["lone"] == 0.0
     assert report["chosen"] == "lone"
     assert report["expected_costs"]["low"] >= 1.0
+    # the removal check rebuilt the two boxes of the file: removing either moves nothing
+    assert report["physics_movers"] == {"lone": 0.0, "low": 0.0}
+    argv = [*base, "--points", str(tmp_path / "c.npy"), "--policy", "recommended-nophysics"]
+    assert cli.main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["policy"] == "recommended-nophysics" and "physics_movers" not in report
+    assert report["chosen"] == "lone"
     # --policy payoff is the paper's Eq. 13 on the given P: box 'low' (0.05 < 0.1)
     assert cli.main([*base, "--probabilities", str(tmp_path / "P.npy"), "--policy", "payoff"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -222,3 +229,118 @@ def test_decide_command_defaults_to_recommended_and_keeps_payoff(tmp_path, capsy
         cli.main([*base, "--policy", "best"])
     assert exit_.value.code == 2
     assert "--policy: invalid choice: 'best'" in capsys.readouterr().err
+
+
+# --- the physics ingredient: a removal check among the best candidates -------------------
+
+
+class _Check:
+    """A removal check with known answers, recording what it was asked."""
+
+    def __init__(self, movers):
+        self.movers, self.calls = dict(movers), []
+
+    def __call__(self, boxes, candidates, *, random_state=None):
+        self.calls.append([int(c) for c in candidates])
+        return [self.movers.get(int(c), 0) for c in candidates]
+
+
+def _row(n):
+    return [Box(CARTON, (-0.9 + 0.45 * k, 2.0, 0.2)) for k in range(n)]
+
+
+def test_the_check_tests_the_lowest_costs_and_the_choice_adds_its_movers():
+    boxes = _row(4)
+    # expected costs 0.3, 0.1, 0.9, 0.2 (each box supports the next with that probability)
+    P = np.zeros((4, 4))
+    P[0, 1], P[1, 2], P[2, 3], P[3, 0] = 0.3, 0.1, 0.9, 0.2
+    costs = RecommendedDecisionMaker().choose_from_probabilities(P, boxes).expected_costs
+    order = np.argsort(costs)
+    check = _Check({int(order[0]): 2, int(order[1]): 1})
+    dm = RecommendedDecisionMaker(removal_check=check, physics_candidates=3, tie_tolerance=0)
+    d = dm.decide(P, boxes)
+    assert check.calls == [order[:3].tolist()]
+    # C + movers over the three tested boxes; the untested one is never chosen
+    score = {int(k): costs[k] + check.movers.get(int(k), 0) for k in order[:3]}
+    assert d.action == min(score, key=score.get) == int(order[2])
+    np.testing.assert_array_equal(np.isnan(d.physics_movers), [k == order[3] for k in range(4)])
+    np.testing.assert_allclose(d.expected_costs, costs)  # C itself is reported unchanged
+    # weight 0 makes the check a filter only: the best of the tested boxes by C
+    d0 = RecommendedDecisionMaker(removal_check=check, physics_weight=0.0, tie_tolerance=0)
+    assert d0.decide(P, boxes).action == int(order[0])
+
+
+def test_the_simulators_check_on_a_tower_takes_the_top_box_a_fooled_model_would_not():
+    """P says the top box holds the bottom one up; the rebuilt scene says otherwise."""
+    tower = [Box(CARTON, (0.0, 2.0, 0.2)), Box(CARTON, (0.0, 2.0, 0.6))]
+    P = [[0.0, 0.0], [0.9, 0.0]]
+    plain = RecommendedDecisionMaker(rule_out_above=False)
+    assert plain.choose_from_probabilities(P, tower).index == 0
+    full = recommended(rule_out_above=False)
+    d = full.decide(P, tower, random_state=0)
+    assert d.action == 1
+    np.testing.assert_array_equal(d.physics_movers, [1.0, 0.0])
+
+
+def test_recommended_wires_the_simulators_check_and_keeps_the_maker_without_it():
+    from prsr.sim import Container
+    from prsr.sim.detected import DetectedRemovalCheck
+
+    assert isinstance(recommended().removal_check, DetectedRemovalCheck)
+    assert recommended(physics=False).removal_check is None
+    narrow = Container(width=1.5)
+    assert recommended(container=narrow).removal_check.container == narrow
+    mine = _Check({})
+    assert recommended(removal_check=mine).removal_check is mine
+    with pytest.raises(InvalidInputError, match="physics must be True or False; got 'yes'"):
+        recommended(physics="yes")
+    with pytest.raises(InvalidInputError, match="container applies to the simulator's"):
+        recommended(physics=False, container=narrow)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"removal_check": "sim"}, "removal_check must be a callable"),
+        ({"physics_candidates": 0}, "physics_candidates must be an integer >= 1; got 0"),
+        ({"physics_candidates": 2.5}, "physics_candidates must be a non-negative integer"),
+        ({"physics_weight": -1}, "physics_weight must be a finite number >= 0; got -1"),
+    ],
+)
+def test_bad_physics_options_are_refused(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        RecommendedDecisionMaker(**kwargs)
+
+
+def test_a_check_returning_the_wrong_shape_is_refused():
+    dm = RecommendedDecisionMaker(removal_check=lambda boxes, c, random_state=None: [0])
+    with pytest.raises(InvalidInputError, match=r"one number per candidate \(3\); got shape"):
+        dm.decide(np.zeros((3, 3)), _row(3))
+
+
+def test_the_physics_policy_is_reproducible_and_its_check_is_timed():
+    from prsr.sim import derive_seed, generate_scene
+    from prsr.unload import DetectionModel, unload
+
+    scene = generate_scene(derive_seed(3, 0, 0), min_boxes=8, max_boxes=8)
+    runs = [
+        unload(scene, "recommended", DetectionModel(rate=0.5), random_state=5, max_steps=3)
+        for _ in range(2)
+    ]
+    assert [s.chosen for s in runs[0].steps] == [s.chosen for s in runs[1].steps]
+    for step in runs[0].steps:
+        assert step.info["physics_check_s"] > 0
+        assert 1 <= step.info["physics_tested"] <= 3
+    nophysics = unload(scene, "recommended-nophysics", "perfect", random_state=5, max_steps=2)
+    assert all("physics_check_s" not in s.info for s in nophysics.steps)
+
+
+def test_unload_and_decide_commands_take_the_policy_without_physics(tmp_path, capsys):
+    from prsr import cli
+
+    argv = ["unload", "--containers", "1", "--policy", "recommended-nophysics", "--quiet"]
+    argv += ["--min-boxes", "6", "--max-boxes", "6", "--max-steps", "2", "--out", str(tmp_path)]
+    assert cli.main(argv) == 0
+    assert "| recommended-nophysics |" in capsys.readouterr().out
+    assert cli.main(["unload", "--quiet", "--policy", "recommended-physics"]) == 2
+    assert "'recommended-physics'" in capsys.readouterr().err

@@ -1,0 +1,90 @@
+"""The removal check on the detected boxes only (issue 16): known physical configurations."""
+
+import numpy as np
+import pytest
+
+from prsr import Box
+from prsr.exceptions import InvalidInputError
+from prsr.sim import Container, removal_test
+from prsr.sim.detected import DetectedRemovalCheck
+
+CARTON = (0.4, 0.4, 0.4)
+NOISE = {"pos_noise": 0.02, "yaw_noise": 3.0, "size_noise": 0.01}
+
+
+def _tower_and_lone():
+    return [
+        Box(CARTON, (0.0, 2.0, 0.2)),
+        Box(CARTON, (0.0, 2.0, 0.6)),
+        Box(CARTON, (0.6, 2.0, 0.2)),
+    ]
+
+
+def test_removing_the_bottom_of_a_tower_moves_the_top_and_nothing_else_moves():
+    boxes = _tower_and_lone()
+    movers = DetectedRemovalCheck()(boxes, [0, 1, 2])
+    np.testing.assert_array_equal(movers, [1.0, 0.0, 0.0])
+    # with every box detected, the check is the simulator's own removal test
+    for k in range(3):
+        assert movers[k] == removal_test(boxes, remove=k).moved.sum()
+
+
+def test_two_boxes_side_by_side_nothing_moves():
+    pair = [Box(CARTON, (-0.21, 2.0, 0.2)), Box(CARTON, (0.21, 2.0, 0.2))]  # touching
+    np.testing.assert_array_equal(DetectedRemovalCheck()(pair, [0, 1]), [0.0, 0.0])
+
+
+def test_a_box_resting_on_an_undetected_one_is_not_blamed_on_the_candidate():
+    """floor -> low -> (undetected) middle -> top; only low and top are detected."""
+    low, top = Box(CARTON, (0.0, 2.0, 0.2)), Box(CARTON, (0.0, 2.0, 1.0))
+    detected = [low, top]
+    # rebuilt without its support, the top box falls whatever is removed: a naive
+    # removal test on the detected boxes blames the low box for it
+    assert removal_test(detected, remove=0).moved.tolist() == [True]
+    np.testing.assert_array_equal(DetectedRemovalCheck()(detected, [0, 1]), [0.0, 0.0])
+    # on a wide low box, the undetected middle box with the top one on it, and a
+    # detected box beside them: removing the low box is blamed for that one only
+    wide = Box((1.0, 0.4, 0.4), (0.0, 2.0, 0.2))
+    top = Box(CARTON, (-0.25, 2.0, 1.0))
+    beside = Box(CARTON, (0.25, 2.0, 0.6))
+    np.testing.assert_array_equal(DetectedRemovalCheck()([wide, top, beside], [0, 2]), [1.0, 0.0])
+
+
+def test_under_pose_noise_the_tower_bottom_is_still_blamed_and_the_seed_fixes_the_result():
+    boxes = _tower_and_lone()
+    check = DetectedRemovalCheck(**NOISE, samples=3)
+    runs = [check(boxes, [0, 1, 2], random_state=s) for s in range(3)]
+    for movers in runs:
+        assert movers[0] >= 2 / 3  # the top box falls in at least two draws of three
+        np.testing.assert_array_equal(movers[1:], [0.0, 0.0])
+    np.testing.assert_array_equal(check(boxes, [0, 1, 2], random_state=1), runs[1])
+    # without noise the draws are skipped: one scene, an integer count
+    assert DetectedRemovalCheck(samples=5)(boxes, [0], random_state=3).tolist() == [1.0]
+
+
+def test_a_check_in_another_container_uses_its_walls():
+    narrow = Container(width=0.5)
+    boxes = [Box(CARTON, (0.0, 2.0, 0.2)), Box(CARTON, (0.0, 2.0, 0.6))]
+    np.testing.assert_array_equal(DetectedRemovalCheck(narrow)(boxes, [0, 1]), [1.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"duration": 0}, "duration must be > 0 seconds; got 0"),
+        ({"pos_noise": -0.1}, "pos_noise must be a finite number >= 0; got -0.1"),
+        ({"yaw_noise": float("nan")}, "yaw_noise must be a finite number >= 0"),
+        ({"samples": 0}, "samples must be an integer >= 1; got 0"),
+        ({"samples": True}, "samples must be an integer >= 1; got True"),
+        ({"container": {"width": 2.0}}, "container must be a prsr.sim.Container; got dict"),
+    ],
+)
+def test_bad_options_are_refused(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        DetectedRemovalCheck(**kwargs)
+
+
+@pytest.mark.parametrize("candidates", [[3], [-1], [0.5]])
+def test_bad_candidates_are_refused(candidates):
+    with pytest.raises(InvalidInputError, match=r"candidates must be indices in \[0, 2\]"):
+        DetectedRemovalCheck()(_tower_and_lone(), candidates)
