@@ -6,10 +6,15 @@ Run: ``python benchmarks/bench_recommended.py [--boxes 35] [--seed 0] [--repeat 
    container (:func:`prsr.sim.generate_scene`), every visible box detected (the
    largest sets the maker meets in the loop), decided ``--repeat`` times from the
    boxes and the cloud (features, classifier, hard factors, sampler, unseen load),
-   beside the paper's payoff maker on the same input.  Target (issue 16): < 0.5 s.
+   beside the maker without the physics check (``recommended(physics=False)``) and
+   the paper's payoff maker on the same input; the removal check's own time (its
+   calls, timed inside the decision) is reported separately.  Target (issue 16):
+   < 0.5 s.
 2. **A whole container, one core** (``os.sched_setaffinity``, numba and torch one
    thread): the same container unloaded end to end by ``prsr.unload.unload`` with
-   the recommended policy under perfect and incomplete (rate 0.5) detection.
+   the recommended policy (with the physics check, and ``recommended-nophysics``
+   beside it) under perfect and incomplete (rate 0.5) detection; the check's share
+   is its summed time over the steps.
    Target (issue 16): < 2 minutes.
 
 Imports, numba compilation and the classifier's loading are done first (a 4-box
@@ -37,6 +42,7 @@ def main(argv=None) -> None:
     from prsr.exceptions import ConvergenceWarning
     from prsr.policies import PayoffDecisionMaker, recommended
     from prsr.sim import generate_scene
+    from prsr.sim.detected import DetectedRemovalCheck
     from prsr.unload import unload
 
     warnings.simplefilter("ignore", ConvergenceWarning)
@@ -49,18 +55,33 @@ def main(argv=None) -> None:
     print(f"warm-up (imports, numba, classifier): {time.perf_counter() - t0:.1f} s")
     scene = generate_scene(args.seed, min_boxes=args.boxes, max_boxes=args.boxes)
     boxes = [scene.boxes[i] for i in scene.detectable]
-    rec = recommended()  # the sampler's own defaults, as prsr decide
+    check_times = []
+
+    def timed_check(boxes, candidates, *, random_state=None):
+        t0 = time.perf_counter()
+        out = check(boxes, candidates, random_state=random_state)
+        check_times.append(time.perf_counter() - t0)
+        return out
+
+    check = DetectedRemovalCheck(scene.options.container, scene.options.physics)
+    rec = recommended(removal_check=timed_check)  # the sampler's own defaults, as prsr decide
+    plain = recommended(physics=False)
     pay = PayoffDecisionMaker()
     rec.choose(boxes, scene.points, random_state=0)  # compile for this size
-    for name, maker in (("recommended", rec), ("payoff", pay)):
+    for name, maker in (("recommended", rec), ("recommended-nophysics", plain), ("payoff", pay)):
         times = []
+        check_times.clear()
         for k in range(args.repeat):
             t0 = time.perf_counter()
             maker.choose(boxes, scene.points, random_state=k)
             times.append(time.perf_counter() - t0)
+        share = f", of which the removal check median {np.median(check_times):.3f} s" * bool(
+            check_times
+        )
         print(
             f"one decision, {len(boxes)} detected boxes, {len(scene.points)} points, {name}: "
             f"median {np.median(times):.3f} s, max {max(times):.3f} s over {args.repeat}"
+            + share
             + (" (target < 0.5 s: " + ("met)" if np.median(times) < 0.5 else "missed)"))
             * (name == "recommended")
         )
@@ -73,16 +94,18 @@ def main(argv=None) -> None:
     numba.set_num_threads(1)
     torch.set_num_threads(1)
     for det in ("perfect", "incomplete"):
-        t0 = time.perf_counter()
-        r = unload(scene, "recommended", det, random_state=args.seed)
-        total = time.perf_counter() - t0
-        per = r.stage_seconds()
-        print(
-            f"one core, {scene.n}-box container, recommended, {det}: {total:.1f} s for "
-            f"{len(r.steps)} steps (target < 120 s: {'met' if total < 120 else 'missed'}); "
-            + ", ".join(f"{s} {v:.3f}" for s, v in per.items())
-            + " s per step"
-        )
+        for policy in ("recommended", "recommended-nophysics"):
+            t0 = time.perf_counter()
+            r = unload(scene, policy, det, random_state=args.seed)
+            total = time.perf_counter() - t0
+            per = r.stage_seconds()
+            spent = sum(s.info.get("physics_check_s", 0.0) for s in r.steps)
+            print(
+                f"one core, {scene.n}-box container, {policy}, {det}: {total:.1f} s for "
+                f"{len(r.steps)} steps (target < 120 s: {'met' if total < 120 else 'missed'}); "
+                + ", ".join(f"{s} {v:.3f}" for s, v in per.items())
+                + f" s per step; removal check {spent:.1f} s in all"
+            )
 
 
 if __name__ == "__main__":
