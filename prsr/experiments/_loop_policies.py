@@ -160,6 +160,10 @@ class _TimedCheck:
             info = self.step.info
             info["physics_check_s"] = info.get("physics_check_s", 0.0) + time.perf_counter() - t0
             info["physics_tested"] = len(candidates)
+            # detected-set indices of the tested boxes and what the check saw move
+            info["physics_movers"] = {
+                str(int(c)): float(m) for c, m in zip(candidates, np.asarray(out), strict=True)
+            }
         return out
 
 
