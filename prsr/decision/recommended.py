@@ -160,7 +160,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         ``removal_check(boxes, candidates, random_state=...)`` -> movers per
         candidate (:class:`prsr.sim.detected.DetectedRemovalCheck`); None: no
         physics.
-    physics_candidates : int >= 1, default 3
+    physics_candidates : int >= 1, default 5
         How many boxes of lowest :math:`C_j` the check tests.
     physics_weight : float >= 0, default 1
         Weight ``w`` of the movers in :math:`C_j + w\\,m_j`.
@@ -190,7 +190,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         method: str = "auto",
         load_options: dict | None = None,
         removal_check=None,
-        physics_candidates: int = 3,
+        physics_candidates: int = 5,
         physics_weight: float = 1.0,
         **sampler_options,
     ):

@@ -330,7 +330,7 @@ def test_the_physics_policy_is_reproducible_and_its_check_is_timed():
     assert [s.chosen for s in runs[0].steps] == [s.chosen for s in runs[1].steps]
     for step in runs[0].steps:
         assert step.info["physics_check_s"] > 0
-        assert 1 <= step.info["physics_tested"] <= 3
+        assert 1 <= step.info["physics_tested"] <= 5
     nophysics = unload(scene, "recommended-nophysics", "perfect", random_state=5, max_steps=2)
     assert all("physics_check_s" not in s.info for s in nophysics.steps)
 
