@@ -75,9 +75,9 @@ def main(argv=None) -> None:
             t0 = time.perf_counter()
             maker.choose(boxes, scene.points, random_state=k)
             times.append(time.perf_counter() - t0)
-        share = f", of which the removal check median {np.median(check_times):.3f} s" * bool(
-            check_times
-        )
+        share = ""
+        if check_times:  # only the maker with the physics check calls it
+            share = f", of which the removal check median {np.median(check_times):.3f} s"
         print(
             f"one decision, {len(boxes)} detected boxes, {len(scene.points)} points, {name}: "
             f"median {np.median(times):.3f} s, max {max(times):.3f} s over {args.repeat}"
