@@ -99,7 +99,7 @@ def main(argv=None) -> None:
             r = unload(scene, policy, det, random_state=args.seed)
             total = time.perf_counter() - t0
             per = r.stage_seconds()
-            spent = sum(s.info.get("physics_check_s", 0.0) for s in r.steps)
+            spent = sum(s.times.get("decision", 0.0) for s in r.steps)  # the removal check
             print(
                 f"one core, {scene.n}-box container, {policy}, {det}: {total:.1f} s for "
                 f"{len(r.steps)} steps (target < 120 s: {'met' if total < 120 else 'missed'}); "

@@ -148,17 +148,18 @@ class _OraclePolicy:
 
 
 class _TimedCheck:
-    """The removal check of the recommended policy, its time kept in the step's info."""
+    """The removal check of the recommended policy; what it saw goes to the step's info,
+    its time to the step's "decision" stage (out of "inference", which encloses it)."""
 
     def __init__(self, check):
-        self.check, self.step = check, None
+        self.check, self.step, self.seconds = check, None, 0.0
 
     def __call__(self, boxes, candidates, *, random_state=None):
         t0 = time.perf_counter()
         out = self.check(boxes, candidates, random_state=random_state)
+        self.seconds += time.perf_counter() - t0
         if self.step is not None:
             info = self.step.info
-            info["physics_check_s"] = info.get("physics_check_s", 0.0) + time.perf_counter() - t0
             info["physics_tested"] = len(candidates)
             # detected-set indices of the tested boxes and what the check saw move
             info["physics_movers"] = {
@@ -175,14 +176,22 @@ class _RecommendedPolicy(_MakerPolicy):
         self.check = check
 
     def choose(self, step: Step) -> int:
-        self.check.step = step
+        self.check.step, self.check.seconds = step, 0.0
         try:
             return super().choose(step)
         finally:
             self.check.step = None
+            spent = self.check.seconds
+            step.times["inference"] = step.times.get("inference", 0.0) - spent
+            step.times["decision"] = step.times.get("decision", 0.0) + spent
 
 
-def make_policy(name: str, classifier, method: str, decide_options: dict, sim_options=None):
+def make_policy(
+    name: str, classifier, method: str, decide_options: dict, sim_options=None, detection=None
+):
+    """The loop's policy ``name``; the recommended one's removal check runs in the scene's
+    container with its physics and thresholds, and draws poses under ``detection``'s
+    noise (a :class:`prsr.experiments.detection.DetectionModel`; None: noise-free)."""
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
@@ -192,11 +201,11 @@ def make_policy(name: str, classifier, method: str, decide_options: dict, sim_op
             maker = RecommendedDecisionMaker(classifier, method=method, **options)
             return _MakerPolicy(name, maker)
         sim = sim_options or {}
-        check = _TimedCheck(
-            DetectedRemovalCheck(
-                **{k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
-            )
-        )
+        settings = {k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
+        if detection is not None:
+            for k in ("pos_noise", "yaw_noise", "size_noise"):
+                settings[k] = getattr(detection, k)
+        check = _TimedCheck(DetectedRemovalCheck(**settings))
         maker = RecommendedDecisionMaker(classifier, method=method, removal_check=check, **options)
         return _RecommendedPolicy(name, maker, check)
     if decide_options and name != "payoff":

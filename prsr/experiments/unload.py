@@ -200,7 +200,7 @@ def unload(
         "physics": opts.physics,
         "ground_truth": opts.ground_truth,
     }
-    chooser = make_policy(policy, classifier, method, decide_options, sim_options)
+    chooser = make_policy(policy, classifier, method, decide_options, sim_options, model)
     scan_options = {"container": opts.container, "sensor": opts.sensor}
     tol = opts.physics.overlap_tolerance
 

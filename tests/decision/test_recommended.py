@@ -318,7 +318,7 @@ def test_a_check_returning_the_wrong_shape_is_refused():
         dm.decide(np.zeros((3, 3)), _row(3))
 
 
-def test_the_physics_policy_is_reproducible_and_its_check_is_timed():
+def test_the_physics_policy_is_reproducible_and_its_check_is_timed_apart():
     from prsr.sim import derive_seed, generate_scene
     from prsr.unload import DetectionModel, unload
 
@@ -329,10 +329,18 @@ def test_the_physics_policy_is_reproducible_and_its_check_is_timed():
     ]
     assert [s.chosen for s in runs[0].steps] == [s.chosen for s in runs[1].steps]
     for step in runs[0].steps:
-        assert step.info["physics_check_s"] > 0
-        assert 1 <= step.info["physics_tested"] <= 5
+        assert step.times["decision"] > 0 and step.times["inference"] > 0
+        assert 1 <= step.info["physics_tested"] == len(step.info["physics_movers"]) <= 5
     nophysics = unload(scene, "recommended-nophysics", "perfect", random_state=5, max_steps=2)
-    assert all("physics_check_s" not in s.info for s in nophysics.steps)
+    assert all(s.times["decision"] == 0 for s in nophysics.steps)
+    assert all("physics_movers" not in s.info for s in nophysics.steps)
+    # under a noisy detector the check draws poses under the detector's noise
+    noisy = unload(scene, "recommended", "incomplete+noisy", random_state=5, max_steps=2)
+    again = unload(scene, "recommended", "incomplete+noisy", random_state=5, max_steps=2)
+    assert [s.chosen for s in noisy.steps] == [s.chosen for s in again.steps]
+    assert [s.info["physics_movers"] for s in noisy.steps] == [
+        s.info["physics_movers"] for s in again.steps
+    ]
 
 
 def test_unload_and_decide_commands_take_the_policy_without_physics(tmp_path, capsys):
