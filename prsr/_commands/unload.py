@@ -319,7 +319,8 @@ def run(args: argparse.Namespace) -> int:
     if args.samples is not None:
         if not {"payoff", "recommended", "recommended-nophysics"} & set(policies):
             raise InvalidInputError(
-                "--samples applies to --policy payoff, recommended or recommended-nophysics only."
+                "--samples applies to --policy payoff or recommended (or recommended-nophysics) "
+                "only."
             )
         decide_options["num_samples"] = args.samples
     if args.model is not None:
