@@ -14,6 +14,7 @@ from ..decision import AUTO_EXACT_MAX_N, policies
 from ..decision.recommended import RecommendedDecisionMaker
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
+from ..sim.detected import DetectedRemovalCheck
 from ._names import POLICIES
 
 #: Sampler options of the payoff policy in the loop when none are given: 500
@@ -64,7 +65,7 @@ class _MakerPolicy:
         P = timed(step, "features", maker.probabilities, step.detected, step.points)
         # the recommended maker also reads the boxes' geometry and the cloud
         scene = {}
-        if self.name == "recommended":
+        if self.name.startswith("recommended"):
             bounds = step.sim_options["container"].bounds
             scene = {"boxes": step.detected, "points": step.points, "bounds": bounds}
         with warnings.catch_warnings(record=True) as caught:
@@ -146,13 +147,67 @@ class _OraclePolicy:
         return k
 
 
-def make_policy(name: str, classifier, method: str, decide_options: dict):
+class _TimedCheck:
+    """The removal check of the recommended policy; what it saw goes to the step's info,
+    its time to the step's "decision" stage (out of "inference", which encloses it)."""
+
+    def __init__(self, check):
+        self.check, self.step, self.seconds = check, None, 0.0
+
+    def __call__(self, boxes, candidates, *, random_state=None):
+        t0 = time.perf_counter()
+        out = self.check(boxes, candidates, random_state=random_state)
+        self.seconds += time.perf_counter() - t0
+        if self.step is not None:
+            info = self.step.info
+            info["physics_tested"] = len(candidates)
+            # detected-set indices of the tested boxes and what the check saw move
+            info["physics_movers"] = {
+                str(int(c)): float(m) for c, m in zip(candidates, np.asarray(out), strict=True)
+            }
+        return out
+
+
+class _RecommendedPolicy(_MakerPolicy):
+    """The recommended maker with the removal check on the detected boxes (timed)."""
+
+    def __init__(self, name, maker, check: _TimedCheck):
+        super().__init__(name, maker)
+        self.check = check
+
+    def choose(self, step: Step) -> int:
+        self.check.step, self.check.seconds = step, 0.0
+        try:
+            return super().choose(step)
+        finally:
+            self.check.step = None
+            spent = self.check.seconds
+            step.times["inference"] = step.times.get("inference", 0.0) - spent
+            step.times["decision"] = step.times.get("decision", 0.0) + spent
+
+
+def make_policy(
+    name: str, classifier, method: str, decide_options: dict, sim_options=None, detection=None
+):
+    """The loop's policy ``name``; the recommended one's removal check runs in the scene's
+    container with its physics and thresholds, and draws poses under ``detection``'s
+    noise (a :class:`prsr.experiments.detection.DetectionModel`; None: noise-free)."""
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
-    if name == "recommended":
+    if name.startswith("recommended"):
         options = {**SAMPLER_OPTIONS, **decide_options}
-        return _MakerPolicy(name, RecommendedDecisionMaker(classifier, method=method, **options))
+        if name == "recommended-nophysics":
+            maker = RecommendedDecisionMaker(classifier, method=method, **options)
+            return _MakerPolicy(name, maker)
+        sim = sim_options or {}
+        settings = {k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
+        if detection is not None:
+            for k in ("pos_noise", "yaw_noise", "size_noise"):
+                settings[k] = getattr(detection, k)
+        check = _TimedCheck(DetectedRemovalCheck(**settings))
+        maker = RecommendedDecisionMaker(classifier, method=method, removal_check=check, **options)
+        return _RecommendedPolicy(name, maker, check)
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
