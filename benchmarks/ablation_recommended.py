@@ -119,7 +119,9 @@ def main(argv=None) -> None:
     detections = [d.strip() for d in args.detection.split(",") if d.strip()]
     labels = {d: detection_model(d).label for d in detections}
     references = [p.strip() for p in args.reference.split(",") if p.strip()]
-    runs = [("recommended", name, options) for name, options in VARIANTS.items()]
+    # the maker without the physics check (the one evaluated on seed 1616), whose switches
+    # these are; the check's own contribution comes from study_recommended.py
+    runs = [("recommended-nophysics", name, options) for name, options in VARIANTS.items()]
     runs += [(p, p, {}) for p in references]
     damage, failures = {}, []
     t0 = time.perf_counter()
