@@ -8,6 +8,8 @@ block of Markdown written into a docs page between two HTML comments.
 
 from __future__ import annotations
 
+import os
+import platform
 from pathlib import Path
 
 #: Seeds that judge the recommended maker; never tune, ablate or analyse on them.
@@ -35,6 +37,20 @@ def parse_seeds(text: str) -> list[tuple[int, int]]:
             )
         out.append((seed, count))
     return out
+
+
+def run_note(script: str, argv, where: str, seconds: float, processes: int) -> str:
+    """How a generated block was made: the command, the data, the time and the load.
+
+    ``argv`` is the script's arguments (``sys.argv[1:]``); the load average is read now.
+    """
+    load = os.getloadavg()
+    command = f"python benchmarks/{script} " + " ".join(argv)
+    return (
+        f"`{command.strip()}`: {where}, {seconds / 60:.0f} min with {processes} process(es) "
+        f"on {platform.node()} ({os.cpu_count()} cores, shared with other jobs; load average "
+        f"at the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})."
+    )
 
 
 def markers(name: str) -> tuple[str, str]:

@@ -19,15 +19,13 @@ with the command and the run time, between the ``<!-- ablation:start -->`` and
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from _shared import parse_seeds, replace_block
+from _shared import parse_seeds, replace_block, run_note
 
 #: The maker's switches (:class:`prsr.decision.recommended.RecommendedDecisionMaker`).
 VARIANTS = {
@@ -144,17 +142,11 @@ def main(argv=None) -> None:
         if executor is not None:
             executor.shutdown()
     seconds = time.perf_counter() - t0
-    load = os.getloadavg()
     rows, dropped = paired_rows(damage, list(labels.values()), [name for _, name, _ in runs])
     table = format_rows(rows)
-    command = "python benchmarks/ablation_recommended.py " + " ".join(
-        argv if argv is not None else sys.argv[1:]
-    )
     where = ", ".join(f"{n} containers of seed {s}" for s, n in seeds)
-    note = (
-        f"`{command.strip()}`: {where}, {seconds / 60:.0f} min with {args.jobs} process(es) "
-        f"on {platform.node()} ({os.cpu_count()} cores, shared with other jobs; load average "
-        f"at the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})."
+    note = run_note(
+        "ablation_recommended.py", sys.argv[1:] if argv is None else argv, where, seconds, args.jobs
     )
     left_out = [f"{det}: {keys}" for det, keys in dropped.items() if keys]
     if left_out:

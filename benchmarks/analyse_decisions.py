@@ -48,14 +48,12 @@ import argparse
 import collections
 import json
 import math
-import os
-import platform
 import sys
 import time
 import warnings
 
 import numpy as np
-from _shared import parse_seeds, replace_block
+from _shared import parse_seeds, replace_block, run_note
 
 CAUSES = (
     "undetected",
@@ -357,15 +355,9 @@ def main(argv=None) -> None:
             seeds=seeds, policies=policies, progress=lambda s: print(s, flush=True), save=save
         )
         seconds = time.perf_counter() - t0
-        load = os.getloadavg()
-        command = "python benchmarks/analyse_decisions.py " + " ".join(
-            argv if argv is not None else sys.argv[1:]
-        )
         where = ", ".join(f"containers 0 to {n - 1} of seed {s}" for s, n in seeds)
-        note = (
-            f"`{command.strip()}`: {where} ({seconds / 60:.0f} min with one process on "
-            f"{platform.node()}, {os.cpu_count()} cores shared with other jobs; load average at "
-            f"the end {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f})."
+        note = run_note(
+            "analyse_decisions.py", sys.argv[1:] if argv is None else argv, where, seconds, 1
         )
     table = aggregate(records)
     body = "\n\n".join(
