@@ -168,6 +168,25 @@ def fig6_piles_figure(results: dict[int, Evaluation], path, count: int, noise) -
     plt.close(fig)
 
 
+def _per_size_table(per: dict) -> list[str]:
+    """Rows of MSE / correct rate per set size r for every maker, beside the paper's rate."""
+    makers = list(next(iter(per.values()))["summary"]["makers"])
+    lines = [
+        "| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |",
+        "|---" * (len(makers) + 3) + "|",
+    ]
+    for r, entry in per.items():
+        s = entry["summary"]["makers"]
+        cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
+        paper = PAPER_REAL["correct_rate"].get(int(r))
+        lines.append(
+            f"| {r} | {entry['summary']['sets']} | "
+            + " | ".join(cells)
+            + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
+        )
+    return lines
+
+
 def _piles_markdown(piles: dict) -> list[str]:
     rule = piles["acceptance_rule"]
     lines = [
@@ -192,20 +211,7 @@ def _piles_markdown(piles: dict) -> list[str]:
             f"{100 * size:.0f} cm)\n"
         )
         per = cond["per_size"]
-        makers = list(next(iter(per.values()))["summary"]["makers"])
-        lines.append(
-            "| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |"
-        )
-        lines.append("|---" * (len(makers) + 3) + "|")
-        for r, entry in per.items():
-            s = entry["summary"]["makers"]
-            cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
-            paper = PAPER_REAL["correct_rate"].get(int(r))
-            lines.append(
-                f"| {r} | {entry['summary']['sets']} | "
-                + " | ".join(cells)
-                + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
-            )
+        lines.extend(_per_size_table(per))
         worst = {
             m: max(max(entry["per_pile_mse"][m]) for entry in per.values())
             for m in ("SVM+payoff", "random")
@@ -231,18 +237,7 @@ def markdown_report(results: dict) -> str:
             lines.append("")
     real = results["real"]
     lines.append("\n## Real configuration, rebuilt (7 boxes, 4 sizes)\n")
-    makers = list(next(iter(real["per_size"].values()))["summary"]["makers"])
-    lines.append("| r | sets | " + " | ".join(f"{m} MSE / correct" for m in makers) + " | paper |")
-    lines.append("|---" * (len(makers) + 3) + "|")
-    for r, entry in real["per_size"].items():
-        s = entry["summary"]["makers"]
-        cells = [f"{s[m]['mse']:.3f} / {100 * s[m]['correct_rate']:.1f} %" for m in makers]
-        paper = PAPER_REAL["correct_rate"].get(int(r))
-        lines.append(
-            f"| {r} | {entry['summary']['sets']} | "
-            + " | ".join(cells)
-            + (f" | {100 * paper:.1f} % |" if paper is not None else " | |")
-        )
+    lines.extend(_per_size_table(real["per_size"]))
     for r, entry in real["per_size"].items():
         if entry.get("paired"):
             lines.append(
