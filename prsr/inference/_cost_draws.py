@@ -36,21 +36,32 @@ def mcse_columns(x):
     than 4 draws per chain give NaN.  numpy only (:mod:`prsr.inference._ess`), so
     nothing is compiled for it.
     """
+    return mcse_ess_columns(x)[0]
+
+
+def mcse_ess_columns(x):
+    """MCSE (as :func:`mcse_columns`) and raw split-chain ESS of every column of (C, D, V).
+
+    Constant columns: MCSE 0 and ESS ``C * D``; fewer than 4 draws per chain: NaN
+    for the columns that vary.
+    """
     x = np.asarray(x, dtype=np.float64)
     c, d, v = x.shape
     out = np.zeros(v)
+    ess = np.full(v, float(c * d))
     if v == 0:
-        return out
+        return out, ess
     varies = x.min(axis=(0, 1)) != x.max(axis=(0, 1))
     if d < 4:
-        out[varies] = np.nan
-        return out
+        out[varies] = ess[varies] = np.nan
+        return out, ess
     cols = np.flatnonzero(varies)
     if cols.size:
         xt = np.ascontiguousarray(np.moveaxis(x[:, :, cols], 2, 0))  # (Q, C, D)
         sd = np.sqrt(xt.reshape(cols.size, -1).var(axis=1) * (c * d) / (c * d - 1.0))
-        out[cols] = sd / np.sqrt(split_ess(split_halves(xt)))
-    return out
+        ess[cols] = split_ess(split_halves(xt))
+        out[cols] = sd / np.sqrt(ess[cols])
+    return out, ess
 
 
 def rb_costs(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:

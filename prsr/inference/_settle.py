@@ -17,8 +17,7 @@ import math
 import numpy as np
 
 from ..exceptions import InvalidInputError
-from ._cost_draws import rb_costs
-from ._ess import split_ess, split_halves
+from ._cost_draws import mcse_ess_columns, rb_costs
 from .posterior import best_two
 
 #: The difference of the two best costs needs at least this ESS before its MCSE is
@@ -57,12 +56,8 @@ def settled_margin(codes: np.ndarray, p_on: np.ndarray) -> tuple[float, float, f
     rb = rb_costs(codes, p_on)
     first, second = best_two(rb.mean(axis=(0, 1)))
     diff = rb[:, :, second] - rb[:, :, first]
-    margin = float(diff.mean())
-    if diff.min() == diff.max():
-        return margin, 0.0, float(c * d)
-    ess = float(split_ess(split_halves(diff[None]))[0])
-    mcse = float(diff.std(ddof=1)) / math.sqrt(ess)
-    return margin, mcse, ess
+    mcse, ess = mcse_ess_columns(diff[:, :, None])
+    return float(diff.mean()), float(mcse[0]), float(ess[0])
 
 
 def is_settled(codes: np.ndarray, p_on: np.ndarray, settle: float) -> bool:
