@@ -47,9 +47,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _shared import EVALUATION_SEEDS, replace_block, run_note  # noqa: E402
+from _shared import EVALUATION_SEEDS, replace_block, run_note
 
 #: The seed of the simulated test set, chosen before any result was seen (no other use in
 #: the repository; not a development or evaluation seed of issue 16).
@@ -124,9 +122,11 @@ class _Judge:
         }
 
 
-def _base_rate(scene, indices) -> float:
-    """Share of the detected boxes with nothing on top: what a uniform pick gets."""
-    return float(np.mean([not scene.support[int(i)].any() for i in indices]))
+def _base_rate(scene, indices) -> dict:
+    """Share of the detected boxes with nothing on top (what a uniform pick gets), and
+    whether any has (what the best choice gets)."""
+    free = [not scene.support[int(i)].any() for i in indices]
+    return {"base_rate": float(np.mean(free)), "any_free": bool(any(free))}
 
 
 def _tilts(scene) -> dict:
@@ -177,7 +177,7 @@ def pile_records(log) -> list[dict]:
                         "scene": 0,
                         "set": list(idx),
                         "maker": name,
-                        "base_rate": _base_rate(scene, idx),
+                        **_base_rate(scene, idx),
                         **judge(int(idx[c])),
                     }
                 )
@@ -186,9 +186,9 @@ def pile_records(log) -> list[dict]:
 
 
 def condition_records(names, scenes: int, log) -> tuple[list[dict], dict]:
+    from prsr.exceptions import SimulationError
     from prsr.experiments.detection import DetectionModel
     from prsr.sim import Container, SensorOptions, derive_seed, generate_scene
-    from prsr.exceptions import SimulationError
 
     container = Container()
     makers = _makers(container)
@@ -226,7 +226,7 @@ def condition_records(names, scenes: int, log) -> tuple[list[dict], dict]:
                             "scene": int(seed),
                             "detected": len(idx),
                             "maker": maker,
-                            "base_rate": _base_rate(scene, idx),
+                            **_base_rate(scene, idx),
                             **judge(int(idx[c])),
                         }
                     )
@@ -296,16 +296,21 @@ def report(rows: list[dict], described: dict, note: str) -> str:
     lines += [
         "Chosen box with nothing on top (support labels of the true scene), count / "
         "decisions = rate [95 % Wilson interval]; the last column: a uniform pick among the "
-        "detected boxes (mean share of free-topped boxes).",
+        "detected boxes (mean share of free-topped boxes); best possible: decisions in which "
+        "at least one detected box had nothing on top.",
         "",
-        "| test set | detection | " + " | ".join(MAKERS) + " | uniform pick |",
-        "|---|---|" + "---|" * (len(MAKERS) + 1),
+        "| test set | detection | " + " | ".join(MAKERS) + " | uniform pick | best possible |",
+        "|---|---|" + "---|" * (len(MAKERS) + 2),
     ]
     groups = _groups(rows)
     for (cond, det), by_maker in groups.items():
         cells = [_rate_cell([r["free_top"] for r in by_maker[m]]) for m in MAKERS]
-        base = 100 * np.mean([r["base_rate"] for r in by_maker["height"]])
-        lines.append(f"| {cond} | {det} | " + " | ".join(cells) + f" | {base:.0f} % |")
+        ref = by_maker["height"]
+        base = 100 * np.mean([r["base_rate"] for r in ref])
+        best = sum(r["any_free"] for r in ref)
+        lines.append(
+            f"| {cond} | {det} | " + " | ".join(cells) + f" | {base:.0f} % | {best} / {len(ref)} |"
+        )
     lines += [
         "",
         "Chosen box whose removal from the true scene moves nothing (removal tests):",
@@ -374,9 +379,7 @@ def main(argv=None) -> int:
         more, described = condition_records(names, args.scenes, log)
         rows += more
         where = f"the rebuilt real pile and {args.scenes} scenes per condition of seed {SEED}"
-        note = run_note(
-            "out_of_range.py", sys.argv[1:], where, time.perf_counter() - t0, args.jobs
-        )
+        note = run_note("out_of_range.py", sys.argv[1:], where, time.perf_counter() - t0, args.jobs)
         if args.json:
             Path(args.json).write_text(
                 json.dumps({"note": note, "conditions": described, "records": rows})
