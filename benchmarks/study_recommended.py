@@ -6,7 +6,10 @@ then ``python benchmarks/study_recommended.py table --out FILE``.
 ``run`` unloads the containers of ``prsr unload --seed SEED`` (container c:
 ``derive_seed(seed, c, 0)``, loop seed ``derive_seed(seed, c, 1)``, exactly as
 :func:`prsr.unload.unload_containers`) with the recommended, height, payoff and
-oracle policies under perfect and incomplete (rate 0.5) detection, one container
+oracle policies under perfect and incomplete (rate 0.5) detection (``--detections``
+names others: ``noisy``, ``incomplete+noisy``, with the defaults of
+:func:`prsr.experiments.detection.detection_model`; the recommended policy's removal
+check then draws poses under the same noise), one container
 per task, and appends each container's runs to ``FILE`` (JSON lines) as soon as it
 is done, so that a study cut short keeps its finished containers (in container
 order they are the first ones: chosen before looking).  ``table`` prints the mean
@@ -29,7 +32,24 @@ POLICIES = ("recommended", "height", "payoff", "oracle")
 #: Every policy ``--policies`` may name; ``NAME=JSON`` adds a variant of the recommended
 #: maker with those options (``rec5={"physics_candidates": 5}``).
 KNOWN = ("recommended", "recommended-nophysics", "height", "payoff", "oracle")
-DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
+#: The detection models of ``--detections`` by default (``prsr unload --detection`` names).
+DEFAULT_DETECTIONS = "perfect,incomplete"
+
+
+def _detections(text: str) -> dict:
+    """``"noisy,incomplete+noisy"`` -> {table label: detection model name}."""
+    from prsr.experiments.detection import DETECTIONS as NAMES
+    from prsr.experiments.detection import detection_model
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in NAMES]
+    if bad or not names:
+        print(
+            f"--detections must name some of {', '.join(NAMES)}, comma-separated; got {text!r}",
+            file=sys.stderr,
+        )
+        sys.exit(2)
+    return {detection_model(n).label: n for n in names}
 
 
 def _policy(spec: str):
@@ -41,20 +61,19 @@ def _policy(spec: str):
 
 
 def _container(task):
+    from prsr.experiments.detection import detection_model
     from prsr.sim import derive_seed, generate_scene
-    from prsr.unload import DetectionModel, unload
+    from prsr.unload import unload
 
-    seed, c, policies = task
+    seed, c, policies, detections = task
     warnings.simplefilter("ignore")
     scene = generate_scene(derive_seed(seed, c, 0))
     rows = []
-    for label, det in DETECTIONS.items():
+    for label, det in detections.items():
         for spec in policies:
             name, policy, options = _policy(spec)
             t0 = time.perf_counter()
-            r = unload(
-                scene, policy, DetectionModel(**det), seed=derive_seed(seed, c, 1), **options
-            )
+            r = unload(scene, policy, detection_model(det), seed=derive_seed(seed, c, 1), **options)
             m = r.metrics()
             rows.append(
                 {
@@ -82,7 +101,10 @@ def run(args) -> None:
         pass
     first = args.first or 0
     policies = args.policies.split(";")
-    tasks = [(args.seed, c, policies) for c in range(first, args.containers) if c not in done]
+    detections = _detections(args.detections)
+    tasks = [
+        (args.seed, c, policies, detections) for c in range(first, args.containers) if c not in done
+    ]
     with ProcessPoolExecutor(args.jobs) as ex, open(args.out, "a") as fh:
         for fut in as_completed([ex.submit(_container, t) for t in tasks]):
             for row in fut.result():
@@ -103,6 +125,7 @@ def table(args) -> None:
     dmg = {}
     for r in rows:
         dmg.setdefault((r["detection"], r["policy"]), {})[r["container"]] = r["damage"]
+    DETECTIONS = _detections(args.detections)
     containers = sorted({r["container"] for r in rows})
     present = [_policy(p)[0] for p in args.policies.split(";")]
     containers = [
@@ -152,6 +175,12 @@ def main(argv=None) -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", required=True, help="JSON lines; table: several, comma-separated")
     parser.add_argument("--first", type=int, default=0, help="run: start at this container")
+    parser.add_argument(
+        "--detections",
+        default=DEFAULT_DETECTIONS,
+        help="comma-separated detection models (perfect, incomplete, noisy, incomplete+noisy; "
+        "the defaults of prsr.experiments.detection.detection_model)",
+    )
     parser.add_argument(
         "--policies",
         default=";".join(POLICIES),
