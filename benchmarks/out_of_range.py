@@ -257,21 +257,28 @@ def _groups(rows):
     return out
 
 
+#: The two measures of a good choice: (table name, test of one record).
+MEASURES = {
+    "nothing on top": lambda r: r["free_top"],
+    "removal moves nothing": lambda r: r["moves"] == 0,
+}
+
+
 def _paired_rows(label, detection, by_maker) -> list[str]:
     from prsr.experiments.paired_stats import paired_comparison
 
     ref = by_maker["recommended"]
     lines = []
-    for other in MAKERS[1:]:
-        # losses (1 = the chosen box carries something): lower is better
-        a = [0.0 if r["free_top"] else 1.0 for r in ref]
-        b = [0.0 if r["free_top"] else 1.0 for r in by_maker[other]]
+    for (measure, good), other in itertools.product(MEASURES.items(), MAKERS[1:]):
+        # losses (1 = a bad choice): lower is better
+        a = [0.0 if good(r) else 1.0 for r in ref]
+        b = [0.0 if good(r) else 1.0 for r in by_maker[other]]
         c = paired_comparison(a, b, random_state=0)
         # + 0.0: no "-0.0" in the table
         d, lo, hi = (0.0 - v for v in (c["mean_difference"], c["ci"][1], c["ci"][0]))
         d, lo, hi = d + 0.0, lo + 0.0, hi + 0.0
         lines.append(
-            f"| {label} | {detection} | recommended - {other} | {100 * d:+.1f} "
+            f"| {label} | {detection} | {measure} | recommended - {other} | {100 * d:+.1f} "
             f"[{100 * lo:+.1f}, {100 * hi:+.1f}] | {c['a_better']} / {c['ties']} / "
             f"{c['b_better']} | {c['sign_test_p']:.2g} |"
         )
@@ -323,15 +330,15 @@ def report(rows: list[dict], described: dict, note: str) -> str:
         lines.append(f"| {cond} | {det} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "Paired by decision (the same detected set): difference in the nothing-on-top rate, "
-        "percentage points [95 % bootstrap interval], decisions where the recommended "
-        "maker's box is free-topped and the other's not / equal / the reverse, two-sided sign "
-        "test. The out-of-range conditions pooled (every simulated condition but the "
-        "training-like one), and each set of the rebuilt pile:",
+        "Paired by decision (the same detected set): difference in the rate of good "
+        "choices, percentage points [95 % bootstrap interval], decisions where the "
+        "recommended maker's choice is good and the other's not / equal / the reverse, "
+        "two-sided sign test. The out-of-range conditions pooled (every simulated condition "
+        "but the training-like one), and each set of the rebuilt pile:",
         "",
-        "| test set | detection | comparison | difference | rec. better / equal / worse "
-        "| sign test p |",
-        "|---|---|---|---|---|---|",
+        "| test set | detection | measure | comparison | difference "
+        "| rec. better / equal / worse | sign test p |",
+        "|---|---|---|---|---|---|---|",
     ]
     pooled: dict = {}
     for (cond, det), by_maker in groups.items():
@@ -381,9 +388,8 @@ def main(argv=None) -> int:
         where = f"the rebuilt real pile and {args.scenes} scenes per condition of seed {SEED}"
         note = run_note("out_of_range.py", sys.argv[1:], where, time.perf_counter() - t0, args.jobs)
         if args.json:
-            Path(args.json).write_text(
-                json.dumps({"note": note, "conditions": described, "records": rows})
-            )
+            saved = {"note": note, "conditions": described, "records": rows}
+            Path(args.json).write_text(json.dumps(saved, separators=(",", ":")) + "\n")
     text = report(rows, described, note)
     print(text)
     for page in args.out:
