@@ -88,3 +88,50 @@ def test_bad_options_are_refused(kwargs, message):
 def test_bad_candidates_are_refused(candidates):
     with pytest.raises(InvalidInputError, match=r"candidates must be indices in \[0, 2\]"):
         DetectedRemovalCheck()(_tower_and_lone(), candidates)
+
+
+def _carried_and_beside():
+    """Detected: a low box and one beside it; the low box carries an undetected one."""
+    low, beside = Box(CARTON, (0.0, 2.0, 0.2)), Box(CARTON, (0.6, 2.0, 0.2))
+    return low, Box(CARTON, (0.0, 2.0, 0.6)), beside
+
+
+def test_with_phantoms_removing_a_box_that_carries_an_undetected_one_costs_at_least_one():
+    from prsr.scene.phantoms import carton_counts, phantom_boxes
+    from prsr.sim import scan
+
+    low, hidden, beside = _carried_and_beside()
+    points, _ = scan([low, hidden, beside], random_state=4)
+    detected = [low, beside]
+    check = DetectedRemovalCheck()
+    # without phantoms the detected-only scene sees no load on the low box
+    np.testing.assert_array_equal(check(detected, [0, 1]), [0.0, 0.0])
+    phantoms = phantom_boxes(detected, points, bounds=Container().bounds)
+    weights = carton_counts(phantoms, detected)
+    movers = check(detected, [0, 1], phantoms=phantoms, phantom_weights=weights)
+    assert movers[0] >= 1.0 and movers[1] == 0.0
+    # the simulator's own removal test on the true scene agrees: the hidden box falls
+    assert removal_test([low, hidden, beside], remove=0).moved.sum() >= 1
+    # a phantom that would fall anyway is held: it is not blamed on any candidate
+    floating = Box(CARTON, (-0.6, 2.0, 1.2))
+    np.testing.assert_array_equal(check(detected, [0, 1], phantoms=[floating]), [0.0, 0.0])
+    # weights count: one phantom standing for three cartons counts three
+    np.testing.assert_array_equal(
+        check(detected, [0, 1], phantoms=phantoms, phantom_weights=[3.0] * len(phantoms)),
+        [3.0 * len(phantoms), 0.0],
+    )
+
+
+def test_phantoms_under_pose_noise_are_reproducible():
+    low, hidden, beside = _carried_and_beside()
+    check = DetectedRemovalCheck(**NOISE, samples=2)
+    runs = [check([low, beside], [0, 1], random_state=7, phantoms=[hidden]) for _ in range(2)]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert runs[0][0] >= 0.5
+
+
+@pytest.mark.parametrize("weights", [[1.0, 2.0], [-1.0], [float("nan")]])
+def test_bad_phantom_weights_are_refused(weights):
+    low, hidden, beside = _carried_and_beside()
+    with pytest.raises(InvalidInputError, match=r"phantom_weights must be one finite number"):
+        DetectedRemovalCheck()([low, beside], [0], phantoms=[hidden], phantom_weights=weights)

@@ -58,6 +58,7 @@ from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
 from ..inference.posterior import argmin_cost, best_two
 from ..scene import check_boxes, check_points
+from ..scene.phantoms import DEFAULT_BOUNDS, carton_counts, check_phantom_options, phantom_boxes
 from ._decide import METHODS, choose_method
 from ._result import Decision
 from .evidence import (
@@ -164,6 +165,13 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         How many boxes of lowest :math:`C_j` the check tests.
     physics_weight : float >= 0, default 1
         Weight ``w`` of the movers in :math:`C_j + w\\,m_j`.
+    phantoms : bool, default False
+        Put estimated undetected boxes (:func:`prsr.scene.phantoms.phantom_boxes`,
+        from the cloud points no detected box explains) into the check's rebuilt
+        scene; a phantom that moves counts the cartons it stands for
+        (:func:`prsr.scene.phantoms.carton_counts`).  Needs ``removal_check``.
+    phantom_options : dict, optional
+        Options of :func:`prsr.scene.phantoms.phantom_boxes` (checked at once).
     **sampler_options
         Options of :func:`prsr.sample_posterior` for the sets the sampler decides.
 
@@ -193,10 +201,16 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         removal_check=None,
         physics_candidates: int = 5,
         physics_weight: float = 1.0,
+        phantoms: bool = False,
+        phantom_options: dict | None = None,
         **sampler_options,
     ):
         super().__init__(classifier)
-        flags = (("rule_out_above", rule_out_above), ("use_unseen_load", use_unseen_load))
+        flags = (
+            ("rule_out_above", rule_out_above),
+            ("use_unseen_load", use_unseen_load),
+            ("phantoms", phantoms),
+        )
         for name, flag in flags:
             if not isinstance(flag, bool):
                 raise InvalidInputError(f"{name} must be True or False; got {flag!r}.")
@@ -222,6 +236,19 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 f"physics_candidates must be an integer >= 1; got {physics_candidates!r}."
             )
         self.physics_weight = check_nonnegative("physics_weight", physics_weight)
+        if phantoms and removal_check is None:
+            raise InvalidInputError(
+                "phantoms=True puts estimated undetected boxes into the removal check's scene; "
+                "got no removal_check. Pass one (prsr.policies.recommended() does) or drop "
+                "phantoms."
+            )
+        if phantom_options is not None and not isinstance(phantom_options, dict):
+            raise InvalidInputError(
+                f"phantom_options must be a dict of options of prsr.scene.phantoms."
+                f"phantom_boxes; got {type(phantom_options).__name__}."
+            )
+        self.phantoms = phantoms
+        self.phantom_options = check_phantom_options(**(phantom_options or {}))
         self.sampler_options = sampler_options
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
@@ -304,8 +331,18 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             heights = np.array([b.position[2] for b in boxes])
             order = np.lexsort((-heights, costs))  # lowest cost, then the highest
             tested = order[: self.physics_candidates]
+            extra = {}
+            if self.phantoms and points is not None:
+                where = bounds if bounds is not None else self.load_options.get("bounds")
+                ghosts = phantom_boxes(
+                    boxes,
+                    points,
+                    bounds=DEFAULT_BOUNDS if where is None else where,
+                    **self.phantom_options,
+                )
+                extra = {"phantoms": ghosts, "phantom_weights": carton_counts(ghosts, boxes)}
             found = np.asarray(
-                self.removal_check(boxes, tested, random_state=rng), dtype=np.float64
+                self.removal_check(boxes, tested, random_state=rng, **extra), dtype=np.float64
             )
             if found.shape != tested.shape:
                 raise InvalidInputError(
@@ -337,5 +374,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         return (
             f"RecommendedDecisionMaker(rule_out_above={self.rule_out_above}, "
             f"use_unseen_load={self.use_unseen_load}, tie_tolerance={self.tie_tolerance}, "
-            f"method={self.method!r}, physics={self.removal_check is not None})"
+            f"method={self.method!r}, physics={self.removal_check is not None}, "
+            f"phantoms={self.phantoms})"
         )

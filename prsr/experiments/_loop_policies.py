@@ -154,13 +154,16 @@ class _TimedCheck:
     def __init__(self, check):
         self.check, self.step, self.seconds = check, None, 0.0
 
-    def __call__(self, boxes, candidates, *, random_state=None):
+    def __call__(self, boxes, candidates, *, random_state=None, **phantoms):
         t0 = time.perf_counter()
-        out = self.check(boxes, candidates, random_state=random_state)
+        out = self.check(boxes, candidates, random_state=random_state, **phantoms)
         self.seconds += time.perf_counter() - t0
         if self.step is not None:
             info = self.step.info
             info["physics_tested"] = len(candidates)
+            if "phantoms" in phantoms:
+                info["phantoms"] = len(phantoms["phantoms"])
+                info["phantom_cartons"] = float(np.sum(phantoms["phantom_weights"]))
             # detected-set indices of the tested boxes and what the check saw move
             info["physics_movers"] = {
                 str(int(c)): float(m) for c, m in zip(candidates, np.asarray(out), strict=True)

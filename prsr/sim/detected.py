@@ -5,6 +5,10 @@ detected boxes' estimated poses and sizes, never the true state), removes each
 candidate box in turn and counts how many of the other detected boxes move.  It is
 the ``removal_check`` of :class:`prsr.decision.recommended.RecommendedDecisionMaker`.
 
+Estimated undetected boxes (*phantoms*, :func:`prsr.scene.phantoms.phantom_boxes`)
+may be added to the rebuilt scene; a phantom that moves counts its weight (how many
+cartons it stands for).
+
 Two things make a detected-only scene unlike the container it came from, and the
 check handles both:
 
@@ -119,8 +123,10 @@ class DetectedRemovalCheck:
         """Whether the rebuilt scenes are drawn around the detected poses."""
         return self.pos_noise > 0 or self.yaw_noise > 0 or self.size_noise > 0
 
-    def __call__(self, boxes, candidates, *, random_state=None) -> np.ndarray:
-        """Mean number of detected boxes moved by removing each candidate.
+    def __call__(
+        self, boxes, candidates, *, random_state=None, phantoms=(), phantom_weights=None
+    ) -> np.ndarray:
+        """Mean number of detected boxes (and phantoms, weighted) moved by removing each candidate.
 
         Parameters
         ----------
@@ -130,14 +136,36 @@ class DetectedRemovalCheck:
             Indices into ``boxes`` of the boxes to test.
         random_state : None, int or numpy.random.Generator
             Seed of the pose draws (read only when the check is noisy).
+        phantoms : sequence of prsr.Box, default ()
+            Estimated undetected boxes (:func:`prsr.scene.phantoms.phantom_boxes`),
+            put into the rebuilt scene beside the detected ones (at their given
+            poses, also under noise); held like them when they move in the control run.
+        phantom_weights : array_like of float, optional
+            What a moving phantom counts (:func:`prsr.scene.phantoms.carton_counts`);
+            default 1 each.
 
         Returns
         -------
         ndarray of float, shape (len(candidates),)
             Boxes that move beyond the thresholds when the candidate is removed and
-            did not move in the control run (held), averaged over the pose draws.
+            did not move in the control run (held), averaged over the pose draws;
+            a phantom counts its weight.
         """
         boxes = as_boxes(boxes)
+        ghosts = as_boxes(phantoms) if len(phantoms) else []
+        if phantom_weights is None:
+            weights = np.ones(len(ghosts))
+        else:
+            weights = np.asarray(phantom_weights, dtype=np.float64).reshape(-1)
+            if (
+                weights.shape != (len(ghosts),)
+                or not np.all(np.isfinite(weights))
+                or np.any(weights < 0)
+            ):
+                raise InvalidInputError(
+                    f"phantom_weights must be one finite number >= 0 per phantom "
+                    f"({len(ghosts)}); got {np.asarray(phantom_weights).tolist()!r}."
+                )
         idx = np.asarray(candidates).reshape(-1)
         if idx.size and (
             not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0 or idx.max() >= len(boxes)
@@ -146,13 +174,17 @@ class DetectedRemovalCheck:
                 f"candidates must be indices in [0, {len(boxes) - 1}] for {len(boxes)} boxes; "
                 f"got {np.asarray(candidates).tolist()!r}."
             )
+        counts = np.concatenate([np.ones(len(boxes)), weights])
         if not self.is_noisy:
-            return self._movers(boxes, idx).astype(np.float64)
+            return self._movers(boxes + ghosts, idx, counts)
         rng = check_random_state(random_state)
-        draws = [self._movers(self._drawn(boxes, rng), idx) for _ in range(int(self.samples))]
+        draws = [
+            self._movers(self._drawn(boxes, rng, ghosts), idx, counts)
+            for _ in range(int(self.samples))
+        ]
         return np.mean(draws, axis=0)
 
-    def _drawn(self, boxes: list[Box], rng: np.random.Generator) -> list[Box]:
+    def _drawn(self, boxes: list[Box], rng: np.random.Generator, ghosts: list[Box]) -> list[Box]:
         out = []
         for b in boxes:
             dpos = rng.normal(0.0, 1.0, 3) * self.pos_noise
@@ -168,6 +200,7 @@ class DetectedRemovalCheck:
                     mass=b.mass,
                 )
             )
+        out += ghosts
         try:  # a detector's poses may interpenetrate; pybullet would push them apart violently
             out, _ = separate_boxes(out, self.container, self.physics.max_separation)
         except SceneError:
@@ -199,7 +232,7 @@ class DetectedRemovalCheck:
             ends[k] = boxes[k].moved(position=x, orientation=q)
         return ends, disp, rot
 
-    def _movers(self, boxes: list[Box], candidates: np.ndarray) -> np.ndarray:
+    def _movers(self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray) -> np.ndarray:
         gt = self.ground_truth
         # the control run: what moves with nothing removed is held (static, at its
         # detected pose); under pose noise a box also settles onto its neighbours by
@@ -213,8 +246,8 @@ class DetectedRemovalCheck:
         for c in candidates:
             _, disp, rot = self._run(start, int(c), held)
             moved = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
-            out.append(int((moved & ~held).sum()))
-        return np.array(out, dtype=np.int64)
+            out.append(float(counts[moved & ~held].sum()))
+        return np.array(out, dtype=np.float64)
 
     def with_options(self, **changes) -> DetectedRemovalCheck:
         """A copy with some fields changed."""

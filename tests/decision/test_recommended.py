@@ -352,3 +352,39 @@ def test_unload_and_decide_commands_take_the_policy_without_physics(tmp_path, ca
     assert "| recommended-nophysics |" in capsys.readouterr().out
     assert cli.main(["unload", "--quiet", "--policy", "recommended-physics"]) == 2
     assert "'recommended-physics'" in capsys.readouterr().err
+
+
+def test_the_phantom_maker_sees_the_undetected_load_and_is_reproducible():
+    from prsr.sim import scan
+
+    low, hidden, beside = (
+        Box(CARTON, (0.0, 2.0, 0.2)),
+        Box(CARTON, (0.0, 2.0, 0.6)),
+        Box(CARTON, (0.6, 2.0, 0.2)),
+    )
+    points, _ = scan([low, hidden, beside], random_state=2)
+    P = np.zeros((2, 2))
+    # no unseen load term: the phantom is the only thing that tells the boxes apart, and
+    # the tie would go to box 0 (same height, lowest index)
+    opts = {"use_unseen_load": False, "tie_tolerance": 0.0}
+    plain = recommended(**opts).decide(P, [low, beside], points=points, random_state=0)
+    assert plain.action == 0 and plain.physics_movers.tolist() == [0.0, 0.0]
+    dm = recommended(phantoms=True, **opts)
+    runs = [dm.decide(P, [low, beside], points=points, random_state=0) for _ in range(2)]
+    assert runs[0].action == 1 and runs[0].physics_movers[0] >= 1.0
+    np.testing.assert_array_equal(runs[0].physics_movers, runs[1].physics_movers)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"phantoms": "yes", "removal_check": _Check({})}, "phantoms must be True or False"),
+        ({"phantoms": True}, "phantoms=True puts estimated undetected boxes"),
+        ({"phantom_options": {"voxel": -1}}, "phantom option voxel must be a finite number > 0"),
+        ({"phantom_options": {"size": 1}}, r"unknown phantom option\(s\) \['size'\]"),
+        ({"phantom_options": [1]}, "phantom_options must be a dict"),
+    ],
+)
+def test_bad_phantom_options_are_refused(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        RecommendedDecisionMaker(**kwargs)
