@@ -6,11 +6,17 @@ import pytest
 
 from prsr import Box
 from prsr.exceptions import InvalidInputError
-from prsr.scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
+from prsr.scene.phantoms import (
+    PHANTOM_DEFAULTS,
+    carton_counts,
+    check_phantom_options,
+    phantom_boxes,
+)
 from prsr.sim import Container, scan
 
 CARTON = (0.4, 0.4, 0.4)
 BOUNDS = Container().bounds
+PHANTOM_GAP = PHANTOM_DEFAULTS["gap"]
 
 
 def _three_boxes():
@@ -96,3 +102,15 @@ def test_bad_options_are_refused_in_one_line_naming_the_option(options, message)
 def test_bad_bounds_are_refused():
     with pytest.raises(InvalidInputError, match="bounds must be 6 finite numbers"):
         phantom_boxes([], np.zeros((20, 3)), bounds=(0, 0, 0, 1, 1))
+
+
+def test_depth_back_reaches_the_back_wall_or_the_detected_box_behind(cloud):
+    low, _, beside = _three_boxes()
+    [deep] = phantom_boxes([low, beside], cloud, bounds=BOUNDS, depth="back")
+    assert deep.aabb[4] == pytest.approx(BOUNDS[4] - PHANTOM_GAP, abs=1e-6)
+    behind = Box(CARTON, (0.0, 3.0, 0.6))  # detected, hidden behind the undetected box
+    [cut] = phantom_boxes([low, beside, behind], cloud, bounds=BOUNDS, depth="back")
+    assert cut.aabb[4] <= behind.aabb[1]
+    assert cut.aabb[4] == pytest.approx(behind.aabb[1] - PHANTOM_GAP, abs=1e-6)
+    with pytest.raises(InvalidInputError, match="phantom option depth must be 'median' or 'back'"):
+        phantom_boxes([low], cloud, depth="front")

@@ -165,6 +165,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         How many boxes of lowest :math:`C_j` the check tests.
     physics_weight : float >= 0, default 1
         Weight ``w`` of the movers in :math:`C_j + w\\,m_j`.
+    height_candidates : int >= 0, default 0
+        Also test the this many highest detected boxes (their centres), beside the
+        ``physics_candidates`` of lowest :math:`C_j`.
     phantoms : bool, default False
         Put estimated undetected boxes (:func:`prsr.scene.phantoms.phantom_boxes`,
         from the cloud points no detected box explains) into the check's rebuilt
@@ -201,6 +204,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         removal_check=None,
         physics_candidates: int = 5,
         physics_weight: float = 1.0,
+        height_candidates: int = 0,
         phantoms: bool = False,
         phantom_options: dict | None = None,
         **sampler_options,
@@ -236,6 +240,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 f"physics_candidates must be an integer >= 1; got {physics_candidates!r}."
             )
         self.physics_weight = check_nonnegative("physics_weight", physics_weight)
+        self.height_candidates = check_nonnegative(
+            "height_candidates", height_candidates, integer=True
+        )
         if phantoms and removal_check is None:
             raise InvalidInputError(
                 "phantoms=True puts estimated undetected boxes into the removal check's scene; "
@@ -331,6 +338,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             heights = np.array([b.position[2] for b in boxes])
             order = np.lexsort((-heights, costs))  # lowest cost, then the highest
             tested = order[: self.physics_candidates]
+            if self.height_candidates:
+                highest = np.argsort(-heights, kind="stable")[: self.height_candidates]
+                tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
             extra = {}
             if self.phantoms and points is not None:
                 where = bounds if bounds is not None else self.load_options.get("bounds")

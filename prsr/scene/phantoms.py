@@ -13,7 +13,8 @@ rebuilt from the detected boxes (:class:`prsr.sim.detected.DetectedRemovalCheck`
    (``voxel`` m cells, 26-neighbourhood, :func:`scipy.ndimage.label`); clusters of
    fewer than ``min_points`` points are noise.
 3. **One box per cluster**: the points' bounding box, with the unseen depth filled in
-   (at least the median depth of the detected boxes behind the front face) and the
+   (``depth="median"``: at least the median depth of the detected boxes behind the
+   front face; ``"back"``: up to the back wall, cut at the first detected box) and the
    bottom extended down to what it rests on (the highest detected box or phantom
    top beneath its footprint, else the floor).  Where it would cut into a detected
    box it is trimmed on the side of least overlap.
@@ -21,7 +22,8 @@ rebuilt from the detected boxes (:class:`prsr.sim.detected.DetectedRemovalCheck`
    extent is split into a grid of ``round(extent / median)`` cells per axis (x and z),
    and every phantom is shrunk by ``gap`` on each side so that neighbours do not
    touch.  Boxes narrower or lower than ``min_extent`` (a side face seen edge-on)
-   are dropped.
+   are dropped.  With ``depth="back"`` the phantom is not split in depth either: it
+   stands for the cartons the front one hides, counted by volume.
 
 Phantoms are guesses: they stand for the surfaces the cloud shows, not for known
 boxes.  :func:`carton_counts` says how many cartons each one stands for (its
@@ -53,6 +55,7 @@ PHANTOM_DEFAULTS = {
     "gap": 0.005,
     "min_extent": 0.1,
     "split": True,
+    "depth": "median",
 }
 #: The simulator's default container interior (xmin, ymin, zmin, xmax, ymax, zmax).
 DEFAULT_BOUNDS = (-1.175, 0.0, 0.0, 1.175, 4.0, 2.39)
@@ -90,6 +93,10 @@ def check_phantom_options(**options) -> dict:
     if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < 1:
         raise InvalidInputError(f"phantom option min_points must be an integer >= 1; got {v!r}.")
     out["min_points"] = int(v)
+    if out["depth"] not in ("median", "back"):
+        raise InvalidInputError(
+            f"phantom option depth must be 'median' or 'back'; got {out['depth']!r}."
+        )
     if not isinstance(out["split"], bool):
         raise InvalidInputError(
             f"phantom option split must be True or False; got {out['split']!r}."
@@ -191,7 +198,7 @@ def phantom_boxes(boxes, points, *, bounds=DEFAULT_BOUNDS, **options) -> list[Bo
         The container's interior (xmin, ymin, zmin, xmax, ymax, zmax).
     **options
         ``margin``, ``wall_margin``, ``floor_margin``, ``voxel``, ``min_points``,
-        ``gap``, ``min_extent``, ``split`` (:data:`PHANTOM_DEFAULTS`).
+        ``gap``, ``min_extent``, ``split``, ``depth`` (:data:`PHANTOM_DEFAULTS`).
 
     Returns
     -------
@@ -243,7 +250,8 @@ def phantom_boxes(boxes, points, *, bounds=DEFAULT_BOUNDS, **options) -> list[Bo
     fitted = []
     for members in _clusters(pts, opt["voxel"], opt["min_points"]):
         a = np.concatenate([members.min(axis=0), members.max(axis=0)])
-        a[4] = min(max(a[4], a[1] + typical[1]), lo_hi[4])
+        back = lo_hi[4] if opt["depth"] == "back" else a[1] + typical[1]
+        a[4] = min(max(a[4], back), lo_hi[4])
         fitted.append(a)
     fitted.sort(key=lambda a: (a[2], a[0], a[1]))  # lowest first: they rest on each other
     placed: list[np.ndarray] = []

@@ -388,3 +388,17 @@ def test_the_phantom_maker_sees_the_undetected_load_and_is_reproducible():
 def test_bad_phantom_options_are_refused(kwargs, message):
     with pytest.raises(InvalidInputError, match=message):
         RecommendedDecisionMaker(**kwargs)
+
+
+def test_height_candidates_add_the_highest_boxes_to_the_tested_ones():
+    boxes = [*_row(3), Box(CARTON, (0.0, 2.0, 0.6))]  # box 3, the highest, on box 1
+    P = np.zeros((4, 4))
+    P[3, 0] = 0.9  # a fooled model: box 3 looks costly, not among the 2 lowest costs
+    check = _Check({})
+    opts = {"physics_candidates": 2, "tie_tolerance": 0, "rule_out_above": False}
+    RecommendedDecisionMaker(removal_check=check, **opts).decide(P, boxes)
+    assert check.calls[-1] == [0, 1]
+    RecommendedDecisionMaker(removal_check=check, height_candidates=1, **opts).decide(P, boxes)
+    assert check.calls[-1] == [0, 1, 3]
+    with pytest.raises(InvalidInputError, match="height_candidates must be a non-negative int"):
+        RecommendedDecisionMaker(height_candidates=-1)
