@@ -1,6 +1,8 @@
 """Speed of the recommended decision maker: a whole container on one core, one decision.
 
-Run: ``python benchmarks/bench_recommended.py [--boxes 35] [--seed 0] [--repeat 5]``
+Run: ``python benchmarks/bench_recommended.py [--boxes 35] [--seed 0] [--repeat 5]
+[--options JSON]`` (``--options '{"phantoms": true}'``: options of the recommended maker,
+for its rows only).
 
 1. **One decision, two cores** (no pinning): the first scan of a ``--boxes``-box
    container (:func:`prsr.sim.generate_scene`), every visible box detected (the
@@ -24,6 +26,7 @@ container) and timed separately.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import time
@@ -37,7 +40,9 @@ def main(argv=None) -> None:
     parser.add_argument("--boxes", type=int, default=35)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--options", default="{}", help="JSON options of the recommended maker")
     args = parser.parse_args(argv)
+    options = json.loads(args.options)
 
     from prsr.exceptions import ConvergenceWarning
     from prsr.policies import PayoffDecisionMaker, recommended
@@ -53,18 +58,21 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     unload(generate_scene(1, min_boxes=4, max_boxes=4), "recommended")
     print(f"warm-up (imports, numba, classifier): {time.perf_counter() - t0:.1f} s")
+    if options:
+        print(f"recommended maker options: {json.dumps(options)}")
     scene = generate_scene(args.seed, min_boxes=args.boxes, max_boxes=args.boxes)
     boxes = [scene.boxes[i] for i in scene.detectable]
     check_times = []
 
-    def timed_check(boxes, candidates, *, random_state=None):
+    def timed_check(boxes, candidates, *, random_state=None, **phantoms):
         t0 = time.perf_counter()
-        out = check(boxes, candidates, random_state=random_state)
+        out = check(boxes, candidates, random_state=random_state, **phantoms)
         check_times.append(time.perf_counter() - t0)
         return out
 
     check = DetectedRemovalCheck(scene.options.container, scene.options.physics)
-    rec = recommended(removal_check=timed_check)  # the sampler's own defaults, as prsr decide
+    # the sampler's own defaults, as prsr decide
+    rec = recommended(removal_check=timed_check, **options)
     plain = recommended(physics=False)
     pay = PayoffDecisionMaker()
     rec.choose(boxes, scene.points, random_state=0)  # compile for this size
@@ -96,7 +104,8 @@ def main(argv=None) -> None:
     for det in ("perfect", "incomplete"):
         for policy in ("recommended", "recommended-nophysics"):
             t0 = time.perf_counter()
-            r = unload(scene, policy, det, random_state=args.seed)
+            extra = options if policy == "recommended" else {}
+            r = unload(scene, policy, det, random_state=args.seed, **extra)
             total = time.perf_counter() - t0
             per = r.stage_seconds()
             spent = sum(s.times.get("decision", 0.0) for s in r.steps)  # the removal check

@@ -46,6 +46,9 @@ __all__ = ["DetectedRemovalCheck"]
 
 #: Simulated seconds of each run of the check (it stops early once nothing moves).
 CHECK_DURATION = 0.5
+#: A phantom that moves by this fraction of the movement thresholds in the control run
+#: is held (a detected box: by the thresholds themselves).
+PHANTOM_HOLD = 0.5
 #: Pose draws per check when the detector is noisy.
 NOISY_SAMPLES = 3
 
@@ -176,10 +179,10 @@ class DetectedRemovalCheck:
             )
         counts = np.concatenate([np.ones(len(boxes)), weights])
         if not self.is_noisy:
-            return self._movers(boxes + ghosts, idx, counts)
+            return self._movers(boxes + ghosts, idx, counts, len(boxes))
         rng = check_random_state(random_state)
         draws = [
-            self._movers(self._drawn(boxes, rng, ghosts), idx, counts)
+            self._movers(self._drawn(boxes, rng, ghosts), idx, counts, len(boxes))
             for _ in range(int(self.samples))
         ]
         return np.mean(draws, axis=0)
@@ -232,7 +235,9 @@ class DetectedRemovalCheck:
             ends[k] = boxes[k].moved(position=x, orientation=q)
         return ends, disp, rot
 
-    def _movers(self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    def _movers(
+        self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray, n_detected: int
+    ) -> np.ndarray:
         gt = self.ground_truth
         # the control run: what moves with nothing removed is held (static, at its
         # detected pose); under pose noise a box also settles onto its neighbours by
@@ -240,6 +245,14 @@ class DetectedRemovalCheck:
         ends, disp, rot = self._run(boxes, None, np.zeros(len(boxes), dtype=bool))
         held = (disp > gt.position_threshold + 3.0 * self.pos_noise) | (
             rot > gt.rotation_threshold + 3.0 * self.yaw_noise
+        )
+        # a phantom is a guess that may creep (resting on a corner, say) by less than the
+        # thresholds in the control run and on past them in every later run, blamed on
+        # every candidate alike: phantoms are held from a fraction of the thresholds
+        ghost = np.arange(len(boxes)) >= n_detected
+        held |= ghost & (
+            (disp > PHANTOM_HOLD * gt.position_threshold)
+            | (rot > PHANTOM_HOLD * gt.rotation_threshold)
         )
         start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
         out = []
