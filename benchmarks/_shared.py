@@ -13,7 +13,7 @@ import platform
 from pathlib import Path
 
 #: Seeds that judge the recommended maker; never tune, ablate or analyse on them.
-EVALUATION_SEEDS = (1616, 5150)
+EVALUATION_SEEDS = (1616, 5150, 6143)
 
 
 def parse_seeds(text: str) -> list[tuple[int, int]]:

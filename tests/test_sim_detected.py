@@ -135,3 +135,14 @@ def test_bad_phantom_weights_are_refused(weights):
     low, hidden, beside = _carried_and_beside()
     with pytest.raises(InvalidInputError, match=r"phantom_weights must be one finite number"):
         DetectedRemovalCheck()([low, beside], [0], phantoms=[hidden], phantom_weights=weights)
+
+
+def test_a_phantom_that_settles_by_half_the_thresholds_in_the_control_run_is_held():
+    low, hidden, beside = _carried_and_beside()
+    check = DetectedRemovalCheck()
+    resting = hidden.moved(position=(0.0, 2.0, 0.6 + 0.001))
+    assert check([low, beside], [0], phantoms=[resting]).tolist() == [1.0]
+    # dropped from 1.5 cm (under the 2 cm threshold, over half of it): a guess that does
+    # not rest where it was put is held, as a detected box moving in the control run
+    dropped = hidden.moved(position=(0.0, 2.0, 0.6 + 0.015))
+    assert check([low, beside], [0], phantoms=[dropped]).tolist() == [0.0]
