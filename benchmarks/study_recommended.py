@@ -11,7 +11,8 @@ per task, and appends each container's runs to ``FILE`` (JSON lines) as soon as 
 is done, so that a study cut short keeps its finished containers (in container
 order they are the first ones: chosen before looking).  ``table`` prints the mean
 damage per policy and the paired differences (mean, 95 % Student-t interval,
-containers fewer / equal / more, two-sided sign test).
+containers fewer / equal / more, two-sided sign test); several files, comma-separated, are
+read as one (a policy ``recommended-5150``: the maker frozen before, its runs renamed).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ POLICIES = ("recommended", "height", "payoff", "oracle")
 #: Every policy ``--policies`` may name; ``NAME=JSON`` adds a variant of the recommended
 #: maker with those options (``rec5={"physics_candidates": 5}``).
 KNOWN = ("recommended", "recommended-nophysics", "height", "payoff", "oracle")
+#: A policy of a combined file: the recommended maker frozen before (its runs renamed).
+PREVIOUS = "recommended-5150"
 DETECTIONS = {"perfect": {}, "incomplete (rate 0.5)": {"rate": 0.5}}
 
 
@@ -124,8 +127,10 @@ def table(args) -> None:
     pairs = [("recommended", "height"), ("recommended", "payoff"), ("oracle", "recommended")]
     pairs += [("payoff", "height"), ("oracle", "payoff")]
     pairs += [("recommended", "recommended-nophysics"), ("recommended-nophysics", "height")]
-    bases = ("height", "recommended-nophysics")
-    pairs += [(p, b) for p in present if p not in KNOWN for b in bases]
+    pairs += [("recommended", PREVIOUS), (PREVIOUS, "height")]
+    bases = ("height", "recommended-nophysics", "payoff", PREVIOUS)
+    new = [p for p in present if p not in (*KNOWN, PREVIOUS)]
+    pairs += [(p, b) for p in new for b in bases] + [("oracle", p) for p in new]
     pairs = [(a, b) for a, b in pairs if a in present and b in present]
     for det in DETECTIONS:
         for a, b in pairs:
@@ -137,11 +142,15 @@ def table(args) -> None:
                 f"| {det} | {a} - {b} | {m:+.2f} [{lo:+.2f}, {hi:+.2f}] | "
                 f"{fewer} / {equal} / {more} | {p:.2g} |"
             )
-        if not {"payoff", "oracle", "recommended"} <= set(present):
+        if not {"payoff", "oracle"} <= set(present):
             continue
         gap = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "oracle")][c] for c in containers])
-        won = np.mean([dmg[(det, "payoff")][c] - dmg[(det, "recommended")][c] for c in containers])
-        print(f"| {det} | share of the payoff - oracle gap closed | {won / gap:.2f} | | |")
+        for p in [q for q in ("recommended", PREVIOUS, *new) if q in present]:
+            won = np.mean([dmg[(det, "payoff")][c] - dmg[(det, p)][c] for c in containers])
+            label = "" if p == "recommended" else f" by {p}"
+            print(
+                f"| {det} | share of the payoff - oracle gap closed{label} | {won / gap:.2f} | | |"
+            )
 
 
 def main(argv=None) -> None:
