@@ -173,6 +173,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         from the cloud points no detected box explains) into the check's rebuilt
         scene; a phantom that moves counts the cartons it stands for
         (:func:`prsr.scene.phantoms.carton_counts`).  Needs ``removal_check``.
+    phantom_weight : float >= 0, default 1
+        What one carton of a moving phantom counts, against 1 for a detected box
+        (phantoms are guesses).
     phantom_options : dict, optional
         Options of :func:`prsr.scene.phantoms.phantom_boxes` (checked at once).
     **sampler_options
@@ -206,6 +209,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         physics_weight: float = 1.0,
         height_candidates: int = 0,
         phantoms: bool = False,
+        phantom_weight: float = 1.0,
         phantom_options: dict | None = None,
         **sampler_options,
     ):
@@ -255,6 +259,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 f"phantom_boxes; got {type(phantom_options).__name__}."
             )
         self.phantoms = phantoms
+        self.phantom_weight = check_nonnegative("phantom_weight", phantom_weight)
         self.phantom_options = check_phantom_options(**(phantom_options or {}))
         self.sampler_options = sampler_options
 
@@ -350,7 +355,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                     bounds=DEFAULT_BOUNDS if where is None else where,
                     **self.phantom_options,
                 )
-                extra = {"phantoms": ghosts, "phantom_weights": carton_counts(ghosts, boxes)}
+                weights = self.phantom_weight * carton_counts(ghosts, boxes)
+                extra = {"phantoms": ghosts, "phantom_weights": weights}
             found = np.asarray(
                 self.removal_check(boxes, tested, random_state=rng, **extra), dtype=np.float64
             )

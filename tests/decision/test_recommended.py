@@ -373,6 +373,9 @@ def test_the_phantom_maker_sees_the_undetected_load_and_is_reproducible():
     runs = [dm.decide(P, [low, beside], points=points, random_state=0) for _ in range(2)]
     assert runs[0].action == 1 and runs[0].physics_movers[0] >= 1.0
     np.testing.assert_array_equal(runs[0].physics_movers, runs[1].physics_movers)
+    half = recommended(phantoms=True, phantom_weight=0.5, **opts)
+    d = half.decide(P, [low, beside], points=points, random_state=0)
+    np.testing.assert_allclose(d.physics_movers, 0.5 * runs[0].physics_movers)
 
 
 @pytest.mark.parametrize(
@@ -383,6 +386,7 @@ def test_the_phantom_maker_sees_the_undetected_load_and_is_reproducible():
         ({"phantom_options": {"voxel": -1}}, "phantom option voxel must be a finite number > 0"),
         ({"phantom_options": {"size": 1}}, r"unknown phantom option\(s\) \['size'\]"),
         ({"phantom_options": [1]}, "phantom_options must be a dict"),
+        ({"phantom_weight": -0.5}, "phantom_weight must be a finite number >= 0; got -0.5"),
     ],
 )
 def test_bad_phantom_options_are_refused(kwargs, message):
