@@ -61,6 +61,7 @@ def _container(task):
             m = r.metrics()
             rows.append(
                 {
+                    "seed": seed,
                     "container": c,
                     "scene_seed": int(scene.seed),
                     "boxes": scene.n,
@@ -111,7 +112,10 @@ def table(args) -> None:
     containers = [
         c for c in containers if all(c in dmg.get((d, p), {}) for d in DETECTIONS for p in present)
     ]
-    print(f"{len(containers)} containers of seed {args.seed}\n")
+    # the seed from the records (older records do not carry it: then none is named)
+    seeds = sorted({r["seed"] for r in rows if "seed" in r})
+    named = f" of seed {', '.join(map(str, seeds))}" if seeds else ""
+    print(f"{len(containers)} containers{named}\n")
     print("| detection | policy | damage (boxes moved) [95 % CI] |")
     print("|---|---|---|")
     for det in DETECTIONS:

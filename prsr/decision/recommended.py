@@ -35,7 +35,10 @@ paper's world model and payoff as its core and adds what the robot has:
    choice is the candidate of least :math:`C_j + w\\,m_j` (``w`` =
    ``physics_weight``), ties to the highest.  The decision layer does not run the
    simulator itself: the check is passed in (:func:`prsr.policies.recommended`
-   wires the simulator's).
+   wires the simulator's).  With ``phantoms=True`` (an option, off by default) the
+   check's scene also holds *phantoms*, boxes fitted to the cloud points no detected
+   box explains (:func:`prsr.scene.phantoms.phantom_boxes`); a phantom that moves
+   counts the cartons it stands for.
 
 ``P[i, j]`` is everywhere the probability that box i supports box j.
 
@@ -166,7 +169,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     physics_weight : float >= 0, default 1
         Weight ``w`` of the movers in :math:`C_j + w\\,m_j`.
     height_candidates : int >= 0, default 0
-        Also test the this many highest detected boxes (their centres), beside the
+        Also test this many of the highest detected boxes (by centre), beside the
         ``physics_candidates`` of lowest :math:`C_j`.
     phantoms : bool, default False
         Put estimated undetected boxes (:func:`prsr.scene.phantoms.phantom_boxes`,
