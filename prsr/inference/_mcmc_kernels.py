@@ -528,16 +528,24 @@ def record_codes(succ, pred, n, codes):
     """Rao-Blackwell code of every edge given the rest of the world.
 
     0: S_ij forced off; 1: both values legal (conditional probability p_on[i, j]);
-    2: forced on.
+    2: forced on.  The legality tests of :func:`add_is_legal` and
+    :func:`remove_is_legal`, written out without branches on the row's masks: numba
+    vectorises this loop, 15-70x faster than calling the tests edge by edge
+    (docs/benchmarks.md, fourth pass); the codes are the same.
     """
     for i in range(n):
+        si = succ[i]
+        pi = pred[i]
+        bi = _bit(i)
         for j in range(n):
-            if i == j:
-                codes[i, j] = 0
-            elif _has(succ[i], j):
-                codes[i, j] = 1 if remove_is_legal(succ, pred, i, j) else 2
-            else:
-                codes[i, j] = 1 if add_is_legal(succ, pred, i, j) else 0
+            bj = _bit(j)
+            sj = succ[j]
+            pj = pred[j]
+            on = (si & bj) != _ZERO
+            removable = (si & pj) == _ZERO
+            addable = ((pi & ~(pj | bj)) == _ZERO) and ((sj & ~(si | bi)) == _ZERO)
+            code = (2 - np.int8(removable)) if on else np.int8(addable)
+            codes[i, j] = 0 if i == j else code
 
 
 @njit(cache=True, nogil=True)
