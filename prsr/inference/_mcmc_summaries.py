@@ -11,6 +11,7 @@ import numpy as np
 
 from ..exceptions import ConvergenceWarning
 from . import _mcmc_kernels as K
+from ._diagnostic_codes import summarize_codes
 from ._starts import log_weight
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -18,6 +19,81 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: R-hat above this on any edge triggers a :class:`~prsr.exceptions.ConvergenceWarning`.
 RHAT_THRESHOLD = 1.01
+
+#: The smaller step of an adaptive run (growth_factor): 1.5 tries 1.5x the length
+#: before twice where the worst edge is predicted to pass by then.  Off (2: every round
+#: doubles, the chains and draws of before, bit for bit): on the hard 40-box P it saved
+#: 10 % of the sweeps (423,500 against 471,500 over 15 runs, the same box in each), on
+#: 26-box walls nothing (their MCSE after the first round is too far from the target),
+#: and every changed run changes the payoff maker's draws (docs/benchmarks.md, fourth pass).
+GROWTH_STEP = 2.0
+
+
+def growth_factor(stats: np.ndarray, target_mcse: float, draws: int, rhat_only: bool) -> float:
+    """How much longer an adaptive run that is not done should get: GROWTH_STEP or 2.
+
+    ``stats`` (edges, 3): R-hat, ESS and MCSE of the off-diagonal edges; ``draws``
+    kept over all chains.  R-hat - 1 falls about as 1 / length and the MCSE as
+    1 / sqrt(length) (docs/benchmarks.md, fourth pass), so 1.5x the run is predicted
+    to be enough when every R-hat is at most 1 + 1.5 (RHAT_THRESHOLD - 1) and (unless
+    ``rhat_only``, once the work budget is spent) every edge that misses the MCSE
+    target, with an ESS below half the draws, misses it by at most sqrt(1.5).
+    Always 2 while GROWTH_STEP is 2 (the default).
+
+    >>> monkeypatch = getfixture("monkeypatch")
+    >>> monkeypatch.setattr("prsr.inference._mcmc_summaries.GROWTH_STEP", 1.5)
+    >>> stats = np.array([[1.012, 900.0, 0.004], [1.003, 2000.0, 0.001]])
+    >>> growth_factor(stats, 0.005, 4000, False)
+    1.5
+    >>> growth_factor(stats * [1, 1, 2], 0.005, 4000, False)  # MCSE 0.008: twice
+    2.0
+    >>> growth_factor(stats * [1, 1, 2], 0.005, 4000, True)  # the budget is spent: R-hat only
+    1.5
+    """
+    if GROWTH_STEP >= 2.0 or np.any(stats[:, 0] > 1.0 + GROWTH_STEP * (RHAT_THRESHOLD - 1.0)):
+        return 2.0
+    if not rhat_only:
+        short = (stats[:, 2] > target_mcse) & (stats[:, 1] < 0.5 * draws)
+        if np.any(stats[short, 2] > np.sqrt(GROWTH_STEP) * target_mcse):
+            return 2.0
+    return GROWTH_STEP
+
+
+def next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor):
+    """The next round of an adaptive run: (draws to add, index of the first, thin), or None
+    when it would pass ``max_sweeps``.
+
+    With all ``num_samples`` draws held, every other draw is kept and the run goes on at
+    twice the thinning, to twice its length (``factor`` 2) or 1.5x (3/4 of the draws
+    held); from there the next round completes the draws, to twice the last full run.
+
+    >>> next_round(8, 8, 1, 108, 100, 10**6, 2.0), next_round(8, 8, 1, 108, 100, 10**6, 1.5)
+    ((4, 4, 2), (2, 4, 2))
+    >>> next_round(6, 8, 2, 112, 100, 10**6, 2.0), next_round(8, 8, 1, 108, 100, 115, 2.0)
+    ((2, 6, 2), None)
+    """
+    if filled < num_samples:
+        add = num_samples - filled
+        return None if sweeps + add * thin > max_sweeps else (add, filled, thin)
+    half = num_samples // 2
+    if factor < 2.0:
+        add = max(1, (num_samples - half) // 2)
+        over = sweeps + add * 2 * thin > max_sweeps
+    else:  # as before the 1.5x step, bit for bit
+        add = num_samples - half
+        over = num_warmup + 2 * (sweeps - num_warmup) > max_sweeps
+    return None if over else (add, half, 2 * thin)
+
+
+def _code_table(model: WorldModel) -> np.ndarray:
+    """Value of each Rao-Blackwell code per edge: forced off 0, free p_on, forced on 1."""
+    m = model.n * model.n
+    return np.stack([np.zeros(m), model.p_on.ravel(), np.ones(m)], axis=1)
+
+
+def _stats(codes: np.ndarray, table: np.ndarray, rhat_only: bool = False) -> np.ndarray:
+    C, D, n, _ = codes.shape
+    return summarize_codes(codes.reshape(C, D, n * n), table, rhat_only=rhat_only)
 
 
 @dataclass

@@ -47,7 +47,6 @@ from tqdm.auto import tqdm
 from .._validation import check_positive_int, check_random_state
 from . import _mcmc_kernels as K
 from ._cost_draws import sampled_cost_summaries
-from ._diagnostic_codes import summarize_codes
 from ._mcmc_options import (  # noqa: F401 - the options' old home
     DEFAULT_NUM_CHAINS,
     DEFAULT_NUM_SAMPLES,
@@ -65,15 +64,18 @@ from ._mcmc_summaries import (  # noqa: F401
     MODE_DEFICIT,
     RHAT_THRESHOLD,
     _acceptance,
+    _code_table,
     _mode_check,
     _rb_marginals,
     _Run,
+    _stats,
     _warn_if_unconverged,
+    growth_factor,
+    next_round,
 )
 from ._settle import check_settle, is_settled
 from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
 from ._threads import run_threads
-from .model import WorldModel
 from .posterior import Posterior
 from .rejection import rejection_posterior
 
@@ -82,17 +84,6 @@ __all__ = ["rejection_posterior", "sample_posterior", "sample_worlds", "work_bud
 
 #: Largest number of objects the bitset kernels hold (one uint64 word per object).
 MAX_N = K.MAX_N
-
-
-def _code_table(model: WorldModel) -> np.ndarray:
-    """Value of each Rao-Blackwell code per edge: forced off 0, free p_on, forced on 1."""
-    m = model.n * model.n
-    return np.stack([np.zeros(m), model.p_on.ravel(), np.ones(m)], axis=1)
-
-
-def _stats(codes: np.ndarray, table: np.ndarray, rhat_only: bool = False) -> np.ndarray:
-    C, D, n, _ = codes.shape
-    return summarize_codes(codes.reshape(C, D, n * n), table, rhat_only=rhat_only)
 
 
 # fmt: off
@@ -165,7 +156,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     rounds = 1
     off = ~np.eye(n, dtype=bool).ravel()
 
-    def finished(stats):
+    def finished(stats, draws):
         rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
         if not rhat_ok:
             return False
@@ -174,34 +165,42 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         short = stats[off, 2] > target_mcse
         # Thinning cannot push the ESS above the number of kept draws.
         return not short.any() or bool(
-            np.all(stats[off, 1][short] >= 0.5 * num_chains * num_samples)
+            np.all(stats[off, 1][short] >= 0.5 * num_chains * draws)
         )
 
     stats, partial, settled = None, False, False
+    filled = num_samples  # draws held per chain: num_samples, or 3/4 of it after a 1.5x round
     while adaptive and num_samples >= 4:
         # Once the work budget is spent, or when a settled decision may end the run,
         # only R-hat decides, and R-hat alone is cheap: the ESS and MCSE of the edges
         # are computed when needed, for the last round.
+        held = codes[:, :filled]
         partial = sweeps >= num_warmup + budget
         if settle is not None and not partial:
-            stats = _stats(codes, table, rhat_only=True)
+            stats = _stats(held, table, rhat_only=True)
             if bool(np.all(stats[off, 0] <= RHAT_THRESHOLD)) and is_settled(
-                codes, model.p_on, settle
+                held, model.p_on, settle
             ):
                 partial = settled = True
                 break
-        stats = _stats(codes, table, rhat_only=partial)
-        if finished(stats) or num_warmup + 2 * (sweeps - num_warmup) > max_sweeps:
+        stats = _stats(held, table, rhat_only=partial)
+        if finished(stats, filled):
             break
-        # Double the run: keep every other draw, then continue at twice the thinning.
-        half = num_samples // 2
-        codes[:, :half] = codes[:, 1::2][:, :half]
-        kept[:, :half] = kept[:, 1::2][:, :half]
-        thin *= 2
-        advance((num_samples - half) * thin, thin, True, half)
-        sweeps += (num_samples - half) * thin
+        factor = growth_factor(stats[off], target_mcse, filled * num_chains, partial)
+        plan = next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor)
+        if plan is None:
+            break
+        add, start_at, thin = plan
+        if start_at < filled:  # keep every other draw, continue at twice the thinning
+            codes[:, :start_at] = codes[:, 1::2][:, :start_at]
+            kept[:, :start_at] = kept[:, 1::2][:, :start_at]
+        advance(add * thin, thin, True, start_at)
+        sweeps += add * thin
+        filled = start_at + add
         rounds += 1
         stats = None
+    if filled < num_samples:
+        codes, kept = codes[:, :filled].copy(), kept[:, :filled].copy()
     if (diagnose or adaptive) and (stats is None or partial):
         stats = _stats(codes, table)
     if bar is not None:
