@@ -74,6 +74,10 @@ __all__ = [
     "unseen_load",
 ]
 
+#: Sampler options beneath those given (None = not given): the unloading loop's 500 draws
+#: per chain, not 4000 (docs/benchmarks.md, "Sampler speed targets, fourth pass").
+SAMPLER_OPTIONS = {"num_samples": 500}
+
 
 @dataclass(frozen=True)
 class RecommendedDecision(Decision):
@@ -287,7 +291,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         if method == "exact":
             posterior = exact_posterior(P)
         else:
-            posterior = sample_posterior(P, random_state=random_state, **self.sampler_options)
+            given = {k: v for k, v in self.sampler_options.items() if v is not None}
+            posterior = sample_posterior(P, random_state=random_state, **SAMPLER_OPTIONS | given)
         M = np.array(posterior.marginals, dtype=np.float64)
         np.fill_diagonal(M, 0.0)
         u = np.zeros(n)
