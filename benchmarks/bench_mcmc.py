@@ -46,6 +46,10 @@ Prints, measured side by side in one run:
 13. ``settle=5`` against the defaults on stacked walls of 20, 26, 32 and 40 boxes (walls
    0-3, seed 0): rounds, whether the run settled, the chosen box, seconds, side by side.
 
+14. the optional 1.5x round (``prsr.inference._mcmc_summaries.GROWTH_STEP = 1.5``)
+   against doubling on the hard 40-box P (3 matrices x seeds 0-4) and stacked walls of
+   26 and 40 boxes: sweeps per chain, rounds, box and R-hat (seeded, independent of the load).
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
@@ -70,6 +74,7 @@ import scipy.stats
 from prsr import mcmc
 from prsr._synthetic import (
     frustrated_matrix,
+    hard_container_matrix,
     regime_matrix,
     stacked_scene_matrix,
 )
@@ -580,6 +585,33 @@ def settle_walls():
                   flush=True)  # fmt: skip
 
 
+def growth_steps():
+    from prsr.inference import _mcmc_summaries
+
+    print("\n14. The 1.5x round (GROWTH_STEP 1.5) against doubling (2, the default): sweeps "
+          "per chain, rounds, box, R-hat, same seeds")  # fmt: skip
+    hard_P = [hard_container_matrix(40, 120, random_state=m) for m in range(3)]
+    cases = [(f"hard {m}", hard_P[m], seed) for m in range(3) for seed in range(5)]
+    cases += [(f"stacked {n} wall {w}", stacked_scene_matrix(n, w)[0], 0)
+              for n in (26, 40) for w in range(4)]  # fmt: skip
+    total = collections.Counter()
+    try:
+        for label, P, seed in cases:
+            cells = []
+            for step in (2.0, 1.5):
+                _mcmc_summaries.GROWTH_STEP = step
+                d = quiet(sample_posterior, P, random_state=seed)
+                g = d.diagnostics
+                total[step, label.split()[0]] += g["num_sweeps"]
+                cells.append(f"{g['num_sweeps']:>6} {g['rounds']:>2} {d.best_two[0]:>3} "
+                             f"{g['max_rhat']:.4f}")  # fmt: skip
+            print(f"{label:>18} seed {seed}: " + " | ".join(cells), flush=True)
+    finally:
+        _mcmc_summaries.GROWTH_STEP = 2.0
+    for kind in ("hard", "stacked"):
+        print(f"  {kind}: {total[2.0, kind]} sweeps doubling, {total[1.5, kind]} with 1.5x")
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
@@ -599,7 +631,7 @@ def main():
              9: lambda: sweep_cost(args.before),
              10: lambda: compile_cost(args.before),
              11: lambda: hard_rounds(args.before), 12: hard_near_tie,
-             13: settle_walls}  # fmt: skip
+             13: settle_walls, 14: growth_steps}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     for k, part in parts.items():
         if k in only:
