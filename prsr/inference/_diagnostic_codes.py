@@ -69,6 +69,20 @@ def _code_counts(split: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
+def _split_counts(codes: np.ndarray, moving: np.ndarray, k: int) -> np.ndarray:
+    """:func:`_code_counts` of the split chains of the edges ``moving``, read from the
+    (C, D, V) codes as they lie (no edge-major copy): the same counts, (V', 2C, K)."""
+    c, d, _ = codes.shape
+    half = d // 2
+    out = np.empty((moving.size, 2 * c, k))
+    for part, rows in enumerate((slice(0, half), slice(d - half, d))):
+        block = codes[:, rows]
+        for q in range(1, k):  # split chain 2 c + part is the part-th half of chain c
+            out[:, part::2, q] = np.count_nonzero(block == q, axis=1)[:, moving].T
+    out[..., 0] = half - out[..., 1:].sum(axis=2)
+    return out
+
+
 def _coded_ess(split, chain_counts, score, rows, n):
     """ESS of the draws score[e, split[e, m, t]] of the edges ``rows``: the deviations
     from the chain means are looked up per chain, so one pass makes them."""
@@ -99,14 +113,20 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     out[moving] = np.nan
     if moving.size == 0:
         return out
-    edge_major = np.moveaxis(codes, 2, 0)[moving]  # (V', C, D), contiguous
     half = d // 2
     m = 2 * c
-    split = split_halves(edge_major)  # (V', M, half)
-    chain_counts = _code_counts(split, k)
+    if rhat_only:  # counts are all R-hat needs: no edge-major copy of the draws
+        split = None
+        chain_counts = _split_counts(codes, moving, k)
+        middle = codes[:, half, moving] if d % 2 else None
+    else:
+        edge_major = np.moveaxis(codes, 2, 0)[moving]  # (V', C, D), contiguous
+        split = split_halves(edge_major)  # (V', M, half)
+        chain_counts = _code_counts(split, k)
+        middle = edge_major[..., half].T if d % 2 else None
     counts = chain_counts.sum(axis=1)
     if d % 2:  # the middle draws, dropped by the split
-        counts += np.stack([(edge_major[..., half] == q).sum(axis=1) for q in range(k)], 1)
+        counts += np.stack([(middle == q).sum(axis=0) for q in range(k)], 1)
     vals = table[moving]
     present = counts > 0
     top = np.where(present, vals, -np.inf).max(axis=1)
@@ -118,7 +138,8 @@ def summarize_codes(codes, table, rhat_only: bool = False) -> np.ndarray:
     live = moving[keep]
     vals = vals[keep]
     cnt = counts[keep]
-    split = split[keep] if keep.size < moving.size else split
+    if split is not None and keep.size < moving.size:
+        split = split[keep]
     chain_counts = chain_counts[keep]
     total = float(c * d)
     mean = (cnt * vals).sum(axis=1) / total

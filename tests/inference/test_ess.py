@@ -136,3 +136,5 @@ def test_codes_diagnostics_of_odd_and_short_chains_equal_the_float_kernels(draws
         np.testing.assert_allclose(got[:, k], ref[key], rtol=1e-12, atol=0)
     assert got[3].tolist() == [1.0, C * draws, 0.0]
     assert np.isnan(got[:, 1]).any() == (draws < 4)
+    # the R-hat pass reads the codes as they lie (no edge-major copy): the same R-hat
+    np.testing.assert_array_equal(summarize_codes(codes, table, rhat_only=True)[:, 0], got[:, 0])
