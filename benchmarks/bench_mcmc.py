@@ -25,11 +25,14 @@ Prints, measured side by side in one run:
    at all-0.5; with ``--before DIR`` (a checkout of the old
    code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
    that code, side by side (the versions take turns, one group of cases each), and the
-   fresh-process times of both.
+   fresh-process times of both.  ``--groups n64 --turns 2`` times only those cases (no
+   fresh-process lines), each group twice in turn (the later turn's rows marked ').
 
 9. the cost of one sweep (µs, one chain, one thread, 4000 sweeps from the empty world,
-   best of 3) at n = 40 on a stacked, a uniform and the hard P, and with ``--before DIR`` the
-   same on the old code, each version twice in turn.
+   best of 3) at n = 40 on a stacked, a uniform and the hard P, and of one sweep followed
+   by a kept draw (``sample_worlds``, thin 1, 1000 draws: the first round of an adaptive
+   run records every sweep), and with ``--before DIR`` the same on the old code, each
+   version twice in turn.
 
 10. the compilation on the first decision in a fresh process with an empty numba cache:
    wall and CPU seconds, and the compile CPU seconds of each module's numba functions
@@ -380,13 +383,16 @@ def _child_env(path, cache):
     return env
 
 
-def hard_posteriors(before):
+HARD_GROUPS = ("stacked", "hard0", "hard1", "hard2", "n64")
+
+
+def hard_posteriors(before, groups=None, turns=1):
     print("\n8. Hard posteriors (issue 14): decide(P, method='mcmc'), defaults, warm process")
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     versions = [("after", here)] + ([("before", before)] if before else [])
     rows = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for version, path in versions:
+        for version, path in versions if groups is None else []:  # --groups: no fresh lines
             cache = os.path.join(tmp, version)
             for label in ("empty numba cache", "filled numba cache"):
                 r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -401,7 +407,7 @@ def hard_posteriors(before):
                       f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
         # The versions take turns, one group of cases at a time, so that both see
         # about the same load on a shared machine.
-        for group in ("stacked", "hard0", "hard1", "hard2", "n64"):
+        for group in [g for g in groups or HARD_GROUPS for _ in range(turns)]:
             for version, path in versions:
                 cache = os.path.join(tmp, version)
                 out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD, group],
@@ -412,7 +418,10 @@ def hard_posteriors(before):
                     if "path" in r:  # the child must time the checkout it was given
                         assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
                         continue
-                    rows.setdefault((r["case"], r["seed"]), {})[version] = r
+                    key = (r["case"], r["seed"])
+                    if version in rows.get(key, {}):  # a later turn: its own row
+                        key = (r["case"], f"{r['seed']}'")
+                    rows.setdefault(key, {})[version] = r
                 print(f"  ({group}, {version}: load {os.getloadavg()[0]:.2f} at the end)",
                       flush=True)  # fmt: skip
     head = "".join(f" {v + ' s':>9} {'R-hat':>7} {'rounds':>6} {'box':>4}" for v, _ in versions)
@@ -432,7 +441,7 @@ _SWEEP_CHILD = """
 import warnings, time
 warnings.simplefilter("ignore")
 from prsr._synthetic import stacked_scene_matrix, regime_matrix, hard_container_matrix
-from prsr.mcmc import sample_posterior
+from prsr.mcmc import sample_posterior, sample_worlds
 for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
                  ("uniform", regime_matrix("uniform", 40, 0)),
                  ("hard", hard_container_matrix(40, random_state=0))]:
@@ -443,7 +452,13 @@ for label, P in [("stacked", stacked_scene_matrix(40, 0)[0]),
         sample_posterior(P, num_samples=4, thin=1000, num_warmup=0, num_chains=1,
                          random_state=0, init="empty")
         best = min(best, time.perf_counter() - t)
-    print(f"{label} {best / 4000 * 1e6:.1f}", end=" ")
+    kept = 1e9  # a kept draw after every sweep (its codes and world recorded), no diagnostics
+    for _ in range(3):
+        t = time.perf_counter()
+        sample_worlds(P, num_samples=1000, thin=1, num_warmup=0, num_chains=1,
+                      random_state=0, init="empty")
+        kept = min(kept, time.perf_counter() - t)
+    print(f"{label} {best / 4000 * 1e6:.1f} {kept / 1000 * 1e6:.1f}", end=" ")
 """
 
 
@@ -464,7 +479,10 @@ def hard_rounds(before):
                     if "path" in r:
                         assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
                         continue
-                    rows.setdefault((r["case"], r["seed"]), {})[version] = r
+                    key = (r["case"], r["seed"])
+                    if version in rows.get(key, {}):  # a later turn: its own row
+                        key = (r["case"], f"{r['seed']}'")
+                    rows.setdefault(key, {})[version] = r
     for version, _ in versions:
         rounds = [by[version]["rounds"] for by in rows.values()]
         bad = sum(by[version]["rhat"] > 1.01 for by in rows.values())
@@ -481,7 +499,8 @@ def hard_rounds(before):
 
 
 def sweep_cost(before):
-    print("\n9. One sweep at n = 40, one chain, one thread (µs, best of 3 x 4000 sweeps)")
+    print("\n9. One sweep at n = 40, one chain, one thread (µs, best of 3 x 4000 sweeps; in "
+          "brackets best of 3 x 1000 sweeps, each followed by a kept draw)")  # fmt: skip
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     versions = [("after", here)] + ([("before", before)] if before else [])
     with tempfile.TemporaryDirectory() as tmp:
@@ -490,8 +509,9 @@ def sweep_cost(before):
             out = subprocess.run([sys.executable, "-c", _UNHOOK + _SWEEP_CHILD], env=env,
                                  cwd=tmp, capture_output=True, text=True, check=True)  # fmt: skip
             cells = out.stdout.split()
-            print(f"  {version:>6}: stacked P {cells[1]} µs, uniform P {cells[3]} µs, "
-                  f"hard P {cells[5]} µs, load {os.getloadavg()[0]:.2f}")  # fmt: skip
+            print(f"  {version:>6}: stacked P {cells[1]} µs ({cells[2]} recording every sweep), "
+                  f"uniform P {cells[4]} ({cells[5]}), hard P {cells[7]} ({cells[8]}), "
+                  f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
 
 
 _COMPILE_CHILD = """
@@ -616,6 +636,8 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
     parser.add_argument("--only", help="comma-separated part numbers to run, e.g. 7,8")
+    parser.add_argument("--groups", help=f"part 8's case groups only, of {','.join(HARD_GROUPS)}")
+    parser.add_argument("--turns", type=int, default=1, help="part 8: turns of each group")
     args = parser.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -627,12 +649,13 @@ def main():
     exact_posterior(regime_matrix("uniform", 4, 0))
     parts = {1: ess_per_second, 2: accuracy_vs_time, 3: rejection_rates, 4: ablation_bias,
              5: whole_container, 6: threads, 7: frustrated,
-             8: lambda: hard_posteriors(args.before),
+             8: lambda: hard_posteriors(args.before, groups, args.turns),
              9: lambda: sweep_cost(args.before),
              10: lambda: compile_cost(args.before),
              11: lambda: hard_rounds(args.before), 12: hard_near_tie,
              13: settle_walls, 14: growth_steps}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
+    groups = args.groups.split(",") if args.groups else None
     for k, part in parts.items():
         if k in only:
             part()
