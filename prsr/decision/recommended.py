@@ -74,8 +74,7 @@ __all__ = [
     "unseen_load",
 ]
 
-#: Sampler options beneath those given (None = not given): the unloading loop's 500 draws
-#: per chain, not 4000 (docs/benchmarks.md, "Sampler speed targets, fourth pass").
+#: Sampler options beneath those given (None = not given): the unloading loop's 500 draws.
 SAMPLER_OPTIONS = {"num_samples": 500}
 
 
