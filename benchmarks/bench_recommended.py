@@ -64,7 +64,7 @@ def main(argv=None) -> None:
         return out
 
     check = DetectedRemovalCheck(scene.options.container, scene.options.physics)
-    rec = recommended(removal_check=timed_check)  # its sampler defaults, as prsr decide
+    rec = recommended(removal_check=timed_check)  # the sampler's own defaults, as prsr decide
     plain = recommended(physics=False)
     pay = PayoffDecisionMaker()
     rec.choose(boxes, scene.points, random_state=0)  # compile for this size
