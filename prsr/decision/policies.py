@@ -59,6 +59,14 @@ __all__ = [
 #: The decision makers' result is the one result type of a decision (its old name).
 Choice = Decision
 
+#: Sampler options of :func:`recommended` where none are given (a None value counts as
+#: not given, so ``prsr decide`` and ``prsr demo`` without ``--samples`` get them): the
+#: unloading loop's 500 draws per chain (``prsr.unload.SAMPLER_OPTIONS``), under which
+#: every documented study of the maker ran, instead of the sampler's 4000 (8000 up to 10
+#: boxes).  One decision of 26 boxes: 0.52-0.58 s against 1.15-1.34 s, the same box in
+#: every decision compared (docs/benchmarks.md, "Sampler speed targets, fourth pass").
+RECOMMENDED_SAMPLER_OPTIONS = {"num_samples": 500}
+
 
 class PayoffDecisionMaker(ProbabilityDecisionMaker):
     """The paper's SVM + payoff decision maker (section IV).
@@ -256,7 +264,8 @@ def recommended(classifier=None, *, physics: bool = True, container=None, **opti
         simulator's default container).
     **options
         Other arguments of ``RecommendedDecisionMaker`` (``removal_check`` replaces
-        the simulator's check).
+        the simulator's check), sampler options included: where they leave one of
+        :data:`RECOMMENDED_SAMPLER_OPTIONS` out or None, it applies (500 draws per chain).
 
     Examples
     --------
@@ -275,4 +284,7 @@ def recommended(classifier=None, *, physics: bool = True, container=None, **opti
             "container applies to the simulator's removal check; got physics=False or a "
             "removal_check of your own. Drop container."
         )
+    for key, value in RECOMMENDED_SAMPLER_OPTIONS.items():
+        if options.get(key) is None:
+            options[key] = value
     return RecommendedDecisionMaker(classifier, **options)

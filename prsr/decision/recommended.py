@@ -74,9 +74,6 @@ __all__ = [
     "unseen_load",
 ]
 
-#: Sampler options beneath those given (None = not given): the unloading loop's 500 draws.
-SAMPLER_OPTIONS = {"num_samples": 500}
-
 
 @dataclass(frozen=True)
 class RecommendedDecision(Decision):
@@ -290,8 +287,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         if method == "exact":
             posterior = exact_posterior(P)
         else:
-            given = {k: v for k, v in self.sampler_options.items() if v is not None}
-            posterior = sample_posterior(P, random_state=random_state, **SAMPLER_OPTIONS | given)
+            posterior = sample_posterior(P, random_state=random_state, **self.sampler_options)
         M = np.array(posterior.marginals, dtype=np.float64)
         np.fill_diagonal(M, 0.0)
         u = np.zeros(n)
