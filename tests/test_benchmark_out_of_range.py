@@ -1,10 +1,7 @@
 """The pure parts of ``benchmarks/out_of_range.py`` and the ``--detections`` option of
 ``benchmarks/study_recommended.py`` (issue 16)."""
 
-import importlib
 import math
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -12,19 +9,10 @@ from scipy.spatial.transform import Rotation
 
 from prsr import Box
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
 
 @pytest.fixture(scope="module")
-def scripts():
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        yield SimpleNamespace(
-            oor=importlib.import_module("out_of_range"),
-            study=importlib.import_module("study_recommended"),
-        )
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+def scripts(benchmark_scripts):
+    return benchmark_scripts(oor="out_of_range", study="study_recommended")
 
 
 def test_the_default_detections_keep_the_tables_labels(scripts):

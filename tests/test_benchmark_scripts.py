@@ -4,29 +4,18 @@ the failure analysis's causes and totals."""
 
 import collections
 import doctest
-import importlib
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy import stats
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
 
 @pytest.fixture(scope="module")
-def scripts():
-    sys.path.insert(0, str(BENCHMARKS))
-    try:
-        yield SimpleNamespace(
-            shared=importlib.import_module("_shared"),
-            ablation=importlib.import_module("ablation_recommended"),
-            analysis=importlib.import_module("analyse_decisions"),
-        )
-    finally:
-        sys.path.remove(str(BENCHMARKS))
+def scripts(benchmark_scripts):
+    return benchmark_scripts(
+        shared="_shared", ablation="ablation_recommended", analysis="analyse_decisions"
+    )
 
 
 def test_the_doctests_of_the_shared_helpers_pass(scripts):
