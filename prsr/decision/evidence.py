@@ -14,6 +14,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..scene import check_boxes, check_points
+from ..scene.points import DEFAULT_BOUNDS, check_bounds, in_any_box, interior_mask
 
 __all__ = ["impossible_support", "unseen_load"]
 
@@ -25,9 +26,6 @@ ABOVE_TOLERANCE = 0.02
 LOAD_MARGIN = 0.03
 LOAD_MIN_POINTS = 15
 LOAD_BOX_HEIGHT = 0.4
-#: Interior (xmin, ymin, zmin, xmax, ymax, zmax) of the simulator's default container
-#: (:class:`prsr.sim.Container`): its walls and ceiling are in the cloud too.
-DEFAULT_BOUNDS = (-1.175, 0.0, 0.0, 1.175, 4.0, 2.39)
 #: Points this close (m) to the back wall or the ceiling are the container's.
 WALL_MARGIN = 0.1
 
@@ -69,11 +67,6 @@ def impossible_support(boxes, tol: float = ABOVE_TOLERANCE) -> np.ndarray:
     out = aabbs[:, None, 2] >= aabbs[None, :, 5] - tol
     np.fill_diagonal(out, False)
     return out
-
-
-def _inside(points: np.ndarray, box, margin: float) -> np.ndarray:
-    local = (points - np.asarray(box.position)) @ box.rotation
-    return np.all(np.abs(local) <= 0.5 * np.asarray(box.size) + margin, axis=1)
 
 
 def unseen_load(
@@ -135,28 +128,14 @@ def unseen_load(
     box_height = check_nonnegative("box_height", box_height)
     if box_height <= 0:
         raise InvalidInputError(f"box_height must be > 0 metres; got {box_height!r}.")
-    lo_hi = np.asarray(bounds, dtype=np.float64)
-    if lo_hi.shape != (6,) or not np.all(np.isfinite(lo_hi)) or np.any(lo_hi[3:] <= lo_hi[:3]):
-        raise InvalidInputError(
-            f"bounds must be 6 finite numbers (xmin, ymin, zmin, xmax, ymax, zmax) with each "
-            f"max above its min; got {bounds!r}. Pass container.bounds."
-        )
+    lo_hi = check_bounds(bounds)
     load = np.zeros(len(boxes))
     # the sensor's depth noise grows with the square of the distance (about 3 cm at
     # the back wall): the far surfaces get a wider berth than the side walls
-    inside = (
-        (pts[:, 0] > lo_hi[0] + margin)
-        & (pts[:, 0] < lo_hi[3] - margin)
-        & (pts[:, 1] < lo_hi[4] - WALL_MARGIN)
-        & (pts[:, 2] < lo_hi[5] - WALL_MARGIN)
-    )
-    pts = pts[inside]
+    pts = pts[interior_mask(pts, lo_hi, margin, WALL_MARGIN)]
     if not len(pts):
         return load
-    explained = np.zeros(len(pts), dtype=bool)
-    for b in boxes:
-        explained |= _inside(pts, b, margin)
-    free = pts[~explained]
+    free = pts[~in_any_box(pts, boxes, margin)]
     aabbs = np.array([b.aabb for b in boxes])
     xmin, ymin, _, xmax, ymax, zmax = (aabbs[:, k, None] for k in range(6))
     above = (

@@ -41,7 +41,7 @@ from scipy import ndimage
 
 from ..exceptions import InvalidInputError
 from .geometry import Box, check_boxes
-from .points import check_points
+from .points import DEFAULT_BOUNDS, check_bounds, check_points, in_any_box, interior_mask
 
 __all__ = ["PHANTOM_DEFAULTS", "carton_counts", "check_phantom_options", "phantom_boxes"]
 
@@ -57,8 +57,6 @@ PHANTOM_DEFAULTS = {
     "split": True,
     "depth": "median",
 }
-#: The simulator's default container interior (xmin, ymin, zmin, xmax, ymax, zmax).
-DEFAULT_BOUNDS = (-1.175, 0.0, 0.0, 1.175, 4.0, 2.39)
 #: Extent (x, y, z) and mass of a carton when there is no detected box to learn from.
 DEFAULT_CARTON = ((0.6, 0.4, 0.4), 10.0)
 #: Overlap (m) below which a phantom and a detected box count as touching, not cutting.
@@ -101,24 +99,6 @@ def check_phantom_options(**options) -> dict:
         raise InvalidInputError(
             f"phantom option split must be True or False; got {out['split']!r}."
         )
-    return out
-
-
-def _check_bounds(bounds) -> np.ndarray:
-    lo_hi = np.asarray(bounds, dtype=np.float64)
-    if lo_hi.shape != (6,) or not np.all(np.isfinite(lo_hi)) or np.any(lo_hi[3:] <= lo_hi[:3]):
-        raise InvalidInputError(
-            f"bounds must be 6 finite numbers (xmin, ymin, zmin, xmax, ymax, zmax) with each "
-            f"max above its min; got {bounds!r}. Pass container.bounds."
-        )
-    return lo_hi
-
-
-def _explained(points: np.ndarray, boxes: list[Box], margin: float) -> np.ndarray:
-    out = np.zeros(len(points), dtype=bool)
-    for b in boxes:
-        local = (points - np.asarray(b.position)) @ b.rotation
-        out |= np.all(np.abs(local) <= 0.5 * np.asarray(b.size) + margin, axis=1)
     return out
 
 
@@ -225,18 +205,11 @@ def phantom_boxes(boxes, points, *, bounds=DEFAULT_BOUNDS, **options) -> list[Bo
     boxes = list(check_boxes(boxes)) if len(boxes) else []
     pts = check_points(points)
     opt = check_phantom_options(**options)
-    lo_hi = _check_bounds(bounds)
+    lo_hi = check_bounds(bounds)
     margin = opt["margin"]
-    inside = (
-        (pts[:, 0] > lo_hi[0] + margin)
-        & (pts[:, 0] < lo_hi[3] - margin)
-        & (pts[:, 1] < lo_hi[4] - opt["wall_margin"])
-        & (pts[:, 2] < lo_hi[5] - opt["wall_margin"])
-        & (pts[:, 2] > lo_hi[2] + opt["floor_margin"])
-    )
-    pts = pts[inside]
+    pts = pts[interior_mask(pts, lo_hi, margin, opt["wall_margin"], opt["floor_margin"])]
     if len(pts):
-        pts = pts[~_explained(pts, boxes, margin)]
+        pts = pts[~in_any_box(pts, boxes, margin)]
     if len(pts) < opt["min_points"]:
         return []
     if boxes:
