@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
 import numbers
 import warnings
 
@@ -152,3 +153,13 @@ def check_positive_int(value, name: str, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < minimum:
         raise InvalidInputError(f"{name} must be an integer >= {minimum}; got {value!r}.")
     return int(value)
+
+
+def is_positive_number(value) -> bool:
+    """Whether ``value`` is a finite real number > 0 (a Python or numpy int or float, not bool)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return False
+    try:
+        return math.isfinite(value) and bool(value > 0)
+    except OverflowError:  # an int too large for a float
+        return False

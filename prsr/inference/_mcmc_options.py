@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import is_positive_number
 from ..exceptions import InvalidInputError
 from . import _mcmc_kernels as K
 from .options import (  # noqa: F401 - re-exported for mcmc
@@ -58,12 +59,7 @@ def work_budget(n: int) -> int:
 
 
 def _check_target_mcse(value) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.floating, np.integer))
-        or not np.isfinite(value)
-        or value <= 0
-    ):
+    if not is_positive_number(value):
         raise InvalidInputError(
             f"target_mcse must be a positive number (the Monte Carlo standard error to reach on "
             f"every marginal); got {value!r}."

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from .._validation import is_positive_number
 from ..exceptions import InvalidInputError
 from ._cost_draws import mcse_ess_columns, rb_costs
 from .posterior import best_two
@@ -29,12 +30,7 @@ def check_settle(value) -> float | None:
     """None (off) or a positive number of standard errors."""
     if value is None:
         return None
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.integer, np.floating))
-        or not math.isfinite(value)
-        or value <= 0
-    ):
+    if not is_positive_number(value):
         raise InvalidInputError(
             f"settle must be None or a positive number of Monte Carlo standard errors (the "
             f"margin of the best object over the runner-up at which a run may stop); got "
