@@ -218,7 +218,7 @@ def run(args: argparse.Namespace) -> int:
         report["unseen_load"] = {
             i: float(u) for i, u in zip(scene.ids, decision.unseen_load, strict=True)
         }
-    if decision_movers(decision) is not None:
+    if getattr(decision, "physics_movers", None) is not None:
         report["physics_movers"] = {
             i: float(m)
             for i, m in zip(scene.ids, decision.physics_movers, strict=True)
@@ -247,8 +247,8 @@ def _recommended(args, scene, P, points, options):
     """The recommended maker's decision; the container's interior from the scene's frame."""
     import numpy as np
 
-    from ..decision.evidence import DEFAULT_BOUNDS
     from ..decision.policies import recommended
+    from ..scene.points import DEFAULT_BOUNDS
     from ..sim import Container
 
     frame = dict(scene.frame or {})
@@ -271,11 +271,6 @@ def _recommended(args, scene, P, points, options):
         random_state=args.seed,
         bounds=bounds,
     )
-
-
-def decision_movers(decision):
-    """The removal check's movers of a recommended decision, or None."""
-    return getattr(decision, "physics_movers", None)
 
 
 def _choice_lines(report: dict) -> list:

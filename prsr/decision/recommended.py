@@ -61,7 +61,8 @@ from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
 from ..inference.posterior import argmin_cost, best_two
 from ..scene import check_boxes, check_points
-from ..scene.phantoms import DEFAULT_BOUNDS, carton_counts, check_phantom_options, phantom_boxes
+from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
+from ..scene.points import DEFAULT_BOUNDS
 from ._decide import METHODS, choose_method
 from ._result import Decision
 from .evidence import (
@@ -304,7 +305,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             Seed of the sampler.
         bounds : sequence of 6 floats, optional
             The container's interior, for :func:`unseen_load` (default: as in
-            ``load_options``, else :data:`prsr.decision.evidence.DEFAULT_BOUNDS`).
+            ``load_options``, else :data:`prsr.scene.points.DEFAULT_BOUNDS`).
 
         Returns
         -------

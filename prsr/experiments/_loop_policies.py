@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..decision import AUTO_EXACT_MAX_N, policies
-from ..decision.recommended import RecommendedDecisionMaker
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
 from ..sim.detected import DetectedRemovalCheck
 from ._names import POLICIES
 
-#: Sampler options of the payoff policy in the loop when none are given: 500
+#: Sampler options of the payoff policy in the loop when none are given (the recommended
+#: ones get the same from :func:`prsr.policies.recommended`): 500
 #: kept draws per chain instead of :func:`prsr.sample_posterior`'s 4000 (its
 #: adaptive thinning, R-hat and MCSE checks still apply).  The decision needs the
 #: argmin of the expected costs only; ``benchmarks/bench_unload.py`` measures how
@@ -199,9 +199,9 @@ def make_policy(
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
     if name.startswith("recommended"):
-        options = {**SAMPLER_OPTIONS, **decide_options}
+        # prsr.policies.recommended: the shipped maker, its 500 draws per chain included
         if name == "recommended-nophysics":
-            maker = RecommendedDecisionMaker(classifier, method=method, **options)
+            maker = policies.recommended(classifier, physics=False, method=method, **decide_options)
             return _MakerPolicy(name, maker)
         sim = sim_options or {}
         settings = {k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
@@ -209,7 +209,9 @@ def make_policy(
             for k in ("pos_noise", "yaw_noise", "size_noise"):
                 settings[k] = getattr(detection, k)
         check = _TimedCheck(DetectedRemovalCheck(**settings))
-        maker = RecommendedDecisionMaker(classifier, method=method, removal_check=check, **options)
+        maker = policies.recommended(
+            classifier, method=method, removal_check=check, **decide_options
+        )
         return _RecommendedPolicy(name, maker, check)
     if decide_options and name != "payoff":
         raise InvalidInputError(
