@@ -137,11 +137,14 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
             first = offset + done // every
 
             def chain(c, todo=todo, first=first):
+                # private copies of the hot rows: shared ones false-share cache lines
+                own = [a[c].copy() for a in (succ, pred, states, counts)]
                 K.advance_chain(
-                    succ[c], pred[c], model.p_on, model.p_off, model.log_odds, states[c],
-                    counts[c], todo, every, moves, move_set, reverse_p, record, first,
+                    own[0], own[1], model.p_on, model.p_off, model.log_odds, own[2],
+                    own[3], todo, every, moves, move_set, reverse_p, record, first,
                     codes[c] if record else codes[c, :0], kept[c] if record else kept[c, :0],
                 )  # fmt: skip
+                succ[c], pred[c], states[c], counts[c] = own
 
             run_threads(chain, range(num_chains))
             done += todo
