@@ -1,13 +1,16 @@
 """A pybullet world holding the container and boxes (private module).
 
-Every simulation opens its own ``pybullet.DIRECT`` client and closes it
-afterwards, creates the container first and the boxes in list order, and steps
-with a fixed time step and solver iteration count: the same inputs therefore
-give bit-identical outputs whatever ran before in the process.
+Every simulation runs in an empty ``pybullet.DIRECT`` world (a client of its own,
+emptied with ``resetSimulation`` before each use and kept for the next: opening a
+client costs about 20 ms, resetting one about 1 ms), creates the container first
+and the boxes in list order, and steps with a fixed time step and solver
+iteration count: the same inputs therefore give bit-identical outputs whatever
+ran before in the process or in the client.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from contextlib import contextmanager
 
@@ -23,15 +26,37 @@ from ._pybullet import pybullet as p
 GROUND_DROP = 1.0
 
 
+# Idle clients of this process (a forked child opens its own), reused by physics_client.
+_IDLE: list[int] = []
+_IDLE_PID = [os.getpid()]
+MAX_IDLE = 4
+
+
 @contextmanager
 def physics_client():
-    """A fresh DIRECT pybullet client, disconnected on exit."""
-    cid = p.connect(p.DIRECT)
-    if cid < 0:  # pragma: no cover - only when pybullet cannot start
-        raise SimulationError("pybullet could not open a DIRECT physics client.")
+    """An empty DIRECT pybullet client of its own: a reset idle one, or a new one.
+
+    On exit the client goes back to the idle clients (at most ``MAX_IDLE`` are kept;
+    one whose use raised is disconnected).  Nested uses get different clients.
+    """
+    if _IDLE_PID[0] != os.getpid():  # inherited from the parent: not ours to use
+        _IDLE.clear()
+        _IDLE_PID[0] = os.getpid()
+    if _IDLE:
+        cid = _IDLE.pop()
+        p.resetSimulation(physicsClientId=cid)
+    else:
+        cid = p.connect(p.DIRECT)
+        if cid < 0:  # pragma: no cover - only when pybullet cannot start
+            raise SimulationError("pybullet could not open a DIRECT physics client.")
     try:
         yield cid
-    finally:
+    except BaseException:
+        p.disconnect(physicsClientId=cid)
+        raise
+    if len(_IDLE) < MAX_IDLE:
+        _IDLE.append(cid)
+    else:
         p.disconnect(physicsClientId=cid)
 
 

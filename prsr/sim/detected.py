@@ -211,7 +211,8 @@ class DetectedRemovalCheck:
         return out
 
     def _run(self, boxes: list[Box], removed: int | None, held: np.ndarray):
-        """One run: (end poses, displacement (m), rotation (degrees)) of every box.
+        """One run: (end poses, displacement (m), rotation (degrees)) of every box; the
+        end poses only for the control run (``removed`` None), which alone uses them.
 
         The removed box is left out (its rows are zeros); held boxes are static.
         """
@@ -230,9 +231,9 @@ class DetectedRemovalCheck:
         disp, rot = np.zeros(len(boxes)), np.zeros(len(boxes))
         disp[kept] = np.linalg.norm(pos - start_pos, axis=1)
         rot[kept] = _world.rotation_angles(start_quat, quat)
-        ends = list(boxes)
-        for k, x, q in zip(kept, pos, quat, strict=True):
-            ends[k] = boxes[k].moved(position=x, orientation=q)
+        if removed is not None:
+            return None, disp, rot
+        ends = [b.moved(position=x, orientation=q) for b, x, q in zip(boxes, pos, quat)]
         return ends, disp, rot
 
     def _movers(
