@@ -46,6 +46,7 @@ from tqdm.auto import tqdm
 
 from .._validation import check_positive_int, check_random_state
 from . import _mcmc_kernels as K
+from . import _mcmc_summaries
 from ._cost_draws import sampled_cost_summaries
 from ._mcmc_options import (  # noqa: F401 - the options' old home
     DEFAULT_NUM_CHAINS,
@@ -171,22 +172,22 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
             np.all(stats[off, 1][short] >= 0.5 * num_chains * draws)
         )
 
-    stats, partial, settled = None, False, False
+    stats, full, settled = None, False, False
     filled = num_samples  # draws held per chain: num_samples, or 3/4 of it after a 1.5x round
     while adaptive and num_samples >= 4:
-        # Once the work budget is spent, or when a settled decision may end the run,
-        # only R-hat decides, and R-hat alone is cheap: the ESS and MCSE of the edges
-        # are computed when needed, for the last round.
+        # R-hat alone is cheap, and decides while it fails, once the work budget is
+        # spent, and when a settled decision ends the run: the ESS and MCSE of the
+        # edges are computed only when read (and for the last round, below).
         held = codes[:, :filled]
         partial = sweeps >= num_warmup + budget
-        if settle is not None and not partial:
-            stats = _stats(held, table, rhat_only=True)
-            if bool(np.all(stats[off, 0] <= RHAT_THRESHOLD)) and is_settled(
-                held, model.p_on, settle
-            ):
-                partial = settled = True
-                break
-        stats = _stats(held, table, rhat_only=partial)
+        stats = _stats(held, table, rhat_only=True)
+        rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
+        full = not partial and (rhat_ok or _mcmc_summaries.GROWTH_STEP < 2.0)
+        if settle is not None and full and rhat_ok and is_settled(held, model.p_on, settle):
+            full, settled = False, True
+            break
+        if full:
+            stats = _stats(held, table)
         if finished(stats, filled):
             break
         factor = growth_factor(stats[off], target_mcse, filled * num_chains, partial)
@@ -204,7 +205,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         stats = None
     if filled < num_samples:
         codes, kept = codes[:, :filled].copy(), kept[:, :filled].copy()
-    if (diagnose or adaptive) and (stats is None or partial):
+    if (diagnose or adaptive) and (stats is None or not full):
         stats = _stats(codes, table)
     if bar is not None:
         bar.close()
