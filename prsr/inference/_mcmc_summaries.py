@@ -109,6 +109,7 @@ class _Run:
     seconds: float
     references: np.ndarray  # (R, n) successor masks of the mode check's reference worlds
     settled: bool = False  # stopped by ``settle``: the decision's margin is many MCSEs
+    rungs: object = None  # the tempered rungs (prsr.inference._tempering.Rungs) or None
 
 
 def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
@@ -119,6 +120,35 @@ def _rb_marginals(codes: np.ndarray, p_on: np.ndarray) -> np.ndarray:
     marginals = (free * p_on + forced_on) / (C * D)
     np.fill_diagonal(marginals, 0.0)
     return marginals
+
+
+def run_diagnostics(run: _Run, num_warmup: int, kernel) -> dict:
+    """The ``diagnostics`` of :func:`~prsr.sample_posterior` (before the cost summaries)."""
+    n = run.model.n
+    C, D = run.codes.shape[:2]
+    rhat, ess, mcse = (run.stats[:, k].reshape(n, n) for k in range(3))
+    off = ~np.eye(n, dtype=bool)
+    return {
+        "rhat": rhat,
+        "ess": ess,
+        "mcse": mcse,
+        "max_rhat": float(rhat[off].max()) if n > 1 else 1.0,
+        "min_ess": float(ess[off].min()) if n > 1 else float(C * D),
+        "max_mcse": float(mcse[off].max()) if n > 1 else 0.0,
+        "acceptance": _acceptance(run.counts),
+        "num_chains": C,
+        "num_samples": D,
+        "num_warmup": int(num_warmup),
+        "thin": run.thin,
+        "num_sweeps": run.num_sweeps,
+        "rounds": run.rounds,
+        "kernel": kernel,
+        "mode_check": _mode_check(run),
+        "settled": run.settled,
+        "seconds": run.seconds,
+        "tempering": None if run.rungs is None else tuple(float(b) for b in run.rungs.betas),
+        "swap_acceptance": () if run.rungs is None else run.rungs.swap_rates(),
+    }
 
 
 def _rate(num, den) -> float:

@@ -72,9 +72,11 @@ from ._mcmc_summaries import (  # noqa: F401
     _warn_if_unconverged,
     growth_factor,
     next_round,
+    run_diagnostics,
 )
 from ._settle import check_settle, is_settled
 from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
+from ._tempering import Rungs, check_tempering
 from ._threads import run_threads
 from .posterior import Posterior
 from .rejection import rejection_posterior
@@ -89,7 +91,7 @@ MAX_N = K.MAX_N
 # fmt: off
 def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweeps,
          random_state, init, kernel, progress, diagnose=True, moves=None,
-         settle=None) -> _Run:
+         settle=None, tempering=None) -> _Run:
     # fmt: on
     model = world_model_of(P)
     if num_samples is None:
@@ -102,6 +104,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     target_mcse = _check_target_mcse(target_mcse)
     move_set = _move_set(kernel)
     settle = check_settle(settle)
+    ladder = check_tempering(tempering)
     rng = check_random_state(random_state)
     start = time.perf_counter()
     n = model.n
@@ -121,6 +124,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     codes = np.zeros((num_chains, num_samples, n, n), dtype=np.int8)
     kept = np.zeros((num_chains, num_samples, n), dtype=np.uint64)
     moves = -(-n // 4) if moves is None else moves
+    rungs = None if ladder is None else Rungs(model, ladder, succ, pred)
     table = _code_table(model)
     bar = None
     if progress:
@@ -139,14 +143,18 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
             def chain(c, todo=todo, first=first):
                 # private copies of the hot rows: shared ones false-share cache lines
                 own = [a[c].copy() for a in (succ, pred, states, counts)]
-                K.advance_chain(
-                    own[0], own[1], model.p_on, model.p_off, model.log_odds, own[2],
-                    own[3], todo, every, moves, move_set, reverse_p, record, first,
-                    codes[c] if record else codes[c, :0], kept[c] if record else kept[c, :0],
-                )  # fmt: skip
+                out = (codes[c], kept[c]) if record else (codes[c, :0], kept[c, :0])
+                args = (todo, every, moves, move_set, reverse_p, record, first, *out)
+                if rungs is None:
+                    K.advance_chain(own[0], own[1], model.p_on, model.p_off, model.log_odds,
+                                    own[2], own[3], *args)  # fmt: skip
+                else:
+                    rungs.advance(c, *own, *args)
                 succ[c], pred[c], states[c], counts[c] = own
 
             run_threads(chain, range(num_chains))
+            if rungs is not None:
+                rungs.phase += todo
             done += todo
             if bar is not None:
                 bar.update(todo)
@@ -209,7 +217,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     if bar is not None:
         bar.close()
     return _Run(model, codes, kept, counts, thin, sweeps, rounds, stats,
-                time.perf_counter() - start, references, settled)  # fmt: skip
+                time.perf_counter() - start, references, settled, rungs)  # fmt: skip
 
 
 def sample_posterior(
@@ -226,6 +234,7 @@ def sample_posterior(
     kernel: str = "full",
     progress: bool = False,
     settle: float | None = None,
+    tempering=None,
 ) -> Posterior:
     r"""Posterior support marginals by constrained MCMC over consistent worlds.
 
@@ -286,6 +295,13 @@ def sample_posterior(
         object's by at least ``settle`` MCSEs of their per-draw difference (ESS
         >= 400), however large the MCSE of other edges: the decision is taken,
         the marginals may be coarser than ``target_mcse`` (docs/sampler.md).
+    tempering : None, int or sequence of float, default None
+        Parallel tempering (docs/sampler.md): every chain carries a ladder of rungs
+        that target the posterior with its log-odds scaled by beta (hard evidence
+        stays hard) and exchange worlds after every sweep; only the rung beta = 1 is
+        kept.  None: no tempering (the chains of before, bit for bit); an int R: R
+        rungs, beta geometric from 1 down to 0.5; a sequence: the betas themselves,
+        strictly decreasing from 1.  Each rung costs one sweep per sweep.
 
     Returns
     -------
@@ -298,7 +314,9 @@ def sample_posterior(
         of each move), ``"num_chains"``, ``"num_samples"``, ``"num_warmup"``,
         ``"thin"``, ``"num_sweeps"`` (per chain), ``"rounds"``, ``"kernel"``,
         ``"mode_check"`` (expected and observed visits of the reference worlds,
-        see Warns), ``"settled"`` (stopped by ``settle``), ``"seconds"``;
+        see Warns), ``"settled"`` (stopped by ``settle``), ``"seconds"``,
+        ``"tempering"`` (the betas, or None) and ``"swap_acceptance"`` (accepted
+        exchanges of each adjacent pair of rungs, over all chains);
         ``prob_best``, ``prob_zero_cost``, ``expected_cost_mcse`` and
         ``margin_mcse`` from the kept draws (their
         MCSEs in ``"prob_best_mcse"``, ``"prob_zero_cost_mcse"``).
@@ -330,34 +348,12 @@ def sample_posterior(
     run = _run(P, num_samples=num_samples, num_warmup=num_warmup, num_chains=num_chains,
                thin=thin, target_mcse=target_mcse, max_sweeps=max_sweeps,
                random_state=random_state, init=init, kernel=kernel, progress=progress,
-               settle=settle)  # fmt: skip
-    model = run.model
-    n = model.n
+               settle=settle, tempering=tempering)  # fmt: skip
     C, D = run.codes.shape[:2]
-    marginals = _rb_marginals(run.codes, model.p_on)
-    rhat, ess, mcse = (run.stats[:, k].reshape(n, n) for k in range(3))
-    off = ~np.eye(n, dtype=bool)
-    diagnostics = {
-        "rhat": rhat,
-        "ess": ess,
-        "mcse": mcse,
-        "max_rhat": float(rhat[off].max()) if n > 1 else 1.0,
-        "min_ess": float(ess[off].min()) if n > 1 else float(C * D),
-        "max_mcse": float(mcse[off].max()) if n > 1 else 0.0,
-        "acceptance": _acceptance(run.counts),
-        "num_chains": C,
-        "num_samples": D,
-        "num_warmup": int(num_warmup),
-        "thin": run.thin,
-        "num_sweeps": run.num_sweeps,
-        "rounds": run.rounds,
-        "kernel": kernel,
-        "mode_check": _mode_check(run),
-        "settled": run.settled,
-        "seconds": run.seconds,
-    }
+    marginals = _rb_marginals(run.codes, run.model.p_on)
+    diagnostics = run_diagnostics(run, num_warmup, kernel)
     _warn_if_unconverged(diagnostics)
-    costs = sampled_cost_summaries(run.codes, run.succ, model.p_on, marginals.sum(axis=1))
+    costs = sampled_cost_summaries(run.codes, run.succ, run.model.p_on, marginals.sum(axis=1))
     diagnostics.update(costs.pop("diagnostics"))
     return Posterior(marginals, method="mcmc", num_worlds=C * D, diagnostics=diagnostics, **costs)
 
@@ -375,6 +371,7 @@ def sample_worlds(
     init="spread",
     kernel: str = "full",
     progress: bool = False,
+    tempering=None,
 ) -> np.ndarray:
     """The worlds kept by the chains of :func:`sample_posterior` (same arguments).
 
@@ -394,6 +391,6 @@ def sample_worlds(
     run = _run(P, num_samples=num_samples, num_warmup=num_warmup, num_chains=num_chains,
                thin=thin, target_mcse=target_mcse, max_sweeps=max_sweeps,
                random_state=random_state, init=init, kernel=kernel, progress=progress,
-               diagnose=False)  # fmt: skip
+               diagnose=False, tempering=tempering)  # fmt: skip
     C, D, n = run.succ.shape
     return K.worlds_from_masks(run.succ.reshape(C * D, n), n).reshape(C, D, n, n)

@@ -44,6 +44,7 @@ class SamplerOptions:
     kernel: str = "full"
     progress: bool = False
     settle: float | None = None
+    tempering: object = None
 
     @classmethod
     def from_keywords(cls, options: dict) -> SamplerOptions:

@@ -1,0 +1,199 @@
+"""Parallel tempering (issue 14): the tempered chains against exact inference, the cold
+chain of before, reproducibility and the argument's checks."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from test_mcmc import _check_against_exact, _exact
+
+from prsr._synthetic import frustrated_matrix, regime_matrix, stacked_scene_matrix
+from prsr.exceptions import ConvergenceWarning, InvalidInputError
+from prsr.inference import _mcmc_kernels as K
+from prsr.inference._tempering import DEFAULT_BETA_MIN, check_tempering, rung_models
+from prsr.inference.mcmc import _run, sample_posterior, sample_worlds, world_model_of
+from prsr.inference.options import SamplerOptions
+
+LADDERS = [2, (1.0, 0.6, 0.3)]
+
+
+# ------------------------------------------------------------------ the ladder
+
+
+def test_an_int_is_a_geometric_ladder_down_to_beta_min():
+    betas = check_tempering(4)
+    assert betas[0] == 1.0 and betas[-1] == pytest.approx(DEFAULT_BETA_MIN)
+    np.testing.assert_allclose(betas[1:] / betas[:-1], DEFAULT_BETA_MIN ** (1 / 3))
+    assert check_tempering(None) is None
+    np.testing.assert_array_equal(check_tempering(1), [1.0])
+    np.testing.assert_array_equal(check_tempering([1, 0.5]), [1.0, 0.5])
+
+
+def test_rungs_scale_the_log_odds_and_keep_hard_evidence_hard():
+    P = regime_matrix("hard", 6, 3)
+    model = world_model_of(P)
+    betas = np.array([1.0, 0.5, 0.2])
+    p_on, p_off, log_odds, energy_lo = rung_models(model, betas)
+    np.testing.assert_array_equal(p_on[0], model.p_on)
+    np.testing.assert_array_equal(log_odds[0], model.log_odds)
+    off = ~np.eye(6, dtype=bool)
+    soft = off & (P > 0) & (P < 1)
+    for r, beta in enumerate(betas):
+        expected = 1.0 / (1.0 + np.exp(-beta * np.log(P[soft] / (1 - P[soft]))))
+        np.testing.assert_allclose(p_on[r][soft], expected, rtol=1e-12)
+        np.testing.assert_allclose(p_on[r] + p_off[r], np.where(off, 1.0, p_on[r] + p_off[r]))
+        assert np.all(p_on[r][off & (P == 1)] == 1.0) and np.all(p_off[r][off & (P == 1)] == 0)
+        assert np.all(p_on[r][off & (P == 0)] == 0.0) and np.all(p_off[r][off & (P == 0)] == 1)
+    assert np.all(np.isfinite(energy_lo)) and np.all(energy_lo[~soft] == 0)
+
+
+# ------------------------------------------------------------------ tempering off / one rung
+
+
+def test_tempering_off_and_a_single_rung_are_the_chains_of_before_bit_for_bit():
+    # one rung runs the tempered kernel with no swap: the same random draws, the same
+    # moves in the same order as advance_chain, hence the same chains
+    P = regime_matrix("uniform", 6, 4)
+    base = sample_posterior(P, random_state=11)
+    for tempering in (None, 1, [1.0]):
+        post = sample_posterior(P, random_state=11, tempering=tempering)
+        np.testing.assert_array_equal(post.marginals, base.marginals)
+        np.testing.assert_array_equal(post.diagnostics["rhat"], base.diagnostics["rhat"])
+        assert post.diagnostics["rounds"] == base.diagnostics["rounds"]
+        assert post.diagnostics["acceptance"] == base.diagnostics["acceptance"]
+    assert base.diagnostics["tempering"] is None and base.diagnostics["swap_acceptance"] == ()
+    w0 = sample_worlds(P, num_samples=200, random_state=2)
+    w1 = sample_worlds(P, num_samples=200, random_state=2, tempering=1)
+    np.testing.assert_array_equal(w0, w1)
+    tempered = sample_worlds(P, num_samples=200, random_state=2, tempering=2)
+    assert not np.array_equal(w0, tempered)
+
+
+# ------------------------------------------------------------------ against exact marginals
+
+
+@pytest.mark.parametrize("tempering", LADDERS)
+@pytest.mark.parametrize("case", ["stacked", "uniform", "hard", "confident"])
+def test_tempered_marginals_match_exact(case, tempering):
+    if case == "stacked":
+        P = stacked_scene_matrix(7, 1)[0]
+    else:
+        P = regime_matrix(case, 6, 200)
+    post = sample_posterior(P, random_state=5, tempering=tempering)
+    _check_against_exact(P, post, _exact(P) if P.shape[0] <= 6 else _exact_big(P))
+    rates = post.diagnostics["swap_acceptance"]
+    assert len(rates) == len(check_tempering(tempering)) - 1
+    assert all(0.0 < r <= 1.0 for r in rates)
+
+
+def _exact_big(P):
+    from prsr.inference.exact import exact_posterior
+
+    return exact_posterior(P).marginals
+
+
+@pytest.mark.parametrize("eps", [0.01, 0.1])
+@pytest.mark.parametrize("n", [6, 7])
+def test_tempered_frustrated_posteriors_match_exact(n, eps):
+    P = frustrated_matrix(n, eps)
+    exact = _exact(P) if n <= 6 else _exact_big(P)
+    for seed in range(3):
+        post = sample_posterior(P, random_state=seed, tempering=3)  # any warning fails
+        _check_against_exact(P, post, exact)
+
+
+def test_tempering_alone_crosses_the_frustrated_modes():
+    # Without the module reversal, and with every chain started from the empty world, the
+    # cold chains settle in one of the two frustrated modes and agree (marginal 0.99 for
+    # 0.495, R-hat below 1.01); only the mode check sees it.  Between the modes lie worlds about
+    # ((1 - eps) / eps)^3 less likely; the rung at beta 0.3 pays about a third of those
+    # nats, and the exchanges carry its crossings down to the cold rung.
+    P = frustrated_matrix(6, 0.01)
+    exact = _exact(P)
+    options = dict(kernel="gibbs+split-merge+class+node", init="empty", random_state=1)
+    with pytest.warns(ConvergenceWarning, match="missed a mode"):
+        cold = sample_posterior(P, **options)
+    assert cold.diagnostics["max_rhat"] <= 1.01
+    assert np.abs(cold.marginals - exact).max() > 0.4  # the failure tempering removes
+    hot = sample_posterior(P, tempering=(1.0, 0.6, 0.3), **options)
+    _check_against_exact(P, hot, exact)
+
+
+def test_every_tempered_world_respects_hard_evidence():
+    P = regime_matrix("hard", 7, 9)
+    worlds = sample_worlds(P, num_samples=300, random_state=3, tempering=(1.0, 0.5, 0.2))
+    flat = worlds.reshape(-1, 7, 7)
+    assert np.all(flat[:, P == 1]) and not np.any(flat[:, (P == 0) & ~np.eye(7, dtype=bool)])
+    for W in flat[::50]:
+        assert np.array_equal(W, W | (W.astype(int) @ W.astype(int) > 0) & ~np.eye(7, dtype=bool))
+
+
+# ------------------------------------------------------------------ counters, seeds
+
+
+def test_counters_are_those_of_rung_0_and_swaps_are_counted_per_pair():
+    P = regime_matrix("uniform", 6, 1)
+    kwargs = dict(num_samples=400, num_warmup=100, num_chains=2, thin=1, target_mcse=0.005,
+                  max_sweeps=None, random_state=0, init="spread", kernel="full",
+                  progress=False)  # fmt: skip
+    run = _run(P, tempering=4, **kwargs)
+    sweeps = 500
+    moves = 2  # ceil(6 / 4)
+    assert np.all(run.counts[:, K.NODE_TRIED] == sweeps * moves)  # one rung's proposals
+    swaps = run.rungs.swaps
+    assert swaps.shape == (2, 3, 2)
+    # even sweeps try pairs (0, 1), (2, 3); odd sweeps (1, 2)
+    np.testing.assert_array_equal(swaps[:, :, 0], [[250, 250, 250], [250, 250, 250]])
+    assert np.all(swaps[:, :, 1] <= swaps[:, :, 0]) and np.all(swaps[:, :, 1] > 0)
+    two = _run(P, tempering=2, **kwargs)
+    np.testing.assert_array_equal(two.rungs.swaps[:, 0, 0], [sweeps, sweeps])
+
+
+def test_same_seed_same_tempered_result_whatever_the_thread_count():
+    P = regime_matrix("sparse", 8, 0)
+    a = sample_posterior(P, num_samples=500, thin=2, random_state=42, tempering=3)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        b = sample_posterior(P, num_samples=500, thin=2, random_state=42, tempering=3)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(a.marginals, b.marginals)
+    assert a.diagnostics["swap_acceptance"] == b.diagnostics["swap_acceptance"]
+    c = sample_posterior(P, num_samples=500, thin=2, random_state=43, tempering=3)
+    assert not np.array_equal(a.marginals, c.marginals)
+
+
+def test_decide_and_sampler_options_take_tempering():
+    from prsr.decision import decide
+
+    P = regime_matrix("uniform", 6, 2)
+    d = decide(P, method="mcmc", random_state=0, num_samples=500, thin=1, tempering=2)
+    assert d.diagnostics["tempering"] == (1.0, 0.5)
+    assert SamplerOptions(tempering=3).keywords()["tempering"] == 3
+
+
+# ------------------------------------------------------------------ bad arguments
+
+
+@pytest.mark.parametrize(
+    ("tempering", "match"),
+    [
+        (0, r"tempering as an int is the number of rungs.*>= 1; got 0\. Use"),
+        (-2, "got -2"),
+        (True, "tempering must be None, an int >= 1"),
+        ([0.5, 0.3], r"starting at 1; got \[0\.5, 0\.3\]\. Use e\.g\. tempering="),
+        ([1.0, 1.0], "strictly decreasing"),
+        ([1.0, 0.5, 0.0], "in \\(0, 1\\]"),
+        ([1.0, -0.5], "strictly decreasing"),
+        ([1.0, float("nan")], "strictly decreasing"),
+        ([], "strictly decreasing"),
+        ([[1.0, 0.5]], "strictly decreasing"),
+        ("hot", "got 'hot'"),
+        (2.5, "got 2.5"),
+    ],
+)
+def test_bad_tempering(tempering, match):
+    with pytest.raises(InvalidInputError, match=match):
+        sample_posterior(regime_matrix("uniform", 4, 0), tempering=tempering)
