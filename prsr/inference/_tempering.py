@@ -27,6 +27,37 @@ from . import _mcmc_kernels as K
 #: Smallest beta of the ladder that ``tempering=K`` (an int) spaces geometrically.
 DEFAULT_BETA_MIN = 0.5
 
+#: The rungs scale the log-odds of the edges whose log-odds exceed this (every finite one
+#: by default).  A larger value, e.g. 0 (only P > 1/2), tempers the likely edges alone: the
+#: energy of the swaps then sums over those edges only (the others keep beta = 1 on every
+#: rung and cancel), which keeps exchanges possible on a 40-box P whose 1500 unlikely
+#: edges make the energy of whole worlds too wide for any coarse ladder (benchmarks,
+#: part 15).  The swap rule is valid for any value: every rung is still a target whose
+#: rung 0 is the posterior.
+TEMPER_ABOVE = -np.inf
+
+
+#: ``tempering="auto"``: an adaptive run whose first round leaves some edge's split R-hat
+#: above the threshold (and which has a tempered edge of nonzero log-odds) continues
+#: on this ladder, with the untempered draws discarded as warm-up (benchmarks, part 15).
+AUTO_LADDER = (1.0, 0.97, 0.94)
+
+
+def tempering_plan(value) -> tuple[np.ndarray | None, bool]:
+    """The ladder of ``tempering`` (None: off) and whether it waits for the rule of "auto"."""
+    if isinstance(value, str) and value == "auto":
+        return np.asarray(AUTO_LADDER, dtype=float), True
+    return check_tempering(value), False
+
+
+def switch_on(model, rhat, threshold: float, fits: bool) -> bool:
+    """Rule of ``tempering="auto"`` at the end of a round: some R-hat (off-diagonal edges)
+    above ``threshold``, a tempered round of the same length ``fits`` in max_sweeps, and
+    some tempered edge has nonzero log-odds (else every rung is the posterior itself)."""
+    lo = model.log_odds
+    tempered = np.isfinite(lo) & (lo > TEMPER_ABOVE) & (lo != 0)
+    return fits and bool(np.any(rhat > threshold)) and bool(tempered.any())
+
 
 def check_tempering(value) -> np.ndarray | None:
     """None (off), or the ladder of betas: an int R >= 1 (R rungs, geometric from 1 down to
@@ -37,7 +68,8 @@ def check_tempering(value) -> np.ndarray | None:
         if value < 1:
             raise InvalidInputError(
                 f"tempering as an int is the number of rungs of the ladder and must be >= 1; "
-                f"got {value}. Use tempering=None for no tempering, or e.g. tempering=3."
+                f"got {value}. Use tempering=None for no tempering, or e.g. tempering=3 or "
+                f"'auto'."
             )
         if value == 1:
             return np.ones(1)
@@ -56,16 +88,20 @@ def check_tempering(value) -> np.ndarray | None:
         or not np.all(np.diff(betas) < 0)
     ):
         raise InvalidInputError(
-            f"tempering must be None, an int >= 1 (rungs) or a strictly decreasing sequence of "
-            f"betas in (0, 1] starting at 1; got {value!r}. Use e.g. tempering=(1.0, 0.7, 0.5)."
+            f"tempering must be None, 'auto', an int >= 1 (rungs) or a strictly decreasing "
+            f"sequence of betas in (0, 1] starting at 1; got {value!r}. Use e.g. "
+            f"tempering=(1.0, 0.7, 0.5)."
         )
     return betas
 
 
-def rung_models(model, betas):
-    """(p_on, p_off, log_odds) of shape (R, n, n) of the rungs, and the finite log-odds
-    (hard edges 0) that define the energy of the swaps.  Rung 0 is the model itself."""
+def rung_models(model, betas, above=None):
+    """(p_on, p_off, log_odds) of shape (R, n, n) of the rungs, and the log-odds of the
+    tempered edges (finite and above ``above``, default TEMPER_ABOVE; the others 0) that
+    define the energy of the swaps.  Rung 0 is the model itself."""
     lo = model.log_odds
+    above = TEMPER_ABOVE if above is None else above
+    tempered = np.isfinite(lo) & (lo > above)
     R = betas.size
     p_on = np.empty((R, *lo.shape))
     p_off = np.empty_like(p_on)
@@ -73,11 +109,11 @@ def rung_models(model, betas):
     p_on[0], p_off[0], log_odds[0] = model.p_on, model.p_off, lo
     with np.errstate(over="ignore", invalid="ignore"):
         for r in range(1, R):
-            scaled = betas[r] * lo  # +-inf stays +-inf, the diagonal 0
+            scaled = np.where(tempered, betas[r] * lo, lo)  # +-inf stays, the diagonal 0
             log_odds[r] = scaled
             p_on[r] = 1.0 / (1.0 + np.exp(-scaled))
             p_off[r] = 1.0 / (1.0 + np.exp(scaled))
-    energy_lo = np.where(np.isfinite(lo), lo, 0.0)
+    energy_lo = np.where(tempered, lo, 0.0)
     return p_on, p_off, log_odds, energy_lo
 
 

@@ -76,7 +76,7 @@ from ._mcmc_summaries import (  # noqa: F401
 )
 from ._settle import check_settle, is_settled
 from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
-from ._tempering import Rungs, check_tempering
+from ._tempering import Rungs, switch_on, tempering_plan
 from ._threads import run_threads
 from .posterior import Posterior
 from .rejection import rejection_posterior
@@ -104,7 +104,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     target_mcse = _check_target_mcse(target_mcse)
     move_set = _move_set(kernel)
     settle = check_settle(settle)
-    ladder = check_tempering(tempering)
+    ladder, auto = tempering_plan(tempering)
     rng = check_random_state(random_state)
     start = time.perf_counter()
     n = model.n
@@ -124,7 +124,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     codes = np.zeros((num_chains, num_samples, n, n), dtype=np.int8)
     kept = np.zeros((num_chains, num_samples, n), dtype=np.uint64)
     moves = -(-n // 4) if moves is None else moves
-    rungs = None if ladder is None else Rungs(model, ladder, succ, pred)
+    rungs = None if ladder is None or auto else Rungs(model, ladder, succ, pred)
     table = _code_table(model)
     bar = None
     if progress:
@@ -201,6 +201,9 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         plan = next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor)
         if plan is None:
             break
+        if auto and rungs is None and switch_on(model, stats[off, 0], RHAT_THRESHOLD,
+                                                sweeps + num_samples * thin <= max_sweeps):
+            rungs, plan = Rungs(model, ladder, succ, pred), (num_samples, 0, thin)  # fmt: skip
         add, start_at, thin = plan
         if start_at < filled:  # keep every other draw, continue at twice the thinning
             codes[:, :start_at] = codes[:, 1::2][:, :start_at]
@@ -300,8 +303,9 @@ def sample_posterior(
         that target the posterior with its log-odds scaled by beta (hard evidence
         stays hard) and exchange worlds after every sweep; only the rung beta = 1 is
         kept.  None: no tempering (the chains of before, bit for bit); an int R: R
-        rungs, beta geometric from 1 down to 0.5; a sequence: the betas themselves,
-        strictly decreasing from 1.  Each rung costs one sweep per sweep.
+        rungs, beta geometric from 1 down to 0.5; a sequence: the betas, strictly
+        decreasing from 1; ``"auto"``: an adaptive run whose first round leaves some
+        R-hat above 1.01 discards it as warm-up and goes on tempered.  Each rung costs a sweep.
 
     Returns
     -------

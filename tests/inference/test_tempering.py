@@ -11,7 +11,13 @@ from test_mcmc import _check_against_exact, _exact
 from prsr._synthetic import frustrated_matrix, regime_matrix, stacked_scene_matrix
 from prsr.exceptions import ConvergenceWarning, InvalidInputError
 from prsr.inference import _mcmc_kernels as K
-from prsr.inference._tempering import DEFAULT_BETA_MIN, check_tempering, rung_models
+from prsr.inference import _tempering
+from prsr.inference._tempering import (
+    DEFAULT_BETA_MIN,
+    check_tempering,
+    rung_models,
+    switch_on,
+)
 from prsr.inference.mcmc import _run, sample_posterior, sample_worlds, world_model_of
 from prsr.inference.options import SamplerOptions
 
@@ -129,6 +135,48 @@ def test_every_tempered_world_respects_hard_evidence():
         assert np.array_equal(W, W | (W.astype(int) @ W.astype(int) > 0) & ~np.eye(7, dtype=bool))
 
 
+# ------------------------------------------------------------------ tempering="auto"
+
+
+@pytest.mark.parametrize("regime", ["sparse", "uniform"])
+def test_auto_leaves_runs_whose_first_round_has_r_hat_below_the_threshold_alone(regime):
+    # uniform: three rounds, for the MCSE target, not for R-hat
+    P = regime_matrix(regime, 6, 1)
+    base = sample_posterior(P, random_state=11)
+    auto = sample_posterior(P, random_state=11, tempering="auto")
+    np.testing.assert_array_equal(auto.marginals, base.marginals)
+    assert auto.diagnostics["rounds"] == base.diagnostics["rounds"]
+    assert auto.diagnostics["tempering"] is None
+
+
+def test_auto_tempers_chains_that_disagree_after_the_first_round(monkeypatch):
+    # Without the module reversal, the spread starts put the chains in both frustrated
+    # modes and they do not cross: R-hat is large after the first round, the rule
+    # switches the ladder on, and the tempered run matches exact inference.  (The
+    # default AUTO_LADDER, chosen on the hard 40-box P, is too close to beta = 1 to cross
+    # this barrier: its rungs would need 1e6 sweeps; the reversal move does it instead.)
+    monkeypatch.setattr(_tempering, "AUTO_LADDER", (1.0, 0.6, 0.3))
+    P = frustrated_matrix(6, 0.01)
+    options = dict(kernel="gibbs+split-merge+class+node", random_state=2)
+    with pytest.warns(ConvergenceWarning, match="R-hat"):
+        cold = sample_posterior(P, max_sweeps=8500, **options)  # one round only
+    assert cold.diagnostics["max_rhat"] > 1.1
+    post = sample_posterior(P, tempering="auto", **options)
+    assert post.diagnostics["tempering"] == (1.0, 0.6, 0.3)
+    _check_against_exact(P, post, _exact(P))
+
+
+def test_auto_rule_needs_a_poor_r_hat_room_and_something_to_temper():
+    model = world_model_of(regime_matrix("uniform", 5, 0))
+    assert switch_on(model, np.array([1.0, 1.02]), 1.01, True)
+    assert not switch_on(model, np.array([1.0, 1.01]), 1.01, True)
+    assert not switch_on(model, np.array([1.0, 1.02]), 1.01, False)
+    flat = np.full((5, 5), 0.5)
+    hard = np.where(np.eye(5, dtype=bool), 0.0, np.triu(np.ones((5, 5)), 1))
+    for P in (flat, hard):  # every log-odds 0, or every one infinite
+        assert not switch_on(world_model_of(P), np.array([2.0]), 1.01, True)
+
+
 # ------------------------------------------------------------------ counters, seeds
 
 
@@ -182,7 +230,7 @@ def test_decide_and_sampler_options_take_tempering():
     [
         (0, r"tempering as an int is the number of rungs.*>= 1; got 0\. Use"),
         (-2, "got -2"),
-        (True, "tempering must be None, an int >= 1"),
+        (True, "tempering must be None, 'auto', an int >= 1"),
         ([0.5, 0.3], r"starting at 1; got \[0\.5, 0\.3\]\. Use e\.g\. tempering="),
         ([1.0, 1.0], "strictly decreasing"),
         ([1.0, 0.5, 0.0], "in \\(0, 1\\]"),
