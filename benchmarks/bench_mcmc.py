@@ -53,6 +53,15 @@ Prints, measured side by side in one run:
    against doubling on the hard 40-box P (3 matrices x seeds 0-4) and stacked walls of
    26 and 40 boxes: sweeps per chain, rounds, box and R-hat (seeded, independent of the load).
 
+15. parallel tempering (``tempering=``, issue 14) against the default on the hard 40-box
+   P, in one warm process, the configurations taking turns case by case (the first of
+   each case alternating): a few ladders on 3 matrices x seeds 5-9 to choose one (the
+   least total time), then the chosen ladder against the default on seeds 0-4 (part 8's)
+   as the report: seconds, rounds, max R-hat, chosen box, swap rates; then stacked
+   40-box scenes (min of 3), n = 64 at all-0.5 (a fixed-length run: the ladder's cost
+   where nothing is tempered) and part 7's frustrated family with the chosen ladder.
+   ``--ladders`` picks the candidates by name (see TEMPERING_LADDERS).
+
 Run:  .venv/bin/python benchmarks/bench_mcmc.py [--before DIR] [--only 7,8]
 """
 
@@ -60,6 +69,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import json
 import os
 import platform
@@ -632,12 +642,140 @@ def growth_steps():
         print(f"  {kind}: {total[2.0, kind]} sweeps doubling, {total[1.5, kind]} with 1.5x")
 
 
+#: Part 15's candidates: name -> (tempering=, TEMPER_ABOVE, AUTO_LADDER).  "all": every
+#: finite log-odds is scaled (docs/sampler.md); "likely": only those of P > 1/2; "auto":
+#: tempering="auto", the ladder switched on after a first round with R-hat above 1.01.
+TEMPERING_LADDERS = {
+    "all 2x0.6": ((1.0, 0.6), -np.inf, None),
+    "all 3x0.94": ((1.0, 0.97, 0.94), -np.inf, None),
+    "likely 3x0.45": ((1.0, 0.7, 0.45), 0.0, None),
+    "auto all 3x0.94": ("auto", -np.inf, (1.0, 0.97, 0.94)),
+    "auto likely 3x0.45": ("auto", 0.0, (1.0, 0.7, 0.45)),
+}
+
+
+@contextlib.contextmanager
+def _ladder(name):
+    from prsr.inference import _tempering
+
+    saved = _tempering.TEMPER_ABOVE, _tempering.AUTO_LADDER
+    tempering, above, auto = (None, -np.inf, None) if name is None else TEMPERING_LADDERS[name]
+    _tempering.TEMPER_ABOVE = above
+    _tempering.AUTO_LADDER = auto or saved[1]
+    try:
+        yield tempering
+    finally:
+        _tempering.TEMPER_ABOVE, _tempering.AUTO_LADDER = saved
+
+
+def _tempered_decision(P, seed, ladder, **options):
+    with _ladder(ladder) as tempering:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ConvergenceWarning)
+            d = decide(P, method="mcmc", random_state=seed, tempering=tempering, **options)
+        seconds = time.perf_counter() - t0
+    g = d.diagnostics
+    return dict(seconds=seconds, rounds=g["rounds"], rhat=g["max_rhat"], box=d.action,
+                swaps=g["swap_acceptance"], warned=bool(caught))  # fmt: skip
+
+
+def _tempering_table(cases, configs):
+    """Every config on every case, in turns (the first config of a case alternating)."""
+    rows = []
+    for k, (label, P, seed) in enumerate(cases):
+        order = configs if k % 2 == 0 else configs[::-1]
+        by = {c: _tempered_decision(P, seed, c) for c in order}
+        cells = []
+        for c in configs:
+            r = by[c]
+            swaps = "/".join(f"{x:.2f}" for x in r["swaps"]) or "-"
+            cells.append(f"{r['seconds']:>6.2f} {r['rounds']:>2} {r['rhat']:.4f} "
+                         f"{r['box']:>3}{'!' if r['warned'] else ' '} {swaps:>9}")  # fmt: skip
+        print(f"{label:>9} {seed:>4}: " + " | ".join(cells), flush=True)
+        rows.append(by)
+    for c in configs:
+        t = [by[c]["seconds"] for by in rows]
+        print(f"  {c or 'default':>14}: total {sum(t):7.2f} s, worst {max(t):6.2f} s, rounds "
+              f"{sum(by[c]['rounds'] for by in rows)}, max R-hat "
+              f"{max(by[c]['rhat'] for by in rows):.4f}, boxes "
+              f"{sorted({(lab, by[c]['box']) for (lab, _, _), by in zip(cases, rows)})}, "
+              f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
+    return rows
+
+
+def tempering(ladders=None):
+    names = ladders or list(TEMPERING_LADDERS)
+    print("\n15. Parallel tempering (issue 14) against the default: decide(P, method='mcmc'), "
+          "warm, configurations in turns; cells: seconds, rounds, max R-hat, box (! = "
+          "ConvergenceWarning), swap rates of the adjacent pairs")  # fmt: skip
+    for name in names:
+        print(f"  {name}: tempering={TEMPERING_LADDERS[name][0]}, TEMPER_ABOVE="
+              f"{TEMPERING_LADDERS[name][1]}")  # fmt: skip
+    hard_P = [hard_container_matrix(40, random_state=m) for m in range(3)]
+    print(f"choosing: hard 40-box P, seeds 5-9; columns: default | {' | '.join(names)} "
+          f"(load {os.getloadavg()[0]:.2f})")  # fmt: skip
+    cases = [(f"hard {m}", hard_P[m], seed) for m in range(3) for seed in range(5, 10)]
+    rows = _tempering_table(cases, [None, *names])
+    total = {c: sum(by[c]["seconds"] for by in rows) for c in names}
+    chosen = [min(names, key=total.get)]
+    autos = [c for c in names if TEMPERING_LADDERS[c][0] == "auto"]
+    if autos and chosen[0] not in autos:  # the best rule that could be a default, too
+        chosen.append(min(autos, key=total.get))
+    print(f"chosen (least total time): {chosen[0]}; best auto: {chosen[-1]}")
+    print(f"report: hard 40-box P, seeds 0-4 (part 8); default | {' | '.join(chosen)}")
+    cases = [(f"hard {m}", hard_P[m], seed) for m in range(3) for seed in range(5)]
+    _tempering_table(cases, [None, *chosen])
+    print(f"stacked 40-box scenes, seed 0, min of 3: default | {' | '.join(chosen)}")
+    for m in range(5):
+        P = stacked_scene_matrix(40, m)[0]
+        best = {}
+        for turn in range(3):
+            for c in [None, *chosen] if turn % 2 == 0 else [*chosen[::-1], None]:
+                r = _tempered_decision(P, 0, c)
+                if c not in best or r["seconds"] < best[c]["seconds"]:
+                    best[c] = r
+        print(f"  stacked {m}: " + " | ".join(
+            f"{best[c]['seconds']:.2f} s {best[c]['rounds']} rounds box {best[c]['box']} "
+            f"swaps {'/'.join(f'{x:.2f}' for x in best[c]['swaps']) or '-'}"
+            for c in (None, *chosen)), flush=True)  # fmt: skip
+    P = np.full((64, 64), 0.5)
+    np.fill_diagonal(P, 0.0)
+    for c in [None, *chosen, None, *chosen]:
+        r = _tempered_decision(P, 0, c, num_samples=500, thin=1)
+        print(f"  n = 64 all 0.5, 500 draws thin 1, {c or 'default'}: {r['seconds']:.2f} s, "
+              f"swaps {r['swaps']}", flush=True)  # fmt: skip
+    frustrated_with(chosen[-1])
+
+
+def frustrated_with(name):
+    print(f"part 7's frustrated family with {name}, 10 seeds per row")
+    for n in (6, 7, 8):
+        for eps in (0.01, 0.03, 0.1):
+            P = frustrated_matrix(n, eps)
+            exact = exact_posterior(P).marginals
+            errs, warned, tempered = [], [], 0
+            t0 = time.perf_counter()
+            for seed in range(10):
+                with _ladder(name) as tempering, warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", ConvergenceWarning)
+                    post = sample_posterior(P, random_state=seed, tempering=tempering)
+                errs.append(np.abs(post.marginals - exact).max())
+                warned.append(bool(caught))
+                tempered += post.diagnostics["tempering"] is not None
+            silent = sum(e > 0.02 and not w for e, w in zip(errs, warned))
+            print(f"{n:>3} {eps:>5} max|err| {max(errs):.4f} warned {sum(warned)} silent "
+                  f"{silent} tempered {tempered} {time.perf_counter() - t0:.1f} s",
+                  flush=True)  # fmt: skip
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--before", help="checkout of the old code to time side by side")
     parser.add_argument("--only", help="comma-separated part numbers to run, e.g. 7,8")
     parser.add_argument("--groups", help=f"part 8's case groups only, of {','.join(HARD_GROUPS)}")
     parser.add_argument("--turns", type=int, default=1, help="part 8: turns of each group")
+    parser.add_argument("--ladders", help="part 15's candidate ladders, comma-separated names")
     args = parser.parse_args()
     print(
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
@@ -653,7 +791,8 @@ def main():
              9: lambda: sweep_cost(args.before),
              10: lambda: compile_cost(args.before),
              11: lambda: hard_rounds(args.before), 12: hard_near_tie,
-             13: settle_walls, 14: growth_steps}  # fmt: skip
+             13: settle_walls, 14: growth_steps,
+             15: lambda: tempering(args.ladders.split(",") if args.ladders else None)}  # fmt: skip
     only = {int(k) for k in args.only.split(",")} if args.only else set(parts)
     groups = args.groups.split(",") if args.groups else None
     for k, part in parts.items():
