@@ -656,16 +656,18 @@ TEMPERING_LADDERS = {
 
 @contextlib.contextmanager
 def _ladder(name):
-    from prsr.inference import _tempering
+    from prsr.inference import _tempering as T
 
-    saved = _tempering.TEMPER_ABOVE, _tempering.AUTO_LADDER
+    saved = T.TEMPER_ABOVE, T.AUTO_ABOVE, T.AUTO_LADDER
     tempering, above, auto = (None, -np.inf, None) if name is None else TEMPERING_LADDERS[name]
-    _tempering.TEMPER_ABOVE = above
-    _tempering.AUTO_LADDER = auto or saved[1]
+    if auto is None:
+        T.TEMPER_ABOVE = above
+    else:
+        T.AUTO_ABOVE, T.AUTO_LADDER = above, auto
     try:
         yield tempering
     finally:
-        _tempering.TEMPER_ABOVE, _tempering.AUTO_LADDER = saved
+        T.TEMPER_ABOVE, T.AUTO_ABOVE, T.AUTO_LADDER = saved
 
 
 def _tempered_decision(P, seed, ladder, **options):
@@ -716,7 +718,7 @@ def tempering(ladders=None):
     print(f"choosing: hard 40-box P, seeds 5-9; columns: default | {' | '.join(names)} "
           f"(load {os.getloadavg()[0]:.2f})")  # fmt: skip
     cases = [(f"hard {m}", hard_P[m], seed) for m in range(3) for seed in range(5, 10)]
-    rows = _tempering_table(cases, [None, *names])
+    rows = _tempering_table(cases, [None, *names]) if len(names) > 1 else []  # one: report
     total = {c: sum(by[c]["seconds"] for by in rows) for c in names}
     chosen = [min(names, key=total.get)]
     autos = [c for c in names if TEMPERING_LADDERS[c][0] == "auto"]

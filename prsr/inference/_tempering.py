@@ -38,9 +38,16 @@ TEMPER_ABOVE = -np.inf
 
 
 #: ``tempering="auto"``: an adaptive run whose first round leaves some edge's split R-hat
-#: above the threshold (and which has a tempered edge of nonzero log-odds) continues
-#: on this ladder, with the untempered draws discarded as warm-up (benchmarks, part 15).
-AUTO_LADDER = (1.0, 0.97, 0.94)
+#: above AUTO_RHAT (and which has a tempered edge of nonzero log-odds) continues on this
+#: ladder, tempering the edges of log-odds above AUTO_ABOVE (0: the likely ones), with the
+#: untempered draws discarded as warm-up.  Chosen on the hard 40-box P, seeds 5-9, among
+#: five ladders (benchmarks, part 15): the least total time.
+AUTO_LADDER = (1.0, 0.7, 0.45)
+AUTO_ABOVE = 0.0
+
+#: The first round's R-hat above which "auto" tempers: after one round the hard 40-box P
+#: has 1.03-1.14 (30 seeds), stacked 40-box scenes 1.005-1.013 (benchmarks, part 15).
+AUTO_RHAT = 1.02
 
 
 def tempering_plan(value) -> tuple[np.ndarray | None, bool]:
@@ -50,12 +57,14 @@ def tempering_plan(value) -> tuple[np.ndarray | None, bool]:
     return check_tempering(value), False
 
 
-def switch_on(model, rhat, threshold: float, fits: bool) -> bool:
+def switch_on(model, rhat, fits: bool, threshold: float | None = None) -> bool:
     """Rule of ``tempering="auto"`` at the end of a round: some R-hat (off-diagonal edges)
-    above ``threshold``, a tempered round of the same length ``fits`` in max_sweeps, and
-    some tempered edge has nonzero log-odds (else every rung is the posterior itself)."""
+    above ``threshold`` (default AUTO_RHAT), a tempered round of the same length ``fits``
+    in max_sweeps, and some edge of log-odds above AUTO_ABOVE is finite and nonzero (else
+    every rung is the posterior itself)."""
+    threshold = AUTO_RHAT if threshold is None else threshold
     lo = model.log_odds
-    tempered = np.isfinite(lo) & (lo > TEMPER_ABOVE) & (lo != 0)
+    tempered = np.isfinite(lo) & (lo > AUTO_ABOVE) & (lo != 0)
     return fits and bool(np.any(rhat > threshold)) and bool(tempered.any())
 
 
@@ -120,10 +129,11 @@ def rung_models(model, betas, above=None):
 class Rungs:
     """The hot rungs' state of every chain: worlds, counters and swap counts."""
 
-    def __init__(self, model, betas, succ, pred):
+    def __init__(self, model, betas, succ, pred, auto: bool = False):
         C = succ.shape[0]
         self.betas = betas
-        self.p_on, self.p_off, self.log_odds, self.energy_lo = rung_models(model, betas)
+        above = AUTO_ABOVE if auto else TEMPER_ABOVE
+        self.p_on, self.p_off, self.log_odds, self.energy_lo = rung_models(model, betas, above)
         R = betas.size
         self.succ = np.repeat(succ[:, None, :], R - 1, axis=1)  # the cold chain's starts
         self.pred = np.repeat(pred[:, None, :], R - 1, axis=1)

@@ -201,9 +201,9 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         plan = next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor)
         if plan is None:
             break
-        if auto and rungs is None and switch_on(model, stats[off, 0], RHAT_THRESHOLD,
+        if auto and rungs is None and switch_on(model, stats[off, 0],
                                                 sweeps + num_samples * thin <= max_sweeps):
-            rungs, plan = Rungs(model, ladder, succ, pred), (num_samples, 0, thin)  # fmt: skip
+            rungs, plan = Rungs(model, ladder, succ, pred, True), (num_samples, 0, thin)
         add, start_at, thin = plan
         if start_at < filled:  # keep every other draw, continue at twice the thinning
             codes[:, :start_at] = codes[:, 1::2][:, :start_at]
@@ -305,7 +305,7 @@ def sample_posterior(
         kept.  None: no tempering (the chains of before, bit for bit); an int R: R
         rungs, beta geometric from 1 down to 0.5; a sequence: the betas, strictly
         decreasing from 1; ``"auto"``: an adaptive run whose first round leaves some
-        R-hat above 1.01 discards it as warm-up and goes on tempered.  Each rung costs a sweep.
+        R-hat above 1.02 discards it, goes on tempered (docs/sampler.md).  A rung costs a sweep.
 
     Returns
     -------

@@ -152,9 +152,9 @@ def test_auto_leaves_runs_whose_first_round_has_r_hat_below_the_threshold_alone(
 def test_auto_tempers_chains_that_disagree_after_the_first_round(monkeypatch):
     # Without the module reversal, the spread starts put the chains in both frustrated
     # modes and they do not cross: R-hat is large after the first round, the rule
-    # switches the ladder on, and the tempered run matches exact inference.  (The
-    # default AUTO_LADDER, chosen on the hard 40-box P, is too close to beta = 1 to cross
-    # this barrier: its rungs would need 1e6 sweeps; the reversal move does it instead.)
+    # switches the ladder on (here one down to 0.3: AUTO_LADDER was chosen for the hard
+    # 40-box P, and the reversal move is what crosses these modes by default), and the
+    # tempered run matches exact inference.
     monkeypatch.setattr(_tempering, "AUTO_LADDER", (1.0, 0.6, 0.3))
     P = frustrated_matrix(6, 0.01)
     options = dict(kernel="gibbs+split-merge+class+node", random_state=2)
@@ -168,13 +168,14 @@ def test_auto_tempers_chains_that_disagree_after_the_first_round(monkeypatch):
 
 def test_auto_rule_needs_a_poor_r_hat_room_and_something_to_temper():
     model = world_model_of(regime_matrix("uniform", 5, 0))
-    assert switch_on(model, np.array([1.0, 1.02]), 1.01, True)
-    assert not switch_on(model, np.array([1.0, 1.01]), 1.01, True)
-    assert not switch_on(model, np.array([1.0, 1.02]), 1.01, False)
+    assert switch_on(model, np.array([1.0, 1.021]), True)
+    assert not switch_on(model, np.array([1.0, 1.02]), True)  # AUTO_RHAT
+    assert not switch_on(model, np.array([1.0, 1.03]), False)
+    assert switch_on(model, np.array([1.0, 1.011]), True, threshold=1.01)
     flat = np.full((5, 5), 0.5)
     hard = np.where(np.eye(5, dtype=bool), 0.0, np.triu(np.ones((5, 5)), 1))
     for P in (flat, hard):  # every log-odds 0, or every one infinite
-        assert not switch_on(world_model_of(P), np.array([2.0]), 1.01, True)
+        assert not switch_on(world_model_of(P), np.array([2.0]), True)
 
 
 # ------------------------------------------------------------------ counters, seeds
