@@ -712,8 +712,9 @@ def tempering(ladders=None):
           "warm, configurations in turns; cells: seconds, rounds, max R-hat, box (! = "
           "ConvergenceWarning), swap rates of the adjacent pairs")  # fmt: skip
     for name in names:
-        print(f"  {name}: tempering={TEMPERING_LADDERS[name][0]}, TEMPER_ABOVE="
-              f"{TEMPERING_LADDERS[name][1]}")  # fmt: skip
+        tempering_arg, above, auto = TEMPERING_LADDERS[name]
+        print(f"  {name}: tempering={tempering_arg!r}, tempered edges: log-odds above {above}"
+              + (f", AUTO_LADDER={auto}" if auto else ""))  # fmt: skip
     hard_P = [hard_container_matrix(40, random_state=m) for m in range(3)]
     print(f"choosing: hard 40-box P, seeds 5-9; columns: default | {' | '.join(names)} "
           f"(load {os.getloadavg()[0]:.2f})")  # fmt: skip
