@@ -183,9 +183,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     stats, full, settled = None, False, False
     filled = num_samples  # draws held per chain: num_samples, or 3/4 of it after a 1.5x round
     while adaptive and num_samples >= 4:
-        # R-hat alone is cheap, and decides while it fails, once the work budget is
-        # spent, and when a settled decision ends the run: the ESS and MCSE of the
-        # edges are computed only when read (and for the last round, below).
+        # R-hat alone (cheap) decides while it fails, once the budget is spent and when a
+        # settled decision ends the run: ESS and MCSE only when read, and at the end.
         held = codes[:, :filled]
         partial = sweeps >= num_warmup + budget
         stats = _stats(held, table, rhat_only=True)
