@@ -1,5 +1,6 @@
 """Closed-loop unloading: the loop, the detection models, the metrics and the command."""
 
+import dataclasses
 import json
 import math
 import multiprocessing
@@ -11,7 +12,7 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from prsr import Box, cli
-from prsr.exceptions import InvalidInputError
+from prsr.exceptions import InvalidInputError, SimulationError
 from prsr.sim import generate_scene, removal_test, remove_box, simulate_configuration
 from prsr.unload import (
     MIN_DETECTED_SIZE,
@@ -382,3 +383,42 @@ def test_report_writes_its_tables_and_figures(tmp_path):
     text = (tmp_path / "unload_report.md").read_text()
     assert "| perfect | oracle | 2 |" in text
     assert "| noisy (pos 0.02 m, yaw 3 deg, size 0.01 m) | payoff | 2 |" in text
+
+
+def _tower_of_three():
+    return [
+        Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)),
+        Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6)),
+        Box((0.4, 0.4, 0.4), (0.05, 2.0, 1.0)),
+    ]
+
+
+def test_remove_box_that_does_not_settle_raises_or_returns_the_state_reached():
+    tower = _tower_of_three()
+    with pytest.raises(SimulationError, match="did not settle within max_settle_time"):
+        remove_box(tower, 0, max_settle_time=0.5)  # the two above settle after 0.75 s
+    r = remove_box(tower, 0, max_settle_time=0.5, require_settled=False)
+    assert not r.settled and r.moved.all()
+    assert r.simulated_time == pytest.approx(0.5, abs=0.01)
+    settled = remove_box(tower, 0)
+    assert settled.settled and settled.simulated_time > 0.5
+    with pytest.raises(InvalidInputError, match="require_settled must be True or False"):
+        remove_box(tower, 0, require_settled="no")
+
+
+def test_unload_goes_on_from_a_removal_that_did_not_settle():
+    scene = simulate_configuration(_tower_of_three(), resolution=(40, 30))
+    params = json.loads(json.dumps(scene.params))
+    params["physics"]["max_settle_time"] = 0.5  # enough for a box taken off a top, too
+    # short for boxes falling after their support was taken away (0.75 s)
+    hurried = dataclasses.replace(scene, params=params)
+    calm = unload(hurried, "height")  # takes the top box each time: nothing falls
+    assert [s.settled for s in calm.steps] == [True] * 3 and calm.stop_reason == "empty"
+    # random choices take a lower box in some runs: the boxes above are still falling
+    # when max_settle_time is up, and the loop goes on from there (it used to raise)
+    runs = [unload(hurried, "random", random_state=k) for k in range(6)]
+    unsettled = [s for r in runs for s in r.steps if not s.settled]
+    assert unsettled
+    for s in unsettled:
+        assert s.to_dict()["settled"] is False and s.moved
+    assert all(not r.remaining or r.stop_reason == "none visible" for r in runs)

@@ -37,6 +37,9 @@ class StepRecord:
         What the policy reports: ``method`` (exact, mcmc, row sums, removal tests),
         ``expected_cost`` of the chosen box under the policy's own estimate,
         ``converged`` (sampler).
+    settled : bool
+        Whether the rest settled within ``max_settle_time`` after the removal; if not,
+        the next step starts from the state reached then.
     """
 
     step: int
@@ -49,6 +52,7 @@ class StepRecord:
     fell_out: tuple
     times: dict
     info: dict
+    settled: bool = True
 
     def to_dict(self) -> dict:
         return {
@@ -62,6 +66,7 @@ class StepRecord:
             "fell_out": list(self.fell_out),
             "times": dict(self.times),
             "info": dict(self.info),
+            "settled": self.settled,
         }
 
 

@@ -22,7 +22,9 @@ any more, or a step limit is reached:
    the ground-truth ``position_threshold`` (2 cm by default) or that turned more
    than ``rotation_threshold`` (5 degrees) while the rest settled counts as
    *moved*: the damage.  Boxes that end outside the container (fallen out of the
-   door) are taken away with it.
+   door) are taken away with it.  A rest still moving after ``max_settle_time``
+   (10 simulated seconds) does not stop the job: the step is recorded with
+   ``settled=False`` and the next one starts from the state reached.
 
 The policies are the decision makers of :mod:`prsr.policies` (:data:`POLICIES`);
 per-container metrics (:class:`UnloadResult`) are averaged over many seeded
@@ -239,7 +241,8 @@ def unload(
         )
         pick = int(det_index[chooser.choose(step)])
         t0 = time.perf_counter()
-        removal = remove_box(boxes, pick, **sim_options)
+        # A stack still moving after max_settle_time: the loop goes on from where it is.
+        removal = remove_box(boxes, pick, require_settled=False, **sim_options)
         kept = [int(i) for i in removal.kept]
         out = _outside(removal.boxes, opts.container, tol)
         times["physics"] = time.perf_counter() - t0
@@ -256,6 +259,7 @@ def unload(
                 fell_out=tuple(ids[kept[m]] for m in np.flatnonzero(out)),
                 times={s: float(times.get(s, 0.0)) for s in STAGES},
                 info=dict(step.info),
+                settled=removal.settled,
             )
         )
         boxes = [b for b, o in zip(removal.boxes, out, strict=True) if not o]

@@ -78,8 +78,8 @@ class RemovalResult:
         Simulated seconds after the removal.
     settled : bool
         Whether the final state passes the settled test (always True for
-        :func:`remove_box`; checked at the end of the fixed duration for
-        :func:`removal_test`).
+        :func:`remove_box` unless ``require_settled=False``; checked at the end of
+        the fixed duration for :func:`removal_test`).
     """
 
     removed: tuple
@@ -192,6 +192,7 @@ def run_removal(
     *,
     until_settled: bool,
     early_stop: bool | None = None,
+    require_settled: bool = True,
 ) -> RemovalResult:
     physics, gt = opts.physics, opts.ground_truth
     kept = np.array([k for k in range(len(boxes)) if k not in removed], dtype=np.int64)
@@ -203,7 +204,7 @@ def run_removal(
         start_pos, start_quat = _world.read_poses(cid, ids)
         if until_settled:
             ok, steps = _world.step_until_settled(cid, ids, physics)
-            if not ok:
+            if not ok and require_settled:
                 raise SimulationError(
                     f"after removing boxes {list(removed)} the rest did not settle within "
                     f"max_settle_time={physics.max_settle_time} s."
@@ -280,7 +281,9 @@ def removal_test(boxes: Sequence[Box], remove=None, **options) -> RemovalResult:
     return run_removal(boxes, _removed_indices(remove, len(boxes)), opts, until_settled=False)
 
 
-def remove_box(boxes: Sequence[Box], index, **options) -> RemovalResult:
+def remove_box(
+    boxes: Sequence[Box], index, *, require_settled: bool = True, **options
+) -> RemovalResult:
     """Remove box(es) ``index`` and let the rest settle: one step of unloading.
 
     Unlike :func:`removal_test` the simulation runs until the settled test passes,
@@ -292,6 +295,10 @@ def remove_box(boxes: Sequence[Box], index, **options) -> RemovalResult:
         A resting configuration.
     index : int or sequence of int
         The box(es) to take out.
+    require_settled : bool, default True
+        When the rest has not settled within ``max_settle_time``: True raises
+        :class:`~prsr.exceptions.SimulationError`; False returns the state reached
+        then, with ``settled=False`` (a robot waits so long, then goes on).
     **options
         Fields of :class:`Container`, :class:`PhysicsOptions` and
         :class:`GroundTruthOptions` (its thresholds define ``moved``).
@@ -308,9 +315,11 @@ def remove_box(boxes: Sequence[Box], index, **options) -> RemovalResult:
     >>> r.kept, r.moved
     (array([1]), array([False]))
     """
+    if not isinstance(require_settled, bool):
+        raise InvalidInputError(f"require_settled must be True or False; got {require_settled!r}.")
     opts = make_options(options, GROUND_TRUTH_GROUPS, where="remove_box")
     boxes, _ = prepare_boxes(boxes, opts.container, opts.physics)
     removed = _removed_indices(index, len(boxes))
     if not removed:
         raise InvalidInputError("remove_box needs at least one box index; got none.")
-    return run_removal(boxes, removed, opts, until_settled=True)
+    return run_removal(boxes, removed, opts, until_settled=True, require_settled=require_settled)
