@@ -10,8 +10,9 @@ for its rows only).
    boxes and the cloud (features, classifier, hard factors, sampler, unseen load),
    beside the maker without the physics check (``recommended(physics=False)``) and
    the paper's payoff maker on the same input; the removal check's own time (its
-   calls, timed inside the decision) is reported separately.  Target (issue 16):
-   < 0.5 s.
+   calls, timed inside the decision) is reported separately.  The check runs its
+   candidates' removals on ``default_workers()`` processes, as
+   ``prsr.policies.recommended()`` does.  Target (issue 16): < 0.5 s.
 2. **A whole container, one core** (``os.sched_setaffinity``, numba and torch one
    thread): the same container unloaded end to end by ``prsr.unload.unload`` with
    the recommended policy (with the physics check, and ``recommended-nophysics``
@@ -47,7 +48,7 @@ def main(argv=None) -> None:
     from prsr.exceptions import ConvergenceWarning
     from prsr.policies import PayoffDecisionMaker, recommended
     from prsr.sim import generate_scene
-    from prsr.sim.detected import DetectedRemovalCheck
+    from prsr.sim.detected import DetectedRemovalCheck, default_workers
     from prsr.unload import unload
 
     warnings.simplefilter("ignore", ConvergenceWarning)
@@ -70,7 +71,10 @@ def main(argv=None) -> None:
         check_times.append(time.perf_counter() - t0)
         return out
 
-    check = DetectedRemovalCheck(scene.options.container, scene.options.physics)
+    # the shipped maker's check: its removal runs on default_workers() processes (2 here)
+    check = DetectedRemovalCheck(
+        scene.options.container, scene.options.physics, workers=default_workers()
+    )
     # the sampler's own defaults, as prsr decide
     rec = recommended(removal_check=timed_check, **options)
     plain = recommended(physics=False)

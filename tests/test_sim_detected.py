@@ -77,6 +77,8 @@ def test_a_check_in_another_container_uses_its_walls():
         ({"samples": 0}, "samples must be an integer >= 1; got 0"),
         ({"samples": True}, "samples must be an integer >= 1; got True"),
         ({"container": {"width": 2.0}}, "container must be a prsr.sim.Container; got dict"),
+        ({"workers": 0}, "workers must be an integer >= 1 .* got 0. Use 1"),
+        ({"workers": 2.0}, "workers must be an integer >= 1 .* got 2.0"),
     ],
 )
 def test_bad_options_are_refused(kwargs, message):
@@ -146,3 +148,32 @@ def test_a_phantom_that_settles_by_half_the_thresholds_in_the_control_run_is_hel
     # not rest where it was put is held, as a detected box moving in the control run
     dropped = hidden.moved(position=(0.0, 2.0, 0.6 + 0.015))
     assert check([low, beside], [0], phantoms=[dropped]).tolist() == [0.0]
+
+
+def _two_towers_and_lone():
+    tower = [Box(CARTON, (-0.7, 2.0, z)) for z in (0.2, 0.6, 1.0)]
+    return [*_tower_and_lone(), *tower]
+
+
+@pytest.mark.parametrize("noise", [{}, NOISE])
+def test_worker_processes_give_the_numbers_of_one_process(noise):
+    boxes = _two_towers_and_lone()
+    candidates = [0, 1, 2, 3, 4, 5]
+    here = DetectedRemovalCheck(**noise)(boxes, candidates, random_state=4)
+    spread = DetectedRemovalCheck(**noise, workers=3)(boxes, candidates, random_state=4)
+    assert here[0] >= 2 / 3 and here[3] >= 1  # boxes fall: a comparison with content
+    np.testing.assert_array_equal(spread, here)
+
+
+def test_a_broken_worker_pool_is_replaced_and_the_check_still_answers():
+    from prsr.sim import _pool
+
+    boxes = _two_towers_and_lone()
+    check = DetectedRemovalCheck(workers=2)
+    first = check(boxes, [0, 3, 4])
+    for pool in list(_pool._POOLS.values()):  # kill the workers, as an OOM killer would
+        for proc in list(pool._processes.values()):
+            proc.kill()
+            proc.join()
+    np.testing.assert_array_equal(check(boxes, [0, 3, 4]), first)
+    np.testing.assert_array_equal(check(boxes, [0, 3, 4]), first)  # on a new pool

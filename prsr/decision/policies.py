@@ -37,7 +37,7 @@ from ..exceptions import InvalidInputError
 from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
 from ..scene import check_boxes, check_points, check_support, true_costs
-from ..sim.detected import DetectedRemovalCheck
+from ..sim.detected import DetectedRemovalCheck, default_workers
 from ._decide import check_method, decide
 from ._result import Decision
 from .makers import DecisionMaker, ProbabilityDecisionMaker
@@ -277,8 +277,9 @@ def recommended(classifier=None, *, physics: bool = True, container=None, **opti
     if not isinstance(physics, bool):
         raise InvalidInputError(f"physics must be True or False; got {physics!r}.")
     if physics and options.get("removal_check") is None:
-        check = DetectedRemovalCheck() if container is None else DetectedRemovalCheck(container)
-        options["removal_check"] = check
+        where = {} if container is None else {"container": container}
+        # the candidates' removal runs on two processes where two cores are free
+        options["removal_check"] = DetectedRemovalCheck(workers=default_workers(), **where)
     elif container is not None:
         raise InvalidInputError(
             "container applies to the simulator's removal check; got physics=False or a "

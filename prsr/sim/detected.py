@@ -40,9 +40,10 @@ from ..scene.geometry import Box
 from ..scene.options import Container, GroundTruthOptions, PhysicsOptions
 from . import _world
 from ._checks import as_boxes, separate_boxes
+from ._pool import run_spread, usable_cores
 from ._pybullet import pybullet as p
 
-__all__ = ["DetectedRemovalCheck"]
+__all__ = ["DetectedRemovalCheck", "default_workers"]
 
 #: Simulated seconds of each run of the check (it stops early once nothing moves).
 CHECK_DURATION = 0.5
@@ -78,6 +79,12 @@ class DetectedRemovalCheck:
         rebuilt scene from the detected poses.
     samples : int >= 1, default :data:`NOISY_SAMPLES`
         Pose draws when any noise level is above zero.
+    workers : int >= 1, default 1
+        Processes that run the candidates' removals (after the control run, which
+        they all start from): 1 runs them here one after the other; more hands all
+        but every ``workers``-th to as many worker processes (a pool kept for later
+        calls).  The numbers are the same either way.  :func:`prsr.policies.recommended`
+        uses two where two cores are free.
 
     Examples
     --------
@@ -99,6 +106,7 @@ class DetectedRemovalCheck:
     yaw_noise: float = 0.0
     size_noise: float = 0.0
     samples: int = NOISY_SAMPLES
+    workers: int = 1
 
     def __post_init__(self):
         for name, cls in (
@@ -120,6 +128,12 @@ class DetectedRemovalCheck:
         ok = isinstance(self.samples, (int, np.integer)) and not isinstance(self.samples, bool)
         if not ok or self.samples < 1:
             raise InvalidInputError(f"samples must be an integer >= 1; got {self.samples!r}.")
+        ok = isinstance(self.workers, (int, np.integer)) and not isinstance(self.workers, bool)
+        if not ok or self.workers < 1:
+            raise InvalidInputError(
+                f"workers must be an integer >= 1 (processes for the removal runs); got "
+                f"{self.workers!r}. Use 1 to run them in this process."
+            )
 
     @property
     def is_noisy(self) -> bool:
@@ -256,9 +270,9 @@ class DetectedRemovalCheck:
             | (rot > PHANTOM_HOLD * gt.rotation_threshold)
         )
         start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
+        runs = [(self, start, int(c), held) for c in candidates]
         out = []
-        for c in candidates:
-            _, disp, rot = self._run(start, int(c), held)
+        for disp, rot in run_spread(_removal_run, runs, int(self.workers)):
             moved = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
             out.append(float(counts[moved & ~held].sum()))
         return np.array(out, dtype=np.float64)
@@ -266,3 +280,15 @@ class DetectedRemovalCheck:
     def with_options(self, **changes) -> DetectedRemovalCheck:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+
+def default_workers() -> int:
+    """Processes for the check's removal runs by default: two where two cores are free."""
+    return min(2, usable_cores())
+
+
+def _removal_run(task) -> tuple:
+    """(displacement, rotation) of one candidate's removal run (here or in a worker)."""
+    check, start, removed, held = task
+    _, disp, rot = check._run(start, removed, held)
+    return disp, rot
