@@ -15,7 +15,9 @@ is done, so that a study cut short keeps its finished containers (in container
 order they are the first ones: chosen before looking).  ``table`` prints the mean
 damage per policy and the paired differences (mean, 95 % Student-t interval,
 containers fewer / equal / more, two-sided sign test); several files, comma-separated, are
-read as one (a policy ``recommended-5150``: the maker frozen before, its runs renamed).
+read as one (a policy ``recommended-5150``: the maker frozen before, its runs renamed),
+containers told apart by their scene seed, so that the files of several study seeds pool;
+``--alias OLD=NEW,...`` reads policy OLD as NEW (the same maker under two names).
 """
 
 from __future__ import annotations
@@ -128,11 +130,13 @@ def table(args) -> None:
     for path in args.out.split(","):
         with open(path) as fh:
             rows += [json.loads(line) for line in fh if line.strip()]
+    alias = dict(a.split("=", 1) for a in args.alias.split(",")) if args.alias else {}
     dmg = {}
-    for r in rows:
-        dmg.setdefault((r["detection"], r["policy"]), {})[r["container"]] = r["damage"]
+    for r in rows:  # a container is its scene seed: unique across study seeds
+        policy = alias.get(r["policy"], r["policy"])
+        dmg.setdefault((r["detection"], policy), {})[r["scene_seed"]] = r["damage"]
     DETECTIONS = _detections(args.detections)
-    containers = sorted({r["container"] for r in rows})
+    containers = sorted({r["scene_seed"] for r in rows})
     present = [_policy(p)[0] for p in args.policies.split(";")]
     containers = [
         c for c in containers if all(c in dmg.get((d, p), {}) for d in DETECTIONS for p in present)
@@ -190,6 +194,7 @@ def main(argv=None) -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", required=True, help="JSON lines; table: several, comma-separated")
     parser.add_argument("--first", type=int, default=0, help="run: start at this container")
+    parser.add_argument("--alias", default="", help="table: OLD=NEW,... policy names read as")
     parser.add_argument(
         "--detections",
         default=DEFAULT_DETECTIONS,
