@@ -141,8 +141,8 @@ def table(args) -> None:
     containers = [
         c for c in containers if all(c in dmg.get((d, p), {}) for d in DETECTIONS for p in present)
     ]
-    # the seed from the records (older records do not carry it: then none is named)
-    seeds = sorted({r["seed"] for r in rows if "seed" in r})
+    # the seeds from the records (older records do not carry one: then none is named)
+    seeds = sorted({r["seed"] for r in rows}) if all("seed" in r for r in rows) else []
     named = f" of seed {', '.join(map(str, seeds))}" if seeds else ""
     print(f"{len(containers)} containers{named}\n")
     print("| detection | policy | damage (boxes moved) [95 % CI] |")
