@@ -549,6 +549,23 @@ def record_codes(succ, pred, n, codes):
 
 
 @njit(cache=True, nogil=True)
+def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
+          move_set, reverse_p):  # fmt: skip
+    """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
+    if move_set & MOVE_GIBBS:
+        gibbs_sweep(succ, pred, p_on, n, s, counts)
+    if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
+        reverse_module(succ, pred, log_odds, n, full, s, counts)
+    for _ in range(moves):
+        if move_set & MOVE_SPLIT_MERGE:
+            split_merge(succ, pred, log_odds, n, full, s, counts)
+        if move_set & MOVE_CLASS:
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, True)
+        if move_set & MOVE_NODE:
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, False)
+
+
+@njit(cache=True, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
                   move_set, reverse_p, record, offset, codes_out, succ_out):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
@@ -570,17 +587,8 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     for k in range(n):
         full |= _bit(k)
     for t in range(num_sweeps):
-        if move_set & MOVE_GIBBS:
-            gibbs_sweep(succ, pred, p_on, n, s, counts)
-        if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
-            reverse_module(succ, pred, log_odds, n, full, s, counts)
-        for _ in range(moves):
-            if move_set & MOVE_SPLIT_MERGE:
-                split_merge(succ, pred, log_odds, n, full, s, counts)
-            if move_set & MOVE_CLASS:
-                reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, True)
-            if move_set & MOVE_NODE:
-                reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, False)
+        sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
+              move_set, reverse_p)  # fmt: skip
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])

@@ -195,20 +195,8 @@ def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, cou
         full |= K._bit(k)
     for t in range(num_sweeps):
         for r in range(R):
-            sr = succ[r]
-            pr = pred[r]
-            cr = counts[r]
-            if move_set & K.MOVE_GIBBS:
-                K.gibbs_sweep(sr, pr, p_on[r], n, s, cr)
-            if move_set & K.MOVE_REVERSE and (reverse_p >= 1.0 or K.rng_uniform(s) < reverse_p):
-                K.reverse_module(sr, pr, log_odds[r], n, full, s, cr)
-            for _ in range(moves):
-                if move_set & K.MOVE_SPLIT_MERGE:
-                    K.split_merge(sr, pr, log_odds[r], n, full, s, cr)
-                if move_set & K.MOVE_CLASS:
-                    K.reinsert(sr, pr, p_on[r], p_off[r], n, full, s, cr, order, members, True)
-                if move_set & K.MOVE_NODE:
-                    K.reinsert(sr, pr, p_on[r], p_off[r], n, full, s, cr, order, members, False)
+            K.sweep(succ[r], pred[r], p_on[r], p_off[r], log_odds[r], n, full, s, counts[r],
+                    order, members, moves, move_set, reverse_p)  # fmt: skip
         a = 0 if R == 2 else (phase + t) % 2
         while a + 1 < R:
             log_ratio = (betas[a] - betas[a + 1]) * (
