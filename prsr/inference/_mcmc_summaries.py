@@ -59,6 +59,13 @@ def growth_factor(stats: np.ndarray, target_mcse: float, draws: int, rhat_only: 
     return GROWTH_STEP
 
 
+def reads_ess(rhat_ok: bool, rhat_only: bool) -> bool:
+    """Whether the end of an adaptive round reads the edges' ESS and MCSE: only within
+    the work budget (not ``rhat_only``), when R-hat passed (the MCSE target decides) or
+    when :func:`growth_factor` may choose GROWTH_STEP < 2 from them."""
+    return not rhat_only and (rhat_ok or GROWTH_STEP < 2.0)
+
+
 def next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor):
     """The next round of an adaptive run: (draws to add, index of the first, thin), or None
     when it would pass ``max_sweeps``.

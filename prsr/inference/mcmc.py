@@ -46,7 +46,6 @@ from tqdm.auto import tqdm
 
 from .._validation import check_positive_int, check_random_state
 from . import _mcmc_kernels as K
-from . import _mcmc_summaries
 from ._cost_draws import sampled_cost_summaries
 from ._mcmc_options import (  # noqa: F401 - the options' old home
     DEFAULT_NUM_CHAINS,
@@ -73,6 +72,7 @@ from ._mcmc_summaries import (  # noqa: F401
     _warn_if_unconverged,
     growth_factor,
     next_round,
+    reads_ess,
     run_diagnostics,
 )
 from ._settle import check_settle, is_settled
@@ -189,7 +189,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         partial = sweeps >= num_warmup + budget
         stats = _stats(held, table, rhat_only=True)
         rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
-        full = not partial and (rhat_ok or _mcmc_summaries.GROWTH_STEP < 2.0)
+        full = reads_ess(rhat_ok, partial)
         if settle is not None and full and rhat_ok and is_settled(held, model.p_on, settle):
             full, settled = False, True
             break
