@@ -3,6 +3,9 @@ emptied first, so a run gives the same bits in a reused client as in a new one."
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+
 import numpy as np
 import pytest
 
@@ -62,13 +65,22 @@ def test_a_client_whose_use_raised_is_closed_not_kept():
     assert p.getConnectionInfo(physicsClientId=cid)["isConnected"] == 0
 
 
-def test_clients_inherited_from_another_process_are_not_reused(monkeypatch):
-    _drop_idle_clients()
-    with _world.physics_client() as cid:
+def _idle_clients_seen_by_a_child():
+    with _world.physics_client() as cid:  # in the child: a client of its own
         pass
-    assert _world._IDLE == [cid]
-    monkeypatch.setattr(_world, "_IDLE_PID", [-1])  # as in a forked child
-    with _world.physics_client() as other:
-        assert other != cid
-    assert _world._IDLE == [other]
-    p.disconnect(physicsClientId=cid)  # the "parent's" client, forgotten by the pool
+    return cid, len(_world._IDLE)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork on this platform")
+def test_a_forked_child_does_not_reuse_its_parents_clients():
+    _drop_idle_clients()
+    with _world.physics_client() as parent:
+        pass
+    assert _world._IDLE == [parent]
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        child, idle = pool.apply(_idle_clients_seen_by_a_child)
+    assert child != parent  # it opened its own (the parent's id is taken in its memory)
+    assert idle == 1  # ... which went back to its own, emptied, idle list
+    assert _world._IDLE == [parent]  # the parent's is untouched and still usable
+    with _world.physics_client() as again:
+        assert again == parent and p.getNumBodies(physicsClientId=again) == 0

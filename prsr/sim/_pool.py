@@ -16,7 +16,9 @@ import os
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
-_POOLS: dict = {}  # (pid, size) -> executor of that process
+_POOLS: dict = {}  # size -> executor of this process; a forked child forgets its parent's
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_POOLS.clear)
 
 
 def usable_cores() -> int:
@@ -27,12 +29,11 @@ def usable_cores() -> int:
 
 
 def _executor(size: int) -> ProcessPoolExecutor:
-    key = (os.getpid(), size)
-    if key not in _POOLS:
+    if size not in _POOLS:
         methods = multiprocessing.get_all_start_methods()
         context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-        _POOLS[key] = ProcessPoolExecutor(max_workers=size, mp_context=context)
-    return _POOLS[key]
+        _POOLS[size] = ProcessPoolExecutor(max_workers=size, mp_context=context)
+    return _POOLS[size]
 
 
 def run_spread(fn, items: list, workers: int) -> list:
@@ -50,13 +51,13 @@ def run_spread(fn, items: list, workers: int) -> list:
             if k % workers:
                 remote[k] = pool.submit(fn, item)
     except (BrokenProcessPool, RuntimeError):  # broken, or shut down at exit
-        _POOLS.pop((os.getpid(), workers - 1), None)
+        _POOLS.pop(workers - 1, None)
         remote = {}
     out = [fn(item) if k not in remote else None for k, item in enumerate(items)]
     for k, future in remote.items():
         try:
             out[k] = future.result()
         except BrokenProcessPool:
-            _POOLS.pop((os.getpid(), workers - 1), None)
+            _POOLS.pop(workers - 1, None)
             out[k] = fn(items[k])
     return out

@@ -26,10 +26,12 @@ from ._pybullet import pybullet as p
 GROUND_DROP = 1.0
 
 
-# Idle clients of this process (a forked child opens its own), reused by physics_client.
+# Idle clients of this process, reused by physics_client; a forked child forgets its
+# parent's (they belong to the parent) and opens its own.
 _IDLE: list[int] = []
-_IDLE_PID = [os.getpid()]
 MAX_IDLE = 4
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_IDLE.clear)
 
 
 @contextmanager
@@ -39,9 +41,6 @@ def physics_client():
     On exit the client goes back to the idle clients (at most ``MAX_IDLE`` are kept;
     one whose use raised is disconnected).  Nested uses get different clients.
     """
-    if _IDLE_PID[0] != os.getpid():  # inherited from the parent: not ours to use
-        _IDLE.clear()
-        _IDLE_PID[0] = os.getpid()
     if _IDLE:
         cid = _IDLE.pop()
         p.resetSimulation(physicsClientId=cid)
