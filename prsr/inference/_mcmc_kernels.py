@@ -250,7 +250,7 @@ def split_merge(succ, pred, log_odds, n, full, s, counts):
                     X |= _bit(w)
                 else:
                     Y |= _bit(w)
-        relation = _below(s, 3)  # 0 incomparable, 1 X below Y, 2 Y below X
+        relation = _below(s, np.int64(3))  # 0 incomparable, 1 X below Y, 2 Y below X
         log_ratio = _LOG3 + (size - 2) * _LOG2
         if relation != 2:  # the edges Y -> X go
             log_ratio -= _block_log_odds(log_odds, n, Y, X)
@@ -428,8 +428,8 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     if whole_class and K == _bit(x):
         return  # a one-object class: the single-object variant covers it
     outside = full & ~K
-    m = 0
-    size = 0
+    m = np.int64(0)  # not the literal 0: numba would compile _placement_paths for it too
+    size = np.int64(0)
     for k in range(n):
         if _has(outside, k):
             order[m] = k
@@ -548,6 +548,12 @@ def record_codes(succ, pred, n, codes):
             codes[i, j] = 0 if i == j else code
 
 
+# reinsert's whole_class as numpy booleans: numba types a Python True/False argument as a
+# literal and would compile reinsert (and what it calls) once for each.
+_CLASS = np.bool_(True)
+_NODE = np.bool_(False)
+
+
 @njit(cache=True, nogil=True)
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
           move_set, reverse_p):  # fmt: skip
@@ -560,9 +566,9 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, True)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS)
         if move_set & MOVE_NODE:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, False)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE)
 
 
 @njit(cache=True, nogil=True)
