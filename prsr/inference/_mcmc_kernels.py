@@ -71,6 +71,21 @@ REVERSE_PROBABILITY = 1.0
 REVERSE_USEFUL = 0.01
 
 
+# How the kernels compile (docs/benchmarks.md, "Compilation (issue 14, 2026-12-24)").  numba
+# compiles every function that another one calls on its own and links its code into the
+# caller, where LLVM optimises it again, so a first decision pays for each function and for
+# the size of what it links.  Hence: numba's inline="always" only on sweep, so that
+# advance_chain and the tempered ladder take its body instead of linking a separate
+# function; not on the small helpers, whose IR numba would copy and type again at every
+# call site (LLVM inlines them all the same, and the warm sweep is as fast); no cfunc
+# wrappers (for first-class function objects, never used); and the helpers (_helper),
+# only ever called from other kernels, without a CPython wrapper: they cannot be called
+# from Python.
+_OPTIONS = dict(cache=True, no_cfunc_wrapper=True)
+_kernel = njit(**_OPTIONS)
+_helper = njit(**_OPTIONS, no_cpython_wrapper=True)
+
+
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
     """Chance that a sweep after the warm-up tries the module reversal, from the warm-up's
     counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence or if at least
@@ -82,12 +97,12 @@ def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
     return low
 
 
-@njit(cache=True, inline="always")
+@_helper
 def _rotl(x, k):
     return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
 
 
-@njit(cache=True)
+@_helper
 def rng_next(s):
     """xoshiro256** step on the state ``s`` (uint64[4]); returns a uint64."""
     s0 = s[0]
@@ -109,30 +124,30 @@ def rng_next(s):
     return result
 
 
-@njit(cache=True)
+@_helper
 def rng_uniform(s):
     """Uniform double in [0, 1) with 53 random bits."""
     return float(rng_next(s) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True)
+@_helper
 def _below(s, m):
     """Uniform integer in [0, m)."""
     k = int(rng_uniform(s) * m)
     return k if k < m else m - 1
 
 
-@njit(cache=True, inline="always")
+@_helper
 def _bit(j):
     return _ONE << np.uint64(j)
 
 
-@njit(cache=True, inline="always")
+@_helper
 def _has(mask, j):
     return ((mask >> np.uint64(j)) & _ONE) != _ZERO
 
 
-@njit(cache=True)
+@_helper
 def popcount(x):
     c = 0
     while x != _ZERO:
@@ -141,7 +156,7 @@ def popcount(x):
     return c
 
 
-@njit(cache=True, inline="always")
+@_helper
 def add_is_legal(succ, pred, i, j):
     """Adding i -> j to a transitive world keeps it transitive.
 
@@ -152,13 +167,13 @@ def add_is_legal(succ, pred, i, j):
     )
 
 
-@njit(cache=True, inline="always")
+@_helper
 def remove_is_legal(succ, pred, i, j):
     """Removing i -> j keeps the world transitive: no k with i -> k -> j."""
     return (succ[i] & pred[j]) == _ZERO
 
 
-@njit(cache=True)
+@_kernel
 def gibbs_sweep(succ, pred, p_on, n, s, counts):
     """One systematic scan of exact single-edge Gibbs updates over all ordered pairs.
 
@@ -188,7 +203,7 @@ def gibbs_sweep(succ, pred, p_on, n, s, counts):
                     pred[j] &= ~_bit(i)
 
 
-@njit(cache=True)
+@_helper
 def _block_log_odds(log_odds, n, X, Y):
     """Sum of log_odds[x, y] over x in X, y in Y (bit masks)."""
     total = 0.0
@@ -200,7 +215,7 @@ def _block_log_odds(log_odds, n, X, Y):
     return total
 
 
-@njit(cache=True)
+@_helper
 def _connect(succ, pred, n, X, Y):
     """Add every edge x -> y, x in X, y in Y."""
     for x in range(n):
@@ -211,7 +226,7 @@ def _connect(succ, pred, n, X, Y):
             pred[y] |= X
 
 
-@njit(cache=True)
+@_helper
 def _disconnect(succ, pred, n, X, Y):
     """Remove every edge x -> y, x in X, y in Y."""
     for x in range(n):
@@ -222,7 +237,7 @@ def _disconnect(succ, pred, n, X, Y):
             pred[y] &= ~X
 
 
-@njit(cache=True)
+@_kernel
 def split_merge(succ, pred, log_odds, n, full, s, counts):
     """One Metropolis-Hastings twin split/merge proposal (docs/sampler.md).
 
@@ -288,7 +303,7 @@ def split_merge(succ, pred, log_odds, n, full, s, counts):
 _TINY = 1e-200
 
 
-@njit(cache=True)
+@_helper
 def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joint, to_on,
                     to_off, from_on, from_off):  # fmt: skip
     """Weights of the choices none, L, U, both for object k in one state of the path."""
@@ -312,7 +327,7 @@ def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joi
     return w0, w1, w2, w3
 
 
-@njit(cache=True)
+@_kernel
 def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
                      L_old, U_old):  # fmt: skip
     """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
@@ -412,7 +427,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     return log_new + math.log(z_new), log_old + math.log(z_old), DL, UU, ok_old
 
 
-@njit(cache=True)
+@_kernel
 def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class):
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
@@ -464,7 +479,7 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     _connect(succ, pred, n, K, U_new)
 
 
-@njit(cache=True)
+@_helper
 def module_closure(succ, pred, n, full, T):
     """Smallest module containing the objects of ``T``: every object outside it relates
     to all of its members alike (supports all or none, is supported by all or none)."""
@@ -481,7 +496,7 @@ def module_closure(succ, pred, n, full, T):
         T |= grow
 
 
-@njit(cache=True)
+@_kernel
 def reverse_module(succ, pred, log_odds, n, full, s, counts):
     """Metropolis proposal: reverse every relation inside a module (docs/sampler.md).
 
@@ -523,7 +538,7 @@ def reverse_module(succ, pred, log_odds, n, full, s, counts):
             pred[i] = (b & ~S) | (a & S)
 
 
-@njit(cache=True)
+@_kernel
 def record_codes(succ, pred, n, codes):
     """Rao-Blackwell code of every edge given the rest of the world.
 
@@ -554,7 +569,7 @@ _CLASS = np.bool_(True)
 _NODE = np.bool_(False)
 
 
-@njit(cache=True, nogil=True)
+@njit(**_OPTIONS, nogil=True, inline="always")
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
           move_set, reverse_p):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
@@ -571,7 +586,7 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
             reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE)
 
 
-@njit(cache=True, nogil=True)
+@njit(**_OPTIONS, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
                   move_set, reverse_p, record, offset, codes_out, succ_out):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
@@ -619,7 +634,7 @@ def worlds_from_masks(succ_masks, n):
     return ((masks[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)).astype(bool)
 
 
-@njit(cache=True)
+@_kernel
 def transitive_draws(on_masks, n):
     """Which of the (m, n) successor-mask worlds are transitive (rejection sampler)."""
     m = on_masks.shape[0]
@@ -638,7 +653,7 @@ def transitive_draws(on_masks, n):
     return keep
 
 
-@njit(cache=True)
+@_kernel
 def pack_rows(bits):
     """(m, n, n) bool -> (m, n) uint64 row masks."""
     m, n = bits.shape[0], bits.shape[1]
@@ -653,7 +668,7 @@ def pack_rows(bits):
     return out
 
 
-@njit(cache=True)
+@_kernel
 def order_world(succ, pred, log_odds, n, pos, cand_i, cand_j):
     """Greedy high-probability world whose new edges all point forward in an order.
 
@@ -695,7 +710,7 @@ def order_world(succ, pred, log_odds, n, pos, cand_i, cand_j):
                         pred[b] |= _bit(a)
 
 
-@njit(cache=True)
+@_kernel
 def climb(succ, pred, log_odds, n, pos, forward_only):
     """Single-edge hill climbing: flip legal edges whose flip raises the weight, until none.
 

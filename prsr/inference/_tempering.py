@@ -164,7 +164,7 @@ class Rungs:
         return tuple(float(a) / float(t) if t else float("nan") for t, a in total)
 
 
-@njit(cache=True)
+@K._helper
 def _energy(succ, energy_lo, n):
     total = 0.0
     for i in range(n):
@@ -176,7 +176,7 @@ def _energy(succ, energy_lo, n):
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(**K._OPTIONS, nogil=True)
 def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, counts, swaps,
                      num_sweeps, thin, moves, move_set, reverse_p, record, offset, phase,
                      codes_out, succ_out):  # fmt: skip
