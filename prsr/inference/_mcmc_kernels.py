@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 MAX_N = 64
 
@@ -79,11 +80,12 @@ REVERSE_USEFUL = 0.01
 # function; not on the small helpers, whose IR numba would copy and type again at every
 # call site (LLVM inlines them all the same, and the warm sweep is as fast); no cfunc
 # wrappers (for first-class function objects, never used); and the helpers (_helper),
-# only ever called from other kernels, without a CPython wrapper: they cannot be called
-# from Python.
+# only ever called from other kernels, without a CPython wrapper.  Those are registered
+# with register_jitable, not njit: a call from Python then runs the plain Python function
+# (numba would jump to the missing wrapper and crash the interpreter).
 _OPTIONS = dict(cache=True, no_cfunc_wrapper=True)
 _kernel = njit(**_OPTIONS)
-_helper = njit(**_OPTIONS, no_cpython_wrapper=True)
+_helper = register_jitable(**_OPTIONS, no_cpython_wrapper=True)
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
