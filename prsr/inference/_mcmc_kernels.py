@@ -267,7 +267,7 @@ def split_merge(succ, pred, log_odds, n, full, s, counts):
                     X |= _bit(w)
                 else:
                     Y |= _bit(w)
-        relation = _below(s, np.int64(3))  # 0 incomparable, 1 X below Y, 2 Y below X
+        relation = _below(s, 3)  # 0 incomparable, 1 X below Y, 2 Y below X
         log_ratio = _LOG3 + (size - 2) * _LOG2
         if relation != 2:  # the edges Y -> X go
             log_ratio -= _block_log_odds(log_odds, n, Y, X)
