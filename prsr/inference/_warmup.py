@@ -14,8 +14,8 @@ import numpy as np
 
 
 def warm_caches() -> float:
-    """Compile (or load) the kernels of exact inference and of the sampler (whose
-    diagnostics are numpy: nothing to compile).
+    """Compile (or load) the kernels of exact inference and of the sampler, its
+    diagnostics included (a first decision afterwards compiles nothing).
 
     Returns the seconds it took.
     """
@@ -29,7 +29,8 @@ def warm_caches() -> float:
     exact_posterior(P)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        sample_posterior(P, num_samples=20, num_warmup=5, random_state=0)
+        # thin=1: one round, the same kernels compiled (the adaptive rounds ran for seconds)
+        sample_posterior(P, num_samples=20, num_warmup=5, thin=1, random_state=0)
     return time.perf_counter() - start
 
 
