@@ -1,4 +1,5 @@
-"""The one result type of a decision: :class:`Decision`."""
+"""The result types of a decision: :class:`Decision`, and the recommended maker's
+:class:`RecommendedDecision` with its evidence."""
 
 from __future__ import annotations
 
@@ -131,3 +132,64 @@ class Decision:
             method=posterior.method,
             P=P,
         )
+
+
+@dataclass(frozen=True)
+class RecommendedDecision(Decision):
+    """A :class:`prsr.Decision` of the recommended maker.
+
+    ``expected_costs`` are the costs :math:`C_j` it minimised (unseen load
+    included); ``posterior`` is the paper's posterior over consistent worlds of
+    the detected boxes, after the hard factors; ``unseen_load`` the estimated
+    undetected boxes on each detected box.  The runner-up and the margin are
+    those of :math:`C`; ``prob_best`` and ``prob_zero_cost`` (of the posterior's
+    own costs, without the unseen load) are None.  ``physics_movers``: the boxes
+    the removal check saw move for each tested candidate (NaN where untested), or
+    None without a check; ``removal_risk``: the learned risk of each tested
+    candidate (NaN where untested), or None without a risk model.
+    """
+
+    unseen_load: np.ndarray | None = None
+    P: np.ndarray | None = None
+    physics_movers: np.ndarray | None = None
+    removal_risk: np.ndarray | None = None
+
+    @property
+    def prob_best(self):
+        return None
+
+    @property
+    def prob_zero_cost(self):
+        return None
+
+    @property
+    def expected_cost_mcse(self):
+        mcse = self.posterior.expected_cost_mcse
+        if mcse is None or self.unseen_load is None:
+            return mcse
+        # C_j = u_j + sum_y M[j, y] (1 + u_y): the draws' error on M, scaled
+        return mcse * (1.0 + float(np.max(self.unseen_load, initial=0.0)))
+
+    @property
+    def runner_up(self):
+        costs = np.asarray(self.expected_costs, dtype=np.float64)
+        if len(costs) < 2:
+            return None
+        rest = costs.copy()
+        rest[self.action] = np.inf
+        return best_two(rest)[0]
+
+    @property
+    def margin(self):
+        k = self.runner_up
+        if k is None:
+            return None
+        return float(self.expected_costs[k] - self.expected_costs[self.action])
+
+    @property
+    def margin_mcse(self):
+        mcse = self.expected_cost_mcse
+        k = self.runner_up
+        if mcse is None or k is None:
+            return None
+        return float(np.hypot(mcse[self.action], mcse[k]))

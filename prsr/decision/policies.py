@@ -36,6 +36,7 @@ from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
+from ..learning.removal_risk import load_default_removal_risk
 from ..scene import check_boxes, check_points, check_support, true_costs
 from ..sim.detected import DetectedRemovalCheck, default_workers
 from ._decide import check_method, decide
@@ -243,7 +244,9 @@ class OracleDecisionMaker(DecisionMaker):
         return Decision(action=argmin_cost(c), expected_costs=c.astype(np.float64))
 
 
-def recommended(classifier=None, *, physics: bool = True, container=None, **options):
+def recommended(
+    classifier=None, *, physics: bool = True, container=None, risk: bool = False, **options
+):
     """The recommended decision maker (:class:`prsr.decision.recommended.RecommendedDecisionMaker`).
 
     The paper's world model and payoff, with physically impossible support ruled
@@ -262,6 +265,12 @@ def recommended(classifier=None, *, physics: bool = True, container=None, **opti
     container : prsr.sim.Container, optional
         The container the removal check rebuilds the scene in (default: the
         simulator's default container).
+    risk : bool, default False
+        Score the tested candidates by the shipped learned removal risk
+        (:func:`prsr.learning.removal_risk.load_default_removal_risk`), testing the
+        5 highest boxes beside the 5 of lowest cost (``height_candidates=5`` unless
+        given), as it was trained, and the least risk chosen without a tolerance
+        (``tie_tolerance=0`` unless given).  Needs ``physics=True``.
     **options
         Other arguments of ``RecommendedDecisionMaker`` (``removal_check`` replaces
         the simulator's check), sampler options included: where they leave one of
@@ -276,6 +285,18 @@ def recommended(classifier=None, *, physics: bool = True, container=None, **opti
     """
     if not isinstance(physics, bool):
         raise InvalidInputError(f"physics must be True or False; got {physics!r}.")
+    if not isinstance(risk, bool):
+        raise InvalidInputError(f"risk must be True or False; got {risk!r}.")
+    if risk:
+        if not physics:
+            raise InvalidInputError(
+                "risk=True reads the physics check's movers; got physics=False. Drop one."
+            )
+        options.setdefault("risk_model", load_default_removal_risk())
+        options.setdefault("height_candidates", 5)
+        # the risk is a small continuous number: a tolerance of 0.05 would tie most
+        # candidates and hand the choice back to height (measured: worse)
+        options.setdefault("tie_tolerance", 0.0)
     if physics and options.get("removal_check") is None:
         where = {} if container is None else {"container": container}
         # the candidates' removal runs on two processes where two cores are free

@@ -39,6 +39,13 @@ paper's world model and payoff as its core and adds what the robot has:
    check's scene also holds *phantoms*, boxes fitted to the cloud points no detected
    box explains (:func:`prsr.scene.phantoms.phantom_boxes`); a phantom that moves
    counts the cartons it stands for.
+5. **Learned removal risk** (optional, ``risk_model``): a model fitted to removal tests
+   on the true state of simulated containers
+   (:mod:`prsr.learning.removal_risk`) predicts, for each tested candidate, how many
+   boxes of the whole container move when it is removed, from the geometry, the
+   unexplained cloud points around it, :math:`C_j`, :math:`u_j` and :math:`m_j`.  The
+   choice is then the highest candidate whose risk is below ``risk_threshold`` (the
+   oracle's habit: the highest box that moves nothing), else the one of least risk.
 
 ``P[i, j]`` is everywhere the probability that box i supports box j.
 
@@ -51,20 +58,19 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .._validation import check_probability_matrix, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
-from ..inference.posterior import argmin_cost, best_two
+from ..inference.posterior import argmin_cost
+from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
 from ._decide import METHODS, choose_method
-from ._result import Decision
+from ._result import Decision, RecommendedDecision
 from .evidence import (
     check_nonnegative,
     impossible_support,
@@ -78,65 +84,6 @@ __all__ = [
     "impossible_support",
     "unseen_load",
 ]
-
-
-@dataclass(frozen=True)
-class RecommendedDecision(Decision):
-    """A :class:`prsr.Decision` of the recommended maker.
-
-    ``expected_costs`` are the costs :math:`C_j` it minimised (unseen load
-    included); ``posterior`` is the paper's posterior over consistent worlds of
-    the detected boxes, after the hard factors; ``unseen_load`` the estimated
-    undetected boxes on each detected box.  The runner-up and the margin are
-    those of :math:`C`; ``prob_best`` and ``prob_zero_cost`` (of the posterior's
-    own costs, without the unseen load) are None.  ``physics_movers``: the boxes
-    the removal check saw move for each tested candidate (NaN where untested), or
-    None without a check.
-    """
-
-    unseen_load: np.ndarray | None = None
-    P: np.ndarray | None = None
-    physics_movers: np.ndarray | None = None
-
-    @property
-    def prob_best(self):
-        return None
-
-    @property
-    def prob_zero_cost(self):
-        return None
-
-    @property
-    def expected_cost_mcse(self):
-        mcse = self.posterior.expected_cost_mcse
-        if mcse is None or self.unseen_load is None:
-            return mcse
-        # C_j = u_j + sum_y M[j, y] (1 + u_y): the draws' error on M, scaled
-        return mcse * (1.0 + float(np.max(self.unseen_load, initial=0.0)))
-
-    @property
-    def runner_up(self):
-        costs = np.asarray(self.expected_costs, dtype=np.float64)
-        if len(costs) < 2:
-            return None
-        rest = costs.copy()
-        rest[self.action] = np.inf
-        return best_two(rest)[0]
-
-    @property
-    def margin(self):
-        k = self.runner_up
-        if k is None:
-            return None
-        return float(self.expected_costs[k] - self.expected_costs[self.action])
-
-    @property
-    def margin_mcse(self):
-        mcse = self.expected_cost_mcse
-        k = self.runner_up
-        if mcse is None or k is None:
-            return None
-        return float(np.hypot(mcse[self.action], mcse[k]))
 
 
 class RecommendedDecisionMaker(ProbabilityDecisionMaker):
@@ -182,6 +129,17 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         (phantoms are guesses).
     phantom_options : dict, optional
         Options of :func:`prsr.scene.phantoms.phantom_boxes` (checked at once).
+    risk_model : fitted regressor, optional
+        A removal risk (:func:`prsr.learning.removal_risk.load_default_removal_risk`):
+        the tested candidates are scored by its ``predict`` on
+        :func:`prsr.learning.removal_risk.removal_features` instead of
+        :math:`C_j + w\\,m_j`.  Needs ``removal_check``.
+    risk_threshold : float >= 0, default 0
+        With a risk model: the highest tested candidate of risk below this is taken,
+        else the one of least risk (0: always the least risk, ties to the highest).
+    risk_weight : float >= 0, optional
+        Given: the risk is added, times this, to :math:`C_j + w\\,m_j` instead of
+        replacing it (``risk_threshold`` then unused).
     **sampler_options
         Options of :func:`prsr.sample_posterior` for the sets the sampler decides.
 
@@ -215,6 +173,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         phantoms: bool = False,
         phantom_weight: float = 1.0,
         phantom_options: dict | None = None,
+        risk_model=None,
+        risk_threshold: float = 0.0,
+        risk_weight: float | None = None,
         **sampler_options,
     ):
         super().__init__(classifier)
@@ -265,6 +226,18 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         self.phantoms = phantoms
         self.phantom_weight = check_nonnegative("phantom_weight", phantom_weight)
         self.phantom_options = check_phantom_options(**(phantom_options or {}))
+        if risk_model is not None and (removal_check is None or not hasattr(risk_model, "predict")):
+            raise InvalidInputError(
+                "risk_model must be a fitted removal risk with predict() (prsr.learning."
+                "removal_risk.load_default_removal_risk()), and reads the removal check's "
+                f"movers; got {type(risk_model).__name__} with removal_check="
+                f"{type(removal_check).__name__}. Pass both, or neither."
+            )
+        self.risk_model = risk_model
+        self.risk_threshold = check_nonnegative("risk_threshold", risk_threshold)
+        self.risk_weight = (
+            None if risk_weight is None else check_nonnegative("risk_weight", risk_weight)
+        )
         self.sampler_options = sampler_options
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
@@ -340,8 +313,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 options["bounds"] = bounds
             u = unseen_load(boxes, points, **options)
         costs = u + M @ (1.0 + u)
-        movers = None
-        score = costs
+        movers = risk = None
+        score, tolerance = costs, self.tie_tolerance
         if self.removal_check is not None:
             rng = check_random_state(random_state)
             heights = np.array([b.position[2] for b in boxes])
@@ -373,20 +346,44 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             movers[tested] = found
             score = np.full(n, np.inf)
             score[tested] = costs[tested] + self.physics_weight * found
+            if self.risk_model is not None:
+                where = bounds if bounds is not None else self.load_options.get("bounds")
+                X = removal_features(
+                    boxes,
+                    np.zeros((0, 3)) if points is None else points,
+                    bounds=DEFAULT_BOUNDS if where is None else where,
+                    expected_costs=costs,
+                    unseen=u,
+                    movers=movers,
+                )
+                risk = np.full(n, np.nan)
+                risk[tested] = self.risk_model.predict(X[tested])
+                if self.risk_weight is not None:
+                    score[tested] += self.risk_weight * risk[tested]
+                else:
+                    score[tested] = risk[tested]
+                safe = tested[risk[tested] < self.risk_threshold]
+                if self.risk_weight is None and self.risk_threshold > 0 and len(safe):
+                    # the highest of them: they alone tie, at 0
+                    score[tested] = np.inf
+                    score[safe] = 0.0
+                    tolerance = 1.0
         return RecommendedDecision(
-            action=self._tie_broken(score, boxes),
+            action=self._tie_broken(score, boxes, tolerance),
             expected_costs=costs,
             posterior=posterior,
             method=method,
             unseen_load=u,
             P=P,
             physics_movers=movers,
+            removal_risk=risk,
         )
 
-    def _tie_broken(self, score: np.ndarray, boxes) -> int:
-        if self.tie_tolerance == 0:
+    @staticmethod
+    def _tie_broken(score: np.ndarray, boxes, tolerance: float) -> int:
+        if tolerance == 0:
             return argmin_cost(score)
-        tied = np.flatnonzero(score <= float(score.min()) + self.tie_tolerance)
+        tied = np.flatnonzero(score <= float(score.min()) + tolerance)
         heights = np.array([boxes[int(k)].position[2] for k in tied])
         return int(tied[np.argmax(heights)])  # first of the highest: lowest index
 
@@ -395,5 +392,5 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             f"RecommendedDecisionMaker(rule_out_above={self.rule_out_above}, "
             f"use_unseen_load={self.use_unseen_load}, tie_tolerance={self.tie_tolerance}, "
             f"method={self.method!r}, physics={self.removal_check is not None}, "
-            f"phantoms={self.phantoms})"
+            f"phantoms={self.phantoms}, risk={self.risk_model is not None})"
         )
