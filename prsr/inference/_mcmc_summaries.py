@@ -251,6 +251,18 @@ def _warn_if_unconverged(d: dict) -> None:
             ConvergenceWarning,
             stacklevel=3,
         )
+    swaps = d.get("swap_acceptance") or ()
+    stuck = [k for k, rate in enumerate(swaps) if rate == 0.0]
+    if stuck:
+        k = stuck[0]
+        warnings.warn(
+            f"the tempered rungs never exchanged: no swap between beta {d['tempering'][k]:.3g} "
+            f"and {d['tempering'][k + 1]:.3g} was accepted, so what the flatter rungs see never "
+            "reaches the cold chain and cannot be told apart from a mode it missed. Use rungs "
+            "closer together (more of them, or tempering='auto'), or tempering=None.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
     check = d["mode_check"]
     if check["missed"]:
         k = int(np.argmax(np.where(check["observed"] * MODE_DEFICIT <= check["expected"],

@@ -3,6 +3,8 @@ chain of before, reproducibility and the argument's checks."""
 
 from __future__ import annotations
 
+import warnings
+
 import numba
 import numpy as np
 import pytest
@@ -246,3 +248,17 @@ def test_decide_and_sampler_options_take_tempering():
 def test_bad_tempering(tempering, match):
     with pytest.raises(InvalidInputError, match=match):
         sample_posterior(regime_matrix("uniform", 4, 0), tempering=tempering)
+
+
+def test_a_ladder_whose_rungs_never_exchange_warns_and_a_connected_one_does_not():
+    """Issue 14 item 3: what the flatter rungs see must reach the cold chain."""
+    P = np.full((10, 10), 0.001)  # the cold chain sits at the empty world
+    np.fill_diagonal(P, 0.0)
+    with pytest.warns(ConvergenceWarning, match="the tempered rungs never exchanged: no swap "
+                      "between beta 1 and 0.001"):  # fmt: skip
+        far = sample_posterior(P, random_state=0, tempering=(1.0, 0.001), num_samples=200)
+    assert far.diagnostics["swap_acceptance"] == (0.0,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        near = sample_posterior(P, random_state=0, tempering=(1.0, 0.9), num_samples=200)
+    assert near.diagnostics["swap_acceptance"][0] > 0.5
