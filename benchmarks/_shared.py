@@ -8,12 +8,24 @@ block of Markdown written into a docs page between two HTML comments.
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 from pathlib import Path
 
-#: Seeds that judge the recommended maker; never tune, ablate or analyse on them.
-EVALUATION_SEEDS = (1616, 5150, 6143)
+#: Seeds that judge the recommended maker; never tune, ablate or analyse on them (9431:
+#: chosen on 2026-12-24 for the next evaluation, not yet run).
+EVALUATION_SEEDS = (1616, 5150, 6143, 3907, 9431)
+
+
+def finished_containers(path) -> set:
+    """The containers a JSON-lines results file already holds (none if it does not exist),
+    so that a run cut short goes on where it stopped."""
+    try:
+        with open(path) as fh:
+            return {json.loads(line)["container"] for line in fh if line.strip()}
+    except FileNotFoundError:
+        return set()
 
 
 def parse_seeds(text: str) -> list[tuple[int, int]]:

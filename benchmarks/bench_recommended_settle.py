@@ -29,6 +29,7 @@ import time
 import warnings
 
 import numpy as np
+from _shared import EVALUATION_SEEDS
 
 DEFAULT_VARIANTS = ("{}", '{"settle": 5}')
 
@@ -55,7 +56,7 @@ def main(argv=None) -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS))
     args = parser.parse_args(argv)
-    if args.seed in (1616, 5150, 6143):
+    if args.seed in EVALUATION_SEEDS:
         raise SystemExit(f"--seed {args.seed} is an evaluation seed; use a development seed.")
 
     from prsr.exceptions import ConvergenceWarning

@@ -30,6 +30,7 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
+from _shared import finished_containers
 
 POLICIES = ("recommended", "height", "payoff", "oracle")
 #: Every policy ``--policies`` may name; ``NAME=JSON`` adds a variant of the recommended
@@ -101,12 +102,7 @@ def _container(task):
 
 
 def run(args) -> None:
-    done = set()
-    try:
-        with open(args.out) as fh:
-            done = {json.loads(line)["container"] for line in fh if line.strip()}
-    except FileNotFoundError:
-        pass
+    done = finished_containers(args.out)
     first = args.first or 0
     policies = args.policies.split(";")
     detections = _detections(args.detections)

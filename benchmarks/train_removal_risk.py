@@ -31,6 +31,7 @@ import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
+from _shared import finished_containers
 
 CANDIDATES = 5  # the physics_candidates of lowest C
 HIGHEST = 5  # and the highest detected boxes
@@ -116,12 +117,7 @@ def _container(task):
 
 
 def collect(args) -> None:
-    done = set()
-    try:
-        with open(args.out) as fh:
-            done = {json.loads(line)["container"] for line in fh if line.strip()}
-    except FileNotFoundError:
-        pass
+    done = finished_containers(args.out)
     tasks = [
         (args.seed, c, args.detections.split(","), args.driver)
         for c in range(args.containers)

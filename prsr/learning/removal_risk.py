@@ -55,16 +55,9 @@ __all__ = [
 #: File name of the shipped removal risk inside ``prsr/data``.
 DEFAULT_RISK_NAME = "removal_risk.skops"
 RISK_FORMAT = "prsr.RemovalRisk"
-#: Types a removal risk file may hold beyond those skops trusts by default.
-RISK_TRUSTED = frozenset(
-    {
-        "sklearn.ensemble._hist_gradient_boosting.binning._BinMapper",
-        "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",
-        "sklearn._loss.link.LogLink",
-        "sklearn._loss.loss.HalfPoissonLoss",
-        "sklearn._loss._loss.CyHalfPoissonLoss",
-    }
-)
+#: Types a removal risk file may hold beyond those skops trusts by default (the only one
+#: a fitted HistGradientBoostingRegressor needs).
+RISK_TRUSTED = frozenset({"sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor"})
 
 #: Column names of :func:`removal_features`, in order.
 RISK_FEATURES = (
