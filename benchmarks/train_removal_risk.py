@@ -8,10 +8,11 @@ Run: ``python benchmarks/train_removal_risk.py collect --seed 8128 --containers 
 (``--driver``: another policy of ``prsr unload``, or ``recommended={"risk": true}`` for a
 variant of the recommended maker) under perfect and incomplete (rate 0.5) detection,
 keeping the true state before every step.  At each step it redoes the loop's scan and
-detection (the same seeds), lets the recommended maker without physics compute its
-expected costs C and unseen load u, takes the candidates the recommended maker would
-test (the ``physics_candidates`` of lowest C, ties to the highest, and the
-``height_candidates`` highest), runs the physics check on the detected boxes for them,
+detection (:func:`prsr.experiments.unload.observe`, the same seeds), lets the
+recommended maker without physics compute its expected costs C and unseen load u, takes
+the candidates the recommended maker would test
+(:func:`prsr.decision.recommended.removal_candidates`: the 5 of lowest C, ties to the
+highest, and the 5 highest), runs the physics check on the detected boxes for them,
 and labels each candidate with the removal test on the *true*
 state (boxes of the whole container that move).  One JSON line per candidate, written per
 container as it finishes.  ``fit`` trains the Poisson gradient boosting on every row,
@@ -37,18 +38,13 @@ CANDIDATES = 5  # the physics_candidates of lowest C
 HIGHEST = 5  # and the highest detected boxes
 
 
-def candidates(costs, heights, k=CANDIDATES, h=HIGHEST):
-    order = np.lexsort((-heights, costs))[:k]
-    highest = np.argsort(-heights, kind="stable")[:h]
-    return np.concatenate([order, np.setdiff1d(highest, order)])
-
-
 def _container(task):
+    from prsr.decision.recommended import removal_candidates
     from prsr.experiments.detection import detection_model
-    from prsr.experiments.unload import _DETECT, _POLICY, _SENSOR
+    from prsr.experiments.unload import _POLICY, observe
     from prsr.learning.removal_risk import removal_features
     from prsr.policies import recommended
-    from prsr.sim import derive_seed, generate_scene, removal_test, scan
+    from prsr.sim import derive_seed, generate_scene, removal_test
     from prsr.sim.detected import DetectedRemovalCheck
     from prsr.unload import unload
 
@@ -68,15 +64,7 @@ def _container(task):
         r = unload(scene, policy, model, seed=loop_seed, record_frames=True, **options)
         for k in range(len(r.steps)):
             boxes = list(r.frames[k].values())
-            points, point_box = scan(
-                boxes,
-                random_state=derive_seed(loop_seed, k, _SENSOR),
-                container=opts.container,
-                sensor=opts.sensor,
-            )
-            counts = np.bincount(point_box[point_box >= 0], minlength=len(boxes))
-            visible = np.flatnonzero(counts >= opts.sensor.min_points)
-            det_index, detected = model.detect(boxes, visible, derive_seed(loop_seed, k, _DETECT))
+            points, _, det_index, detected = observe(boxes, opts, model, loop_seed, k)
             P = maker.probabilities(detected, points)
             d = maker.decide(
                 P,
@@ -86,7 +74,7 @@ def _container(task):
                 bounds=opts.container.bounds,
             )
             heights = np.array([b.position[2] for b in detected])
-            cand = candidates(np.asarray(d.expected_costs), heights)
+            cand = removal_candidates(np.asarray(d.expected_costs), detected, CANDIDATES, HIGHEST)
             movers = np.full(len(detected), np.nan)
             movers[cand] = check(detected, cand, random_state=derive_seed(loop_seed, k, 7))
             X = removal_features(

@@ -82,8 +82,21 @@ __all__ = [
     "RecommendedDecision",
     "RecommendedDecisionMaker",
     "impossible_support",
+    "removal_candidates",
     "unseen_load",
 ]
+
+
+def removal_candidates(costs, boxes, physics_candidates: int, height_candidates: int = 0):
+    """The boxes the removal check tests: the ``physics_candidates`` of lowest cost (ties
+    to the highest centre), then those of the ``height_candidates`` highest not among them."""
+    heights = np.array([b.position[2] for b in boxes])
+    order = np.lexsort((-heights, costs))  # lowest cost, then the highest
+    tested = order[:physics_candidates]
+    if height_candidates:
+        highest = np.argsort(-heights, kind="stable")[:height_candidates]
+        tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
+    return tested
 
 
 class RecommendedDecisionMaker(ProbabilityDecisionMaker):
@@ -317,21 +330,13 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         score, tolerance = costs, self.tie_tolerance
         if self.removal_check is not None:
             rng = check_random_state(random_state)
-            heights = np.array([b.position[2] for b in boxes])
-            order = np.lexsort((-heights, costs))  # lowest cost, then the highest
-            tested = order[: self.physics_candidates]
-            if self.height_candidates:
-                highest = np.argsort(-heights, kind="stable")[: self.height_candidates]
-                tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
+            k, h = self.physics_candidates, self.height_candidates
+            tested = removal_candidates(costs, boxes, k, h)
+            where = bounds if bounds is not None else self.load_options.get("bounds")
+            where = DEFAULT_BOUNDS if where is None else where  # the container, for the cloud
             extra = {}
             if self.phantoms and points is not None:
-                where = bounds if bounds is not None else self.load_options.get("bounds")
-                ghosts = phantom_boxes(
-                    boxes,
-                    points,
-                    bounds=DEFAULT_BOUNDS if where is None else where,
-                    **self.phantom_options,
-                )
+                ghosts = phantom_boxes(boxes, points, bounds=where, **self.phantom_options)
                 weights = self.phantom_weight * carton_counts(ghosts, boxes)
                 extra = {"phantoms": ghosts, "phantom_weights": weights}
             found = np.asarray(
@@ -347,27 +352,26 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             score = np.full(n, np.inf)
             score[tested] = costs[tested] + self.physics_weight * found
             if self.risk_model is not None:
-                where = bounds if bounds is not None else self.load_options.get("bounds")
                 X = removal_features(
                     boxes,
                     np.zeros((0, 3)) if points is None else points,
-                    bounds=DEFAULT_BOUNDS if where is None else where,
+                    bounds=where,
                     expected_costs=costs,
                     unseen=u,
                     movers=movers,
                 )
                 risk = np.full(n, np.nan)
                 risk[tested] = self.risk_model.predict(X[tested])
+                safe = tested[risk[tested] < self.risk_threshold]
                 if self.risk_weight is not None:
                     score[tested] += self.risk_weight * risk[tested]
-                else:
-                    score[tested] = risk[tested]
-                safe = tested[risk[tested] < self.risk_threshold]
-                if self.risk_weight is None and self.risk_threshold > 0 and len(safe):
-                    # the highest of them: they alone tie, at 0
+                elif self.risk_threshold > 0 and len(safe):
+                    # the highest of the safe ones: they alone tie, at 0
                     score[tested] = np.inf
                     score[safe] = 0.0
                     tolerance = 1.0
+                else:
+                    score[tested] = risk[tested]
         return RecommendedDecision(
             action=self._tie_broken(score, boxes, tolerance),
             expected_costs=costs,

@@ -85,6 +85,28 @@ __getattr__ = moved_names(__name__, _MOVED)
 _SENSOR, _DETECT, _POLICY = 0, 1, 2
 
 
+def observe(boxes, options, detection: DetectionModel, seed: int, step: int):
+    """What the robot sees at step ``step`` of the loop seeded ``seed``: the scan of the
+    true ``boxes`` and the detected boxes (the same draws as :func:`unload`'s step).
+
+    Returns ``(points, visible, detected_index, detected)``; nothing is detected when no
+    box is visible (``visible`` empty).  ``options`` are the scene's
+    :class:`prsr.sim.SimulationOptions`.
+    """
+    points, point_box = scan(
+        boxes,
+        random_state=derive_seed(seed, step, _SENSOR),
+        container=options.container,
+        sensor=options.sensor,
+    )
+    counts = np.bincount(point_box[point_box >= 0], minlength=len(boxes))
+    visible = np.flatnonzero(counts >= options.sensor.min_points)
+    if not len(visible):
+        return points, visible, np.zeros(0, dtype=np.int64), []
+    det_index, detected = detection.detect(boxes, visible, derive_seed(seed, step, _DETECT))
+    return points, visible, det_index, detected
+
+
 def _check_scene(scene):
 
     if not isinstance(scene, SimulatedScene):
@@ -203,7 +225,6 @@ def unload(
         "ground_truth": opts.ground_truth,
     }
     chooser = make_policy(policy, classifier, method, decide_options, sim_options, model)
-    scan_options = {"container": opts.container, "sensor": opts.sensor}
     tol = opts.physics.overlap_tolerance
 
     boxes = list(scene.boxes)
@@ -220,15 +241,12 @@ def unload(
             frames.append(dict(zip(ids, boxes, strict=True)))
         times: dict = {}
         t0 = time.perf_counter()
-        points, point_box = scan(boxes, random_state=derive_seed(seed, k, _SENSOR), **scan_options)
-        counts = np.bincount(point_box[point_box >= 0], minlength=len(boxes))
-        visible = np.flatnonzero(counts >= opts.sensor.min_points)
+        points, visible, det_index, detected = observe(boxes, opts, model, seed, k)
         if not len(visible):
             stop = "none visible"
             if record_frames:
                 frames.pop()
             break
-        det_index, detected = model.detect(boxes, visible, derive_seed(seed, k, _DETECT))
         times["sensing"] = time.perf_counter() - t0
         step = Step(
             boxes=boxes,

@@ -224,3 +224,16 @@ def test_a_risk_threshold_takes_the_highest_safe_candidate_else_the_least_risk()
     with pytest.raises(InvalidInputError, match="risk_threshold must be a finite number >= 0"):
         RecommendedDecisionMaker(removal_check=check, risk_model=_RiskOf("top_gap"),
                                  risk_threshold=-1)  # fmt: skip
+
+
+def test_the_candidates_are_the_lowest_costs_ties_to_the_highest_then_the_highest_boxes():
+    from prsr.decision.recommended import removal_candidates
+
+    heights = [1.0, 0.2, 0.6, 1.4]
+    boxes = [Box((0.4, 0.4, 0.4), (-0.9 + 0.45 * k, 2.0, z)) for k, z in enumerate(heights)]
+    costs = np.array([0.5, 0.0, 0.0, 2.0])
+    # boxes 1 and 2 tie at cost 0: the higher (2) first; then the highest box (3)
+    assert removal_candidates(costs, boxes, 2).tolist() == [2, 1]
+    assert removal_candidates(costs, boxes, 2, 1).tolist() == [2, 1, 3]
+    # a highest box already among the lowest costs is not tested twice
+    assert removal_candidates(costs, boxes, 3, 2).tolist() == [2, 1, 0, 3]
