@@ -166,6 +166,30 @@ def _major_minor(version: str) -> tuple[str, ...]:
     return tuple(str(version).split(".")[:2])
 
 
+def read_trusted(path, trusted, *, kind: str, writer: str, missing: str):
+    """The content of a skops file of prsr, read without executing code: refused with a
+    ModelFileError when missing (``missing`` says how to make one), unreadable as a
+    ``kind``, or naming a type outside skops's own list and ``trusted`` (not written by
+    ``writer``).  Shared by the classifier's and the removal risk's files."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ModelFileError(f"No {kind} at {path!r}. {missing}")
+    try:
+        untrusted = sio.get_untrusted_types(file=path)
+    except Exception as exc:
+        raise ModelFileError(f"{path!r} is not a readable {kind} ({exc}).") from None
+    unexpected = sorted(set(untrusted) - set(trusted))
+    if unexpected:
+        raise ModelFileError(
+            f"{path!r} contains types prsr does not trust: {unexpected}. It was not written by "
+            f"{writer}; refusing to load it."
+        )
+    try:
+        return sio.load(path, trusted=list(untrusted))
+    except Exception as exc:
+        raise ModelFileError(f"Could not load the model in {path!r} ({exc}).") from None
+
+
 def load_classifier(path, *, feature_params: dict | None = None):
     """Load a classifier written by :func:`save_classifier`, without executing code.
 
@@ -196,24 +220,13 @@ def load_classifier(path, *, feature_params: dict | None = None):
     """
 
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise ModelFileError(
-            f"No model file at {path!r}. Train one with `prsr train --out {path}`."
-        )
-    try:
-        untrusted = sio.get_untrusted_types(file=path)
-    except Exception as exc:
-        raise ModelFileError(f"{path!r} is not a readable skops model file ({exc}).") from None
-    unexpected = sorted(set(untrusted) - TRUSTED_TYPES)
-    if unexpected:
-        raise ModelFileError(
-            f"{path!r} contains types prsr does not trust: {unexpected}. It was not written by "
-            "prsr.save_classifier; refusing to load it."
-        )
-    try:
-        payload = sio.load(path, trusted=list(untrusted))
-    except Exception as exc:
-        raise ModelFileError(f"Could not load the model in {path!r} ({exc}).") from None
+    payload = read_trusted(
+        path,
+        TRUSTED_TYPES,
+        kind="skops model file",
+        writer="prsr.save_classifier",
+        missing=f"Train one with `prsr train --out {path}`.",
+    )
     if not isinstance(payload, dict) or payload.get("format") != FILE_FORMAT:
         raise ModelFileError(f"{path!r} is not a prsr classifier file (format {FILE_FORMAT!r}).")
     if payload.get("format_version") != FILE_FORMAT_VERSION:

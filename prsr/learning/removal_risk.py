@@ -42,6 +42,7 @@ from .._files import atomic_target
 from ..exceptions import InvalidInputError, ModelFileError
 from ..scene import check_boxes, check_points
 from ..scene.points import DEFAULT_BOUNDS, check_bounds, in_any_box, interior_mask
+from .model_file import read_trusted
 
 __all__ = [
     "RISK_FEATURES",
@@ -239,18 +240,13 @@ def load_removal_risk(path):
         The file is not a removal risk file, names types outside :data:`RISK_TRUSTED`
         and those skops trusts, or was written for other features.
     """
-    try:
-        untrusted = set(sio.get_untrusted_types(file=path))
-        if untrusted - RISK_TRUSTED:
-            raise ModelFileError(
-                f"{path!r} names types a removal risk file may not hold: "
-                f"{sorted(untrusted - RISK_TRUSTED)}."
-            )
-        content = sio.load(path, trusted=sorted(untrusted))
-    except ModelFileError:
-        raise
-    except Exception as exc:  # any unreadable file: one message
-        raise ModelFileError(f"{path!r} is not a readable removal risk file ({exc}).") from None
+    content = read_trusted(
+        path,
+        RISK_TRUSTED,
+        kind="removal risk file",
+        writer="prsr.learning.removal_risk.save_removal_risk",
+        missing="Fit one with `python benchmarks/train_removal_risk.py fit --out PATH`.",
+    )
     if not isinstance(content, dict) or content.get("format") != RISK_FORMAT:
         raise ModelFileError(f"{path!r} is not a prsr removal risk file.")
     if content.get("features") != list(RISK_FEATURES):
