@@ -129,7 +129,7 @@ def test_a_file_that_is_not_a_removal_risk_is_refused(tmp_path):
         z.writestr("x", "y")
     with pytest.raises(ModelFileError, match="not a readable removal risk file"):
         load_removal_risk(str(junk))
-    with pytest.raises(ModelFileError, match="No removal risk file at .* Fit one with"):
+    with pytest.raises(ModelFileError, match=r"No removal risk file at .* Fit one with"):
         load_removal_risk(str(tmp_path / "missing.skops"))
 
 
