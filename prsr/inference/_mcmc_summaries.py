@@ -193,38 +193,67 @@ MODE_DEFICIT = 20.0
 
 def _mode_check(run: _Run) -> dict:
     """Compare the visits to each reference world (local modes found from box orders,
-    the empty and the full world) with the visits their weight predicts.
+    the empty and the full world) with the visits their weight predicts; with tempering,
+    do the same for every world the hot rungs held at a kept draw.
 
     Under the target a world of weight w is kept about N w / Z times; the worlds kept
     at least MODE_MIN_VISITS times estimate N / Z (their visits over their summed
     weight).  A reference world expected at least MODE_MIN_EXPECTED times and kept at
     most 1/MODE_DEFICIT of that carries mass the chains never reached: a mode they
-    all missed, which R-hat cannot see when the chains agree.  Without well-visited
-    worlds (large n, flat posteriors) the check does not apply.
+    all missed, which R-hat cannot see when the chains agree.  A hot-rung world flagged
+    so is posterior mass the flatter rungs found and the exchanges did not bring to the
+    cold chain ("hot_missed"; "hot_expected" and "hot_observed" of the one expected most
+    often).  Without well-visited worlds (large n, flat posteriors) the check does not
+    apply.
     """
     model = run.model
     C, D, n = run.succ.shape
-    refs = np.unique(run.references, axis=0)
-    none = {"applied": False, "expected": np.zeros(0), "observed": np.zeros(0, np.int64)}
-    if C * D == 0 or len(refs) == 0:
-        return {**none, "missed": 0}
+    none = {
+        "applied": False,
+        "expected": np.zeros(0),
+        "observed": np.zeros(0, np.int64),
+        "missed": 0,
+        "hot_missed": 0,
+        "hot_expected": float("nan"),
+        "hot_observed": 0,
+    }
+    if C * D == 0:
+        return none
     worlds, counts = np.unique(run.succ.reshape(C * D, n), axis=0, return_counts=True)
     well = counts >= MODE_MIN_VISITS
     if not well.any():
-        return {**none, "missed": 0}
+        return none
     lw = log_weight(model, worlds[well])
     top = lw.max()
     rate = counts[well].sum() / np.exp(lw - top).sum()  # visits per unit of weight e^top
-    with np.errstate(over="ignore"):
-        expected = rate * np.exp(log_weight(model, refs) - top)
     index = {w.tobytes(): k for k, w in enumerate(worlds)}
-    observed = np.array([counts[index[r.tobytes()]] if r.tobytes() in index else 0 for r in refs])
-    missed = (expected >= MODE_MIN_EXPECTED) & (observed * MODE_DEFICIT <= expected)
+    refs = np.unique(run.references, axis=0)
+    hot = np.zeros((0, n), np.uint64) if run.rungs is None else run.rungs.hot[:, :, :D]
+    hot = hot.reshape(-1, n)  # of these, the worlds expected MODE_MIN_EXPECTED times or more
+    hot = np.unique(hot[log_weight(model, hot) - top >= np.log(MODE_MIN_EXPECTED / rate)], axis=0)
+
+    def visits(ref):  # expected and observed visits of each reference world, and the flags
+        with np.errstate(over="ignore"):
+            expected = rate * np.exp(log_weight(model, ref) - top)
+        observed = np.array([counts[index[r.tobytes()]] if r.tobytes() in index else 0
+                             for r in ref], dtype=np.int64)  # fmt: skip
+        return (
+            expected,
+            observed,
+            (expected >= MODE_MIN_EXPECTED) & (observed * MODE_DEFICIT <= expected),
+        )
+
+    expected, observed, missed = visits(refs)
+    hot_expected, hot_observed, hot_missed = visits(hot)
+    worst = int(np.argmax(np.where(hot_missed, hot_expected, -np.inf))) if hot_missed.any() else -1
     return {
         "applied": True,
         "expected": expected,
         "observed": observed,
         "missed": int(missed.sum()),
+        "hot_missed": int(hot_missed.sum()),
+        "hot_expected": float(hot_expected[worst]) if worst >= 0 else float("nan"),
+        "hot_observed": int(hot_observed[worst]) if worst >= 0 else 0,
     }
 
 
@@ -264,6 +293,17 @@ def _warn_if_unconverged(d: dict) -> None:
             stacklevel=3,
         )
     check = d["mode_check"]
+    if check["hot_missed"]:
+        warnings.warn(
+            f"the tempered rungs found mass the cold chain missed: {check['hot_missed']} "
+            f"world(s) held by a flatter rung should have appeared about "
+            f"{check['hot_expected']:.3g} times among the kept draws (judging by the most "
+            f"visited world) but appeared {check['hot_observed']} times, so the exchanges have "
+            f"not carried them down. Run longer ({advice.lower()}), use rungs closer together, "
+            "or exact inference (n <= 8).",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
     if check["missed"]:
         k = int(np.argmax(np.where(check["observed"] * MODE_DEFICIT <= check["expected"],
                                    check["expected"], -np.inf)))  # fmt: skip

@@ -127,9 +127,12 @@ def rung_models(model, betas, above=None):
 
 
 class Rungs:
-    """The hot rungs' state of every chain: worlds, counters and swap counts."""
+    """The hot rungs' state of every chain: worlds, counters, swap counts, and the hot
+    rungs' worlds at the kept draws (``hot``, (C, R - 1, D, n) successor masks for the
+    cold chain's ``kept`` (C, D, n), the first ``filled[c]`` of chain c written), which
+    the mode check reads."""
 
-    def __init__(self, model, betas, succ, pred, auto: bool = False):
+    def __init__(self, model, betas, succ, pred, kept, auto: bool = False):
         C = succ.shape[0]
         self.betas = betas
         above = AUTO_ABOVE if auto else TEMPER_ABOVE
@@ -140,6 +143,8 @@ class Rungs:
         self.counts = np.zeros((C, R - 1, K.NUM_COUNTERS), dtype=np.int64)
         self.swaps = np.zeros((C, max(R - 1, 0), 2), dtype=np.int64)  # tried, accepted
         self.phase = 0  # sweeps done so far by every chain
+        self.hot = np.zeros((C, R - 1, *kept.shape[1:]), dtype=np.uint64)
+        self.filled = np.zeros(C, dtype=np.int64)
 
     def advance(self, c, succ, pred, state, counts, todo, every, moves, move_set, reverse_p,
                 record, first, codes, kept):  # fmt: skip
@@ -149,10 +154,16 @@ class Rungs:
         all_pred = np.concatenate([pred[None], self.pred[c]])
         all_counts = np.concatenate([counts[None], self.counts[c]])
         swaps = self.swaps[c].copy()
+        hot = self.hot[c, :, :0]
+        if record:
+            if first < self.filled[c]:  # the run kept every other draw and thins twice as much
+                self.hot[c, :, :first] = self.hot[c, :, 1::2][:, :first]
+            hot = self.hot[c]
+            self.filled[c] = first + todo // every
         advance_tempered(
             all_succ, all_pred, self.p_on, self.p_off, self.log_odds, self.betas,
             self.energy_lo, state, all_counts, swaps, todo, every, moves, move_set,
-            reverse_p, record, first, self.phase, codes, kept,
+            reverse_p, record, first, self.phase, codes, kept, hot,
         )  # fmt: skip
         succ[:], pred[:], counts[:] = all_succ[0], all_pred[0], all_counts[0]
         self.succ[c], self.pred[c], self.counts[c] = all_succ[1:], all_pred[1:], all_counts[1:]
@@ -179,12 +190,13 @@ def _energy(succ, energy_lo, n):
 @njit(**K._OPTIONS, nogil=True)
 def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, counts, swaps,
                      num_sweeps, thin, moves, move_set, reverse_p, record, offset, phase,
-                     codes_out, succ_out):  # fmt: skip
+                     codes_out, succ_out, hot_out):  # fmt: skip
     """:func:`~prsr.inference._mcmc_kernels.advance_chain` for a ladder of R rungs:
     ``succ``, ``pred`` (R, n), ``p_on``, ``p_off``, ``log_odds`` (R, n, n), ``counts``
     (R, NUM_COUNTERS), ``swaps`` (R - 1, 2) proposed and accepted exchanges of each
     adjacent pair.  Each sweep advances every rung by the sweep of ``advance_chain``,
-    then proposes the exchanges of the module docstring; draws record rung 0.
+    then proposes the exchanges of the module docstring; draws record rung 0's codes and
+    world, and the other rungs' worlds in ``hot_out`` (R - 1, draws, n).
     ``phase`` is the number of sweeps the chain made before (which pairs go first)."""
     R = succ.shape[0]
     n = succ.shape[1]
@@ -218,3 +230,5 @@ def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, cou
             K.record_codes(succ[0], pred[0], n, codes_out[d])
             for k in range(n):
                 succ_out[d, k] = succ[0, k]
+                for r in range(1, R):
+                    hot_out[r - 1, d, k] = succ[r, k]

@@ -125,7 +125,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     codes = np.zeros((num_chains, num_samples, n, n), dtype=np.int8)
     kept = np.zeros((num_chains, num_samples, n), dtype=np.uint64)
     moves = -(-n // 4) if moves is None else moves
-    rungs = None if ladder is None or auto else Rungs(model, ladder, succ, pred)
+    rungs = None if ladder is None or auto else Rungs(model, ladder, succ, pred, kept)
     table = _code_table(model)
     bar = None
     if progress:
@@ -203,7 +203,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
             break
         if auto and rungs is None and switch_on(model, stats[off, 0],
                                                 sweeps + num_samples * thin <= max_sweeps):
-            rungs, plan = Rungs(model, ladder, succ, pred, True), (num_samples, 0, thin)
+            rungs, plan = Rungs(model, ladder, succ, pred, kept, True), (num_samples, 0, thin)
         add, start_at, thin = plan
         if start_at < filled:  # keep every other draw, continue at twice the thinning
             codes[:, :start_at] = codes[:, 1::2][:, :start_at]
@@ -329,11 +329,11 @@ def sample_posterior(
     -----
     ConvergenceWarning
         When the split R-hat of some edge exceeds 1.01, saying what to increase;
-        and when a reference world (a local mode found from a box order, the
-        empty or the full world) should have been kept at least 20 times, by the
-        visits of the well-visited worlds and the ratio of weights, but was kept
-        at most a twentieth of that: a mode every chain missed, which R-hat
-        cannot see (docs/sampler.md).
+        when adjacent tempered rungs never exchange; and when a reference world
+        (a local mode found from a box order, the empty or the full world, or a
+        world a hot rung held) should have been kept at least 20 times, by the
+        visits of the well-visited worlds, but was kept at most a twentieth of
+        that: a mode every chain missed, which R-hat cannot see (docs/sampler.md).
 
     References
     ----------

@@ -13,7 +13,7 @@ from test_mcmc import _check_against_exact, _exact
 from prsr._synthetic import frustrated_matrix, regime_matrix, stacked_scene_matrix
 from prsr.exceptions import ConvergenceWarning, InvalidInputError
 from prsr.inference import _mcmc_kernels as K
-from prsr.inference import _tempering
+from prsr.inference import _starts, _tempering
 from prsr.inference._tempering import (
     DEFAULT_BETA_MIN,
     check_tempering,
@@ -21,6 +21,7 @@ from prsr.inference._tempering import (
     switch_on,
 )
 from prsr.inference.mcmc import _run, sample_posterior, sample_worlds, world_model_of
+from prsr.inference.model import is_consistent
 from prsr.inference.options import SamplerOptions
 
 LADDERS = [2, (1.0, 0.6, 0.3)]
@@ -262,3 +263,57 @@ def test_a_ladder_whose_rungs_never_exchange_warns_and_a_connected_one_does_not(
         warnings.simplefilter("error", ConvergenceWarning)
         near = sample_posterior(P, random_state=0, tempering=(1.0, 0.9), num_samples=200)
     assert near.diagnostics["swap_acceptance"][0] > 0.5
+
+
+def test_hot_rungs_worlds_are_recorded_at_the_kept_draws_through_the_rounds():
+    # The mode check reads the hot rungs' worlds at the kept draws.  An adaptive run keeps
+    # every other draw at each doubling; the hot draws must follow (no unwritten slot:
+    # every world of this P holds its certain edges), and the last one is the rung's world.
+    P = regime_matrix("hard", 7, 9)
+    kwargs = dict(num_samples=16, num_warmup=50, num_chains=3, thin=None, target_mcse=0.005,
+                  max_sweeps=None, random_state=2, init="spread", kernel="full",
+                  progress=False)  # fmt: skip
+    run = _run(P, tempering=(1.0, 0.6, 0.3), **kwargs)
+    assert run.rounds >= 3 and run.thin >= 4
+    hot = run.rungs.hot
+    assert hot.shape == (3, 2, 16, 7)
+    worlds = K.worlds_from_masks(hot.reshape(-1, 7), 7)
+    assert np.all(worlds[:, P == 1]) and not np.any(worlds[:, (P == 0) & ~np.eye(7, dtype=bool)])
+    assert all(is_consistent(W) for W in worlds)
+    np.testing.assert_array_equal(hot[:, :, -1], run.rungs.succ)
+    np.testing.assert_array_equal(run.rungs.filled, [16, 16, 16])
+
+
+def test_mass_the_hot_rungs_hold_and_the_cold_chain_misses_warns(monkeypatch):
+    """Issue 14 item 3: the tempered chains see mass the cold chain never visits."""
+    # Without the module reversal, every chain started in one frustrated mode, and the box
+    # orders' local modes taken out of the mode check, only the hot rung (beta 0.1) reaches
+    # the other mode: its swaps are accepted (0.05 %), but in 1100 sweeps none carries the
+    # other mode down.  R-hat passes and the marginal is 0.99 for 0.495.
+    monkeypatch.setattr(_starts, "_references", lambda model, worlds, rng: _starts._masks(worlds))
+    P = frustrated_matrix(6, 0.01)
+    A = np.zeros((6, 6), dtype=bool)
+    A[:3, 3:] = True
+    options = dict(kernel="gibbs+split-merge+class+node", init=A, tempering=(1.0, 0.1),
+                   num_samples=1000, thin=1, num_warmup=100)  # fmt: skip
+    with pytest.warns(ConvergenceWarning, match="the tempered rungs found mass the cold chain "
+                      "missed") as caught:  # fmt: skip
+        post = sample_posterior(P, random_state=3, **options)
+    assert len(caught) == 1  # neither R-hat nor the (emptied) box-order check saw it
+    d = post.diagnostics
+    assert d["max_rhat"] <= 1.01 and 0 < d["swap_acceptance"][0] < 0.01
+    assert abs(post.marginals[0, 3] - 0.495) > 0.4
+    check = d["mode_check"]
+    assert check["missed"] == 0 and check["hot_missed"] >= 1
+    assert check["hot_observed"] * 20 <= check["hot_expected"]
+    # The adaptive run with 1000 draws stops as early (R-hat passes): the check alone warns.
+    with pytest.warns(ConvergenceWarning, match="the tempered rungs found mass"):
+        short = sample_posterior(P, random_state=3, **{**options, "thin": None, "num_warmup": 500})
+    assert short.diagnostics["num_sweeps"] == 1500
+    # With the default draws the run goes on until the exchanges bring the mode down.
+    options = {k: options[k] for k in ("kernel", "init", "tempering")}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        long = sample_posterior(P, random_state=3, **options)
+    assert long.diagnostics["mode_check"]["hot_missed"] == 0
+    assert abs(long.marginals[0, 3] - 0.495) < 0.05
