@@ -14,7 +14,10 @@ from scipy import stats
 @pytest.fixture(scope="module")
 def scripts(benchmark_scripts):
     return benchmark_scripts(
-        shared="_shared", ablation="ablation_recommended", analysis="analyse_decisions"
+        shared="_shared",
+        ablation="ablation_recommended",
+        analysis="analyse_decisions",
+        undetected="analyse_undetected",
     )
 
 
@@ -134,3 +137,36 @@ def test_a_state_key_tells_states_and_detected_sets_apart(scripts):
     assert key(a, [0, 1]) == key(list(a), np.array([0, 1]))
     assert key(a, [0, 1]) != key(moved, [0, 1])
     assert key(a, [0, 1]) != key(a, [1])
+
+
+def test_undetected_boxes_are_placed_against_the_chosen_box(scripts):
+    from prsr import Box
+
+    u = scripts.undetected
+    chosen = u._aabb(Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6)))  # z from 0.4 to 0.8
+    row = {"dz": -0.8, "top": 0.0, "gap": 0.0}  # the box under it, touching
+    assert u.place(row) == "below"
+    assert u.place({"dz": 0.0, "top": 0.8, "gap": 0.0}) == "above"  # on its top
+    assert u.place({"dz": -0.4, "top": 0.4, "gap": 0.005}) == "beside"
+    assert u.place({"dz": -0.4, "top": 0.4, "gap": 0.2}) == "apart"
+    under = u._aabb(Box((0.4, 0.4, 0.4), (0.1, 2.0, 0.2)))
+    aside = u._aabb(Box((0.4, 0.4, 0.4), (0.5, 2.0, 0.6)))
+    assert u._overlaps(chosen, under) and not u._overlaps(chosen, aside)
+    rows = [
+        {**row, "visible": True, "on_chosen": False, "load_seen": False, "phantom": True},
+        {"dz": -0.4, "top": 0.4, "gap": 0.0, "visible": True, "on_chosen": True,
+         "load_seen": True, "phantom": False},
+        {"dz": -0.4, "top": 0.4, "gap": 0.3, "visible": False, "on_chosen": None,
+         "load_seen": False, "phantom": False},
+    ]  # fmt: skip
+    record = {"detection": "incomplete", "policy": "recommended", "undetected": rows}
+    lines = u.table([record]).splitlines()
+    assert lines[0].split(" | ")[3:6] == ["boxes", "on chosen", "not on chosen"]
+    # hidden: 1 box, unlabelled, apart; visible: 2 boxes, one on the chosen box (beside
+    # it, load seen), one not (below it, under a phantom)
+    assert (
+        lines[2] == "| incomplete | recommended | hidden | 1 | 0 | 0 | 1 | 0 | 0 | 0 | 1 | 0 | 0 |"
+    )
+    assert (
+        lines[3] == "| incomplete | recommended | visible | 2 | 1 | 1 | 0 | 0 | 1 | 1 | 0 | 1 | 1 |"
+    )
