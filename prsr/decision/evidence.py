@@ -77,6 +77,8 @@ def unseen_load(
     min_points: int = LOAD_MIN_POINTS,
     box_height: float = LOAD_BOX_HEIGHT,
     bounds=DEFAULT_BOUNDS,
+    sides: float = 0.0,
+    below: float = 0.0,
 ) -> np.ndarray:
     """Estimated number of undetected boxes resting on each detected box.
 
@@ -92,6 +94,14 @@ def unseen_load(
     box_height))`` unseen boxes, ``extent`` being the height of the highest
     unexplained point above box j's top; else 0.
 
+    ``sides`` > 0 (m, an option, 0 by default): one more unseen box for each side face
+    (left, right: x) with at least ``min_points`` unexplained points within ``sides``
+    outside it, between its bottom and top (``margin`` in from each), over its depth: an
+    undetected neighbour touching it, which may fall into the gap.  ``below`` > 0 (m):
+    one more for at least ``min_points`` unexplained points within ``below`` under its
+    bottom and inside its footprint: an undetected box beneath it, which may move once
+    its load is gone (docs/decisions.md, where the undetected boxes that move lie).
+
     Parameters
     ----------
     boxes : sequence of prsr.Box, length n
@@ -105,6 +115,8 @@ def unseen_load(
     bounds : sequence of 6 floats, default :data:`DEFAULT_BOUNDS`
         The container's interior (xmin, ymin, zmin, xmax, ymax, zmax): points within
         ``margin`` of its walls and ceiling are the container's, not load.
+    sides, below : float >= 0, default 0 (m)
+        Reach of the side and under-box evidence above; 0 leaves it out.
 
     Returns
     -------
@@ -126,6 +138,8 @@ def unseen_load(
     margin = check_nonnegative("margin", margin)
     min_points = check_nonnegative("min_points", min_points, integer=True)
     box_height = check_nonnegative("box_height", box_height)
+    sides = check_nonnegative("sides", sides)
+    below = check_nonnegative("below", below)
     if box_height <= 0:
         raise InvalidInputError(f"box_height must be > 0 metres; got {box_height!r}.")
     lo_hi = check_bounds(bounds)
@@ -155,4 +169,17 @@ def unseen_load(
         if int(mine.sum()) >= max(1, min_points):
             extent = float(free[mine, 2].max() - zmax[j, 0])
             load[j] = max(1.0, math.floor(extent / box_height + 0.5))
+    zmin = aabbs[:, 2, None]
+    x, y, z = free[None, :, 0], free[None, :, 1], free[None, :, 2]
+    level = (z > zmin + margin) & (z < zmax - margin) & (y > ymin - margin) & (y < ymax)
+    inside = (x > xmin + margin) & (x < xmax - margin) & (y > ymin - margin) & (y < ymax)
+    enough = max(1, min_points)
+    if sides > 0:
+        left = level & (x < xmin) & (x > xmin - sides)
+        right = level & (x > xmax) & (x < xmax + sides)
+        load += (left.sum(axis=1) >= enough).astype(float)
+        load += (right.sum(axis=1) >= enough).astype(float)
+    if below > 0:
+        under = inside & (z < zmin - margin) & (z > zmin - below)
+        load += (under.sum(axis=1) >= enough).astype(float)
     return load

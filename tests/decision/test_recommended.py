@@ -62,6 +62,27 @@ def test_unseen_load_sees_the_undetected_box_on_a_detected_one():
     assert unseen_load([three.boxes[0]], three.points).tolist() == [2.0]
 
 
+def test_unseen_load_beside_and_below_a_detected_box_is_an_option():
+    # A row of three cartons on the floor and one on the middle of them, scanned by the
+    # simulated sensor.  Only the middle floor carton and the one on top are detected.
+    boxes = [Box(CARTON, (x, 2.5, 0.2), mass=5.0) for x in (-0.41, 0.0, 0.41)]
+    scene = simulate_configuration([*boxes, Box(CARTON, (0.0, 2.5, 0.6), mass=5.0)])
+    _, middle, _, top = scene.boxes
+    seen = [middle, top]
+    assert unseen_load(seen, scene.points).tolist() == [0.0, 0.0]  # nothing on top
+    # undetected neighbours touch the middle carton on both sides
+    assert unseen_load(seen, scene.points, sides=0.1).tolist() == [2.0, 0.0]
+    # the top carton stands on a detected box: nothing unexplained beneath either
+    assert unseen_load(seen, scene.points, below=0.1).tolist() == [0.0, 0.0]
+    # with the middle floor carton undetected, the top one has an undetected box under it
+    assert unseen_load([top], scene.points, below=0.1).tolist() == [1.0]
+    # and with every box detected nothing is unexplained anywhere
+    every = unseen_load(list(scene.boxes), scene.points, sides=0.1, below=0.1)
+    assert every.tolist() == [0.0] * 4
+    with pytest.raises(InvalidInputError, match="sides"):
+        unseen_load(seen, scene.points, sides=-0.1)
+
+
 def test_the_recommended_maker_takes_the_free_box_not_the_loaded_one():
     boxes = [
         Box(CARTON, (-0.3, 2.5, 0.2), mass=5.0),
