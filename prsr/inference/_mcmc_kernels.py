@@ -303,6 +303,37 @@ def split_merge(succ, pred, log_odds, n, full, s, counts):
 
 
 _TINY = 1e-200
+_HUGE = 1e200
+
+#: Floor of the look-ahead's guesses (docs/sampler.md, section 3): every factor of g is at
+#: least this, so g > 0 (a placement of positive target keeps a positive proposal
+#: probability) and a product of up to 63 of them (>= 1e-252) does not underflow.
+LOOKAHEAD_FLOOR = 1e-4
+
+# Columns of the per-object scratch ``fac`` (n, 6) of a reinsertion: the look-ahead's
+# guesses that the object is in L and in U (floored), and the products of its edge factors
+# with the block (to_on, to_off, from_on, from_off).
+_IN_L, _IN_U, _TO_ON, _TO_OFF, _FROM_ON, _FROM_OFF = 0, 1, 2, 3, 4, 5
+
+# Index of the single set bit b of a uint64: _DEBRUIJN_INDEX[(b * _DEBRUIJN) >> 58].
+_DEBRUIJN = np.uint64(0x03F79D71B4CB0A89)
+_DEBRUIJN_INDEX = np.array(
+    [0, 1, 48, 2, 57, 49, 28, 3, 61, 58, 50, 42, 38, 29, 17, 4, 62, 55, 59, 36, 53, 51, 43, 22,
+     45, 39, 33, 30, 24, 18, 12, 5, 63, 47, 56, 27, 60, 41, 37, 16, 54, 35, 52, 21, 44, 32, 23,
+     11, 46, 26, 40, 15, 34, 20, 31, 10, 25, 14, 19, 9, 13, 8, 7, 6],
+    dtype=np.int64,
+)  # fmt: skip
+
+
+@_helper
+def _mask_product(mask, fac, col):
+    """Product of fac[d, col] over the objects d of ``mask``."""
+    g = 1.0
+    while mask != _ZERO:
+        low = mask & (~mask + _ONE)
+        g *= fac[_DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)], col]
+        mask ^= low
+    return g
 
 
 @_helper
@@ -329,39 +360,51 @@ def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joi
     return w0, w1, w2, w3
 
 
+@_helper
+def _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3):
+    """Look-ahead factors g of the choices none, L, U, both of object k (docs/sampler.md,
+    section 3): putting k in L forces the later objects (``rest``) below it into L, in U
+    those above it into U; g is the product of the guesses that they are there, over
+    those not forced so far (1 for "none").  Only the choices of positive weight ``w`` are
+    computed, and none when one choice alone is allowed (its g cancels from Z~ / g)."""
+    if (w0 > 0.0) + (w1 > 0.0) + (w2 > 0.0) + (w3 > 0.0) <= 1:
+        return 1.0, 1.0, 1.0, 1.0
+    in_L = _mask_product(down_k & rest & ~DL, fac, _IN_L) if w1 > 0.0 or w3 > 0.0 else 1.0
+    in_U = _mask_product(up_k & rest & ~UU, fac, _IN_U) if w2 > 0.0 or w3 > 0.0 else 1.0
+    return 1.0, in_L, in_U, in_L * in_U
+
+
+@_helper
+def _rescale(z, log_z):
+    """Keep a running product z * exp(log_z) inside the range of a double."""
+    if z < _TINY:
+        return z / _TINY, log_z + math.log(_TINY)
+    if z > _HUGE:
+        return z / _HUGE, log_z + math.log(_HUGE)
+    return z, log_z
+
+
 @_kernel
 def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
-                     L_old, U_old):  # fmt: skip
+                     L_old, U_old, fac):  # fmt: skip
     """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
     of the old placement (L_old, U_old) along the same order (docs/sampler.md).
 
     The objects outside the block are visited in ``order``; each joins L (it
     supports every member), U (every member supports it), neither, or (when
     ``joint``, for a single object) both, with probability proportional to the
-    prior factors of its edges with the block, among the choices that still
-    admit a transitive completion: L down-closed, U up-closed, every l in L
-    reaching every u in U (l = u only when ``joint``).  The two paths are walked
-    in one loop; until their first different choice they are in the same state
-    and share each normaliser, so the replay costs little.  Returns (log of the
-    product of the per-object normalisers along the new path, the same along the
-    replayed path, L, U, ok); ok is False at a dead end of either path.
+    prior factors of its edges with the block times the look-ahead factor g of
+    the choice (the guesses for the later objects it forces), among the choices
+    that still admit a transitive completion: L down-closed, U up-closed, every l
+    in L reaching every u in U (l = u only when ``joint``).  The two paths are
+    walked in one loop; until their first different choice they are in the same
+    state and share each normaliser, so the replay costs little.  Returns (log of
+    the product over the steps of Z~_k / g_k(choice) along the new path, the same
+    along the replayed path, L, U, ok); ok is False at a dead end of either path.
+    ``fac``: scratch of shape (n, 6).
     """
-    # Per path: down-closure of the objects put in L (forced into L), up-closure of
-    # those put in U, objects decided not in L, not in U, objects reachable
-    # (reflexively) from every object put in L, objects reaching every one put in U.
-    DL, UU, L_out, U_out, above_L, below_U = _ZERO, _ZERO, _ZERO, _ZERO, outside, outside
-    DLo, UUo, L_outo, U_outo, above_Lo, below_Uo = DL, UU, L_out, U_out, above_L, below_U
-    z_new = 1.0  # products of the normalisers, rescaled to avoid underflow
-    log_new = 0.0
-    z_old = 1.0
-    log_old = 0.0
-    same = True  # the two paths have made the same choices so far
-    ok_old = True
     for idx in range(m):
         k = order[idx]
-        bk = _bit(k)
-        down_k = (pred[k] & outside) | bk
-        up_k = (succ[k] & outside) | bk
         to_on = 1.0
         to_off = 1.0
         from_on = 1.0
@@ -372,15 +415,46 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
             from_off *= p_off[y, k]
+        fac[k, _TO_ON] = to_on
+        fac[k, _TO_OFF] = to_off
+        fac[k, _FROM_ON] = from_on
+        fac[k, _FROM_OFF] = from_off
+        a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
+        b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
+        fac[k, _IN_L] = max(a, LOOKAHEAD_FLOOR)
+        fac[k, _IN_U] = max(b, LOOKAHEAD_FLOOR)
+    # Per path: down-closure of the objects put in L (forced into L), up-closure of
+    # those put in U, objects decided not in L, not in U, objects reachable
+    # (reflexively) from every object put in L, objects reaching every one put in U.
+    DL, UU, L_out, U_out, above_L, below_U = _ZERO, _ZERO, _ZERO, _ZERO, outside, outside
+    DLo, UUo, L_outo, U_outo, above_Lo, below_Uo = DL, UU, L_out, U_out, above_L, below_U
+    rest = outside  # the objects not visited yet
+    z_new = 1.0  # products of Z~_k / g_k(choice), rescaled to stay in range
+    log_new = 0.0
+    z_old = 1.0
+    log_old = 0.0
+    same = True  # the two paths have made the same choices so far
+    ok_old = True
+    for idx in range(m):
+        k = order[idx]
+        bk = _bit(k)
+        rest &= ~bk
+        down_k = (pred[k] & outside) | bk
+        up_k = (succ[k] & outside) | bk
+        to_on = fac[k, _TO_ON]
+        to_off = fac[k, _TO_OFF]
+        from_on = fac[k, _FROM_ON]
+        from_off = fac[k, _FROM_OFF]
         w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
+        g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3)
+        w0 *= g0
+        w1 *= g1
+        w2 *= g2
+        w3 *= g3
         z = w0 + w1 + w2 + w3
         if not z > 0.0:
             return 0.0, 0.0, _ZERO, _ZERO, False
-        z_new *= z
-        if z_new < _TINY:
-            z_new /= _TINY
-            log_new += math.log(_TINY)
         r = rng_uniform(s) * z
         choice = -1
         acc = 0.0
@@ -391,20 +465,26 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                 acc += wc
                 if r < acc:
                     break
+        gc = g0 if choice == 0 else (g1 if choice == 1 else (g2 if choice == 2 else g3))
+        z_new, log_new = _rescale(z_new * (z / gc), log_new)
         old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
         if ok_old:
             if not same:
                 w0, w1, w2, w3 = _choice_weights(DLo, UUo, L_outo, U_outo, above_Lo, below_Uo,
                                                  k, down_k, up_k, joint, to_on, to_off,
                                                  from_on, from_off)  # fmt: skip
+                g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k, fac, w0, w1, w2, w3)
+                w0 *= g0
+                w1 *= g1
+                w2 *= g2
+                w3 *= g3
                 z = w0 + w1 + w2 + w3
             w_old = w0 if old == 0 else (w1 if old == 1 else (w2 if old == 2 else w3))
             if not (z > 0.0 and w_old > 0.0):
                 ok_old = False  # cannot happen from a state of positive probability
-            z_old *= z
-            if z_old < _TINY:
-                z_old /= _TINY
-                log_old += math.log(_TINY)
+            else:
+                g_old = g0 if old == 0 else (g1 if old == 1 else (g2 if old == 2 else g3))
+                z_old, log_old = _rescale(z_old * (z / g_old), log_old)
         if choice & 1:
             DL |= down_k
             above_L &= up_k
@@ -430,7 +510,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
 
 
 @_kernel
-def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class):
+def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac):
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x uniformly.  ``whole_class``: the block K is x's class, it
@@ -465,7 +545,7 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, log_z_old, L_new, U_new, ok = _placement_paths(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac
     )
     if not ok:  # a dead end of the new path, or (impossible from a state of positive
         return  # probability) of the replay
@@ -575,6 +655,7 @@ _NODE = np.bool_(False)
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
           move_set, reverse_p):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
+    fac = np.empty((n, 6))  # the reinsertions' scratch: one allocation per sweep
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
@@ -583,9 +664,9 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac)
         if move_set & MOVE_NODE:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac)
 
 
 @njit(**_OPTIONS, nogil=True)

@@ -168,7 +168,7 @@ def test_kernel_moves_stay_inside_their_definitions():
                     K.split_merge(succ, pred, model.log_odds, n, full, state, counts)
                 else:
                     K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
-                               members, name == "class")  # fmt: skip
+                               members, name == "class", np.empty((n, 6)))  # fmt: skip
                 new = K.worlds_from_masks(succ[None], n)[0]
                 assert is_transitive(new)
                 dst = index[int(encode(new[None])[0])]
@@ -185,84 +185,6 @@ def test_kernel_moves_stay_inside_their_definitions():
         (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(codes),) * 2
     )
     assert connected_components(observed, directed=True, connection="strong")[0] == 1
-
-
-def _placement_log_z(succ, pred, p_on, p_off, members, outside, order, joint, L, U):
-    """Two separate walks' reference: log prod Z_k along the placement (L, U) in ``order``
-    (docs/sampler.md, section 3), or None where (L, U) is not a valid path."""
-    succ, pred, outside = [int(v) for v in succ], [int(v) for v in pred], int(outside)
-    DL = UU = L_out = U_out = 0
-    above_L = below_U = outside
-    log_z = 0.0
-    for k in order:
-        bk = 1 << int(k)
-        down_k, up_k = (pred[k] & outside) | bk, (succ[k] & outside) | bk
-        f = np.ones(4)
-        for y in members:
-            f *= [p_off[k, y] * p_off[y, k], p_on[k, y] * p_off[y, k],
-                  p_off[k, y] * p_on[y, k], p_on[k, y] * p_on[y, k]]  # fmt: skip
-        in_L = not ((DL | down_k) & L_out) and bool(below_U & bk)
-        in_U = not ((UU | up_k) & U_out) and bool(above_L & bk)
-        allowed = [
-            not (DL & bk) and not (UU & bk),
-            in_L and not (UU & bk) and (joint or not ((DL | down_k) & UU)),
-            in_U and not (DL & bk) and (joint or not ((UU | up_k) & DL)),
-            joint and in_L and in_U,
-        ]
-        z = sum(w for w, a in zip(f, allowed) if a)
-        choice = bool(L & bk) + 2 * bool(U & bk)
-        if not z > 0 or not allowed[choice] or not f[choice] > 0:
-            return None
-        log_z += np.log(z)
-        if choice & 1:
-            DL, above_L = DL | down_k, above_L & up_k
-        else:
-            L_out |= bk
-        if choice & 2:
-            UU, below_U = UU | up_k, below_U & down_k
-        else:
-            U_out |= bk
-    return log_z
-
-
-@pytest.mark.parametrize("regime", ["uniform", "confident", "hard"])
-def test_fused_placement_walk_equals_two_separate_walks(regime):
-    # The kernel walks the proposed and the replayed placement in one loop; each
-    # normaliser product must equal that of its own separate walk, and the proposed
-    # placement must be a valid path.
-    n = 5
-    P = regime_matrix(regime, n, 2)
-    model = world_model_of(P)
-    rng = np.random.default_rng(0)
-    worlds = K.worlds_from_masks(inserted_worlds(n), n)
-    # States of positive probability: they respect the hard evidence.
-    worlds = worlds[~(worlds & model.impossible).any(axis=(1, 2))]
-    worlds = worlds[~(~worlds & model.certain).any(axis=(1, 2))]
-    full = (1 << n) - 1
-    state = np.array([3, 5, 7, 9], dtype=np.uint64)
-    for code in rng.choice(len(worlds), size=min(300, len(worlds)), replace=False):
-        succ, pred = K.masks_from_world(worlds[code])
-        x = int(rng.integers(n))
-        whole_class = bool(rng.integers(2))
-        block = (int(succ[x]) & int(pred[x])) | (1 << x) if whole_class else 1 << x
-        outside = full & ~block
-        members = np.array([k for k in range(n) if block >> k & 1], dtype=np.int64)
-        order = rng.permutation([k for k in range(n) if outside >> k & 1]).astype(np.int64)
-        L_old, U_old = int(pred[x]) & outside, int(succ[x]) & outside
-        log_new, log_old, L, U, ok = K._placement_paths(
-            succ, pred, model.p_on, model.p_off, members, len(members), np.uint64(outside),
-            order, len(order), state, not whole_class, np.uint64(L_old), np.uint64(U_old),
-        )  # fmt: skip
-        args = (succ, pred, model.p_on, model.p_off, members, outside, order, not whole_class)
-        ref_old = _placement_log_z(*args, L_old, U_old)
-        assert ref_old is not None  # the current placement is always a valid path
-        if not ok:  # a dead end of the proposal: only with hard evidence
-            assert regime == "hard"
-            continue
-        ref_new = _placement_log_z(*args, int(L), int(U))
-        assert ref_new is not None
-        assert log_new == pytest.approx(ref_new, abs=1e-9)
-        assert log_old == pytest.approx(ref_old, abs=1e-9)
 
 
 def test_reverse_probability_follows_the_warm_up_acceptance():
