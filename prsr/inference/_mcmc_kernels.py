@@ -58,6 +58,7 @@ MOVE_CLASS = 4
 MOVE_NODE = 8
 MOVE_REVERSE = 16
 MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
+MOVE_LOOKAHEAD = 32  # the reinsertions weigh their choices by the look-ahead (section 3)
 
 #: The module reversal costs about a tenth of a sweep on a stacked 40-box P, where it is
 #: never accepted (nor, nearly, on the hard P of issue 14), and is accepted often on
@@ -86,6 +87,24 @@ REVERSE_USEFUL = 0.01
 _OPTIONS = dict(cache=True, no_cfunc_wrapper=True)
 _kernel = njit(**_OPTIONS)
 _helper = register_jitable(**_OPTIONS, no_cpython_wrapper=True)
+
+
+#: The full kernel reinserts with the look-ahead (docs/sampler.md, section 3) where at least
+#: LOOKAHEAD_SHARE of the off-diagonal P are below LOOKAHEAD_SMALL, as on the hard 40-box P
+#: of issue 14 (92 %): there a forced object's own factor is small, which the plain
+#: proposal ignores, and the look-ahead halves the sweeps to R-hat <= 1.01; it costs about a
+#: quarter of a sweep, which stacked walls (49 % below 0.05, converged in one or two
+#: rounds either way) and n = 64 at all-0.5 would pay for nothing (docs/benchmarks.md,
+#: "Look-ahead reinsertion").
+LOOKAHEAD_SMALL = 0.05
+LOOKAHEAD_SHARE = 0.75
+
+
+def lookahead_pays(P) -> bool:
+    """Whether the full kernel reinserts with the look-ahead on this P (n, n)."""
+    P = np.asarray(P, dtype=float)
+    off = ~np.eye(P.shape[0], dtype=bool)
+    return P.shape[0] > 1 and float(np.mean(P[off] < LOOKAHEAD_SMALL)) >= LOOKAHEAD_SHARE
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
@@ -303,17 +322,15 @@ def split_merge(succ, pred, log_odds, n, full, s, counts):
 
 
 _TINY = 1e-200
-_HUGE = 1e200
 
 #: Floor of the look-ahead's guesses (docs/sampler.md, section 3): every factor of g is at
 #: least this, so g > 0 (a placement of positive target keeps a positive proposal
 #: probability) and a product of up to 63 of them (>= 1e-252) does not underflow.
 LOOKAHEAD_FLOOR = 1e-4
 
-# Columns of the per-object scratch ``fac`` (n, 6) of a reinsertion: the look-ahead's
-# guesses that the object is in L and in U (floored), and the products of its edge factors
-# with the block (to_on, to_off, from_on, from_off).
-_IN_L, _IN_U, _TO_ON, _TO_OFF, _FROM_ON, _FROM_OFF = 0, 1, 2, 3, 4, 5
+# Columns of the per-object scratch ``fac`` (n, 2) of a reinsertion: the look-ahead's
+# guesses that the object is in L and in U (floored).
+_IN_L, _IN_U = 0, 1
 
 # Index of the single set bit b of a uint64: _DEBRUIJN_INDEX[(b * _DEBRUIJN) >> 58].
 _DEBRUIJN = np.uint64(0x03F79D71B4CB0A89)
@@ -376,17 +393,16 @@ def _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3):
 
 @_helper
 def _rescale(z, log_z):
-    """Keep a running product z * exp(log_z) inside the range of a double."""
+    """Keep a running product z * exp(log_z) of factors in (0, 1] inside the range of a
+    double (a normaliser is at most the sum of its step's weights, at most 1; g <= 1)."""
     if z < _TINY:
         return z / _TINY, log_z + math.log(_TINY)
-    if z > _HUGE:
-        return z / _HUGE, log_z + math.log(_HUGE)
     return z, log_z
 
 
 @_kernel
 def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
-                     L_old, U_old, fac):  # fmt: skip
+                     L_old, U_old, fac, lookahead):  # fmt: skip
     """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
     of the old placement (L_old, U_old) along the same order (docs/sampler.md).
 
@@ -401,9 +417,9 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     state and share each normaliser, so the replay costs little.  Returns (log of
     the product over the steps of Z~_k / g_k(choice) along the new path, the same
     along the replayed path, L, U, ok); ok is False at a dead end of either path.
-    ``fac``: scratch of shape (n, 6).
+    ``fac``: scratch of shape (n, 2); without ``lookahead``, g = 1 (the plain proposal).
     """
-    for idx in range(m):
+    for idx in range(m if lookahead else 0):  # the guesses, before the walk needs them
         k = order[idx]
         to_on = 1.0
         to_off = 1.0
@@ -415,12 +431,12 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
             from_off *= p_off[y, k]
-        fac[k, _TO_ON] = to_on
-        fac[k, _TO_OFF] = to_off
-        fac[k, _FROM_ON] = from_on
-        fac[k, _FROM_OFF] = from_off
-        a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
-        b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
+        if size == 1:  # p_on + p_off = 1: no division (they cost a tenth of a sweep)
+            a = to_on
+            b = from_on
+        else:
+            a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
+            b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
         fac[k, _IN_L] = max(a, LOOKAHEAD_FLOOR)
         fac[k, _IN_U] = max(b, LOOKAHEAD_FLOOR)
     # Per path: down-closure of the objects put in L (forced into L), up-closure of
@@ -429,10 +445,14 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     DL, UU, L_out, U_out, above_L, below_U = _ZERO, _ZERO, _ZERO, _ZERO, outside, outside
     DLo, UUo, L_outo, U_outo, above_Lo, below_Uo = DL, UU, L_out, U_out, above_L, below_U
     rest = outside  # the objects not visited yet
-    z_new = 1.0  # products of Z~_k / g_k(choice), rescaled to stay in range
+    z_new = 1.0  # products of Z~_k and of g_k(choice), rescaled to stay in range
     log_new = 0.0
+    g_new = 1.0
+    log_g_new = 0.0
     z_old = 1.0
     log_old = 0.0
+    g_old = 1.0
+    log_g_old = 0.0
     same = True  # the two paths have made the same choices so far
     ok_old = True
     for idx in range(m):
@@ -441,17 +461,25 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         rest &= ~bk
         down_k = (pred[k] & outside) | bk
         up_k = (succ[k] & outside) | bk
-        to_on = fac[k, _TO_ON]
-        to_off = fac[k, _TO_OFF]
-        from_on = fac[k, _FROM_ON]
-        from_off = fac[k, _FROM_OFF]
+        to_on = 1.0
+        to_off = 1.0
+        from_on = 1.0
+        from_off = 1.0
+        for t in range(size):
+            y = members[t]
+            to_on *= p_on[k, y]
+            to_off *= p_off[k, y]
+            from_on *= p_on[y, k]
+            from_off *= p_off[y, k]
         w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
-        g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3)
-        w0 *= g0
-        w1 *= g1
-        w2 *= g2
-        w3 *= g3
+        g0, g1, g2, g3 = 1.0, 1.0, 1.0, 1.0
+        if lookahead:
+            g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3)
+            w0 *= g0
+            w1 *= g1
+            w2 *= g2
+            w3 *= g3
         z = w0 + w1 + w2 + w3
         if not z > 0.0:
             return 0.0, 0.0, _ZERO, _ZERO, False
@@ -465,26 +493,34 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                 acc += wc
                 if r < acc:
                     break
-        gc = g0 if choice == 0 else (g1 if choice == 1 else (g2 if choice == 2 else g3))
-        z_new, log_new = _rescale(z_new * (z / gc), log_new)
+        z_new, log_new = _rescale(z_new * z, log_new)
+        if lookahead:  # the product of g of the choices, divided out at the end
+            gc = g0 if choice == 0 else (g1 if choice == 1 else (g2 if choice == 2 else g3))
+            if gc != 1.0:
+                g_new, log_g_new = _rescale(g_new * gc, log_g_new)
         old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
         if ok_old:
             if not same:
                 w0, w1, w2, w3 = _choice_weights(DLo, UUo, L_outo, U_outo, above_Lo, below_Uo,
                                                  k, down_k, up_k, joint, to_on, to_off,
                                                  from_on, from_off)  # fmt: skip
-                g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k, fac, w0, w1, w2, w3)
-                w0 *= g0
-                w1 *= g1
-                w2 *= g2
-                w3 *= g3
+                if lookahead:
+                    g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k, fac, w0, w1, w2,
+                                                w3)  # fmt: skip
+                    w0 *= g0
+                    w1 *= g1
+                    w2 *= g2
+                    w3 *= g3
                 z = w0 + w1 + w2 + w3
             w_old = w0 if old == 0 else (w1 if old == 1 else (w2 if old == 2 else w3))
             if not (z > 0.0 and w_old > 0.0):
                 ok_old = False  # cannot happen from a state of positive probability
             else:
-                g_old = g0 if old == 0 else (g1 if old == 1 else (g2 if old == 2 else g3))
-                z_old, log_old = _rescale(z_old * (z / g_old), log_old)
+                z_old, log_old = _rescale(z_old * z, log_old)
+                if lookahead:
+                    gc = g0 if old == 0 else (g1 if old == 1 else (g2 if old == 2 else g3))
+                    if gc != 1.0:
+                        g_old, log_g_old = _rescale(g_old * gc, log_g_old)
         if choice & 1:
             DL |= down_k
             above_L &= up_k
@@ -506,11 +542,17 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         else:
             U_outo |= bk
         same = same and choice == old
-    return log_new + math.log(z_new), log_old + math.log(z_old), DL, UU, ok_old
+    log_new += math.log(z_new)
+    log_old += math.log(z_old)
+    if lookahead:
+        log_new -= log_g_new + math.log(g_new)
+        log_old -= log_g_old + math.log(g_old)
+    return log_new, log_old, DL, UU, ok_old
 
 
 @_kernel
-def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac):
+def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac,
+             lookahead):  # fmt: skip
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x uniformly.  ``whole_class``: the block K is x's class, it
@@ -545,8 +587,9 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, log_z_old, L_new, U_new, ok = _placement_paths(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac
-    )
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac,
+        lookahead,
+    )  # fmt: skip
     if not ok:  # a dead end of the new path, or (impossible from a state of positive
         return  # probability) of the replay
     if not rng_uniform(s) < math.exp(log_z_new - log_z_old):
@@ -655,7 +698,8 @@ _NODE = np.bool_(False)
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
           move_set, reverse_p):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
-    fac = np.empty((n, 6))  # the reinsertions' scratch: one allocation per sweep
+    fac = np.empty((n, 2))  # the reinsertions' scratch: one allocation per sweep
+    lookahead = (move_set & MOVE_LOOKAHEAD) != 0
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
@@ -664,9 +708,11 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac,
+                     lookahead)  # fmt: skip
         if move_set & MOVE_NODE:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac,
+                     lookahead)  # fmt: skip
 
 
 @njit(**_OPTIONS, nogil=True)

@@ -32,13 +32,17 @@ _MOVE_NAMES = {
     "class": K.MOVE_CLASS,
     "node": K.MOVE_NODE,
     "reverse": K.MOVE_REVERSE,
+    "lookahead": K.MOVE_LOOKAHEAD,  # the reinsertions' look-ahead, not a move of its own
 }
 
 
-def _move_set(kernel) -> int:
-    """Public kernel name, or (for the tests of single moves) 'gibbs+class' and the like."""
+def _move_set(kernel, P=None) -> int:
+    """Public kernel name, or (for the tests of single moves) 'gibbs+class' and the like.
+    The full kernel reinserts with the look-ahead where ``K.lookahead_pays(P)``."""
     if isinstance(kernel, str):
         if kernel in KERNELS:
+            if kernel == "full" and P is not None and K.lookahead_pays(P):
+                return KERNELS[kernel] | K.MOVE_LOOKAHEAD
             return KERNELS[kernel]
         parts = kernel.split("+")
         if all(p in _MOVE_NAMES for p in parts):

@@ -103,7 +103,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     adaptive = thin is None
     thin = 1 if adaptive else check_positive_int(thin, "thin", 1)
     target_mcse = _check_target_mcse(target_mcse)
-    move_set = _move_set(kernel)
+    move_set = _move_set(kernel, model.P)
     settle = check_settle(settle)
     ladder, auto = tempering_plan(tempering)
     rng = check_random_state(random_state)

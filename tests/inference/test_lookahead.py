@@ -218,8 +218,9 @@ def _positive_worlds(model, n):
     return worlds[~(~worlds & model.certain).any(axis=(1, 2))]
 
 
+@pytest.mark.parametrize("lookahead", [True, False])
 @pytest.mark.parametrize("regime", ["uniform", "confident", "hard"])
-def test_fused_placement_walk_equals_two_separate_walks(regime):
+def test_fused_placement_walk_equals_two_separate_walks(regime, lookahead):
     # The kernel walks the proposed and the replayed placement in one loop; each product
     # of Z~_k / g_k must equal that of the reference's own walk, and the proposed
     # placement must be a valid path.
@@ -230,7 +231,7 @@ def test_fused_placement_walk_equals_two_separate_walks(regime):
     worlds = _positive_worlds(model, n)
     full = (1 << n) - 1
     state = np.array([3, 5, 7, 9], dtype=np.uint64)
-    fac = np.empty((n, 6))
+    fac = np.empty((n, 2))
     for code in rng.choice(len(worlds), size=min(300, len(worlds)), replace=False):
         W = worlds[code]
         succ, pred = K.masks_from_world(W)
@@ -244,8 +245,10 @@ def test_fused_placement_walk_equals_two_separate_walks(regime):
         log_new, log_old, L, U, ok = K._placement_paths(
             succ, pred, model.p_on, model.p_off, members, len(members), np.uint64(outside),
             order, len(order), state, not whole_class, np.uint64(L_old), np.uint64(U_old), fac,
+            lookahead,
         )  # fmt: skip
-        walk = Placement(W, set(members.tolist()), model.p_on, model.p_off, not whole_class)
+        walk = Placement(W, set(members.tolist()), model.p_on, model.p_off, not whole_class,
+                         lookahead)  # fmt: skip
         as_set = lambda mask: frozenset(k for k in range(n) if int(mask) >> k & 1)  # noqa: E731
         ref_old = walk.log_terms(list(order), as_set(L_old), as_set(U_old))
         if not ok:  # a dead end of the proposal: only with hard evidence
@@ -266,7 +269,7 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
     rng = np.random.default_rng(1)
     worlds = _positive_worlds(model, n)
     state = np.array([11, 13, 17, 19], dtype=np.uint64)
-    fac = np.empty((n, 6))
+    fac = np.empty((n, 2))
     full = (1 << n) - 1
     for code in rng.choice(len(worlds), size=4, replace=False):
         W = worlds[code]
@@ -281,7 +284,7 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
             _, _, L, U, ok = K._placement_paths(
                 succ, pred, model.p_on, model.p_off, members, 1, np.uint64(outside), order,
                 n - 1, state, True, pred[x] & np.uint64(outside), succ[x] & np.uint64(outside),
-                fac,
+                fac, True,
             )  # fmt: skip
             key = (int(L), int(U)) if ok else None
             counts[key] = counts.get(key, 0) + 1
@@ -293,3 +296,19 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
         assert set(counts) <= set(expected)
         for key, q in expected.items():
             assert abs(counts.get(key, 0) / draws - q) < 5 * math.sqrt(q * (1 - q) / draws) + 1e-3
+
+
+def test_the_full_kernel_looks_ahead_on_hard_posteriors_only():
+    # The rule of K.lookahead_pays: the hard 40-box P (most pairs at 0.001-0.03) yes; a
+    # stacked wall, all-0.5, the frustrated family no.
+    from prsr._synthetic import frustrated_matrix, hard_container_matrix, stacked_scene_matrix
+
+    assert K.lookahead_pays(hard_container_matrix(40, random_state=0))
+    assert not K.lookahead_pays(stacked_scene_matrix(40, 0)[0])
+    assert not K.lookahead_pays(np.full((64, 64), 0.5))
+    assert not K.lookahead_pays(frustrated_matrix(7, 0.01))
+    from prsr.inference._mcmc_options import _move_set
+
+    assert _move_set("full", hard_container_matrix(40, random_state=1)) & K.MOVE_LOOKAHEAD
+    assert not _move_set("full", stacked_scene_matrix(40, 1)[0]) & K.MOVE_LOOKAHEAD
+    assert _move_set("gibbs+node+lookahead") == K.MOVE_GIBBS | K.MOVE_NODE | K.MOVE_LOOKAHEAD

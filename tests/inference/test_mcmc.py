@@ -168,7 +168,7 @@ def test_kernel_moves_stay_inside_their_definitions():
                     K.split_merge(succ, pred, model.log_odds, n, full, state, counts)
                 else:
                     K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
-                               members, name == "class", np.empty((n, 6)))  # fmt: skip
+                               members, name == "class", np.empty((n, 2)), True)  # fmt: skip
                 new = K.worlds_from_masks(succ[None], n)[0]
                 assert is_transitive(new)
                 dst = index[int(encode(new[None])[0])]
@@ -339,6 +339,9 @@ def test_defaults_match_exact_marginals_n7(regime):
         ("gibbs+split-merge", "dense"),
         ("split-merge+class+node+reverse", "confident"),
         ("gibbs+split-merge+reverse", "dense"),
+        ("split-merge+class+node+lookahead", "uniform"),
+        ("split-merge+class+node+lookahead", "hard"),
+        ("gibbs+node+lookahead", "confident"),
     ],
 )
 def test_each_metropolis_move_leaves_the_posterior_invariant(kernel, regime):
