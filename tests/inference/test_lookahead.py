@@ -312,3 +312,35 @@ def test_the_full_kernel_looks_ahead_on_hard_posteriors_only():
     assert _move_set("full", hard_container_matrix(40, random_state=1)) & K.MOVE_LOOKAHEAD
     assert not _move_set("full", stacked_scene_matrix(40, 1)[0]) & K.MOVE_LOOKAHEAD
     assert _move_set("gibbs+node+lookahead") == K.MOVE_GIBBS | K.MOVE_NODE | K.MOVE_LOOKAHEAD
+
+
+def _hard_like(n, seed):
+    """Most pairs at U(0.001, 0.03), n pairs doubtful or likely: the rule turns it on."""
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(0.001, 0.03, (n, n))
+    off = np.flatnonzero(~np.eye(n, dtype=bool))
+    chosen = rng.choice(off, size=n, replace=False)
+    P.flat[chosen] = np.where(
+        np.arange(n) % 2 == 0, rng.uniform(0.3, 0.7, n), rng.uniform(0.85, 0.99, n)
+    )
+    np.fill_diagonal(P, 0.0)
+    return P
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_defaults_with_the_lookahead_match_exact_marginals(seed):
+    # The default kernel with the look-ahead on (a hard-like P at n = 6) against the exact
+    # marginals of all 209527 worlds: within 0.02 and 5 MCSE, R-hat <= 1.01.
+    from _brute import brute_marginals
+
+    from prsr.inference.mcmc import sample_posterior
+
+    P = _hard_like(6, seed)
+    assert K.lookahead_pays(P)
+    exact = brute_marginals(P, inserted_worlds(6))
+    post = sample_posterior(P, random_state=seed)
+    err = np.abs(post.marginals - exact)
+    assert err.max() <= 0.02
+    assert np.all(err <= 5 * post.diagnostics["mcse"] + 1e-3)
+    assert post.diagnostics["max_rhat"] <= 1.01
+    assert post.diagnostics["acceptance"]["node_reinsert"] > 0.1  # the move is exercised
