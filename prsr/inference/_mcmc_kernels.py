@@ -89,13 +89,16 @@ _kernel = njit(**_OPTIONS)
 _helper = register_jitable(**_OPTIONS, no_cpython_wrapper=True)
 
 
-#: The full kernel reinserts with the look-ahead (docs/sampler.md, section 3) where at least
-#: LOOKAHEAD_SHARE of the off-diagonal P are below LOOKAHEAD_SMALL, as on the hard 40-box P
-#: of issue 14 (92 %): there a forced object's own factor is small, which the plain
-#: proposal ignores, and the look-ahead halves the sweeps to R-hat <= 1.01; it costs about a
-#: quarter of a sweep, which stacked walls (49 % below 0.05, converged in one or two
-#: rounds either way) and n = 64 at all-0.5 would pay for nothing (docs/benchmarks.md,
-#: "Look-ahead reinsertion").
+#: The full kernel reinserts with the look-ahead (docs/sampler.md, section 3) where P has
+#: transitivity conflicts: at least n pairs (a, c) with a likely path a -> b -> c (both
+#: P > LOOKAHEAD_LIKELY) but P[a, c] < LOOKAHEAD_SMALL, and at least LOOKAHEAD_SHARE of the
+#: off-diagonal P below LOOKAHEAD_SMALL.  There a likely support forces unlikely ones,
+#: which the plain proposal ignores: the hard 40-box P of issue 14 (143-171 conflicts,
+#: 92 % small), where the look-ahead halves the sweeps to R-hat <= 1.01.  It costs about a
+#: third of a sweep, which stacked walls and the classifier's P of simulated containers
+#: (no conflict; 81-90 % small), n = 64 at all-0.5 and the frustrated family (43 % small)
+#: would pay for nothing (docs/benchmarks.md, "Look-ahead reinsertion").
+LOOKAHEAD_LIKELY = 0.5
 LOOKAHEAD_SMALL = 0.05
 LOOKAHEAD_SHARE = 0.75
 
@@ -103,8 +106,13 @@ LOOKAHEAD_SHARE = 0.75
 def lookahead_pays(P) -> bool:
     """Whether the full kernel reinserts with the look-ahead on this P (n, n)."""
     P = np.asarray(P, dtype=float)
-    off = ~np.eye(P.shape[0], dtype=bool)
-    return P.shape[0] > 1 and float(np.mean(P[off] < LOOKAHEAD_SMALL)) >= LOOKAHEAD_SHARE
+    n = P.shape[0]
+    off = ~np.eye(n, dtype=bool)
+    small = (P < LOOKAHEAD_SMALL) & off
+    if n < 3 or small.sum() < LOOKAHEAD_SHARE * n * (n - 1):
+        return False
+    likely = ((P > LOOKAHEAD_LIKELY) & off).astype(np.int64)
+    return int(((likely @ likely > 0) & small).sum()) >= n
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:

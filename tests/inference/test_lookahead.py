@@ -299,8 +299,8 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
 
 
 def test_the_full_kernel_looks_ahead_on_hard_posteriors_only():
-    # The rule of K.lookahead_pays: the hard 40-box P (most pairs at 0.001-0.03) yes; a
-    # stacked wall, all-0.5, the frustrated family no.
+    # The rule of K.lookahead_pays: the hard 40-box P (most pairs at 0.001-0.03, 143-171
+    # transitivity conflicts) yes; a stacked wall, all-0.5, the frustrated family no.
     from prsr._synthetic import frustrated_matrix, hard_container_matrix, stacked_scene_matrix
 
     assert K.lookahead_pays(hard_container_matrix(40, random_state=0))
@@ -315,14 +315,13 @@ def test_the_full_kernel_looks_ahead_on_hard_posteriors_only():
 
 
 def _hard_like(n, seed):
-    """Most pairs at U(0.001, 0.03), n pairs doubtful or likely: the rule turns it on."""
+    """Most pairs at U(0.001, 0.03), a cycle of likely supports 0 -> 1 -> ... -> 0 (n
+    transitivity conflicts) and one doubtful pair: the rule turns the look-ahead on."""
     rng = np.random.default_rng(seed)
     P = rng.uniform(0.001, 0.03, (n, n))
-    off = np.flatnonzero(~np.eye(n, dtype=bool))
-    chosen = rng.choice(off, size=n, replace=False)
-    P.flat[chosen] = np.where(
-        np.arange(n) % 2 == 0, rng.uniform(0.3, 0.7, n), rng.uniform(0.85, 0.99, n)
-    )
+    for i in range(n):
+        P[i, (i + 1) % n] = rng.uniform(0.85, 0.99)
+    P[0, n // 2] = rng.uniform(0.3, 0.7)
     np.fill_diagonal(P, 0.0)
     return P
 
