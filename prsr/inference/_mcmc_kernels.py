@@ -336,8 +336,8 @@ _TINY = 1e-200
 #: probability) and a product of up to 63 of them (>= 1e-252) does not underflow.
 LOOKAHEAD_FLOOR = 1e-4
 
-# Columns of the per-object scratch ``fac`` (n, 2) of a reinsertion: the look-ahead's
-# guesses that the object is in L and in U (floored).
+# Columns of the per-object scratch ``fac`` (2 n: object d at 2 d) of a reinsertion: the
+# look-ahead's guesses that the object is in L and in U (floored).
 _IN_L, _IN_U = 0, 1
 
 # Index of the single set bit b of a uint64: _DEBRUIJN_INDEX[(b * _DEBRUIJN) >> 58].
@@ -352,11 +352,11 @@ _DEBRUIJN_INDEX = np.array(
 
 @_helper
 def _mask_product(mask, fac, col):
-    """Product of fac[d, col] over the objects d of ``mask``."""
+    """Product of fac[2 d + col] over the objects d of ``mask``."""
     g = 1.0
     while mask != _ZERO:
         low = mask & (~mask + _ONE)
-        g *= fac[_DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)], col]
+        g *= fac[2 * _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)] + col]
         mask ^= low
     return g
 
@@ -425,7 +425,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     state and share each normaliser, so the replay costs little.  Returns (log of
     the product over the steps of Z~_k / g_k(choice) along the new path, the same
     along the replayed path, L, U, ok); ok is False at a dead end of either path.
-    ``fac``: scratch of shape (n, 2); without ``lookahead``, g = 1 (the plain proposal).
+    ``fac``: scratch of 2 n floats; without ``lookahead``, g = 1 (the plain proposal).
     """
     for idx in range(m if lookahead else 0):  # the guesses, before the walk needs them
         k = order[idx]
@@ -445,8 +445,8 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         else:
             a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
             b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
-        fac[k, _IN_L] = max(a, LOOKAHEAD_FLOOR)
-        fac[k, _IN_U] = max(b, LOOKAHEAD_FLOOR)
+        fac[2 * k + _IN_L] = a if a > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
+        fac[2 * k + _IN_U] = b if b > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
     # Per path: down-closure of the objects put in L (forced into L), up-closure of
     # those put in U, objects decided not in L, not in U, objects reachable
     # (reflexively) from every object put in L, objects reaching every one put in U.
@@ -706,7 +706,7 @@ _NODE = np.bool_(False)
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
           move_set, reverse_p):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
-    fac = np.empty((n, 2))  # the reinsertions' scratch: one allocation per sweep
+    fac = np.empty(2 * n)  # the reinsertions' scratch: one allocation per sweep
     lookahead = (move_set & MOVE_LOOKAHEAD) != 0
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)

@@ -231,7 +231,7 @@ def test_fused_placement_walk_equals_two_separate_walks(regime, lookahead):
     worlds = _positive_worlds(model, n)
     full = (1 << n) - 1
     state = np.array([3, 5, 7, 9], dtype=np.uint64)
-    fac = np.empty((n, 2))
+    fac = np.empty(2 * n)
     for code in rng.choice(len(worlds), size=min(300, len(worlds)), replace=False):
         W = worlds[code]
         succ, pred = K.masks_from_world(W)
@@ -269,7 +269,7 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
     rng = np.random.default_rng(1)
     worlds = _positive_worlds(model, n)
     state = np.array([11, 13, 17, 19], dtype=np.uint64)
-    fac = np.empty((n, 2))
+    fac = np.empty(2 * n)
     full = (1 << n) - 1
     for code in rng.choice(len(worlds), size=4, replace=False):
         W = worlds[code]

@@ -168,7 +168,7 @@ def test_kernel_moves_stay_inside_their_definitions():
                     K.split_merge(succ, pred, model.log_odds, n, full, state, counts)
                 else:
                     K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
-                               members, name == "class", np.empty((n, 2)), True)  # fmt: skip
+                               members, name == "class", np.empty(2 * n), True)  # fmt: skip
                 new = K.worlds_from_masks(succ[None], n)[0]
                 assert is_transitive(new)
                 dst = index[int(encode(new[None])[0])]
