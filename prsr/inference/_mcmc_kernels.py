@@ -439,7 +439,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
             to_off *= p_off[k, y]
             from_on *= p_on[y, k]
             from_off *= p_off[y, k]
-        if size == 1:  # p_on + p_off = 1: no division (they cost a tenth of a sweep)
+        if size == 1:  # p_on + p_off = 1: no division
             a = to_on
             b = from_on
         else:
