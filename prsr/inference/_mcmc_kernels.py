@@ -115,6 +115,13 @@ def lookahead_pays(P) -> bool:
     return int(((likely @ likely > 0) & small).sum()) >= n
 
 
+def lookahead_scratch(move_set, n):
+    """The reinsertions' look-ahead scratch of one chain (2 n floats), or None when
+    ``move_set`` has no MOVE_LOOKAHEAD: numba compiles the kernels once per type of it,
+    and the plain kernel's without any of the look-ahead's code."""
+    return np.empty(2 * n) if move_set & MOVE_LOOKAHEAD else None
+
+
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
     """Chance that a sweep after the warm-up tries the module reversal, from the warm-up's
     counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence or if at least
@@ -410,7 +417,7 @@ def _rescale(z, log_z):
 
 @_kernel
 def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
-                     L_old, U_old, fac, lookahead):  # fmt: skip
+                     L_old, U_old, fac):  # fmt: skip
     """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
     of the old placement (L_old, U_old) along the same order (docs/sampler.md).
 
@@ -425,28 +432,30 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     state and share each normaliser, so the replay costs little.  Returns (log of
     the product over the steps of Z~_k / g_k(choice) along the new path, the same
     along the replayed path, L, U, ok); ok is False at a dead end of either path.
-    ``fac``: scratch of 2 n floats; without ``lookahead``, g = 1 (the plain proposal).
+    ``fac``: scratch of 2 n floats for the look-ahead, or None: g = 1 (the plain
+    proposal; numba compiles that path apart and prunes every ``fac is not None``).
     """
-    for idx in range(m if lookahead else 0):  # the guesses, before the walk needs them
-        k = order[idx]
-        to_on = 1.0
-        to_off = 1.0
-        from_on = 1.0
-        from_off = 1.0
-        for t in range(size):
-            y = members[t]
-            to_on *= p_on[k, y]
-            to_off *= p_off[k, y]
-            from_on *= p_on[y, k]
-            from_off *= p_off[y, k]
-        if size == 1:  # p_on + p_off = 1: no division
-            a = to_on
-            b = from_on
-        else:
-            a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
-            b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
-        fac[2 * k + _IN_L] = a if a > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
-        fac[2 * k + _IN_U] = b if b > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
+    if fac is not None:  # the guesses, before the walk needs them
+        for idx in range(m):
+            k = order[idx]
+            to_on = 1.0
+            to_off = 1.0
+            from_on = 1.0
+            from_off = 1.0
+            for t in range(size):
+                y = members[t]
+                to_on *= p_on[k, y]
+                to_off *= p_off[k, y]
+                from_on *= p_on[y, k]
+                from_off *= p_off[y, k]
+            if size == 1:  # p_on + p_off = 1: no division
+                a = to_on
+                b = from_on
+            else:
+                a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
+                b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
+            fac[2 * k + _IN_L] = a if a > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
+            fac[2 * k + _IN_U] = b if b > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
     # Per path: down-closure of the objects put in L (forced into L), up-closure of
     # those put in U, objects decided not in L, not in U, objects reachable
     # (reflexively) from every object put in L, objects reaching every one put in U.
@@ -482,7 +491,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
         g0, g1, g2, g3 = 1.0, 1.0, 1.0, 1.0
-        if lookahead:
+        if fac is not None:
             g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3)
             w0 *= g0
             w1 *= g1
@@ -502,7 +511,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                 if r < acc:
                     break
         z_new, log_new = _rescale(z_new * z, log_new)
-        if lookahead:  # the product of g of the choices, divided out at the end
+        if fac is not None:  # the product of g of the choices, divided out at the end
             gc = g0 if choice == 0 else (g1 if choice == 1 else (g2 if choice == 2 else g3))
             if gc != 1.0:
                 g_new, log_g_new = _rescale(g_new * gc, log_g_new)
@@ -512,7 +521,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                 w0, w1, w2, w3 = _choice_weights(DLo, UUo, L_outo, U_outo, above_Lo, below_Uo,
                                                  k, down_k, up_k, joint, to_on, to_off,
                                                  from_on, from_off)  # fmt: skip
-                if lookahead:
+                if fac is not None:
                     g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k, fac, w0, w1, w2,
                                                 w3)  # fmt: skip
                     w0 *= g0
@@ -525,7 +534,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                 ok_old = False  # cannot happen from a state of positive probability
             else:
                 z_old, log_old = _rescale(z_old * z, log_old)
-                if lookahead:
+                if fac is not None:
                     gc = g0 if old == 0 else (g1 if old == 1 else (g2 if old == 2 else g3))
                     if gc != 1.0:
                         g_old, log_g_old = _rescale(g_old * gc, log_g_old)
@@ -552,15 +561,14 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         same = same and choice == old
     log_new += math.log(z_new)
     log_old += math.log(z_old)
-    if lookahead:
+    if fac is not None:
         log_new -= log_g_new + math.log(g_new)
         log_old -= log_g_old + math.log(g_old)
     return log_new, log_old, DL, UU, ok_old
 
 
 @_kernel
-def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac,
-             lookahead):  # fmt: skip
+def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac):
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x uniformly.  ``whole_class``: the block K is x's class, it
@@ -595,9 +603,8 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, log_z_old, L_new, U_new, ok = _placement_paths(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac,
-        lookahead,
-    )  # fmt: skip
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac
+    )
     if not ok:  # a dead end of the new path, or (impossible from a state of positive
         return  # probability) of the replay
     if not rng_uniform(s) < math.exp(log_z_new - log_z_old):
@@ -704,10 +711,9 @@ _NODE = np.bool_(False)
 
 @njit(**_OPTIONS, nogil=True, inline="always")
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-          move_set, reverse_p):  # fmt: skip
-    """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints)."""
-    fac = np.empty(2 * n)  # the reinsertions' scratch: one allocation per sweep
-    lookahead = (move_set & MOVE_LOOKAHEAD) != 0
+          move_set, reverse_p, fac):  # fmt: skip
+    """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints;
+    ``fac``: the look-ahead's, :func:`lookahead_scratch`)."""
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
@@ -716,16 +722,14 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac,
-                     lookahead)  # fmt: skip
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac)
         if move_set & MOVE_NODE:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac,
-                     lookahead)  # fmt: skip
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac)
 
 
 @njit(**_OPTIONS, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
-                  move_set, reverse_p, record, offset, codes_out, succ_out):  # fmt: skip
+                  move_set, reverse_p, record, offset, codes_out, succ_out, fac):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
@@ -736,7 +740,9 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
 
     When ``record``, draw ``offset + k`` (k = 0, 1, ...) is stored after every
     ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
-    masks in ``succ_out``.
+    masks in ``succ_out``.  ``fac``: :func:`lookahead_scratch` of ``move_set`` (None
+    without MOVE_LOOKAHEAD, so that the chains of the plain kernel run code compiled
+    without the look-ahead).
     """
     n = succ.shape[0]
     order = np.empty(n, dtype=np.int64)
@@ -746,7 +752,7 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
         full |= _bit(k)
     for t in range(num_sweeps):
         sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-              move_set, reverse_p)  # fmt: skip
+              move_set, reverse_p, fac)  # fmt: skip
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])

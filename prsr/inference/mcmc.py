@@ -115,8 +115,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     else:
         max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
     worlds, references = initial_worlds(init, model, num_chains, rng)
-    succ = np.zeros((num_chains, n), dtype=np.uint64)
-    pred = np.zeros((num_chains, n), dtype=np.uint64)
+    succ, pred = (np.zeros((num_chains, n), dtype=np.uint64) for _ in range(2))
     for c in range(num_chains):
         succ[c], pred[c] = K.masks_from_world(worlds[c])
     states = rng.integers(0, 2**64, size=(num_chains, 4), dtype=np.uint64, endpoint=False)
@@ -145,7 +144,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
                 # private copies of the hot rows: shared ones false-share cache lines
                 own = [a[c].copy() for a in (succ, pred, states, counts)]
                 out = (codes[c], kept[c]) if record else (codes[c, :0], kept[c, :0])
-                args = (todo, every, moves, move_set, reverse_p, record, first, *out)
+                fac = K.lookahead_scratch(move_set, n)
+                args = (todo, every, moves, move_set, reverse_p, record, first, *out, fac)
                 if rungs is None:
                     K.advance_chain(own[0], own[1], model.p_on, model.p_off, model.log_odds,
                                     own[2], own[3], *args)  # fmt: skip
