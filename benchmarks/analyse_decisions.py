@@ -258,11 +258,12 @@ def damage_per_container(records: list[dict]) -> str:
     )
 
 
-def run_all(*, seeds, policies, progress=print, save=None) -> list[dict]:
-    """Unload and analyse every container of ``seeds`` with every policy and detection.
-
-    ``save``, when given, is called with the records after every container (so that
-    a long run that stops keeps what it did)."""
+def unloading_runs(seeds, policies, progress=print):
+    """Every container of ``seeds`` unloaded by every policy under every detection model
+    of :data:`DETECTIONS`, with the loop seed of ``prsr unload`` and ``record_frames``:
+    yields (seed, container index, scene, its :class:`StateCache`, detection label,
+    policy, result), then None after each container's runs (time and cache hits are
+    reported through ``progress``)."""
     from prsr.exceptions import ConvergenceWarning, SimulationError
     from prsr.experiments.detection import DetectionModel
     from prsr.experiments.study import container_scenes
@@ -271,7 +272,6 @@ def run_all(*, seeds, policies, progress=print, save=None) -> list[dict]:
     from prsr.sim import derive_seed
 
     classifier = load_default_classifier()
-    records = []
     for seed, count in seeds:
         scenes = container_scenes(count, random_state=seed)
         for c, scene in enumerate(scenes):
@@ -302,24 +302,38 @@ def run_all(*, seeds, policies, progress=print, save=None) -> list[dict]:
                         except SimulationError as exc:
                             progress(f"seed {seed} container {c} {label} {policy}: failed ({exc})")
                             continue
-                    records.append(
-                        {
-                            "seed": seed,
-                            "container": c,
-                            "boxes": len(scene.boxes),
-                            "detection": label,
-                            "policy": policy,
-                            "damage": r.metrics()["damage"],
-                            "move_steps": sum(1 for s in r.steps if s.moved),
-                            "failures": analyse_run(r, cache),
-                        }
-                    )
-            if save is not None:
-                save(records)
+                    yield seed, c, scene, cache, label, policy, r
             progress(
                 f"seed {seed} container {c} ({len(scene.boxes)} boxes): "
                 f"{time.perf_counter() - t0:.0f} s, cache hits {dict(cache.hits)}"
             )
+            yield None
+
+
+def run_all(*, seeds, policies, progress=print, save=None) -> list[dict]:
+    """Unload and analyse every container of ``seeds`` with every policy and detection.
+
+    ``save``, when given, is called with the records after every container (so that
+    a long run that stops keeps what it did)."""
+    records = []
+    for run in unloading_runs(seeds, policies, progress):
+        if run is None:
+            if save is not None:
+                save(records)
+            continue
+        seed, c, scene, cache, label, policy, r = run
+        records.append(
+            {
+                "seed": seed,
+                "container": c,
+                "boxes": len(scene.boxes),
+                "detection": label,
+                "policy": policy,
+                "damage": r.metrics()["damage"],
+                "move_steps": sum(1 for s in r.steps if s.moved),
+                "failures": analyse_run(r, cache),
+            }
+        )
     return records
 
 

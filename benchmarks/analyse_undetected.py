@@ -36,11 +36,10 @@ import collections
 import json
 import sys
 import time
-import warnings
 
 import numpy as np
 from _shared import parse_seeds, replace_block, run_note
-from analyse_decisions import DETECTIONS, StateCache
+from analyse_decisions import unloading_runs
 
 KEYS = ("hidden", "visible")
 
@@ -143,13 +142,6 @@ def table(records: list[dict]) -> str:
 
 
 def main(argv=None) -> None:
-    from prsr.exceptions import ConvergenceWarning, SimulationError
-    from prsr.experiments.detection import DetectionModel
-    from prsr.experiments.study import container_scenes
-    from prsr.experiments.unload import unload
-    from prsr.learning.model_file import load_default_classifier
-    from prsr.sim import derive_seed
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="7:6,8:8", help="SEED:CONTAINERS,... (7:6,8:8)")
     parser.add_argument("--policy", default="recommended")
@@ -166,37 +158,21 @@ def main(argv=None) -> None:
             replace_block(args.out, "undetected", body)
         return
     t0 = time.perf_counter()
-    classifier = load_default_classifier()
     records = []
-    for seed, n in parse_seeds(args.seeds):
-        for c, scene in enumerate(container_scenes(n, random_state=seed)):
-            opts = scene.options
-            cache = StateCache(
-                {"container": opts.container, "physics": opts.physics,
-                 "ground_truth": opts.ground_truth},
-                {"container": opts.container, "sensor": opts.sensor},
-                classifier,
-            )  # fmt: skip
-            for label, params in DETECTIONS.items():
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", ConvergenceWarning)
-                    try:
-                        loop_seed = derive_seed(seed, c, 1)  # as unload_containers
-                        r = unload(scene, args.policy, DetectionModel(**params),
-                                   random_state=loop_seed, record_frames=True)  # fmt: skip
-                    except SimulationError as exc:
-                        print(f"seed {seed} container {c} {label}: failed ({exc})", flush=True)
-                        continue
-                rows = undetected_rows(r, cache)
-                records.append({"seed": seed, "container": c, "detection": label,
-                                "policy": args.policy, "damage": r.metrics()["damage"],
-                                "undetected": rows})  # fmt: skip
-                damage = records[-1]["damage"]
-                print(f"seed {seed} container {c} {label}: damage {damage}, {len(rows)} "
-                      "undetected boxes moved in failure steps", flush=True)  # fmt: skip
+    for run in unloading_runs(
+        parse_seeds(args.seeds), [args.policy], lambda s: print(s, flush=True)
+    ):
+        if run is None:
             if args.json:
                 with open(args.json, "w") as fh:
                     json.dump({"note": "(partial run)", "records": records}, fh, indent=1)
+            continue
+        seed, c, _, cache, label, policy, r = run
+        rows = undetected_rows(r, cache)
+        records.append({"seed": seed, "container": c, "detection": label, "policy": policy,
+                        "damage": r.metrics()["damage"], "undetected": rows})  # fmt: skip
+        print(f"seed {seed} container {c} {label}: damage {records[-1]['damage']}, {len(rows)} "
+              "undetected boxes moved in failure steps", flush=True)  # fmt: skip
     where = ", ".join(f"containers 0 to {k - 1} of seed {s}" for s, k in parse_seeds(args.seeds))
     note = run_note("analyse_undetected.py", sys.argv[1:] if argv is None else argv, where,
                     time.perf_counter() - t0, 1)  # fmt: skip

@@ -369,6 +369,23 @@ def _mask_product(mask, fac, col):
 
 
 @_helper
+def _block_factors(p_on, p_off, members, size, k):
+    """Prior factors of object k's edges with the block: (k supports every member, it
+    supports none, every member supports k, none does), products over the members."""
+    to_on = 1.0
+    to_off = 1.0
+    from_on = 1.0
+    from_off = 1.0
+    for t in range(size):
+        y = members[t]
+        to_on *= p_on[k, y]
+        to_off *= p_off[k, y]
+        from_on *= p_on[y, k]
+        from_off *= p_off[y, k]
+    return to_on, to_off, from_on, from_off
+
+
+@_helper
 def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joint, to_on,
                     to_off, from_on, from_off):  # fmt: skip
     """Weights of the choices none, L, U, both for object k in one state of the path."""
@@ -438,16 +455,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     if fac is not None:  # the guesses, before the walk needs them
         for idx in range(m):
             k = order[idx]
-            to_on = 1.0
-            to_off = 1.0
-            from_on = 1.0
-            from_off = 1.0
-            for t in range(size):
-                y = members[t]
-                to_on *= p_on[k, y]
-                to_off *= p_off[k, y]
-                from_on *= p_on[y, k]
-                from_off *= p_off[y, k]
+            to_on, to_off, from_on, from_off = _block_factors(p_on, p_off, members, size, k)
             if size == 1:  # p_on + p_off = 1: no division
                 a = to_on
                 b = from_on
@@ -478,16 +486,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         rest &= ~bk
         down_k = (pred[k] & outside) | bk
         up_k = (succ[k] & outside) | bk
-        to_on = 1.0
-        to_off = 1.0
-        from_on = 1.0
-        from_off = 1.0
-        for t in range(size):
-            y = members[t]
-            to_on *= p_on[k, y]
-            to_off *= p_off[k, y]
-            from_on *= p_on[y, k]
-            from_off *= p_off[y, k]
+        to_on, to_off, from_on, from_off = _block_factors(p_on, p_off, members, size, k)
         w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
         g0, g1, g2, g3 = 1.0, 1.0, 1.0, 1.0
