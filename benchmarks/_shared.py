@@ -99,3 +99,14 @@ def replace_block(path, name: str, body: str) -> None:
             f"found {n_start} / {n_end}. Fix the page by hand."
         )
     path.write_text(text)
+
+
+def publish(body: str, note: str, records, *, json_path=None, out=None, block: str) -> None:
+    """Print ``body``; write ``records`` with their ``note`` to ``json_path`` and ``body``
+    into the ``block`` markers of the page ``out``, where given."""
+    print(body)
+    if json_path:
+        with open(json_path, "w") as fh:
+            json.dump({"note": note, "records": records}, fh, indent=1)
+    if out:
+        replace_block(out, block, body)

@@ -53,7 +53,7 @@ import time
 import warnings
 
 import numpy as np
-from _shared import parse_seeds, replace_block, run_note
+from _shared import parse_seeds, publish, run_note
 
 CAUSES = (
     "undetected",
@@ -156,22 +156,29 @@ def classify(moved, chosen, detected, truth, P, pos) -> collections.Counter:
     return causes
 
 
-def analyse_run(result, cache) -> list[dict]:
-    """Failure steps of one unloading run (``record_frames=True``)."""
-    from prsr.experiments.unload import _SENSOR
-    from prsr.sim import derive_seed
-
-    rows = []
+def failure_steps(result, cache, keep=lambda rec: bool(rec.moved)):
+    """The failure steps of one unloading run (``record_frames=True``) among the steps
+    ``keep`` selects: (step record, the state's boxes, id -> index in them, indices of
+    the detected boxes, the oracle's choice among them, what it moves)."""
     for rec, frame in zip(result.steps, result.frames, strict=False):
-        if not rec.moved:
+        if not keep(rec):
             continue
         ids = list(frame)
         boxes = [frame[i] for i in ids]
         pos = {b: k for k, b in enumerate(ids)}
         det_index = np.array([pos[i] for i in rec.detected])
         k_oracle, oracle_cost = cache.oracle(boxes, det_index)
-        if oracle_cost >= len(rec.moved):
-            continue
+        if oracle_cost < len(rec.moved):
+            yield rec, boxes, pos, det_index, k_oracle, oracle_cost
+
+
+def analyse_run(result, cache) -> list[dict]:
+    """Failure steps of one unloading run (``record_frames=True``)."""
+    from prsr.experiments.unload import _SENSOR
+    from prsr.sim import derive_seed
+
+    rows = []
+    for rec, boxes, pos, det_index, k_oracle, oracle_cost in failure_steps(result, cache):
         P = cache.probabilities(boxes, det_index, derive_seed(result.seed, rec.step, _SENSOR))
         truth = cache.truth(boxes)
         causes = classify(rec.moved, rec.chosen, rec.detected, truth, P, pos)
@@ -382,12 +389,7 @@ def main(argv=None) -> None:
             "Damage per container (boxes knocked over):\n\n" + damage_per_container(records),
         ]
     )
-    print(body)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"note": note, "records": records}, fh, indent=1)
-    if args.out:
-        replace_block(args.out, "analysis", body)
+    publish(body, note, records, json_path=args.json, out=args.out, block="analysis")
 
 
 if __name__ == "__main__":

@@ -38,8 +38,8 @@ import sys
 import time
 
 import numpy as np
-from _shared import parse_seeds, replace_block, run_note
-from analyse_decisions import unloading_runs
+from _shared import parse_seeds, publish, replace_block, run_note
+from analyse_decisions import failure_steps, unloading_runs
 
 KEYS = ("hidden", "visible")
 
@@ -60,17 +60,9 @@ def undetected_rows(result, cache) -> list[dict]:
     from prsr.sim import derive_seed, scan
 
     rows = []
-    for rec, frame in zip(result.steps, result.frames, strict=False):
+    steps = failure_steps(result, cache, lambda rec: any(m not in rec.detected for m in rec.moved))
+    for rec, boxes, pos, det_index, _, _ in steps:
         undetected = [m for m in rec.moved if m not in rec.detected]
-        if not undetected:
-            continue
-        ids = list(frame)
-        boxes = [frame[i] for i in ids]
-        pos = {b: k for k, b in enumerate(ids)}
-        det_index = np.array([pos[i] for i in rec.detected])
-        _, oracle_cost = cache.oracle(boxes, det_index)
-        if oracle_cost >= len(rec.moved):
-            continue  # not a failure step
         points, point_box = scan(
             boxes, random_state=derive_seed(result.seed, rec.step, _SENSOR), **cache.scan_options
         )
@@ -177,12 +169,7 @@ def main(argv=None) -> None:
     note = run_note("analyse_undetected.py", sys.argv[1:] if argv is None else argv, where,
                     time.perf_counter() - t0, 1)  # fmt: skip
     body = note + "\n\n" + table(records)
-    print(body)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"note": note, "records": records}, fh, indent=1)
-    if args.out:
-        replace_block(args.out, "undetected", body)
+    publish(body, note, records, json_path=args.json, out=args.out, block="undetected")
 
 
 if __name__ == "__main__":
