@@ -151,14 +151,12 @@ def unseen_load(
         return load
     free = pts[~in_any_box(pts, boxes, margin)]
     aabbs = np.array([b.aabb for b in boxes])
-    xmin, ymin, _, xmax, ymax, zmax = (aabbs[:, k, None] for k in range(6))
-    above = (
-        (free[None, :, 2] > zmax + margin)
-        & (free[None, :, 0] > xmin + margin)
-        & (free[None, :, 0] < xmax - margin)
-        & (free[None, :, 1] > ymin - margin)
-        & (free[None, :, 1] < ymax)
-    )
+    xmin, ymin, zmin, xmax, ymax, zmax = (aabbs[:, k, None] for k in range(6))
+    x, y, z = free[None, :, 0], free[None, :, 1], free[None, :, 2]
+    depth = (y > ymin - margin) & (y < ymax)  # over the box's depth, from the door
+    inside = (x > xmin + margin) & (x < xmax - margin) & depth  # its footprint
+    above = inside & (z > zmax + margin)
+    enough = max(1, min_points)
     # a point is the load of the highest detected box below it: what lies above a
     # stack of detected boxes counts for the top one, and reaches the lower ones
     # through the support model
@@ -166,20 +164,13 @@ def unseen_load(
     carrier[~above.any(axis=0)] = -1
     for j in range(len(boxes)):
         mine = carrier == j
-        if int(mine.sum()) >= max(1, min_points):
+        if int(mine.sum()) >= enough:
             extent = float(free[mine, 2].max() - zmax[j, 0])
             load[j] = max(1.0, math.floor(extent / box_height + 0.5))
-    zmin = aabbs[:, 2, None]
-    x, y, z = free[None, :, 0], free[None, :, 1], free[None, :, 2]
-    level = (z > zmin + margin) & (z < zmax - margin) & (y > ymin - margin) & (y < ymax)
-    inside = (x > xmin + margin) & (x < xmax - margin) & (y > ymin - margin) & (y < ymax)
-    enough = max(1, min_points)
     if sides > 0:
-        left = level & (x < xmin) & (x > xmin - sides)
-        right = level & (x > xmax) & (x < xmax + sides)
-        load += (left.sum(axis=1) >= enough).astype(float)
-        load += (right.sum(axis=1) >= enough).astype(float)
+        level = (z > zmin + margin) & (z < zmax - margin) & depth
+        load += (level & (x < xmin) & (x > xmin - sides)).sum(axis=1) >= enough
+        load += (level & (x > xmax) & (x < xmax + sides)).sum(axis=1) >= enough
     if below > 0:
-        under = inside & (z < zmin - margin) & (z > zmin - below)
-        load += (under.sum(axis=1) >= enough).astype(float)
+        load += (inside & (z < zmin - margin) & (z > zmin - below)).sum(axis=1) >= enough
     return load
