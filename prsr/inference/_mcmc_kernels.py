@@ -411,16 +411,24 @@ def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joi
 
 @_helper
 def _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3):
-    """Look-ahead factors g of the choices none, L, U, both of object k (docs/sampler.md,
-    section 3): putting k in L forces the later objects (``rest``) below it into L, in U
-    those above it into U; g is the product of the guesses that they are there, over
-    those not forced so far (1 for "none").  Only the choices of positive weight ``w`` are
-    computed, and none when one choice alone is allowed (its g cancels from Z~ / g)."""
+    """The weights of the choices none, L, U, both of object k times their look-ahead
+    factors g, and the factors: (w~0..3, g0..3) (docs/sampler.md, section 3).  Putting k
+    in L forces the later objects (``rest``) below it into L, in U those above it into U;
+    g is the product of the guesses that they are there, over those not forced so far (1
+    for "none").  Only the choices of positive weight ``w`` are computed, and none when
+    one choice alone is allowed (its g cancels from Z~ / g)."""
     if (w0 > 0.0) + (w1 > 0.0) + (w2 > 0.0) + (w3 > 0.0) <= 1:
-        return 1.0, 1.0, 1.0, 1.0
+        return w0, w1, w2, w3, 1.0, 1.0, 1.0, 1.0
     in_L = _mask_product(down_k & rest & ~DL, fac, _IN_L) if w1 > 0.0 or w3 > 0.0 else 1.0
     in_U = _mask_product(up_k & rest & ~UU, fac, _IN_U) if w2 > 0.0 or w3 > 0.0 else 1.0
-    return 1.0, in_L, in_U, in_L * in_U
+    both = in_L * in_U
+    return w0, w1 * in_L, w2 * in_U, w3 * both, 1.0, in_L, in_U, both
+
+
+@_helper
+def _pick(c, a0, a1, a2, a3):
+    """The c-th of four values (the choices none, L, U, both)."""
+    return a0 if c == 0 else (a1 if c == 1 else (a2 if c == 2 else a3))
 
 
 @_helper
@@ -491,11 +499,8 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
         g0, g1, g2, g3 = 1.0, 1.0, 1.0, 1.0
         if fac is not None:
-            g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3)
-            w0 *= g0
-            w1 *= g1
-            w2 *= g2
-            w3 *= g3
+            w0, w1, w2, w3, g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0,
+                                                           w1, w2, w3)  # fmt: skip
         z = w0 + w1 + w2 + w3
         if not z > 0.0:
             return 0.0, 0.0, _ZERO, _ZERO, False
@@ -503,7 +508,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         choice = -1
         acc = 0.0
         for c in range(4):
-            wc = w0 if c == 0 else (w1 if c == 1 else (w2 if c == 2 else w3))
+            wc = _pick(c, w0, w1, w2, w3)
             if wc > 0.0:
                 choice = c
                 acc += wc
@@ -511,7 +516,7 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                     break
         z_new, log_new = _rescale(z_new * z, log_new)
         if fac is not None:  # the product of g of the choices, divided out at the end
-            gc = g0 if choice == 0 else (g1 if choice == 1 else (g2 if choice == 2 else g3))
+            gc = _pick(choice, g0, g1, g2, g3)
             if gc != 1.0:
                 g_new, log_g_new = _rescale(g_new * gc, log_g_new)
         old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
@@ -521,20 +526,16 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                                                  k, down_k, up_k, joint, to_on, to_off,
                                                  from_on, from_off)  # fmt: skip
                 if fac is not None:
-                    g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k, fac, w0, w1, w2,
-                                                w3)  # fmt: skip
-                    w0 *= g0
-                    w1 *= g1
-                    w2 *= g2
-                    w3 *= g3
+                    w0, w1, w2, w3, g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k,
+                                                                   fac, w0, w1, w2, w3)  # fmt: skip
                 z = w0 + w1 + w2 + w3
-            w_old = w0 if old == 0 else (w1 if old == 1 else (w2 if old == 2 else w3))
+            w_old = _pick(old, w0, w1, w2, w3)
             if not (z > 0.0 and w_old > 0.0):
                 ok_old = False  # cannot happen from a state of positive probability
             else:
                 z_old, log_old = _rescale(z_old * z, log_old)
                 if fac is not None:
-                    gc = g0 if old == 0 else (g1 if old == 1 else (g2 if old == 2 else g3))
+                    gc = _pick(old, g0, g1, g2, g3)
                     if gc != 1.0:
                         g_old, log_g_old = _rescale(g_old * gc, log_g_old)
         if choice & 1:
