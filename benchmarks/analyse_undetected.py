@@ -41,8 +41,6 @@ import numpy as np
 from _shared import parse_seeds, publish, replace_block, run_note
 from analyse_decisions import failure_steps, unloading_runs
 
-KEYS = ("hidden", "visible")
-
 
 def _aabb(box) -> np.ndarray:
     return np.asarray(box.aabb, dtype=float).reshape(2, 3)
@@ -81,16 +79,14 @@ def undetected_rows(result, cache) -> list[dict]:
                     "gap": float(np.linalg.norm(gap)),  # m between the axis-aligned boxes
                     "dz": float(box[0, 2] - chosen[1, 2]),  # its bottom above the chosen top
                     "top": float(box[1, 2] - chosen[0, 2]),  # its top above the chosen bottom
-                    "over": bool(
-                        np.all(box[0, :2] < chosen[1, :2]) and np.all(chosen[0, :2] < box[1, :2])
-                    ),
+                    "over": _overlaps(box[:, :2], chosen[:, :2]),  # their footprints overlap
                     "detected_moved": len(set(rec.moved) & set(rec.detected)),
                     "step": rec.step,
                     "visible": m in rec.visible,
                     "points": int(np.count_nonzero(point_box == pos[m])),
                     "on_chosen": on,
                     "load_seen": bool(load[c] > 0),
-                    "phantom": any(_overlaps(_aabb(boxes[pos[m]]), p) for p in phantoms),
+                    "phantom": any(_overlaps(box, p) for p in phantoms),
                 }
             )
     return rows
