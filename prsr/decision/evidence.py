@@ -28,6 +28,8 @@ LOAD_MIN_POINTS = 15
 LOAD_BOX_HEIGHT = 0.4
 #: Points this close (m) to the back wall or the ceiling are the container's.
 WALL_MARGIN = 0.1
+#: A box tilted more than this (degrees, its nearest axis from the vertical) leans.
+LEAN_TILT = 5.0
 
 
 def check_nonnegative(name: str, value, *, integer: bool = False):
@@ -79,6 +81,7 @@ def unseen_load(
     bounds=DEFAULT_BOUNDS,
     sides: float = 0.0,
     below: float = 0.0,
+    uphill: float = 0.0,
 ) -> np.ndarray:
     """Estimated number of undetected boxes resting on each detected box.
 
@@ -101,6 +104,11 @@ def unseen_load(
     one more for at least ``min_points`` unexplained points within ``below`` under its
     bottom and inside its footprint: an undetected box beneath it, which may move once
     its load is gone (docs/decisions.md, where the undetected boxes that move lie).
+    ``uphill`` > 0 (m): for a box tilted more than :data:`LEAN_TILT` degrees, one more
+    for at least ``min_points`` unexplained points within ``uphill`` outside the side face
+    it leans away from (the face whose outward normal points most against the horizontal
+    direction its top is displaced in), over that face: an undetected box of the same
+    toppled pile leaning on it, which falls when it is taken out.
 
     Parameters
     ----------
@@ -115,8 +123,8 @@ def unseen_load(
     bounds : sequence of 6 floats, default :data:`DEFAULT_BOUNDS`
         The container's interior (xmin, ymin, zmin, xmax, ymax, zmax): points within
         ``margin`` of its walls and ceiling are the container's, not load.
-    sides, below : float >= 0, default 0 (m)
-        Reach of the side and under-box evidence above; 0 leaves it out.
+    sides, below, uphill : float >= 0, default 0 (m)
+        Reach of the side, under-box and uphill evidence above; 0 leaves it out.
 
     Returns
     -------
@@ -140,6 +148,7 @@ def unseen_load(
     box_height = check_nonnegative("box_height", box_height)
     sides = check_nonnegative("sides", sides)
     below = check_nonnegative("below", below)
+    uphill = check_nonnegative("uphill", uphill)
     if box_height <= 0:
         raise InvalidInputError(f"box_height must be > 0 metres; got {box_height!r}.")
     lo_hi = check_bounds(bounds)
@@ -173,4 +182,27 @@ def unseen_load(
         load += (level & (x > xmax) & (x < xmax + sides)).sum(axis=1) >= enough
     if below > 0:
         load += (inside & (z < zmin - margin) & (z > zmin - below)).sum(axis=1) >= enough
+    if uphill > 0:
+        load += [_leaning_on(b, free, uphill) >= enough for b in boxes]
     return load
+
+
+def _leaning_on(box, free: np.ndarray, reach: float) -> int:
+    """Unexplained points within ``reach`` outside the face a tilted box leans away from."""
+    rot = box.rotation
+    up = int(np.argmax(np.abs(rot[2])))
+    axis = rot[:, up] * np.sign(rot[2, up])
+    if math.degrees(math.acos(min(1.0, axis[2]))) <= LEAN_TILT:
+        return 0
+    lean = np.array([axis[0], axis[1], 0.0])
+    faces = [k for k in range(3) if k != up]
+    # the outward normal s * rot[:, k] that points most against the lean
+    k, s = min(
+        ((k, s) for k in faces for s in (1.0, -1.0)), key=lambda ks: ks[1] * rot[:, ks[0]] @ lean
+    )
+    local = (free - np.asarray(box.position)) @ rot
+    half = 0.5 * np.asarray(box.size)
+    out = s * local[:, k]
+    other = [m for m in range(3) if m != k]
+    over = np.all(np.abs(local[:, other]) < half[other], axis=1)
+    return int(np.count_nonzero(over & (out > half[k]) & (out < half[k] + reach)))

@@ -83,6 +83,41 @@ def test_unseen_load_beside_and_below_a_detected_box_is_an_option():
         unseen_load(seen, scene.points, sides=-0.1)
 
 
+def _front_face(box, steps=12):
+    # points on the face of ``box`` that looks at the door (local -y), inside its edges
+    g = np.linspace(-0.45, 0.45, steps)
+    half = 0.5 * np.asarray(box.size)
+    local = np.array([(u * 2 * half[0], -half[1], v * 2 * half[2]) for u in g for v in g])
+    return np.asarray(box.position) + local @ box.rotation.T
+
+
+def test_unseen_load_on_the_face_a_tilted_box_leans_away_from_is_an_option():
+    # Two cartons of a toppled pile, both turned 15 degrees about the depth axis (y),
+    # so that their tops lean towards +x: the one on the -x side leans on the other.
+    tilt = np.radians(15.0)
+    q = (0.0, np.sin(tilt / 2), 0.0, np.cos(tilt / 2))
+    low = Box(CARTON, (0.0, 2.0, 0.35), orientation=q)
+    uphill = Box(
+        CARTON, tuple(np.asarray(low.position) - 0.405 * low.rotation[:, 0]), orientation=q
+    )
+    # the uphill carton undetected: its front face is unexplained, beside the lower one
+    assert unseen_load([low], _front_face(uphill)).tolist() == [0.0]  # off by default
+    assert unseen_load([low], _front_face(uphill), uphill=0.1).tolist() == [1.0]
+    # the other way round the undetected carton lies on the side the box leans towards
+    assert unseen_load([uphill], _front_face(low), uphill=0.1).tolist() == [0.0]
+    # upright, or tilted less than LEAN_TILT, a neighbour is not counted
+    flat = Box(CARTON, (0.0, 2.0, 0.2))
+    beside = Box(CARTON, (-0.405, 2.0, 0.2))
+    assert unseen_load([flat], _front_face(beside), uphill=0.1).tolist() == [0.0]
+    small = np.radians(3.0)
+    q3 = (0.0, np.sin(small / 2), 0.0, np.cos(small / 2))
+    a3 = Box(CARTON, (0.0, 2.0, 0.25), orientation=q3)
+    b3 = Box(CARTON, tuple(np.asarray(a3.position) - 0.405 * a3.rotation[:, 0]), orientation=q3)
+    assert unseen_load([a3], _front_face(b3), uphill=0.1).tolist() == [0.0]
+    with pytest.raises(InvalidInputError, match="uphill"):
+        unseen_load([low], _front_face(uphill), uphill=-1.0)
+
+
 def test_the_recommended_maker_takes_the_free_box_not_the_loaded_one():
     boxes = [
         Box(CARTON, (-0.3, 2.5, 0.2), mass=5.0),
