@@ -94,11 +94,52 @@ def geyer_ess(
     return out, resolved
 
 
-#: Lags computed directly by :func:`lag_sums`, in stages (each over the quantities
-#: whose sequence has not ended), before the FFT of the rest: most edges of a sampler
-#: run decorrelate within a few sweeps (a stacked 40-box wall: 3 in 4 edges within 20
-#: lags, 97 in 100 within 40).
-_DIRECT_LAGS = (20, 40)
+#: Lags computed directly, a block of _LAG_BLOCK at a time over the quantities whose
+#: sequence has not ended, for up to _DIRECT_BLOCKS blocks before the FFT of the rest:
+#: most edges of a sampler run decorrelate within a few sweeps (a stacked 40-box wall: 3
+#: in 4 edges within 20 lags, 97 in 100 within 40).
+_LAG_BLOCK = 16
+_DIRECT_BLOCKS = 5
+
+
+def _segments(centered: np.ndarray, lags: int) -> np.ndarray:
+    """Chains (Q, M, N) cut into segments of ``lags`` draws, (Q, M, S, lags); the last
+    zero-padded (zero draws add nothing to any sum)."""
+    q, m, n = centered.shape
+    s = -(-n // lags)
+    if s * lags != n:
+        padded = np.zeros((q, m, s * lags))
+        padded[..., :n] = centered
+        centered = padded
+    return centered.reshape(q, m, s, lags)
+
+
+def _diagonal_sums(seg: np.ndarray, d: int) -> np.ndarray:
+    """Pairs of draws ``d`` segments apart, summed by lag: (Q, M, S, L) -> (Q, 2 L - 1),
+    column L - 1 + r the pairs at lag d L + r (r from 1 - L to L - 1).
+
+    One matrix product per chain (BLAS) sums draw i of every segment times draw j of the
+    segment d further; its diagonal j - i = r holds the pairs at lag d L + r.
+    """
+    q, _, s, lags = seg.shape
+    out = np.zeros((q, 2 * lags - 1))
+    if d < s:
+        prod = np.matmul(seg[:, :, : s - d].swapaxes(2, 3), seg[:, :, d:]).sum(axis=1)
+        for r in range(1 - lags, lags):
+            out[:, lags - 1 + r] = np.trace(prod, offset=r, axis1=1, axis2=2)
+    return out
+
+
+def lag_block(seg: np.ndarray, d: int, here=None, after=None):
+    """Lags d L .. d L + L - 1 of segments ``seg`` (:func:`_segments`), summed over draws
+    and chains, (Q, L); with the diagonal sums at d and d + 1 (``here`` and ``after``:
+    given or computed), so that the next block computes only those at d + 2."""
+    lags = seg.shape[-1]
+    here = _diagonal_sums(seg, d) if here is None else here
+    after = _diagonal_sums(seg, d + 1) if after is None else after
+    out = here[:, lags - 1 :].copy()
+    out[:, 1:] += after[:, : lags - 1]
+    return out, after
 
 
 def lag_sums(centered: np.ndarray, lags: int) -> np.ndarray:
@@ -112,50 +153,38 @@ def lag_sums(centered: np.ndarray, lags: int) -> np.ndarray:
     chain rather than over all chains stacked, so that each product stays small (the
     callers run blocks of quantities on threads of their own).
     """
-    q, m, n = centered.shape
-    s = -(-n // lags)
-    if s * lags != n:  # zero draws add nothing to any sum
-        padded = np.zeros((q, m, s * lags))
-        padded[..., :n] = centered
-        centered = padded
-    a = centered.reshape(q, m, s, lags)
-    at = a.swapaxes(2, 3)
-    same = np.matmul(at, a).sum(axis=1)  # [i, j]: draws i and j of one segment
-    out = np.empty((q, lags))
-    for t in range(lags):
-        out[:, t] = np.trace(same, offset=t, axis1=1, axis2=2)
-    if s > 1:
-        # [i, j]: draw i of a segment and draw j of the next, lag lags + j - i
-        nxt = np.matmul(at[:, :, :, :-1], a[:, :, 1:]).sum(axis=1)
-        for t in range(1, lags):
-            out[:, t] += np.trace(nxt, offset=t - lags, axis1=1, axis2=2)
-    return out
+    return lag_block(_segments(centered, lags), 0)[0]
 
 
 def centered_ess(centered: np.ndarray, means: np.ndarray) -> np.ndarray:
     """ESS of split chains given as deviations from their chain means, (Q, M, N), (Q, M).
 
     A chain that never moved must have deviations exactly 0 (see :func:`chain_means`).
+    The lags come a block at a time (:func:`lag_block`), each only for the quantities
+    whose Geyer sequence has not ended; block d reuses the diagonal sums at d of the
+    block before, so each costs one product per chain.
     """
     q, m, n = centered.shape
     between = means.var(axis=1, ddof=1) if m > 1 else np.zeros(q)
     ess = np.empty(q)
+    lags = min(_LAG_BLOCK, n)
+    seg = _segments(centered, lags)
     todo = np.arange(q)
-    acov0 = None
-    for lags in _DIRECT_LAGS:
-        lags = min(lags, n)
-        rows = centered if todo.size == q else centered[todo]
-        acov = lag_sums(rows, lags) / n / m
-        if acov0 is None:
-            acov0 = acov[:, 0]
-        got, resolved = geyer_ess(acov0[todo], acov, between[todo], m, n)
+    acov = np.zeros((q, 0))
+    after = None
+    for d in range(_DIRECT_BLOCKS):
+        block, after = lag_block(seg, d, None if d == 0 else after)
+        acov = np.concatenate([acov, block / n / m], axis=1)[:, :n]
+        got, resolved = geyer_ess(acov[:, 0], acov, between[todo], m, n)
         ess[todo[resolved]] = got[resolved]
-        todo = todo[~resolved]
-        if todo.size == 0 or lags == n:
+        if resolved.all() or acov.shape[1] == n:
             return ess
+        todo, seg, acov, after = (a[~resolved] for a in (todo, seg, acov, after))
+    acov0 = acov[:, 0]
     for a in range(0, todo.size, _BLOCK):
         idx = todo[a : a + _BLOCK]
-        ess[idx] = geyer_ess(acov0[idx], _autocov(centered[idx]), between[idx], m, n)[0]
+        rows = slice(a, a + _BLOCK)
+        ess[idx] = geyer_ess(acov0[rows], _autocov(centered[idx]), between[idx], m, n)[0]
     return ess
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from prsr.inference._cost_draws import mcse_columns
 from prsr.inference._diagnostic_kernels import chain_ess
-from prsr.inference._ess import lag_sums, split_ess, split_halves
+from prsr.inference._ess import _segments, lag_block, lag_sums, split_ess, split_halves
 from prsr.inference.diagnostics import summarize_codes, summary
 
 
@@ -113,6 +113,24 @@ def test_lag_sums_equal_the_direct_sums(chains, draws, lags):
     want = np.array([[np.sum(q[:, : draws - t] * q[:, t:]) for t in range(lags)] for q in x])
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
     assert (got[2] == 0.0).all()
+
+
+@pytest.mark.parametrize(("chains", "draws", "lags"), [(4, 2000, 16), (3, 1003, 20), (2, 50, 16),
+                                                       (1, 7, 3)])  # fmt: skip
+def test_lag_blocks_equal_the_direct_sums(chains, draws, lags):
+    # block d: lags d L .. d L + L - 1, from the diagonal sums of the block before
+    rng = np.random.default_rng(draws + 1)
+    x = rng.normal(size=(5, chains, draws))
+    x[1] = 0.0
+    seg = _segments(x, lags)
+    after = None
+    for d in range(-(-draws // lags) + 1):
+        got, after = lag_block(seg, d, None if d == 0 else after)
+        want = np.array([[np.sum(q[:, : draws - t] * q[:, t:]) if t < draws else 0.0
+                          for t in range(d * lags, (d + 1) * lags)] for q in x])  # fmt: skip
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(x).max() ** 2 * draws)
+        np.testing.assert_array_equal(got, lag_block(seg, d)[0])  # the same without the reuse
+        assert (got[1] == 0.0).all()
 
 
 @pytest.mark.parametrize("draws", [1201, 9, 5, 3])
