@@ -92,6 +92,63 @@ def next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor
     return None if over else (add, half, 2 * thin)
 
 
+#: Rounds sized to R-hat: once the work budget is spent R-hat alone decides, and a round
+#: that fails it grows the run by the factor that (R-hat - 1) ~ length**-ROUND_DECAY
+#: predicts for the worst edge, between ROUND_MIN and 2, instead of doubling it.  On the
+#: hard 40-box P (R-hat - 1 fell 2.3-3.5x from 16,500 to 32,500 sweeps) decay 1.5 took
+#: 0.75x the sweeps of doubling over 45 runs, the longest 26,564 against 32,500
+#: (docs/benchmarks.md, "Rounds sized to R-hat").  False: doubling, bit for bit as before.
+RHAT_SIZED = True
+ROUND_DECAY = 1.5
+ROUND_MIN = 1.25
+
+
+def sized_factor(rhat: np.ndarray) -> float:
+    """The growth of a run whose off-diagonal split R-hat ``rhat`` failed, budget spent.
+
+    >>> round(sized_factor(np.array([1.004, 1.016])), 3), sized_factor(np.array([1.012]))
+    (1.368, 1.25)
+    >>> sized_factor(np.array([1.03]))  # at most twice
+    2.0
+    """
+    excess = float(np.max(rhat)) - 1.0
+    growth = (excess / (RHAT_THRESHOLD - 1.0)) ** (1.0 / ROUND_DECAY)
+    return float(np.clip(growth, ROUND_MIN, 2.0))
+
+
+def sized_round(filled, num_samples, thin, sweeps, max_sweeps, factor):
+    """:func:`next_round` for a run grown by ``factor`` (at most 2) of its length: more
+    draws at the same thinning while they fit, else every other draw kept and the rest
+    at twice the thinning; an even number of draws held, so that a later halving keeps
+    them evenly spaced.
+
+    >>> sized_round(8, 8, 1, 108, 10**6, 1.5), sized_round(4, 8, 2, 108, 10**6, 1.5)
+    ((2, 4, 2), (2, 4, 2))
+    >>> sized_round(6, 8, 2, 112, 10**6, 1.3), sized_round(6, 8, 2, 112, 10**6, 1.6)
+    ((2, 6, 2), (3, 3, 4))
+    >>> sized_round(6, 8, 2, 112, 115, 1.3)  # past max_sweeps
+
+    """
+    want = 2 * int(np.ceil(filled * factor / 2))
+    if want <= num_samples:
+        add, start_at = want - filled, filled
+    else:
+        thin, start_at = 2 * thin, filled // 2
+        add = max(1, min(num_samples, 2 * int(np.ceil(filled * factor / 4))) - start_at)
+    return None if sweeps + add * thin > max_sweeps else (add, start_at, thin)
+
+
+def plan_round(stats, target_mcse, filled, num_samples, num_chains, thin, sweeps, num_warmup,
+               max_sweeps, rhat_only):  # fmt: skip
+    """The next round of an adaptive run that is not done (:func:`next_round`): sized to
+    R-hat (:func:`sized_factor`) where it alone decides, if RHAT_SIZED."""
+    if RHAT_SIZED and rhat_only:
+        factor = sized_factor(stats[:, 0])
+        return sized_round(filled, num_samples, thin, sweeps, max_sweeps, factor)
+    factor = growth_factor(stats, target_mcse, filled * num_chains, rhat_only)
+    return next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor)
+
+
 def _code_table(model: WorldModel) -> np.ndarray:
     """Value of each Rao-Blackwell code per edge: forced off 0, free p_on, forced on 1."""
     m = model.n * model.n

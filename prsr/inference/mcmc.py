@@ -70,8 +70,7 @@ from ._mcmc_summaries import (  # noqa: F401
     _Run,
     _stats,
     _warn_if_unconverged,
-    growth_factor,
-    next_round,
+    plan_round,
     reads_ess,
     run_diagnostics,
 )
@@ -181,7 +180,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
         )
 
     stats, full, settled = None, False, False
-    filled = num_samples  # draws held per chain: num_samples, or 3/4 of it after a 1.5x round
+    filled = num_samples  # draws held per chain: num_samples, or fewer after a shorter round
     while adaptive and num_samples >= 4:
         # R-hat alone (cheap) decides while it fails, once the budget is spent and when a
         # settled decision ends the run: ESS and MCSE only when read, and at the end.
@@ -197,8 +196,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
             stats = _stats(held, table)
         if finished(stats, filled):
             break
-        factor = growth_factor(stats[off], target_mcse, filled * num_chains, partial)
-        plan = next_round(filled, num_samples, thin, sweeps, num_warmup, max_sweeps, factor)
+        plan = plan_round(stats[off], target_mcse, filled, num_samples, num_chains, thin,
+                          sweeps, num_warmup, max_sweeps, partial)  # fmt: skip
         if plan is None:
             break
         if auto and rungs is None and switch_on(model, stats[off, 0],

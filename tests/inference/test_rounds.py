@@ -1,4 +1,5 @@
-"""The rounds of an adaptive run: the 1.5x step (off by default) against exact inference."""
+"""The rounds of an adaptive run against exact inference: the 1.5x step (off by default) and
+the rounds sized to R-hat once the work budget is spent (on by default)."""
 
 from __future__ import annotations
 
@@ -6,9 +7,9 @@ import numpy as np
 import pytest
 from _brute import brute_marginals, inserted_worlds
 
-from prsr._synthetic import REGIMES, regime_matrix
-from prsr.inference import _mcmc_summaries
-from prsr.inference.mcmc import sample_posterior
+from prsr._synthetic import REGIMES, hard_container_matrix, regime_matrix
+from prsr.inference import _mcmc_summaries, mcmc
+from prsr.inference.mcmc import sample_posterior, sample_worlds
 
 
 @pytest.mark.parametrize("regime", REGIMES)
@@ -41,3 +42,41 @@ def test_some_runs_stop_after_a_one_and_a_half_step(monkeypatch):
         P = regime_matrix(regime, 6, 106)
         d = sample_posterior(P, num_samples=2000, random_state=seed).diagnostics
         assert (d["num_sweeps"], d["num_samples"]) == (sweeps, 1500)
+
+
+@pytest.mark.parametrize("regime", REGIMES)
+def test_rounds_sized_to_r_hat_keep_the_marginals_within_0_02_of_exact(regime, monkeypatch):
+    # The work budget spent at once, so that R-hat alone decides and sizes every round, and
+    # a threshold of 1.002 for rounds long enough to hold the marginals to 0.02 (at 1.01 the
+    # runs of n = 6 stop within one or two rounds, MCSE up to 0.02).
+    n = 6
+    P = regime_matrix(regime, n, 100 + n)
+    exact = brute_marginals(P, inserted_worlds(n))
+    monkeypatch.setattr(mcmc, "work_budget", lambda n: 1)
+    monkeypatch.setattr(mcmc, "RHAT_THRESHOLD", 1.002)
+    monkeypatch.setattr(_mcmc_summaries, "RHAT_THRESHOLD", 1.002)
+    post = sample_posterior(P, num_samples=2000, random_state=n)
+    d = post.diagnostics
+    err = np.abs(post.marginals - exact)
+    assert err.max() <= 0.02, f"max error {err.max():.4f}"
+    assert np.all(err <= 5 * d["mcse"] + 1e-3)
+    assert d["max_rhat"] <= 1.002
+    # the kept draws are those of a fixed run at the final thinning, evenly spaced
+    assert d["num_sweeps"] == 500 + d["num_samples"] * d["thin"]
+    adaptive = sample_worlds(P, num_samples=2000, thin=None, random_state=n)
+    fixed = sample_worlds(P, num_samples=d["num_samples"], thin=d["thin"], random_state=n)
+    np.testing.assert_array_equal(adaptive, fixed)
+    if regime in ("uniform", "confident", "hard"):  # grown by less than twice, more than once
+        assert d["num_samples"] not in (1000, 2000) and d["rounds"] >= 2
+
+
+def test_rounds_sized_to_r_hat_off_is_doubling(monkeypatch):
+    # RHAT_SIZED False: the doubling rounds of before (hard 40-box P, matrix 2, seed 1:
+    # 26,324 sweeps per chain sized, 32,500 doubled)
+    P = hard_container_matrix(40, 120, random_state=2)
+    sized = sample_posterior(P, num_samples=2000, random_state=1).diagnostics
+    monkeypatch.setattr(_mcmc_summaries, "RHAT_SIZED", False)
+    doubled = sample_posterior(P, num_samples=2000, random_state=1).diagnostics
+    assert doubled["num_sweeps"] == 500 + 2000 * doubled["thin"]
+    assert doubled["thin"] == 2 ** (doubled["rounds"] - 1)
+    assert sized["num_sweeps"] < doubled["num_sweeps"]
