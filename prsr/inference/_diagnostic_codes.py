@@ -60,11 +60,21 @@ def _rhat_counts(chain_counts: np.ndarray, score: np.ndarray, n: int) -> np.ndar
     return np.where(within == 0.0, np.where(between == 0.0, 1.0, np.inf), rhat)
 
 
+def _counts_along(x: np.ndarray, axis: int, k: int) -> list:
+    """How often codes 1..k-1 occur along ``axis`` of ``x``.  The sampler's three codes
+    by two integer sums instead of two comparisons: the sum of the codes counts code 1
+    once and code 2 twice, that of ``x >> 1`` code 2 alone."""
+    if k == 3:
+        total = x.sum(axis=axis, dtype=np.int32)
+        twos = (x >> 1).sum(axis=axis, dtype=np.int32)
+        return [total - 2 * twos, twos]
+    return [np.count_nonzero(x == q, axis=axis) for q in range(1, k)]
+
+
 def _code_counts(split: np.ndarray, k: int) -> np.ndarray:
     """How often each chain of ``split`` (V, M, N) takes each of the codes 0..k-1, (V, M, K)."""
     out = np.empty((*split.shape[:2], k))
-    for q in range(1, k):
-        out[..., q] = np.count_nonzero(split == q, axis=2)
+    out[..., 1:] = np.stack(_counts_along(split, 2, k), axis=-1)
     out[..., 0] = split.shape[2] - out[..., 1:].sum(axis=2)
     return out
 
@@ -76,9 +86,9 @@ def _split_counts(codes: np.ndarray, moving: np.ndarray, k: int) -> np.ndarray:
     half = d // 2
     out = np.empty((moving.size, 2 * c, k))
     for part, rows in enumerate((slice(0, half), slice(d - half, d))):
-        block = codes[:, rows]
+        counts = _counts_along(codes[:, rows], 1, k)
         for q in range(1, k):  # split chain 2 c + part is the part-th half of chain c
-            out[:, part::2, q] = np.count_nonzero(block == q, axis=1)[:, moving].T
+            out[:, part::2, q] = counts[q - 1][:, moving].T
     out[..., 0] = half - out[..., 1:].sum(axis=2)
     return out
 
