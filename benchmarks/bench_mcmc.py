@@ -52,6 +52,7 @@ Prints, measured side by side in one run:
 14. the optional 1.5x round (``prsr.inference._mcmc_summaries.GROWTH_STEP = 1.5``)
    against doubling on the hard 40-box P (3 matrices x seeds 0-4) and stacked walls of
    26 and 40 boxes: sweeps per chain, rounds, box and R-hat (seeded, independent of the load).
+   Since RHAT_SIZED it applies within the work budget only (before, to every round).
 
 15. parallel tempering (``tempering=``, issue 14) against the default on the hard 40-box
    P, in one warm process, the configurations taking turns case by case (the first of

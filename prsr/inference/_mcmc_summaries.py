@@ -26,6 +26,7 @@ RHAT_THRESHOLD = 1.01
 #: 10 % of the sweeps (423,500 against 471,500 over 15 runs, the same box in each), on
 #: 26-box walls nothing (their MCSE after the first round is too far from the target),
 #: and every changed run changes the payoff maker's draws (docs/benchmarks.md, fourth pass).
+#: Measured before RHAT_SIZED, which now sizes every round once the work budget is spent.
 GROWTH_STEP = 2.0
 
 
