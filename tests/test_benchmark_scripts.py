@@ -18,6 +18,7 @@ def scripts(benchmark_scripts):
         ablation="ablation_recommended",
         analysis="analyse_decisions",
         undetected="analyse_undetected",
+        upper="upper_bound_phantoms",
     )
 
 
@@ -170,3 +171,17 @@ def test_undetected_boxes_are_placed_against_the_chosen_box(scripts):
     assert (
         lines[3] == "| incomplete | recommended | visible | 2 | 1 | 1 | 0 | 0 | 1 | 1 | 0 | 1 | 1 |"
     )
+
+
+def test_the_upper_bound_hands_the_check_the_true_undetected_boxes(scripts):
+    from prsr import Box
+
+    boxes = [Box((0.4, 0.4, 0.4), (x, 2.0, 0.2)) for x in (0.0, 0.5, 1.0)]
+    g = np.linspace(-0.15, 0.15, 5)
+    face = np.array([(0.5 + u, 1.8, 0.2 + v) for u in g for v in g])  # 25 points on box 1
+    step = SimpleNamespace(boxes=boxes, detected_index=np.array([0]), points=face)
+    # box 1 shows 25 points, box 2 none: visible holds box 1, all holds both
+    assert scripts.upper.true_phantoms(step, "visible") == [boxes[1]]
+    assert scripts.upper.true_phantoms(step, "all") == boxes[1:]
+    few = SimpleNamespace(**{**vars(step), "points": face[: scripts.upper.MIN_POINTS - 1]})
+    assert scripts.upper.true_phantoms(few, "visible") == []
