@@ -358,12 +358,20 @@ _DEBRUIJN_INDEX = np.array(
 
 
 @_helper
-def _mask_product(mask, fac, col):
-    """Product of fac[2 d + col] over the objects d of ``mask``."""
+def _mask_product(mask, fac, col, p_on, x):
+    """Product of the guesses of the objects d of ``mask``: fac[2 d + col]; for a block of
+    one object x (x >= 0, fac not filled), the value fac would hold, read from p_on itself:
+    p_on[d, x] (d in L) or p_on[x, d] (d in U), floored (the same floats, in the same
+    order; the walk reads a few of them, the scratch would cost a pass over the others)."""
     g = 1.0
     while mask != _ZERO:
         low = mask & (~mask + _ONE)
-        g *= fac[2 * _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)] + col]
+        d = _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)]
+        if x >= 0:
+            v = p_on[d, x] if col == _IN_L else p_on[x, d]
+            g *= v if v > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
+        else:
+            g *= fac[2 * d + col]
         mask ^= low
     return g
 
@@ -410,17 +418,18 @@ def _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k, up_k, joi
 
 
 @_helper
-def _lookahead(DL, UU, rest, down_k, up_k, fac, w0, w1, w2, w3):
+def _lookahead(DL, UU, rest, down_k, up_k, fac, p_on, x, w0, w1, w2, w3):
     """The weights of the choices none, L, U, both of object k times their look-ahead
     factors g, and the factors: (w~0..3, g0..3) (docs/sampler.md, section 3).  Putting k
     in L forces the later objects (``rest``) below it into L, in U those above it into U;
     g is the product of the guesses that they are there, over those not forced so far (1
     for "none").  Only the choices of positive weight ``w`` are computed, and none when
-    one choice alone is allowed (its g cancels from Z~ / g)."""
+    one choice alone is allowed (its g cancels from Z~ / g).  ``p_on``, ``x``: see
+    :func:`_mask_product`."""
     if (w0 > 0.0) + (w1 > 0.0) + (w2 > 0.0) + (w3 > 0.0) <= 1:
         return w0, w1, w2, w3, 1.0, 1.0, 1.0, 1.0
-    in_L = _mask_product(down_k & rest & ~DL, fac, _IN_L) if w1 > 0.0 or w3 > 0.0 else 1.0
-    in_U = _mask_product(up_k & rest & ~UU, fac, _IN_U) if w2 > 0.0 or w3 > 0.0 else 1.0
+    in_L = _mask_product(down_k & rest & ~DL, fac, _IN_L, p_on, x) if w1 > 0.0 or w3 > 0.0 else 1.0
+    in_U = _mask_product(up_k & rest & ~UU, fac, _IN_U, p_on, x) if w2 > 0.0 or w3 > 0.0 else 1.0
     both = in_L * in_U
     return w0, w1 * in_L, w2 * in_U, w3 * both, 1.0, in_L, in_U, both
 
@@ -460,16 +469,15 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     ``fac``: scratch of 2 n floats for the look-ahead, or None: g = 1 (the plain
     proposal; numba compiles that path apart and prunes every ``fac is not None``).
     """
-    if fac is not None:  # the guesses, before the walk needs them
+    # One object x: the guesses are p_on[k, x] and p_on[x, k] (p_on + p_off = 1: no
+    # division), floored, which _mask_product reads from p_on as the walk needs them.
+    x = members[0] if size == 1 else -1
+    if fac is not None and size > 1:  # the guesses, before the walk needs them
         for idx in range(m):
             k = order[idx]
             to_on, to_off, from_on, from_off = _block_factors(p_on, p_off, members, size, k)
-            if size == 1:  # p_on + p_off = 1: no division
-                a = to_on
-                b = from_on
-            else:
-                a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
-                b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
+            a = to_on / (to_on + to_off) if to_on + to_off > 0.0 else 0.5
+            b = from_on / (from_on + from_off) if from_on + from_off > 0.0 else 0.5
             fac[2 * k + _IN_L] = a if a > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
             fac[2 * k + _IN_U] = b if b > LOOKAHEAD_FLOOR else LOOKAHEAD_FLOOR
     # Per path: down-closure of the objects put in L (forced into L), up-closure of
@@ -499,8 +507,8 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
         g0, g1, g2, g3 = 1.0, 1.0, 1.0, 1.0
         if fac is not None:
-            w0, w1, w2, w3, g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, w0,
-                                                           w1, w2, w3)  # fmt: skip
+            w0, w1, w2, w3, g0, g1, g2, g3 = _lookahead(DL, UU, rest, down_k, up_k, fac, p_on,
+                                                           x, w0, w1, w2, w3)  # fmt: skip
         z = w0 + w1 + w2 + w3
         if not z > 0.0:
             return 0.0, 0.0, _ZERO, _ZERO, False
@@ -527,7 +535,8 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                                                  from_on, from_off)  # fmt: skip
                 if fac is not None:
                     w0, w1, w2, w3, g0, g1, g2, g3 = _lookahead(DLo, UUo, rest, down_k, up_k,
-                                                                   fac, w0, w1, w2, w3)  # fmt: skip
+                                                                   fac, p_on, x, w0, w1, w2,
+                                                                   w3)  # fmt: skip
                 z = w0 + w1 + w2 + w3
             w_old = _pick(old, w0, w1, w2, w3)
             if not (z > 0.0 and w_old > 0.0):
