@@ -3,9 +3,9 @@
 Geyer's initial monotone sequence on split chains, the estimator of
 :func:`prsr.inference._diagnostic_kernels.chain_ess` (Vehtari et al. 2021, and
 ArviZ), vectorised over the quantities: the first autocovariances come from matrix
-products of chain segments (:func:`lag_sums`, one pass over the draws for 20 lags,
-then 40 for the quantities whose sequence has not ended), one ``scipy.fft`` per block
-gives every lag of the rest, and the truncation and the monotone step are array
+products of chain segments (:func:`lag_block`, 16 lags at a time up to 80, each block
+for the quantities whose sequence has not ended), one ``scipy.fft`` per block of
+quantities gives every lag of the rest, and the truncation and the monotone step are array
 operations.  The sampler's diagnostics run here, so that a fresh
 process compiles no numba code for them (docs/benchmarks.md: the numba
 diagnostics cost about 6 s of compilation before the first decision).
@@ -133,27 +133,19 @@ def _diagonal_sums(seg: np.ndarray, d: int) -> np.ndarray:
 def lag_block(seg: np.ndarray, d: int, here=None, after=None):
     """Lags d L .. d L + L - 1 of segments ``seg`` (:func:`_segments`), summed over draws
     and chains, (Q, L); with the diagonal sums at d and d + 1 (``here`` and ``after``:
-    given or computed), so that the next block computes only those at d + 2."""
+    given or computed), so that the next block computes only those at d + 2.
+
+    ``out[q, t]`` is the sum over chains m and draws k of ``x[q, m, k] * x[q, m, k + d L
+    + t]``: a pair at that lag lies in segments d or d + 1 apart, so the diagonal sums of
+    those two offsets give every lag of the block at once.  Per chain rather than over
+    all chains stacked, so that each product stays small.
+    """
     lags = seg.shape[-1]
     here = _diagonal_sums(seg, d) if here is None else here
     after = _diagonal_sums(seg, d + 1) if after is None else after
     out = here[:, lags - 1 :].copy()
     out[:, 1:] += after[:, : lags - 1]
     return out, after
-
-
-def lag_sums(centered: np.ndarray, lags: int) -> np.ndarray:
-    """Lagged products summed over draws and chains, ``(Q, M, N) -> (Q, lags)``.
-
-    ``out[q, t]`` is the sum over chains m and draws k of
-    ``centered[q, m, k] * centered[q, m, k + t]``, for t < lags <= N.  Each chain
-    (zero-padded to whole segments) is cut into segments of ``lags`` draws: a pair at
-    lag t lies in one segment or in two consecutive ones, so two matrix products per
-    chain (BLAS) give the pairs of every lag at once, read off as diagonals.  Per
-    chain rather than over all chains stacked, so that each product stays small (the
-    callers run blocks of quantities on threads of their own).
-    """
-    return lag_block(_segments(centered, lags), 0)[0]
 
 
 def centered_ess(centered: np.ndarray, means: np.ndarray) -> np.ndarray:

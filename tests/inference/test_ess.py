@@ -8,7 +8,7 @@ import pytest
 
 from prsr.inference._cost_draws import mcse_columns
 from prsr.inference._diagnostic_kernels import chain_ess
-from prsr.inference._ess import _segments, lag_block, lag_sums, split_ess, split_halves
+from prsr.inference._ess import _segments, lag_block, split_ess, split_halves
 from prsr.inference.diagnostics import summarize_codes, summary
 
 
@@ -105,11 +105,11 @@ def test_mcse_columns_equal_the_float_kernels_to_1e12():
 
 @pytest.mark.parametrize(("chains", "draws", "lags"), [(4, 2000, 20), (3, 1003, 20), (1, 97, 40),
                                                        (2, 40, 40), (5, 7, 3)])  # fmt: skip
-def test_lag_sums_equal_the_direct_sums(chains, draws, lags):
+def test_the_first_lag_block_equals_the_direct_sums(chains, draws, lags):
     rng = np.random.default_rng(draws)
     x = rng.normal(size=(6, chains, draws))
     x[2] = 0.0  # a quantity that never moved
-    got = lag_sums(x, lags)
+    got = lag_block(_segments(x, lags), 0)[0]
     want = np.array([[np.sum(q[:, : draws - t] * q[:, t:]) for t in range(lags)] for q in x])
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
     assert (got[2] == 0.0).all()
