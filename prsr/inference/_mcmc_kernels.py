@@ -122,6 +122,35 @@ def lookahead_scratch(move_set, n):
     return np.empty(2 * n) if move_set & MOVE_LOOKAHEAD else None
 
 
+#: The reinsertions pick their object x with probability proportional to
+#: (1 + d_x) ** PICK_POWER, where d_x counts the ordered pairs (x, y) and (y, x) with
+#: P > PICK_LIKELY: the objects with many uncertain relations, whose relations change
+#: together and mix slowest, are reinserted more often.  Any fixed positive weights keep
+#: detailed balance (the reverse move picks the same object, or the same class, with the
+#: same probability; docs/sampler.md, section 3).  Where every object has the same d_x
+#: (n = 64 at all-0.5, dense or uniform P) x stays uniform, with the draws of before bit
+#: for bit.  On the hard 40-box P of issue 14, 0.67x the sweeps to R-hat <= 1.01 over 30
+#: seeded runs at about the same cost per sweep; on stacked walls the same sweeps
+#: (docs/benchmarks.md, "Reinsertions weighted by uncertain pairs").  0: uniform.
+PICK_LIKELY = 0.05
+PICK_POWER = 3.0
+
+
+def pick_weights(P) -> np.ndarray:
+    """Acceptance of a uniformly drawn object as the one to reinsert (n,): its weight
+    ``(1 + d_x) ** PICK_POWER`` over the largest (see PICK_POWER).
+
+    >>> P = np.full((3, 3), 0.01); P[0, 1] = P[1, 0] = 0.9
+    >>> pick_weights(P).round(4).tolist()
+    [1.0, 1.0, 0.037]
+    """
+    P = np.asarray(P, dtype=float)
+    likely = P > PICK_LIKELY
+    np.fill_diagonal(likely, False)
+    weight = (1.0 + likely.sum(axis=0) + likely.sum(axis=1)) ** PICK_POWER
+    return np.where(weight >= weight.max(), 1.0, weight / weight.max())
+
+
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
     """Chance that a sweep after the warm-up tries the module reversal, from the warm-up's
     counters of all chains, shape (C, NUM_COUNTERS): 1 without evidence or if at least
@@ -576,18 +605,30 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     return log_new, log_old, DL, UU, ok_old
 
 
+@_helper
+def _draw_object(s, n, pick):
+    """An object drawn with probability proportional to ``pick`` (max 1): uniform draws,
+    each kept with probability pick[x] (no extra draw where pick[x] is 1)."""
+    x = _below(s, n)
+    while pick[x] < 1.0 and not rng_uniform(s) < pick[x]:
+        x = _below(s, n)
+    return x
+
+
 @_kernel
-def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac):
+def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac,
+             pick):  # fmt: skip
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
-    Pick an object x uniformly.  ``whole_class``: the block K is x's class, it
+    Pick an object x (:func:`_draw_object`, weighted by ``pick``).  ``whole_class``:
+    the block K is x's class, it
     loses every edge to and from the other objects and is placed again with L
     and U disjoint (so K stays exactly a class).  Otherwise K = {x}, x alone
     loses its edges and may land anywhere, joining a class when L and U meet.
     The acceptance ratio of the sequential proposal is the ratio of the
     products of its normalisers along the new and the replayed old placement.
     """
-    x = _below(s, n)
+    x = _draw_object(s, n, pick)
     K = ((succ[x] & pred[x]) | _bit(x)) if whole_class else _bit(x)
     if whole_class and K == _bit(x):
         return  # a one-object class: the single-object variant covers it
@@ -720,9 +761,9 @@ _NODE = np.bool_(False)
 
 @njit(**_OPTIONS, nogil=True, inline="always")
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-          move_set, reverse_p, fac):  # fmt: skip
+          move_set, reverse_p, fac, pick):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints;
-    ``fac``: the look-ahead's, :func:`lookahead_scratch`)."""
+    ``fac``: the look-ahead's, :func:`lookahead_scratch`; ``pick``: :func:`pick_weights`)."""
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
@@ -731,14 +772,17 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac,
+                     pick)  # fmt: skip
         if move_set & MOVE_NODE:
-            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac)
+            reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac,
+                     pick)  # fmt: skip
 
 
 @njit(**_OPTIONS, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
-                  move_set, reverse_p, record, offset, codes_out, succ_out, fac):  # fmt: skip
+                  move_set, reverse_p, record, offset, codes_out, succ_out, fac,
+                  pick):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
@@ -751,7 +795,7 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
     masks in ``succ_out``.  ``fac``: :func:`lookahead_scratch` of ``move_set`` (None
     without MOVE_LOOKAHEAD, so that the chains of the plain kernel run code compiled
-    without the look-ahead).
+    without the look-ahead); ``pick``: :func:`pick_weights` of the chain's P.
     """
     n = succ.shape[0]
     order = np.empty(n, dtype=np.int64)
@@ -761,7 +805,7 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
         full |= _bit(k)
     for t in range(num_sweeps):
         sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-              move_set, reverse_p, fac)  # fmt: skip
+              move_set, reverse_p, fac, pick)  # fmt: skip
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])

@@ -137,9 +137,10 @@ class Placement:
         return out
 
 
-def _transitions(P, lookahead=True, divide_by_g=True):
-    """Exact transition matrix of one reinsertion proposal (x uniform, the class and the
-    object variant with probability 1/2 each) over every world of n = P.shape[0]."""
+def _transitions(P, lookahead=True, divide_by_g=True, pick=None):
+    """Exact transition matrix of one reinsertion proposal (x drawn with probability
+    proportional to ``pick``, default uniform; the class and the object variant with
+    probability 1/2 each) over every world of n = P.shape[0]."""
     model = world_model_of(P)
     n = P.shape[0]
     worlds = inserted_worlds(n)
@@ -152,7 +153,7 @@ def _transitions(P, lookahead=True, divide_by_g=True):
             for whole_class in (True, False):
                 mates = {y for y in range(n) if W[x, y] and W[y, x]}
                 block = {x} | (mates if whole_class else set())
-                share = 1.0 / (2 * n)
+                share = (1.0 / n if pick is None else pick[x] / np.sum(pick)) / 2
                 if whole_class and len(block) == 1:
                     T[i, i] += share
                     continue
@@ -202,6 +203,17 @@ def test_lookahead_reinsertion_is_reversible_on_every_world(regime, n):
     balance, invariance = _check_reversible(P, T, worlds)
     assert balance < 1e-12 and invariance < 1e-12
     assert (np.diag(T) < 1 - 1e-9).sum() > len(worlds) // 2  # the move does move
+
+
+def test_reinsertion_with_weighted_picks_is_reversible_on_every_world():
+    # The objects drawn with unequal probabilities (the kernel's pick_weights): the
+    # reverse move picks the same object, or a member of the same class, with the same
+    # probability, so detailed balance holds for any fixed weights.
+    P = regime_matrix("hard", 4, 11)
+    worlds, T = _transitions(P, pick=np.array([1.0, 0.05, 0.4, 0.01]))
+    balance, invariance = _check_reversible(P, T, worlds)
+    assert balance < 1e-12 and invariance < 1e-12
+    assert (np.diag(T) < 1 - 1e-9).sum() > len(worlds) // 4
 
 
 def test_the_reversibility_check_can_fail():

@@ -1,0 +1,74 @@
+"""The reinsertions' weighted choice of object (``_mcmc_kernels.pick_weights``)."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from prsr._synthetic import hard_container_matrix, regime_matrix
+from prsr.inference import _mcmc_kernels as K
+from prsr.inference.exact import exact_posterior
+from prsr.mcmc import sample_posterior
+
+
+def test_pick_weights_favour_the_objects_with_many_uncertain_pairs():
+    P = np.full((4, 4), 0.01)
+    P[0, 1], P[1, 0], P[0, 2] = 0.9, 0.3, 0.6  # d = 3, 2, 1, 0
+    w = K.pick_weights(P)
+    expected = (1.0 + np.array([3, 2, 1, 0])) ** K.PICK_POWER
+    np.testing.assert_allclose(w, expected / expected.max())
+    assert w[0] == 1.0 and np.all(w > 0)
+    P[0, 0] = 0.9  # the diagonal is not a pair
+    np.testing.assert_array_equal(K.pick_weights(P), w)
+
+
+@njit
+def _draws(state, pick, size):
+    out = np.empty(size, dtype=np.int64)
+    for k in range(size):
+        out[k] = K._draw_object(state, pick.size, pick)
+    return out
+
+
+def test_draws_follow_the_pick_weights():
+    pick = np.array([1.0, 0.5, 0.1, 1.0, 0.0001])
+    draws = _draws(np.array([5, 7, 11, 13], dtype=np.uint64), pick, 40_000)
+    share = np.bincount(draws, minlength=5) / draws.size
+    expected = pick / pick.sum()
+    assert np.all(np.abs(share - expected) < 5 * np.sqrt(expected * (1 - expected) / draws.size))
+
+
+@pytest.mark.parametrize("P", [np.full((12, 12), 0.5), regime_matrix("dense", 9, 0)])
+def test_equal_pairs_keep_the_uniform_draws_of_before(P, monkeypatch):
+    # Every object with as many uncertain pairs: every weight is 1, no extra random
+    # draw, so the chains are those of uniform picks (PICK_POWER = 0) bit for bit.
+    assert np.all(K.pick_weights(P) == 1.0)
+    base = sample_posterior(P, num_samples=300, random_state=3)
+    monkeypatch.setattr(K, "PICK_POWER", 0.0)
+    again = sample_posterior(P, num_samples=300, random_state=3)
+    np.testing.assert_array_equal(base.marginals, again.marginals)
+    np.testing.assert_array_equal(base.diagnostics["rhat"], again.diagnostics["rhat"])
+
+
+def test_skewed_picks_match_exact_marginals():
+    # Two objects with every relation uncertain (12 pairs each), five with only their
+    # pairs with those two (4 each): weights 1 against (5 / 13) ** 3 = 0.057, so the
+    # sampler reinserts each of the five about 18x less often.
+    rng = np.random.default_rng(5)
+    P = rng.uniform(0.001, 0.03, (7, 7))
+    P[:2, :] = rng.uniform(0.2, 0.95, (2, 7))
+    P[:, :2] = rng.uniform(0.2, 0.95, (7, 2))
+    np.fill_diagonal(P, 0.0)
+    w = K.pick_weights(P)
+    np.testing.assert_allclose(w, [1, 1] + [(5 / 13) ** 3] * 5)
+    post = sample_posterior(P, random_state=1)
+    exact = exact_posterior(P).marginals
+    err = np.abs(post.marginals - exact)
+    assert err.max() <= 0.02, err.max()
+    assert np.all(err <= 5 * post.diagnostics["mcse"] + 1e-3)
+    assert post.diagnostics["max_rhat"] <= 1.01
+
+
+def test_hard_container_weights_are_not_uniform():
+    # the case the weights are for (issue 14's hard 40-box P): degrees 1 to 13
+    w = K.pick_weights(hard_container_matrix(40, 120, random_state=2))
+    assert w.max() == 1.0 and w.min() < 0.05
