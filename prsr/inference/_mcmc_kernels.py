@@ -124,31 +124,36 @@ def lookahead_scratch(move_set, n):
 
 #: The reinsertions pick their object x with probability proportional to
 #: (1 + d_x) ** PICK_POWER, where d_x counts the ordered pairs (x, y) and (y, x) with
-#: P > PICK_LIKELY: the objects with many uncertain relations, whose relations change
-#: together and mix slowest, are reinserted more often.  Any fixed positive weights keep
-#: detailed balance (the reverse move picks the same object, or the same class, with the
-#: same probability; docs/sampler.md, section 3).  Where every object has the same d_x
-#: (n = 64 at all-0.5, dense or uniform P) x stays uniform, with the draws of before bit
-#: for bit.  On the hard 40-box P of issue 14, 0.67x the sweeps to R-hat <= 1.01 over 30
-#: seeded runs at about the same cost per sweep; on stacked walls the same sweeps
-#: (docs/benchmarks.md, "Reinsertions weighted by uncertain pairs").  0: uniform.
+#: P > PICK_LIKELY, and never below PICK_FLOOR of the largest weight: the objects with
+#: many uncertain relations, whose relations change together and mix slowest, are
+#: reinserted more often, and none less than a tenth as often as the most favoured.  Any
+#: fixed positive weights keep detailed balance (the reverse move picks the same object,
+#: or the same class, with the same probability; docs/sampler.md, section 3).  Where
+#: every object has the same d_x (n = 64 at all-0.5, dense or uniform P) x stays uniform,
+#: with the draws of before bit for bit.  On the hard 40-box P of issue 14, 0.71x the
+#: sweeps to R-hat <= 1.01 over 60 seeded runs, the longest run 0.59x, at about the same
+#: cost per sweep; without the floor 0.68x but more runs chose another of matrix 2's
+#: three nearly equal boxes (docs/benchmarks.md, "Reinsertions weighted by uncertain
+#: pairs").  PICK_POWER 0: uniform.
 PICK_LIKELY = 0.05
 PICK_POWER = 3.0
+PICK_FLOOR = 0.1
 
 
 def pick_weights(P) -> np.ndarray:
     """Acceptance of a uniformly drawn object as the one to reinsert (n,): its weight
-    ``(1 + d_x) ** PICK_POWER`` over the largest (see PICK_POWER).
+    ``(1 + d_x) ** PICK_POWER`` over the largest, at least PICK_FLOOR (see PICK_POWER).
 
-    >>> P = np.full((3, 3), 0.01); P[0, 1] = P[1, 0] = 0.9
-    >>> pick_weights(P).round(4).tolist()
-    [1.0, 1.0, 0.037]
+    >>> P = np.full((4, 4), 0.01); P[0, 1] = P[1, 0] = 0.9; P[2, 0] = 0.5
+    >>> pick_weights(P).round(4).tolist()  # d = 3, 2, 1, 0
+    [1.0, 0.4219, 0.125, 0.1]
     """
     P = np.asarray(P, dtype=float)
     likely = P > PICK_LIKELY
     np.fill_diagonal(likely, False)
     weight = (1.0 + likely.sum(axis=0) + likely.sum(axis=1)) ** PICK_POWER
-    return np.where(weight >= weight.max(), 1.0, weight / weight.max())
+    weight = np.maximum(weight / weight.max(), PICK_FLOOR)
+    return np.where(weight >= 1.0, 1.0, weight)
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:

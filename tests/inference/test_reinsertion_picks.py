@@ -15,8 +15,8 @@ def test_pick_weights_favour_the_objects_with_many_uncertain_pairs():
     P[0, 1], P[1, 0], P[0, 2] = 0.9, 0.3, 0.6  # d = 3, 2, 1, 0
     w = K.pick_weights(P)
     expected = (1.0 + np.array([3, 2, 1, 0])) ** K.PICK_POWER
-    np.testing.assert_allclose(w, expected / expected.max())
-    assert w[0] == 1.0 and np.all(w > 0)
+    np.testing.assert_allclose(w, np.maximum(expected / expected.max(), K.PICK_FLOOR))
+    assert w[0] == 1.0 and w[3] == K.PICK_FLOOR == 0.1  # 1 / 64, raised to the floor
     P[0, 0] = 0.9  # the diagonal is not a pair
     np.testing.assert_array_equal(K.pick_weights(P), w)
 
@@ -51,15 +51,15 @@ def test_equal_pairs_keep_the_uniform_draws_of_before(P, monkeypatch):
 
 def test_skewed_picks_match_exact_marginals():
     # Two objects with every relation uncertain (12 pairs each), five with only their
-    # pairs with those two (4 each): weights 1 against (5 / 13) ** 3 = 0.057, so the
-    # sampler reinserts each of the five about 18x less often.
+    # pairs with those two (4 each): weights 1 against (5 / 13) ** 3 = 0.057, raised to
+    # the floor 0.1, so the sampler reinserts each of the five 10x less often.
     rng = np.random.default_rng(5)
     P = rng.uniform(0.001, 0.03, (7, 7))
     P[:2, :] = rng.uniform(0.2, 0.95, (2, 7))
     P[:, :2] = rng.uniform(0.2, 0.95, (7, 2))
     np.fill_diagonal(P, 0.0)
     w = K.pick_weights(P)
-    np.testing.assert_allclose(w, [1, 1] + [(5 / 13) ** 3] * 5)
+    np.testing.assert_allclose(w, [1, 1] + [K.PICK_FLOOR] * 5)
     post = sample_posterior(P, random_state=1)
     exact = exact_posterior(P).marginals
     err = np.abs(post.marginals - exact)
@@ -69,6 +69,6 @@ def test_skewed_picks_match_exact_marginals():
 
 
 def test_hard_container_weights_are_not_uniform():
-    # the case the weights are for (issue 14's hard 40-box P): degrees 1 to 13
+    # the case the weights are for (issue 14's hard 40-box P): 2 to 10 uncertain pairs
     w = K.pick_weights(hard_container_matrix(40, 120, random_state=2))
-    assert w.max() == 1.0 and w.min() < 0.05
+    assert w.max() == 1.0 and w.min() == K.PICK_FLOOR and len(np.unique(w)) > 4
