@@ -626,10 +626,10 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x (:func:`_draw_object`, weighted by ``pick``).  ``whole_class``:
-    the block K is x's class, it
-    loses every edge to and from the other objects and is placed again with L
-    and U disjoint (so K stays exactly a class).  Otherwise K = {x}, x alone
-    loses its edges and may land anywhere, joining a class when L and U meet.
+    the block K is x's class, it loses every edge to and from the other objects and
+    is placed again with L and U disjoint (so K stays exactly a class).  Otherwise
+    K = {x}, x alone loses its edges and may land anywhere, joining a class when L
+    and U meet.
     The acceptance ratio of the sequential proposal is the ratio of the
     products of its normalisers along the new and the replayed old placement.
     """
