@@ -38,7 +38,10 @@ paper's world model and payoff as its core and adds what the robot has:
    wires the simulator's).  With ``phantoms=True`` (an option, off by default) the
    check's scene also holds *phantoms*, boxes fitted to the cloud points no detected
    box explains (:func:`prsr.scene.phantoms.phantom_boxes`); a phantom that moves
-   counts the cartons it stands for.
+   counts the cartons it stands for.  With ``physics_rule="highest-still"`` (an
+   option, off by default) the choice is instead the *highest* tested candidate whose
+   check moves at most ``still_threshold`` boxes, the greedy oracle's habit (the
+   highest box that moves nothing); when none does, the score above decides.
 5. **Learned removal risk** (optional, ``risk_model``): a model fitted to removal tests
    on the true state of simulated containers
    (:mod:`prsr.learning.removal_risk`) predicts, for each tested candidate, how many
@@ -78,7 +81,13 @@ from .evidence import (
 )
 from .makers import ProbabilityDecisionMaker
 
+#: What decides among the tested candidates (``physics_rule``): the least
+#: :math:`C_j + w\,m_j` ("score"), or the highest whose check moves at most
+#: ``still_threshold`` boxes, else the least score ("highest-still").
+PHYSICS_RULES = ("score", "highest-still")
+
 __all__ = [
+    "PHYSICS_RULES",
     "RecommendedDecision",
     "RecommendedDecisionMaker",
     "impossible_support",
@@ -132,6 +141,15 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     height_candidates : int >= 0, default 0
         Also test this many of the highest detected boxes (by centre), beside the
         ``physics_candidates`` of lowest :math:`C_j`.
+    physics_rule : {"score", "highest-still"}, default "score"
+        How the check's movers decide among the tested candidates: "score", the
+        least :math:`C_j + w\\,m_j` (ties to the highest); "highest-still", the
+        highest tested candidate with :math:`m_j \\le` ``still_threshold`` (by centre,
+        ties to the lowest index, as the greedy oracle), else the least score.  Needs
+        ``removal_check``; not with ``risk_model``.
+    still_threshold : float >= 0, default 0
+        With ``physics_rule="highest-still"``: the most movers (phantoms counted with
+        their weights) for a candidate to count as moving nothing.
     phantoms : bool, default False
         Put estimated undetected boxes (:func:`prsr.scene.phantoms.phantom_boxes`,
         from the cloud points no detected box explains) into the check's rebuilt
@@ -183,6 +201,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         physics_candidates: int = 5,
         physics_weight: float = 1.0,
         height_candidates: int = 0,
+        physics_rule: str = "score",
+        still_threshold: float = 0.0,
         phantoms: bool = False,
         phantom_weight: float = 1.0,
         phantom_options: dict | None = None,
@@ -247,6 +267,18 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 f"{type(removal_check).__name__}. Pass both, or neither."
             )
         self.risk_model = risk_model
+        if physics_rule not in PHYSICS_RULES:
+            raise InvalidInputError(
+                f"physics_rule must be one of {PHYSICS_RULES}; got {physics_rule!r}."
+            )
+        if physics_rule != "score" and (removal_check is None or risk_model is not None):
+            raise InvalidInputError(
+                f"physics_rule={physics_rule!r} decides by the removal check's movers: it needs "
+                f"a removal_check and no risk_model; got removal_check="
+                f"{type(removal_check).__name__}, risk_model={type(risk_model).__name__}."
+            )
+        self.physics_rule = physics_rule
+        self.still_threshold = check_nonnegative("still_threshold", still_threshold)
         self.risk_threshold = check_nonnegative("risk_threshold", risk_threshold)
         self.risk_weight = (
             None if risk_weight is None else check_nonnegative("risk_weight", risk_weight)
@@ -351,6 +383,12 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             movers[tested] = found
             score = np.full(n, np.inf)
             score[tested] = costs[tested] + self.physics_weight * found
+            still = tested[found <= self.still_threshold]
+            if self.physics_rule == "highest-still" and len(still):
+                # the highest of those that move nothing: they alone tie, at 0
+                score[tested] = np.inf
+                score[still] = 0.0
+                tolerance = 1.0
             if self.risk_model is not None:
                 X = removal_features(
                     boxes,
@@ -396,5 +434,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             f"RecommendedDecisionMaker(rule_out_above={self.rule_out_above}, "
             f"use_unseen_load={self.use_unseen_load}, tie_tolerance={self.tie_tolerance}, "
             f"method={self.method!r}, physics={self.removal_check is not None}, "
-            f"phantoms={self.phantoms}, risk={self.risk_model is not None})"
+            f"phantoms={self.phantoms}, risk={self.risk_model is not None}, "
+            f"physics_rule={self.physics_rule!r})"
         )

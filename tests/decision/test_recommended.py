@@ -462,3 +462,84 @@ def test_height_candidates_add_the_highest_boxes_to_the_tested_ones():
     assert check.calls[-1] == [0, 1, 3]
     with pytest.raises(InvalidInputError, match="height_candidates must be a non-negative int"):
         RecommendedDecisionMaker(height_candidates=-1)
+
+
+def _pyramid():
+    """Boxes 0, 1, 2 on the floor, box 3 on box 1 and box 4 on box 3 (the highest)."""
+    return [*_row(3), Box(CARTON, (-0.45, 2.0, 0.6)), Box(CARTON, (-0.45, 2.0, 1.0))]
+
+
+def test_highest_still_takes_the_highest_candidate_the_check_sees_move_nothing():
+    boxes = _pyramid()
+    P = np.zeros((5, 5))
+    P[4, 2] = 0.9  # a fooled model: the top box 4 looks costly (C = 0.9)
+    opts = {"tie_tolerance": 0, "rule_out_above": False}
+
+    def maker(movers, **kw):
+        return RecommendedDecisionMaker(removal_check=_Check(movers), **opts, **kw)
+
+    movers = {0: 1, 1: 2, 3: 1}  # boxes 2 and 4 move nothing
+    # today's score, the least C + m: box 2 (0 + 0) before box 4 (0.9 + 0)
+    assert maker(movers).decide(P, boxes).action == 2
+    d = maker(movers, physics_rule="highest-still").decide(P, boxes)
+    assert d.action == 4  # the highest of those that move nothing
+    np.testing.assert_allclose(d.physics_movers, [1, 2, 0, 1, 0])  # reported as the check said
+    np.testing.assert_allclose(d.expected_costs[4], 0.9)
+    # half a phantom moves: not still at threshold 0, still at 0.5
+    half = {**movers, 4: 0.5}
+    assert maker(half, physics_rule="highest-still").decide(P, boxes).action == 2
+    loose = maker(half, physics_rule="highest-still", still_threshold=0.5)
+    assert loose.decide(P, boxes).action == 4
+    # equally high still boxes: the lowest index, as the oracle's stable order
+    assert maker({1: 2, 3: 1, 4: 1}, physics_rule="highest-still").decide(P, boxes).action == 0
+    # nothing still: today's score decides (C + m: 1, 2, 1, 1, 1.9 -> box 0)
+    busy = {0: 1, 1: 2, 2: 1, 3: 1, 4: 1}
+    assert maker(busy, physics_rule="highest-still").decide(P, boxes).action == 0
+    assert maker(busy).decide(P, boxes).action == 0
+    # only the tested candidates count: with two, boxes 3 and 0 (the least C, the highest
+    # first); neither still, so the score decides, and the still box 4 is never chosen
+    few = maker(movers, physics_rule="highest-still", physics_candidates=2)
+    assert few.decide(P, boxes).action == 0
+
+
+def test_highest_still_with_the_simulators_check_takes_the_top_of_a_tower():
+    """A tower of three and a lone box; the model is fooled about the top box."""
+    boxes = [Box(CARTON, (0.0, 2.0, 0.2 + 0.4 * k)) for k in range(3)]
+    boxes.append(Box(CARTON, (0.8, 2.0, 0.2)))
+    P = np.zeros((4, 4))
+    P[2, 3] = 0.9
+    opts = {"rule_out_above": False, "tie_tolerance": 0}
+    assert recommended(**opts).decide(P, boxes, random_state=0).action == 3
+    d = recommended(physics_rule="highest-still", **opts).decide(P, boxes, random_state=0)
+    assert d.action == 2
+    np.testing.assert_array_equal(d.physics_movers, [2.0, 1.0, 0.0, 0.0])
+
+
+class _Risk:
+    def predict(self, X):
+        return np.zeros(len(X))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"physics_rule": "highest"}, "physics_rule must be one of"),
+        ({"physics_rule": None}, "physics_rule must be one of"),
+        ({"physics_rule": "highest-still"}, "it needs a removal_check and no risk_model"),
+        (
+            {
+                "physics_rule": "highest-still",
+                "removal_check": _Check({}),
+                "risk_model": _Risk(),
+            },
+            "it needs a removal_check and no risk_model",
+        ),
+        (
+            {"physics_rule": "highest-still", "removal_check": _Check({}), "still_threshold": -1},
+            "still_threshold must be a finite number >= 0; got -1",
+        ),
+    ],
+)
+def test_bad_physics_rules_are_refused(kwargs, message):
+    with pytest.raises(InvalidInputError, match=message):
+        RecommendedDecisionMaker(**kwargs)
