@@ -18,11 +18,16 @@ containers fewer / equal / more, two-sided sign test); several files, comma-sepa
 read as one (a policy ``recommended-5150``: the maker frozen before, its runs renamed),
 containers told apart by their scene seed, so that the files of several study seeds pool;
 ``--alias OLD=NEW,...`` reads policy OLD as NEW (the same maker under two names).
+A variant's JSON may hold ``"check": {...}``: fields of the removal check
+(:class:`prsr.sim.detected.DetectedRemovalCheck`, e.g. ``{"duration": 1.0}``) for
+that variant's runs, beside the loop's container, physics and thresholds.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import json
 import sys
 import time
@@ -68,6 +73,20 @@ def _policy(spec: str):
     return label, "recommended", json.loads(options)
 
 
+@contextlib.contextmanager
+def _check_fields(fields: dict):
+    """The loop's removal check built with ``fields`` too, while inside."""
+    import prsr.experiments._loop_policies as loop
+
+    shipped = loop.DetectedRemovalCheck
+    if fields:
+        loop.DetectedRemovalCheck = functools.partial(shipped, **fields)
+    try:
+        yield
+    finally:
+        loop.DetectedRemovalCheck = shipped
+
+
 def _container(task):
     from prsr.experiments.detection import detection_model
     from prsr.sim import derive_seed, generate_scene
@@ -80,8 +99,12 @@ def _container(task):
     for label, det in detections.items():
         for spec in policies:
             name, policy, options = _policy(spec)
+            check = options.pop("check", {})
             t0 = time.perf_counter()
-            r = unload(scene, policy, detection_model(det), seed=derive_seed(seed, c, 1), **options)
+            with _check_fields(check):
+                r = unload(
+                    scene, policy, detection_model(det), seed=derive_seed(seed, c, 1), **options
+                )
             m = r.metrics()
             rows.append(
                 {
