@@ -185,3 +185,29 @@ def test_the_upper_bound_hands_the_check_the_true_undetected_boxes(scripts):
     assert scripts.upper.true_phantoms(step, "all") == boxes[1:]
     few = SimpleNamespace(**{**vars(step), "points": face[: scripts.upper.MIN_POINTS - 1]})
     assert scripts.upper.true_phantoms(few, "visible") == []
+
+
+def test_a_variants_check_fields_reach_the_loops_check_and_only_while_inside(
+    benchmark_scripts,
+):
+    study = benchmark_scripts(study="study_recommended").study
+    from prsr.experiments._loop_policies import make_policy
+
+    with study._check_fields({"duration": 1.0}):
+        inside = make_policy("recommended", None, "auto", {})
+    after = make_policy("recommended", None, "auto", {})
+    assert inside.check.check.duration == 1.0
+    assert after.check.check.duration == 0.5  # the shipped CHECK_DURATION again
+
+
+def test_the_fidelity_tables_oracle_takes_the_highest_still_box_else_the_least(
+    benchmark_scripts,
+):
+    fidelity = benchmark_scripts(fidelity="check_fidelity").fidelity
+
+    def rows(counts, heights):
+        return [{"box": k, "height": h, "c": c} for k, (c, h) in enumerate(zip(counts, heights))]
+
+    assert fidelity._oracle(rows([0, 2, 0], [0.2, 1.0, 0.6]), "c") == 2  # highest of the still
+    assert fidelity._oracle(rows([0, 0, 1], [0.6, 0.6, 1.0]), "c") == 0  # equal: first
+    assert fidelity._oracle(rows([3, 1, 1], [1.0, 0.2, 0.6]), "c") == 2  # none still: least
