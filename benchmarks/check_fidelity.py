@@ -93,6 +93,8 @@ def states(seed: int, container: int, steps: int, options: dict, true_phantoms: 
     under the recommended maker with ``options`` (the shipped one: none), its check
     handed the true undetected boxes (``true_phantoms`` "visible" or "all", as
     ``upper_bound_phantoms.py``) or not ("none")."""
+    from study_recommended import _check_fields
+
     import prsr.experiments._loop_policies as loop
     from prsr.experiments.detection import detection_model
     from prsr.sim import derive_seed, generate_scene
@@ -113,16 +115,18 @@ def states(seed: int, container: int, steps: int, options: dict, true_phantoms: 
         options = {"phantoms": True, **options}
         choose = loop._RecommendedPolicy.choose
     loop._RecommendedPolicy.choose = remembering
+    fields = options.pop("check", {})  # the maker's check fields, as study_recommended.py
     try:
         scene = generate_scene(derive_seed(seed, container, 0))
-        unload(
-            scene,
-            "recommended",
-            detection_model("incomplete"),
-            seed=derive_seed(seed, container, 1),
-            max_steps=steps,
-            **options,
-        )
+        with _check_fields(fields):
+            unload(
+                scene,
+                "recommended",
+                detection_model("incomplete"),
+                seed=derive_seed(seed, container, 1),
+                max_steps=steps,
+                **options,
+            )
     finally:
         loop._RecommendedPolicy.choose = original
     return seen
