@@ -72,19 +72,11 @@ from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
+from ._candidates import PHYSICS_RULES, checked_movers, removal_candidates, tested_scores
 from ._decide import METHODS, choose_method
 from ._result import Decision, RecommendedDecision
-from .evidence import (
-    check_nonnegative,
-    impossible_support,
-    unseen_load,
-)
+from .evidence import check_nonnegative, impossible_support, unseen_load
 from .makers import ProbabilityDecisionMaker
-
-#: What decides among the tested candidates (``physics_rule``): the least
-#: :math:`C_j + w\,m_j` ("score"), or the highest whose check moves at most
-#: ``still_threshold`` boxes, else the least score ("highest-still").
-PHYSICS_RULES = ("score", "highest-still")
 
 __all__ = [
     "PHYSICS_RULES",
@@ -94,18 +86,6 @@ __all__ = [
     "removal_candidates",
     "unseen_load",
 ]
-
-
-def removal_candidates(costs, boxes, physics_candidates: int, height_candidates: int = 0):
-    """The boxes the removal check tests: the ``physics_candidates`` of lowest cost (ties
-    to the highest centre), then those of the ``height_candidates`` highest not among them."""
-    heights = np.array([b.position[2] for b in boxes])
-    order = np.lexsort((-heights, costs))  # lowest cost, then the highest
-    tested = order[:physics_candidates]
-    if height_candidates:
-        highest = np.argsort(-heights, kind="stable")[:height_candidates]
-        tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
-    return tested
 
 
 class RecommendedDecisionMaker(ProbabilityDecisionMaker):
@@ -371,45 +351,22 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 ghosts = phantom_boxes(boxes, points, bounds=where, **self.phantom_options)
                 weights = self.phantom_weight * carton_counts(ghosts, boxes)
                 extra = {"phantoms": ghosts, "phantom_weights": weights}
-            found = np.asarray(
-                self.removal_check(boxes, tested, random_state=rng, **extra), dtype=np.float64
-            )
-            if found.shape != tested.shape:
-                raise InvalidInputError(
-                    f"removal_check must return one number per candidate ({len(tested)}); "
-                    f"got shape {found.shape}."
-                )
+            found = checked_movers(self.removal_check(boxes, tested, random_state=rng, **extra),
+                                   tested)  # fmt: skip
             movers = np.full(n, np.nan)
             movers[tested] = found
-            score = np.full(n, np.inf)
-            score[tested] = costs[tested] + self.physics_weight * found
-            still = tested[found <= self.still_threshold]
-            if self.physics_rule == "highest-still" and len(still):
-                # the highest of those that move nothing: they alone tie, at 0
-                score[tested] = np.inf
-                score[still] = 0.0
-                tolerance = 1.0
             if self.risk_model is not None:
-                X = removal_features(
-                    boxes,
-                    np.zeros((0, 3)) if points is None else points,
-                    bounds=where,
-                    expected_costs=costs,
-                    unseen=u,
-                    movers=movers,
-                )
+                cloud = np.zeros((0, 3)) if points is None else points
+                X = removal_features(boxes, cloud, bounds=where, expected_costs=costs, unseen=u,
+                                     movers=movers)  # fmt: skip
                 risk = np.full(n, np.nan)
                 risk[tested] = self.risk_model.predict(X[tested])
-                safe = tested[risk[tested] < self.risk_threshold]
-                if self.risk_weight is not None:
-                    score[tested] += self.risk_weight * risk[tested]
-                elif self.risk_threshold > 0 and len(safe):
-                    # the highest of the safe ones: they alone tie, at 0
-                    score[tested] = np.inf
-                    score[safe] = 0.0
-                    tolerance = 1.0
-                else:
-                    score[tested] = risk[tested]
+            score, tolerance = tested_scores(
+                costs, tested, found, physics_weight=self.physics_weight,
+                physics_rule=self.physics_rule, still_threshold=self.still_threshold,
+                tolerance=tolerance, risk=risk, risk_threshold=self.risk_threshold,
+                risk_weight=self.risk_weight,
+            )  # fmt: skip
         return RecommendedDecision(
             action=self._tie_broken(score, boxes, tolerance),
             expected_costs=costs,

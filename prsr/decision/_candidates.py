@@ -1,0 +1,75 @@
+"""The physics check's candidates, and how its movers (and a learned risk) score them (private).
+
+:class:`prsr.decision.recommended.RecommendedDecisionMaker` tests a few candidates with
+its removal check (:func:`removal_candidates`) and chooses among them by
+:func:`tested_scores`, the highest of those tied within the returned tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+
+#: What decides among the tested candidates (``physics_rule``): the least
+#: :math:`C_j + w\,m_j` ("score"), or the highest whose check moves at most
+#: ``still_threshold`` boxes, else the least score ("highest-still").
+PHYSICS_RULES = ("score", "highest-still")
+
+
+def removal_candidates(costs, boxes, physics_candidates: int, height_candidates: int = 0):
+    """The boxes the removal check tests: the ``physics_candidates`` of lowest cost (ties
+    to the highest centre), then those of the ``height_candidates`` highest not among them."""
+    heights = np.array([b.position[2] for b in boxes])
+    order = np.lexsort((-heights, costs))  # lowest cost, then the highest
+    tested = order[:physics_candidates]
+    if height_candidates:
+        highest = np.argsort(-heights, kind="stable")[:height_candidates]
+        tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
+    return tested
+
+
+def checked_movers(found, tested) -> np.ndarray:
+    """The removal check's answer as floats, one per tested candidate, or an error."""
+    found = np.asarray(found, dtype=np.float64)
+    if found.shape != tested.shape:
+        raise InvalidInputError(
+            f"removal_check must return one number per candidate ({len(tested)}); "
+            f"got shape {found.shape}."
+        )
+    return found
+
+
+def tested_scores(costs, tested, found, *, physics_weight, physics_rule, still_threshold,
+                  tolerance, risk=None, risk_threshold=0.0, risk_weight=None):  # fmt: skip
+    """The score to minimise (inf off the tested candidates) and its tie tolerance.
+
+    ``found``: the check's movers of the ``tested`` candidates; ``risk`` (n,): the
+    learned removal risk (NaN where not tested) or None; the other arguments are the
+    maker's options of the same names.
+
+    >>> costs = np.array([0.2, 0.0, 0.5])
+    >>> tested_scores(costs, np.array([1, 0]), np.array([2.0, 0.0]), physics_weight=1.0,
+    ...               physics_rule="score", still_threshold=0.0, tolerance=0.05)
+    (array([0.2, 2. , inf]), 0.05)
+    """
+    score = np.full(costs.shape[0], np.inf)
+    score[tested] = costs[tested] + physics_weight * found
+    still = tested[found <= still_threshold]
+    if physics_rule == "highest-still" and len(still):
+        # the highest of those that move nothing: they alone tie, at 0
+        score[tested] = np.inf
+        score[still] = 0.0
+        tolerance = 1.0
+    if risk is not None:
+        safe = tested[risk[tested] < risk_threshold]
+        if risk_weight is not None:
+            score[tested] += risk_weight * risk[tested]
+        elif risk_threshold > 0 and len(safe):
+            # the highest of the safe ones: they alone tie, at 0
+            score[tested] = np.inf
+            score[safe] = 0.0
+            tolerance = 1.0
+        else:
+            score[tested] = risk[tested]
+    return score, tolerance
