@@ -55,21 +55,24 @@ def tested_scores(costs, tested, found, *, physics_weight, physics_rule, still_t
     """
     score = np.full(costs.shape[0], np.inf)
     score[tested] = costs[tested] + physics_weight * found
-    still = tested[found <= still_threshold]
-    if physics_rule == "highest-still" and len(still):
-        # the highest of those that move nothing: they alone tie, at 0
-        score[tested] = np.inf
-        score[still] = 0.0
-        tolerance = 1.0
+    if physics_rule == "highest-still":
+        still = tested[found <= still_threshold]  # those that move nothing
+        if len(still):
+            tolerance = _only(score, tested, still)
     if risk is not None:
         safe = tested[risk[tested] < risk_threshold]
         if risk_weight is not None:
             score[tested] += risk_weight * risk[tested]
         elif risk_threshold > 0 and len(safe):
-            # the highest of the safe ones: they alone tie, at 0
-            score[tested] = np.inf
-            score[safe] = 0.0
-            tolerance = 1.0
+            tolerance = _only(score, tested, safe)
         else:
             score[tested] = risk[tested]
     return score, tolerance
+
+
+def _only(score, tested, keep) -> float:
+    """Leave only ``keep`` of the tested candidates, tied at 0, so that the highest of them
+    wins; the tie tolerance that does it."""
+    score[tested] = np.inf
+    score[keep] = 0.0
+    return 1.0

@@ -152,8 +152,7 @@ def pick_weights(P) -> np.ndarray:
     likely = P > PICK_LIKELY
     np.fill_diagonal(likely, False)
     weight = (1.0 + likely.sum(axis=0) + likely.sum(axis=1)) ** PICK_POWER
-    weight = np.maximum(weight / weight.max(), PICK_FLOOR)
-    return np.where(weight >= 1.0, 1.0, weight)
+    return np.maximum(weight / weight.max(), PICK_FLOOR)  # the largest: exactly 1
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:

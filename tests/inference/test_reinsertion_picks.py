@@ -29,6 +29,23 @@ def _draws(state, pick, size):
     return out
 
 
+@njit
+def _uniform_draws(state, n, size):
+    out = np.empty(size, dtype=np.int64)
+    for k in range(size):
+        out[k] = K._below(state, n)
+    return out
+
+
+def test_weights_of_one_draw_as_the_uniform_pick_did():
+    # every weight 1: no extra random number, the same objects as the uniform draw
+    draws = _draws(np.array([5, 7, 11, 13], dtype=np.uint64), np.ones(6), 2000)
+    uniform = _uniform_draws(np.array([5, 7, 11, 13], dtype=np.uint64), 6, 2000)
+    np.testing.assert_array_equal(draws, uniform)
+    other = _draws(np.array([5, 7, 11, 13], dtype=np.uint64), np.full(6, 0.999), 2000)
+    assert not np.array_equal(other, uniform)  # a weight below 1 does draw more
+
+
 def test_draws_follow_the_pick_weights():
     pick = np.array([1.0, 0.5, 0.1, 1.0, 0.0001])
     draws = _draws(np.array([5, 7, 11, 13], dtype=np.uint64), pick, 40_000)
