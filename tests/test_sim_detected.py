@@ -77,8 +77,8 @@ def test_a_check_in_another_container_uses_its_walls():
         ({"samples": 0}, "samples must be an integer >= 1; got 0"),
         ({"samples": True}, "samples must be an integer >= 1; got True"),
         ({"container": {"width": 2.0}}, "container must be a prsr.sim.Container; got dict"),
-        ({"workers": 0}, "workers must be an integer >= 1 .* got 0. Use 1"),
-        ({"workers": 2.0}, "workers must be an integer >= 1 .* got 2.0"),
+        ({"workers": 0}, "workers must be an integer >= 1; got 0. .*use 1 to run them"),
+        ({"workers": 2.0}, "workers must be an integer >= 1; got 2.0"),
     ],
 )
 def test_bad_options_are_refused(kwargs, message):

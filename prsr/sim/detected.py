@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .._validation import check_random_state
+from .._validation import check_positive_int, check_random_state
 from ..exceptions import InvalidInputError, SceneError
 from ..scene.geometry import Box
 from ..scene.options import Container, GroundTruthOptions, PhysicsOptions
@@ -125,15 +125,15 @@ class DetectedRemovalCheck:
         object.__setattr__(self, "duration", duration)
         for name in ("pos_noise", "yaw_noise", "size_noise"):
             object.__setattr__(self, name, _check_level(name, getattr(self, name)))
-        ok = isinstance(self.samples, (int, np.integer)) and not isinstance(self.samples, bool)
-        if not ok or self.samples < 1:
-            raise InvalidInputError(f"samples must be an integer >= 1; got {self.samples!r}.")
-        ok = isinstance(self.workers, (int, np.integer)) and not isinstance(self.workers, bool)
-        if not ok or self.workers < 1:
+        object.__setattr__(self, "samples", check_positive_int(self.samples, "samples"))
+        try:
+            workers = check_positive_int(self.workers, "workers")
+        except InvalidInputError as err:
             raise InvalidInputError(
-                f"workers must be an integer >= 1 (processes for the removal runs); got "
-                f"{self.workers!r}. Use 1 to run them in this process."
-            )
+                f"{err} They are the processes of the removal runs: use 1 to run them in "
+                "this process."
+            ) from None
+        object.__setattr__(self, "workers", workers)
 
     @property
     def is_noisy(self) -> bool:
