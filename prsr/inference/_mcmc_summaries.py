@@ -287,12 +287,14 @@ def _mode_check(run: _Run) -> dict:
     index = {w.tobytes(): k for k, w in enumerate(worlds)}
     refs = np.unique(run.references, axis=0)
     hot = np.zeros((0, n), np.uint64) if run.rungs is None else run.rungs.hot[:, :, :D]
-    hot = hot.reshape(-1, n)  # of these, the worlds expected MODE_MIN_EXPECTED times or more
-    hot = np.unique(hot[log_weight(model, hot) - top >= np.log(MODE_MIN_EXPECTED / rate)], axis=0)
+    hot = np.unique(hot.reshape(-1, n), axis=0)
+    hot_lw = log_weight(model, hot)  # of these, the worlds expected MODE_MIN_EXPECTED times or more
+    keep = hot_lw - top >= np.log(MODE_MIN_EXPECTED / rate)
+    hot, hot_lw = hot[keep], hot_lw[keep]
 
-    def visits(ref):  # expected and observed visits of each reference world, and the flags
+    def visits(ref, lw):  # expected and observed visits of each reference world, and the flags
         with np.errstate(over="ignore"):
-            expected = rate * np.exp(log_weight(model, ref) - top)
+            expected = rate * np.exp(lw - top)
         observed = np.array([counts[index[r.tobytes()]] if r.tobytes() in index else 0
                              for r in ref], dtype=np.int64)  # fmt: skip
         return (
@@ -301,8 +303,8 @@ def _mode_check(run: _Run) -> dict:
             (expected >= MODE_MIN_EXPECTED) & (observed * MODE_DEFICIT <= expected),
         )
 
-    expected, observed, missed = visits(refs)
-    hot_expected, hot_observed, hot_missed = visits(hot)
+    expected, observed, missed = visits(refs, log_weight(model, refs))
+    hot_expected, hot_observed, hot_missed = visits(hot, hot_lw)
     worst = int(np.argmax(np.where(hot_missed, hot_expected, -np.inf))) if hot_missed.any() else -1
     return {
         "applied": True,
