@@ -121,13 +121,17 @@ def sized_round(filled, num_samples, thin, sweeps, max_sweeps, factor):
     """:func:`next_round` for a run grown by ``factor`` (at most 2) of its length: more
     draws at the same thinning while they fit, else every other draw kept and the rest
     at twice the thinning; an even number of draws held, so that a later halving keeps
-    them evenly spaced.
+    them evenly spaced.  A round that would pass ``max_sweeps`` is cut to the sweeps
+    left if they hold at least half of it (the last round: the user's budget used up
+    before the run gives up), else there is none.
 
     >>> sized_round(8, 8, 1, 108, 10**6, 1.5), sized_round(4, 8, 2, 108, 10**6, 1.5)
     ((2, 4, 2), (2, 4, 2))
     >>> sized_round(6, 8, 2, 112, 10**6, 1.3), sized_round(6, 8, 2, 112, 10**6, 1.6)
     ((2, 6, 2), (3, 3, 4))
-    >>> sized_round(6, 8, 2, 112, 115, 1.3)  # past max_sweeps
+    >>> sized_round(6, 8, 2, 112, 115, 1.3)  # 2 draws planned, room for 1: cut
+    (1, 6, 2)
+    >>> sized_round(8, 8, 1, 108, 111, 1.6)  # 4 draws at thin 2 planned, room for 1: none
 
     """
     want = 2 * int(np.ceil(filled * factor / 2))
@@ -136,7 +140,10 @@ def sized_round(filled, num_samples, thin, sweeps, max_sweeps, factor):
     else:
         thin, start_at = 2 * thin, filled // 2
         add = max(1, min(num_samples, 2 * int(np.ceil(filled * factor / 4))) - start_at)
-    return None if sweeps + add * thin > max_sweeps else (add, start_at, thin)
+    room = (max_sweeps - sweeps) // thin
+    if add > room:
+        add = room if 2 * room >= add else 0
+    return (add, start_at, thin) if add > 0 else None
 
 
 def plan_round(stats, target_mcse, filled, num_samples, num_chains, thin, sweeps, num_warmup,

@@ -110,7 +110,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     n = model.n
     budget = work_budget(n)
     if max_sweeps is None:
-        max_sweeps = 8 * max(budget, num_warmup + 2 * num_samples)
+        max_sweeps = 10 * max(budget, num_warmup + 2 * num_samples)
     else:
         max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
     worlds, references = initial_worlds(init, model, num_chains, rng)
@@ -271,7 +271,8 @@ def sample_posterior(
     target_mcse : float, default 0.005
         Monte Carlo standard error wanted on every marginal (adaptive runs).
     max_sweeps : int or None
-        Most sweeps per chain of an adaptive run; default 8x the work budget.
+        Most sweeps per chain of an adaptive run (its last round is cut to fit); default
+        10x the larger of the work budget and the warm-up plus two rounds of draws.
     random_state : None, int or numpy.random.Generator
         Seed: the same seed gives the same result, whatever the thread count.
     init : {"spread", "empty", "full", "random"} or array of shape (n, n) or (num_chains, n, n)

@@ -8,6 +8,7 @@ import pytest
 from _brute import brute_marginals, inserted_worlds
 
 from prsr._synthetic import REGIMES, hard_container_matrix, regime_matrix
+from prsr.exceptions import ConvergenceWarning
 from prsr.inference import _mcmc_summaries, mcmc
 from prsr.inference.mcmc import sample_posterior, sample_worlds
 
@@ -80,3 +81,36 @@ def test_rounds_sized_to_r_hat_off_is_doubling(monkeypatch):
     assert doubled["num_sweeps"] == 500 + 2000 * doubled["thin"]
     assert doubled["thin"] == 2 ** (doubled["rounds"] - 1)
     assert sized["num_sweeps"] < doubled["num_sweeps"]
+
+
+def test_a_round_past_max_sweeps_is_cut_to_the_sweeps_left(monkeypatch):
+    # R-hat never passes (threshold 1.0001), the budget is spent at once: sized rounds
+    # until max_sweeps.  Set between the ends of rounds 2 and 3 of the uncapped run, the
+    # cap cuts round 3 to the sweeps left; the run warns, its draws evenly spaced.
+    P = regime_matrix("confident", 6, 106)
+    monkeypatch.setattr(mcmc, "work_budget", lambda n: 1)
+    monkeypatch.setattr(mcmc, "RHAT_THRESHOLD", 1.0001)
+    monkeypatch.setattr(_mcmc_summaries, "RHAT_THRESHOLD", 1.0001)
+    ends = []  # sweeps per chain at the end of each round of the uncapped run
+    plan = mcmc.plan_round
+
+    def spy(stats, target, filled, num_samples, chains, thin, sweeps, *rest):
+        ends.append(sweeps)
+        return plan(stats, target, filled, num_samples, chains, thin, sweeps, *rest)
+
+    monkeypatch.setattr(mcmc, "plan_round", spy)
+    options = dict(num_samples=2000, random_state=3)
+    with pytest.warns(ConvergenceWarning):
+        sample_posterior(P, max_sweeps=10**6, **options)
+    cap = ends[1] + 3 * (ends[2] - ends[1]) // 4
+    with pytest.warns(ConvergenceWarning, match="has not converged"):
+        d = sample_posterior(P, max_sweeps=cap, **options).diagnostics
+    assert d["rounds"] == 3
+    assert cap - d["thin"] < d["num_sweeps"] <= cap
+    assert d["num_sweeps"] == 500 + d["num_samples"] * d["thin"]
+    fixed = sample_worlds(P, num_samples=d["num_samples"], thin=d["thin"], random_state=3)
+    np.testing.assert_array_equal(sample_worlds(P, thin=None, max_sweeps=cap, **options), fixed)
+    # a cap that leaves less than half of round 3: the run stops after round 2
+    with pytest.warns(ConvergenceWarning):
+        d = sample_posterior(P, max_sweeps=ends[1] + (ends[2] - ends[1]) // 3, **options)
+    assert d.diagnostics["num_sweeps"] == ends[1]
