@@ -140,10 +140,8 @@ def sized_round(filled, num_samples, thin, sweeps, max_sweeps, factor):
     else:
         thin, start_at = 2 * thin, filled // 2
         add = max(1, min(num_samples, 2 * int(np.ceil(filled * factor / 4))) - start_at)
-    room = (max_sweeps - sweeps) // thin
-    if add > room:
-        add = room if 2 * room >= add else 0
-    return (add, start_at, thin) if add > 0 else None
+    cut = min(add, (max_sweeps - sweeps) // thin)
+    return (cut, start_at, thin) if cut > 0 and 2 * cut >= add else None
 
 
 def plan_round(stats, target_mcse, filled, num_samples, num_chains, thin, sweeps, num_warmup,

@@ -102,6 +102,7 @@ def test_a_round_past_max_sweeps_is_cut_to_the_sweeps_left(monkeypatch):
     options = dict(num_samples=2000, random_state=3)
     with pytest.warns(ConvergenceWarning):
         sample_posterior(P, max_sweeps=10**6, **options)
+    monkeypatch.setattr(mcmc, "plan_round", plan)
     cap = ends[1] + 3 * (ends[2] - ends[1]) // 4
     with pytest.warns(ConvergenceWarning, match="has not converged"):
         d = sample_posterior(P, max_sweeps=cap, **options).diagnostics
