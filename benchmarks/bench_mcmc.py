@@ -36,7 +36,9 @@ Prints, measured side by side in one run:
 
 10. the compilation on the first decision in a fresh process with an empty numba cache:
    wall and CPU seconds, and the compile CPU seconds of each module's numba functions
-   (the exclusive time of each, from numba's compile events).
+   (the exclusive time of each, from numba's compile events), with the kernels compiled
+   ahead in a second process (the default, ``prsr.inference._compile_ahead``; its CPU
+   seconds beside) and without (``PRSR_COMPILE_AHEAD=0``), ``--turns`` times in turn.
 
 11. the doubling rounds (seeded, so independent of the load) the hard 40-box P needs with
    seeds 5-14 on each of its 3 matrices, and with ``--before DIR`` the same on the old
@@ -545,26 +547,38 @@ t0 = time.perf_counter()
 from prsr._synthetic import stacked_scene_matrix
 from prsr.decision import decide
 decide(stacked_scene_matrix(40, 0)[0], method="mcmc", random_state=0)
-print(json.dumps(dict(total=time.perf_counter() - t0, cpu=time.process_time(), spent=spent)))
+total, cpu = time.perf_counter() - t0, time.process_time()
+try:  # the second process of prsr.inference._compile_ahead, if one ran: its CPU too
+    from prsr.inference._compile_ahead import _started
+except ImportError:
+    _started = []
+import resource
+if _started and _started[0] is not None:
+    _started[0].wait()
+r = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps(dict(total=total, cpu=cpu, ahead=r.ru_utime + r.ru_stime, spent=spent)))
 """
 
 
-def compile_cost(before):
+def compile_cost(before, turns=1):
     print("\n10. Compilation on the first decision, fresh process, empty numba cache (n = 40 "
           "stacked)")  # fmt: skip
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    for version, path in [("after", here)] + ([("before", before)] if before else []):
+    versions = [("after", here, "1"), ("after, no compile-ahead", here, "0")]
+    versions += [("before", before, "1")] if before else []
+    for version, path, ahead in [v for _ in range(turns) for v in versions]:
         with tempfile.TemporaryDirectory() as cache:
+            env = dict(_child_env(path, cache), PRSR_COMPILE_AHEAD=ahead)
             out = subprocess.run([sys.executable, "-c", _UNHOOK + _COMPILE_CHILD], cwd=cache,
-                                 env=_child_env(path, cache), capture_output=True, text=True,
-                                 check=True)  # fmt: skip
+                                 env=env, capture_output=True, text=True, check=True)  # fmt: skip
         r = json.loads(out.stdout.splitlines()[-1])
         groups = {}
         for name, dt in r["spent"].items():
             key = (name.rsplit(".", 1)[0].rsplit(".", 1)[-1] if name.startswith("prsr.")
                    else "numba's numpy functions")  # fmt: skip
             groups[key] = groups.get(key, 0.0) + dt
-        print(f"  {version}: import to decision {r['total']:.1f} s wall, {r['cpu']:.1f} s CPU; "
+        print(f"  {version}: import to decision {r['total']:.1f} s wall, {r['cpu']:.1f} s CPU "
+              f"(+ {r['ahead']:.1f} s in the compile-ahead process); "
               f"compiling {sum(groups.values()):.1f} s CPU, load {os.getloadavg()[0]:.2f}: "
               + ", ".join(f"{k} {v:.2f}" for k, v in sorted(groups.items(),
                                                              key=lambda kv: -kv[1])))  # fmt: skip
@@ -778,7 +792,8 @@ def main():
     parser.add_argument("--before", help="checkout of the old code to time side by side")
     parser.add_argument("--only", help="comma-separated part numbers to run, e.g. 7,8")
     parser.add_argument("--groups", help=f"part 8's case groups only, of {','.join(HARD_GROUPS)}")
-    parser.add_argument("--turns", type=int, default=1, help="part 8: turns of each group")
+    parser.add_argument("--turns", type=int, default=1,
+                        help="parts 8 and 10: turns of each group / version")  # fmt: skip
     parser.add_argument("--ladders", help="part 15's candidate ladders, comma-separated names")
     args = parser.parse_args()
     print(
@@ -793,7 +808,7 @@ def main():
              5: whole_container, 6: threads, 7: frustrated,
              8: lambda: hard_posteriors(args.before, groups, args.turns),
              9: lambda: sweep_cost(args.before),
-             10: lambda: compile_cost(args.before),
+             10: lambda: compile_cost(args.before, args.turns),
              11: lambda: hard_rounds(args.before), 12: hard_near_tie,
              13: settle_walls, 14: growth_steps,
              15: lambda: tempering(args.ladders.split(",") if args.ladders else None)}  # fmt: skip

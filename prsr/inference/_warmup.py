@@ -13,13 +13,26 @@ import warnings
 import numpy as np
 
 
+def lookahead_matrix(n: int = 8) -> np.ndarray:
+    """A small P on which the sampler reinserts with the look-ahead
+    (:func:`prsr.inference._mcmc_kernels.lookahead_pays`): each box likely supports the
+    next two, every other pair unlikely, so likely paths force unlikely supports."""
+    P = np.full((n, n), 0.01)
+    np.fill_diagonal(P, 0.0)
+    for i in range(n):
+        P[i, i + 1 : i + 3] = 0.9
+    return P
+
+
 def warm_caches() -> float:
     """Compile (or load) the kernels of exact inference and of the sampler, its
-    diagnostics included (a first decision afterwards compiles nothing).
+    diagnostics and both specialisations of its reinsertions (with the look-ahead and
+    without) included: a first decision afterwards compiles nothing.
 
     Returns the seconds it took.
     """
     from ..exceptions import ConvergenceWarning
+    from ._compile_ahead import wait
     from .exact import exact_posterior
     from .mcmc import sample_posterior
 
@@ -30,7 +43,9 @@ def warm_caches() -> float:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         # thin=1: one round, the same kernels compiled (the adaptive rounds ran for seconds)
-        sample_posterior(P, num_samples=20, num_warmup=5, thin=1, random_state=0)
+        for Q in (P, lookahead_matrix()):
+            sample_posterior(Q, num_samples=20, num_warmup=5, thin=1, random_state=0)
+    wait()  # the kernels compiled ahead in a second process, if any, are in the cache
     return time.perf_counter() - start
 
 

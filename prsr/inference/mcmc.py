@@ -46,6 +46,7 @@ from tqdm.auto import tqdm
 
 from .._validation import check_positive_int, check_random_state
 from . import _mcmc_kernels as K
+from ._compile_ahead import compile_ahead
 from ._cost_draws import sampled_cost_summaries
 from ._mcmc_options import (  # noqa: F401 - the options' old home
     DEFAULT_NUM_CHAINS,
@@ -106,13 +107,13 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     settle = check_settle(settle)
     ladder, auto = tempering_plan(tempering)
     rng = check_random_state(random_state)
-    start = time.perf_counter()
-    n = model.n
+    start, n = time.perf_counter(), model.n
     budget = work_budget(n)
     if max_sweeps is None:
         max_sweeps = 10 * max(budget, num_warmup + 2 * num_samples)
     else:
         max_sweeps = check_positive_int(max_sweeps, "max_sweeps", 1)
+    compile_ahead(move_set)  # on a cold numba cache, half the kernels on a second core
     worlds, references = initial_worlds(init, model, num_chains, rng)
     succ, pred = (np.zeros((num_chains, n), dtype=np.uint64) for _ in range(2))
     for c in range(num_chains):
@@ -163,8 +164,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     advance(num_warmup, 1, False, 0)
     reverse_p = K.reverse_probability(counts)  # adapted on the warm-up only
     advance(num_samples * thin, thin, True, 0)
-    sweeps = num_warmup + num_samples * thin
-    rounds = 1
+    sweeps, rounds = num_warmup + num_samples * thin, 1
     off = ~np.eye(n, dtype=bool).ravel()
 
     def finished(stats, draws):
