@@ -41,8 +41,7 @@ VARIANTS = ("shipped", "dur1", "nohold", "fromstart", "gtlike")
 
 def _variant_check(sim_options: dict, name: str):
     """The check of variant ``name`` in the loop's container, physics and thresholds."""
-    from prsr.sim._pool import run_spread
-    from prsr.sim.detected import PHANTOM_HOLD, DetectedRemovalCheck, _removal_run
+    from prsr.sim.detected import DetectedRemovalCheck
 
     @dataclass(frozen=True)
     class VariantCheck(DetectedRemovalCheck):
@@ -50,25 +49,13 @@ def _variant_check(sim_options: dict, name: str):
         from_control: bool = True
 
         def _movers(self, boxes, candidates, counts, n_detected):
-            gt = self.ground_truth
-            ends, disp, rot = self._run(boxes, None, np.zeros(len(boxes), dtype=bool))
-            held = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
-            ghost = np.arange(len(boxes)) >= n_detected  # phantoms: held from half the thresholds
-            held |= ghost & (
-                (disp > PHANTOM_HOLD * gt.position_threshold)
-                | (rot > PHANTOM_HOLD * gt.rotation_threshold)
-            )
+            ends, held = self._control(boxes, n_detected)
             if not self.hold:
                 held[:] = False
             start = boxes
             if self.from_control:
                 start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
-            runs = [(self, start, int(c), held) for c in candidates]
-            out = []
-            for disp, rot in run_spread(_removal_run, runs, 1):
-                moved = (disp > gt.position_threshold) | (rot > gt.rotation_threshold)
-                out.append(float(counts[moved & ~held].sum()))
-            return np.array(out), int(held.sum())
+            return self._counted(start, candidates, counts, held), int(held.sum())
 
         def __call__(self, boxes, candidates, *, phantoms=()):
             scene = list(boxes) + list(phantoms)

@@ -253,10 +253,16 @@ class DetectedRemovalCheck:
     def _movers(
         self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray, n_detected: int
     ) -> np.ndarray:
+        ends, held = self._control(boxes, n_detected)
+        start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
+        return self._counted(start, candidates, counts, held)
+
+    def _control(self, boxes: list[Box], n_detected: int) -> tuple[list[Box], np.ndarray]:
+        """The control run (nothing removed): its end poses, and the boxes it holds."""
         gt = self.ground_truth
-        # the control run: what moves with nothing removed is held (static, at its
-        # detected pose); under pose noise a box also settles onto its neighbours by
-        # up to the noise, so the hold thresholds widen by three standard deviations
+        # what moves with nothing removed is held (static, at its detected pose); under
+        # pose noise a box also settles onto its neighbours by up to the noise, so the
+        # hold thresholds widen by three standard deviations
         ends, disp, rot = self._run(boxes, None, np.zeros(len(boxes), dtype=bool))
         held = (disp > gt.position_threshold + 3.0 * self.pos_noise) | (
             rot > gt.rotation_threshold + 3.0 * self.yaw_noise
@@ -269,7 +275,12 @@ class DetectedRemovalCheck:
             (disp > PHANTOM_HOLD * gt.position_threshold)
             | (rot > PHANTOM_HOLD * gt.rotation_threshold)
         )
-        start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
+        return ends, held
+
+    def _counted(self, start: list[Box], candidates, counts, held) -> np.ndarray:
+        """What each candidate's removal run from ``start`` moves, ``held`` boxes static
+        and never counted, weighted by ``counts``."""
+        gt = self.ground_truth
         runs = [(self, start, int(c), held) for c in candidates]
         out = []
         for disp, rot in run_spread(_removal_run, runs, int(self.workers)):
