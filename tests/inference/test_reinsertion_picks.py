@@ -55,15 +55,17 @@ def test_draws_follow_the_pick_weights():
 
 
 @pytest.mark.parametrize("P", [np.full((12, 12), 0.5), regime_matrix("dense", 9, 0)])
-def test_equal_pairs_keep_the_uniform_draws_of_before(P, monkeypatch):
-    # Every object with as many uncertain pairs: every weight is 1, no extra random
-    # draw, so the chains are those of uniform picks (PICK_POWER = 0) bit for bit.
+def test_equal_pairs_give_every_object_weight_one(P, monkeypatch):
+    # Every object with as many uncertain pairs: every weight is 1, so the kernel draws no
+    # extra random number (test_weights_of_one_draw_as_the_uniform_pick_did) and the chains
+    # are those of uniform picks.  The sampler does read the weights: weights just below 1
+    # (one more draw per pick) give other chains (their moves' acceptance rates differ; the
+    # dense P's marginals are all 0 or 1 either way).
     assert np.all(K.pick_weights(P) == 1.0)
     base = sample_posterior(P, num_samples=300, random_state=3)
-    monkeypatch.setattr(K, "PICK_POWER", 0.0)
-    again = sample_posterior(P, num_samples=300, random_state=3)
-    np.testing.assert_array_equal(base.marginals, again.marginals)
-    np.testing.assert_array_equal(base.diagnostics["rhat"], again.diagnostics["rhat"])
+    monkeypatch.setattr(K, "pick_weights", lambda P: np.full(P.shape[0], 0.999))
+    other = sample_posterior(P, num_samples=300, random_state=3)
+    assert base.diagnostics["acceptance"] != other.diagnostics["acceptance"]
 
 
 def test_skewed_picks_match_exact_marginals():
