@@ -10,12 +10,14 @@ loads them from the cache, or compiles them itself if it gets there first (numba
 writes its cache files whole, by renaming).  Either way the machine code is the same,
 and nothing waits for the second process.
 
-It runs once per process, only for the first sampler run and only where the cache holds
-no sampler kernel yet; ``PRSR_COMPILE_AHEAD=0`` in the environment turns it off.
+It runs once per process, only for the first sampler run, only where the cache holds no
+sampler kernel yet, and not in the workers of a process pool (their siblings use the
+other cores); ``PRSR_COMPILE_AHEAD=0`` in the environment turns it off.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -84,7 +86,9 @@ def compile_ahead(move_set: int):
     """Start the second process for a sampler run with ``move_set``, if it helps here
     (see the module's docstring); returns it, or None where none was started."""
     off = os.environ.get(ENV, "1") == "0" or not sys.executable  # (an embedded Python)
-    if _started or off or numba.get_num_threads() < 2:
+    # a worker of a process pool: its siblings already keep the other cores busy
+    worker = multiprocessing.parent_process() is not None
+    if _started or off or worker or numba.get_num_threads() < 2:
         return None
     _started.append(None)
     if K.advance_chain.signatures or not _cache_is_cold():
