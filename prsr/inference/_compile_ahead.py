@@ -11,7 +11,7 @@ writes its cache files whole, by renaming).  Either way the machine code is the 
 and nothing waits for the second process.
 
 It runs once per process, only for the first sampler run, only where the cache holds no
-sampler kernel yet, and not in the workers of a process pool (their siblings use the
+compiled ``advance_chain`` yet, and not in the workers of a process pool (their siblings use the
 other cores); ``PRSR_COMPILE_AHEAD=0`` in the environment turns it off.
 """
 
