@@ -85,7 +85,10 @@ def _cache_is_cold() -> bool:
 def compile_ahead(move_set: int):
     """Start the second process for a sampler run with ``move_set``, if it helps here
     (see the module's docstring); returns it, or None where none was started."""
-    off = os.environ.get(ENV, "1") == "0" or not sys.executable  # (an embedded Python)
+    # no interpreter to start: an embedded Python, or a frozen application (its
+    # executable is the application itself)
+    alone = not sys.executable or getattr(sys, "frozen", False)
+    off = os.environ.get(ENV, "1") == "0" or alone
     # a worker of a process pool: its siblings already keep the other cores busy
     worker = multiprocessing.parent_process() is not None
     if _started or off or worker or numba.get_num_threads() < 2:

@@ -108,7 +108,9 @@ def test_nothing_starts_where_the_kernels_are_compiled_or_switched_off(first_run
     assert A.compile_ahead(MOVE_LOOKAHEAD) is None
 
 
-def test_one_core_a_pool_worker_or_a_failed_start_leaves_the_sampler_to_compile(first_run):
+def test_one_core_a_worker_a_frozen_app_or_a_failed_start_leave_the_sampler_to_compile(
+    first_run,
+):
     cold = types.SimpleNamespace(
         advance_chain=types.SimpleNamespace(signatures=[]), MOVE_LOOKAHEAD=MOVE_LOOKAHEAD
     )
@@ -122,6 +124,9 @@ def test_one_core_a_pool_worker_or_a_failed_start_leaves_the_sampler_to_compile(
     assert A.compile_ahead(0) is None  # a pool's worker: its siblings use the cores
     first_run.setattr(A, "_started", [])
     first_run.setattr(A.multiprocessing, "parent_process", lambda: None)
+    first_run.setattr(A.sys, "frozen", True, raising=False)
+    assert A.compile_ahead(0) is None  # a frozen application: its executable is itself
+    first_run.delattr(A.sys, "frozen")
 
     def no_process(*args, **kwargs):
         raise OSError("no processes left")
