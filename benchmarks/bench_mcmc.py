@@ -549,12 +549,11 @@ from prsr.decision import decide
 decide(stacked_scene_matrix(40, 0)[0], method="mcmc", random_state=0)
 total, cpu = time.perf_counter() - t0, time.process_time()
 try:  # the second process of prsr.inference._compile_ahead, if one ran: its CPU too
-    from prsr.inference._compile_ahead import _started
-except ImportError:
-    _started = []
+    from prsr.inference._compile_ahead import wait
+    wait()
+except ImportError:  # the code before it
+    pass
 import resource
-if _started and _started[0] is not None:
-    _started[0].wait()
 r = resource.getrusage(resource.RUSAGE_CHILDREN)
 print(json.dumps(dict(total=total, cpu=cpu, ahead=r.ru_utime + r.ru_stime, spent=spent)))
 """

@@ -11,8 +11,8 @@ writes its cache files whole, by renaming).  Either way the machine code is the 
 and nothing waits for the second process.
 
 It runs once per process, only for the first sampler run, only where the cache holds no
-compiled ``advance_chain`` yet, and not in the workers of a process pool (their siblings use the
-other cores); ``PRSR_COMPILE_AHEAD=0`` in the environment turns it off.
+compiled ``advance_chain`` yet, and not in the workers of a process pool (their siblings
+use the other cores); ``PRSR_COMPILE_AHEAD=0`` in the environment turns it off.
 """
 
 from __future__ import annotations
@@ -56,12 +56,10 @@ def argument_types(name: str, lookahead: bool) -> tuple:
     counts = np.zeros(K.NUM_COUNTERS, dtype=np.int64)
     fac = K.lookahead_scratch(K.MOVE_LOOKAHEAD if lookahead else 0, n)
     full, pick = np.uint64(0), np.ones(n)
-    moves = (masks, masks, P, n, full, state, counts)  # split_merge, reverse_module
     args = {
         "record_codes": (masks, masks, n, np.zeros((n, n), dtype=np.int8)),
         "reinsert": (masks, masks, P, P, n, full, state, counts, ints, ints, K._CLASS, fac, pick),
-        "split_merge": moves,
-        "reverse_module": moves,
+        "split_merge": (masks, masks, P, n, full, state, counts),
     }[name]
     return tuple(numba.typeof(a) for a in args)
 
@@ -85,13 +83,15 @@ def _cache_is_cold() -> bool:
 def compile_ahead(move_set: int):
     """Start the second process for a sampler run with ``move_set``, if it helps here
     (see the module's docstring); returns it, or None where none was started."""
+    if _started:  # every sampler run after the first: nothing more to look at
+        return None
     # no interpreter to start: an embedded Python, or a frozen application (its
     # executable is the application itself)
     alone = not sys.executable or getattr(sys, "frozen", False)
     off = os.environ.get(ENV, "1") == "0" or alone
     # a worker of a process pool: its siblings already keep the other cores busy
     worker = multiprocessing.parent_process() is not None
-    if _started or off or worker or numba.get_num_threads() < 2:
+    if off or worker or numba.get_num_threads() < 2:
         return None
     _started.append(None)
     if K.advance_chain.signatures or not _cache_is_cold():
