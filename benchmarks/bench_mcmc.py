@@ -26,7 +26,9 @@ Prints, measured side by side in one run:
    code, e.g. ``git worktree add /tmp/before 2d0021f``) the same in a child process on
    that code, side by side (the versions take turns, one group of cases each), and the
    fresh-process times of both.  ``--groups n64 --turns 2`` times only those cases (no
-   fresh-process lines), each group twice in turn (the later turn's rows marked ').
+   fresh-process lines), each group twice in turn (the later turns' rows marked ', '');
+   last, per version, how many runs and how many cases (by their fastest turn) of the
+   hard P took under 2 s, the target.
 
 9. the cost of one sweep (µs, one chain, one thread, 4000 sweeps from the empty world,
    best of 3) at n = 40 on a stacked, a uniform and the hard P, and of one sweep followed
@@ -420,7 +422,7 @@ def hard_posteriors(before, groups=None, turns=1):
                       f"load {os.getloadavg()[0]:.2f}")  # fmt: skip
         # The versions take turns, one group of cases at a time, so that both see
         # about the same load on a shared machine.
-        for group in [g for g in groups or HARD_GROUPS for _ in range(turns)]:
+        for group, turn in [(g, t) for g in groups or HARD_GROUPS for t in range(turns)]:
             for version, path in versions:
                 cache = os.path.join(tmp, version)
                 out = subprocess.run([sys.executable, "-c", _UNHOOK + _HARD_CHILD, group],
@@ -431,9 +433,7 @@ def hard_posteriors(before, groups=None, turns=1):
                     if "path" in r:  # the child must time the checkout it was given
                         assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
                         continue
-                    key = (r["case"], r["seed"])
-                    if version in rows.get(key, {}):  # a later turn: its own row
-                        key = (r["case"], f"{r['seed']}'")
+                    key = (r["case"], f"{r['seed']}" + "'" * turn)  # a later turn: own row
                     rows.setdefault(key, {})[version] = r
                 print(f"  ({group}, {version}: load {os.getloadavg()[0]:.2f} at the end)",
                       flush=True)  # fmt: skip
@@ -448,6 +448,23 @@ def hard_posteriors(before, groups=None, turns=1):
                       f"{r['action']:>3}{flag}")  # fmt: skip
         print(f"{case:>13} {seed:>4}{cells}")
     print("  (seed 0: min of 3 runs; ! = ConvergenceWarning)")
+    _hard_target(rows, [v for v, _ in versions])
+
+
+def _hard_target(rows, versions, limit=2.0):
+    """Issue 14's target on the hard 40-box P: each case (matrix, seed) under ``limit``
+    seconds, counted over the single runs and over each case's fastest turn."""
+    for version in versions:
+        runs = [(c, str(s).rstrip("'"), by[version]["seconds"])
+                for (c, s), by in rows.items() if c.startswith("hard")]  # fmt: skip
+        if not runs:
+            return
+        best = {}
+        for case, seed, sec in runs:
+            best[case, seed] = min(sec, best.get((case, seed), sec))
+        print(f"  {version}: hard P under {limit:g} s in {sum(t < limit for *_, t in runs)} of "
+              f"{len(runs)} runs; in {sum(t < limit for t in best.values())} of {len(best)} "
+              f"cases by their fastest turn (slowest {max(best.values()):.2f} s)")  # fmt: skip
 
 
 _SWEEP_CHILD = """
