@@ -56,9 +56,10 @@ def argument_types(name: str, lookahead: bool) -> tuple:
     counts = np.zeros(K.NUM_COUNTERS, dtype=np.int64)
     fac = K.lookahead_scratch(K.MOVE_LOOKAHEAD if lookahead else 0, n)
     full, pick = np.uint64(0), np.ones(n)
+    reinsert = (masks, masks, P, P, n, full, state, counts, ints, ints, K._CLASS, fac, pick)
     args = {
         "record_codes": (masks, masks, n, np.zeros((n, n), dtype=np.int8)),
-        "reinsert": (masks, masks, P, P, n, full, state, counts, ints, ints, K._CLASS, fac, pick),
+        "reinsert": (*reinsert, masks),  # near: one mask per object
         "split_merge": (masks, masks, P, n, full, state, counts),
     }[name]
     return tuple(numba.typeof(a) for a in args)

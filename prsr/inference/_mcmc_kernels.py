@@ -57,8 +57,23 @@ MOVE_SPLIT_MERGE = 2
 MOVE_CLASS = 4
 MOVE_NODE = 8
 MOVE_REVERSE = 16
-MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE
 MOVE_LOOKAHEAD = 32  # the reinsertions weigh their choices by the look-ahead (section 3)
+MOVE_LOCAL = 64  # most single-object reinsertions only re-place the object's near objects
+MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVERSE | MOVE_LOCAL
+
+#: With MOVE_LOCAL, the single-object reinsertions of a sweep's rounds r with
+#: r % LOCAL_EVERY != 0 are local: object x keeps its relation to every object outside
+#: ``near[x]`` (:func:`near_masks`) and re-places only the near ones, a walk over a few
+#: objects instead of all n (docs/sampler.md, section 3); round 0 of every sweep, and
+#: every LOCAL_EVERY-th after it, re-places x among all objects.  Any fixed near sets keep
+#: detailed balance.  Near are the objects with P > PICK_LIKELY either way, and those
+#: two likely steps away (P > LOCAL_LIKELY both, up or down): they are what x's likely
+#: supports force along.  On the hard 40-box P of issue 14, 0.73x the time per sweep and
+#: 1.2x the sweeps to R-hat <= 1.01 (docs/benchmarks.md, "Local reinsertions"); where
+#: every pair is likely (n = 64 at all-0.5, dense P) near is everyone and the chains are
+#: those of before, bit for bit.
+LOCAL_EVERY = 5
+LOCAL_LIKELY = 0.5
 
 #: The module reversal costs about a tenth of a sweep on a stacked 40-box P, where it is
 #: never accepted (nor, nearly, on the hard P of issue 14), and is accepted often on
@@ -153,6 +168,19 @@ def pick_weights(P) -> np.ndarray:
     np.fill_diagonal(likely, False)
     weight = (1.0 + likely.sum(axis=0) + likely.sum(axis=1)) ** PICK_POWER
     return np.maximum(weight / weight.max(), PICK_FLOOR)  # the largest: exactly 1
+
+
+def near_masks(P) -> np.ndarray:
+    """The objects near each object (n uint64 masks, see LOCAL_EVERY): P > PICK_LIKELY
+    either way, or two steps up or down along pairs of P > LOCAL_LIKELY."""
+    P = np.asarray(P, dtype=np.float64)
+    n = P.shape[0]
+    off = ~np.eye(n, dtype=bool)
+    up = ((P > LOCAL_LIKELY) & off).astype(np.int64)
+    two = up @ up > 0  # a -> b -> c, both likely
+    near = ((P > PICK_LIKELY) | (P.T > PICK_LIKELY) | two | two.T) & off
+    bits = np.left_shift(np.uint64(1), np.arange(n, dtype=np.uint64))
+    return np.bitwise_or.reduce(np.where(near, bits, np.uint64(0)), axis=1).astype(np.uint64)
 
 
 def reverse_probability(counts, low: float = REVERSE_PROBABILITY) -> float:
@@ -484,7 +512,7 @@ def _rescale(z, log_z):
 
 @_kernel
 def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, s, joint,
-                     L_old, U_old, fac):  # fmt: skip
+                     L_old, U_old, fac, kept):  # fmt: skip
     """Sequential proposal of a placement (L, U) of the block ``members``, and the replay
     of the old placement (L_old, U_old) along the same order (docs/sampler.md).
 
@@ -501,6 +529,8 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
     along the replayed path, L, U, ok); ok is False at a dead end of either path.
     ``fac``: scratch of 2 n floats for the look-ahead, or None: g = 1 (the plain
     proposal; numba compiles that path apart and prunes every ``fac is not None``).
+    The first ``kept`` objects of ``order`` keep their old choice on both paths, with no
+    factor (a local reinsertion: their edges with the block stay as they are).
     """
     # One object x: the guesses are p_on[k, x] and p_on[x, k] (p_on + p_off = 1: no
     # division), floored, which _mask_product reads from p_on as the walk needs them.
@@ -535,6 +565,21 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         rest &= ~bk
         down_k = (pred[k] & outside) | bk
         up_k = (succ[k] & outside) | bk
+        if idx < kept:  # its old choice, legal: the old placement is a transitive world's
+            if _has(L_old, k):
+                DL |= down_k
+                above_L &= up_k
+            else:
+                L_out |= bk
+            if _has(U_old, k):
+                UU |= up_k
+                below_U &= down_k
+            else:
+                U_out |= bk
+            if idx + 1 == kept:  # the replay starts from the same state
+                DLo, UUo, L_outo, U_outo = DL, UU, L_out, U_out
+                above_Lo, below_Uo = above_L, below_U
+            continue
         to_on, to_off, from_on, from_off = _block_factors(p_on, p_off, members, size, k)
         w0, w1, w2, w3 = _choice_weights(DL, UU, L_out, U_out, above_L, below_U, k, down_k,
                                          up_k, joint, to_on, to_off, from_on, from_off)  # fmt: skip
@@ -621,14 +666,15 @@ def _draw_object(s, n, pick):
 
 @_kernel
 def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac,
-             pick):  # fmt: skip
+             pick, near):  # fmt: skip
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x (:func:`_draw_object`, weighted by ``pick``).  ``whole_class``:
     the block K is x's class, it loses every edge to and from the other objects and
     is placed again with L and U disjoint (so K stays exactly a class).  Otherwise
     K = {x}, x alone loses its edges and may land anywhere, joining a class when L
-    and U meet.
+    and U meet; only its edges with the objects of ``near[x]`` (n masks; ``full`` in
+    every row: all of them), the others kept as they are, walked first.
     The acceptance ratio of the sequential proposal is the ratio of the
     products of its normalisers along the new and the replayed old placement.
     """
@@ -637,17 +683,23 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     if whole_class and K == _bit(x):
         return  # a one-object class: the single-object variant covers it
     outside = full & ~K
+    free = outside if whole_class else outside & near[x]
     m = np.int64(0)  # not the literal 0: numba would compile _placement_paths for it too
     size = np.int64(0)
-    for k in range(n):
-        if _has(outside, k):
+    for k in range(n):  # the kept objects first, in index order
+        if _has(outside & ~free, k):
             order[m] = k
             m += 1
-        else:
+    kept = m
+    for k in range(n):
+        if _has(free, k):
+            order[m] = k
+            m += 1
+        elif not _has(outside, k):
             members[size] = k
             size += 1
-    for a in range(m - 1, 0, -1):  # Fisher-Yates
-        b = _below(s, a + 1)
+    for a in range(m - 1, kept, -1):  # Fisher-Yates over the free objects
+        b = kept + _below(s, a + 1 - kept)
         t = order[a]
         order[a] = order[b]
         order[b] = t
@@ -657,8 +709,8 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     U_old = succ[x] & outside
     joint = not whole_class
     log_z_new, log_z_old, L_new, U_new, ok = _placement_paths(
-        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac
-    )
+        succ, pred, p_on, p_off, members, size, outside, order, m, s, joint, L_old, U_old, fac,
+        kept)  # fmt: skip
     if not ok:  # a dead end of the new path, or (impossible from a state of positive
         return  # probability) of the replay
     if not rng_uniform(s) < math.exp(log_z_new - log_z_old):
@@ -765,41 +817,45 @@ _NODE = np.bool_(False)
 
 @njit(**_OPTIONS, nogil=True, inline="always")
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-          move_set, reverse_p, fac, pick):  # fmt: skip
+          move_set, reverse_p, fac, pick, near, everyone):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints;
-    ``fac``: the look-ahead's, :func:`lookahead_scratch`; ``pick``: :func:`pick_weights`)."""
+    ``fac``: the look-ahead's, :func:`lookahead_scratch`; ``pick``: :func:`pick_weights`;
+    ``near``: :func:`near_masks`, ``everyone``: n masks of every object)."""
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
         reverse_module(succ, pred, log_odds, n, full, s, counts)
-    for _ in range(moves):
+    for r in range(moves):
         if move_set & MOVE_SPLIT_MERGE:
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
             reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac,
-                     pick)  # fmt: skip
+                     pick, everyone)  # fmt: skip
         if move_set & MOVE_NODE:
+            local = move_set & MOVE_LOCAL and r % LOCAL_EVERY != 0
             reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac,
-                     pick)  # fmt: skip
+                     pick, near if local else everyone)  # fmt: skip
 
 
 @njit(**_OPTIONS, nogil=True)
 def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin, moves,
                   move_set, reverse_p, record, offset, codes_out, succ_out, fac,
-                  pick):  # fmt: skip
+                  pick, near):  # fmt: skip
     """Advance one chain by ``num_sweeps`` sweeps.
 
     A sweep is a Gibbs scan of every edge (if MOVE_GIBBS is in ``move_set``),
     with probability ``reverse_p`` one module reversal (if MOVE_REVERSE; no random
     draw when ``reverse_p`` >= 1),
     then ``moves`` rounds of one split/merge, one whole-class and one
-    single-object reinsertion proposal (each if in ``move_set``).
+    single-object reinsertion proposal (each if in ``move_set``; the single-object one
+    local in the rounds LOCAL_EVERY says, with MOVE_LOCAL).
 
     When ``record``, draw ``offset + k`` (k = 0, 1, ...) is stored after every
     ``thin`` sweeps: its Rao-Blackwell codes in ``codes_out`` and its successor
     masks in ``succ_out``.  ``fac``: :func:`lookahead_scratch` of ``move_set`` (None
     without MOVE_LOOKAHEAD, so that the chains of the plain kernel run code compiled
-    without the look-ahead); ``pick``: :func:`pick_weights` of the chain's P.
+    without the look-ahead); ``pick``: :func:`pick_weights` of the chain's P; ``near``:
+    :func:`near_masks` of it.
     """
     n = succ.shape[0]
     order = np.empty(n, dtype=np.int64)
@@ -807,9 +863,12 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     full = _ZERO
     for k in range(n):
         full |= _bit(k)
+    everyone = np.empty(n, dtype=np.uint64)  # the plain reinsertions' near: all objects
+    for k in range(n):
+        everyone[k] = full
     for t in range(num_sweeps):
         sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-              move_set, reverse_p, fac, pick)  # fmt: skip
+              move_set, reverse_p, fac, pick, near, everyone)  # fmt: skip
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])

@@ -33,6 +33,7 @@ _MOVE_NAMES = {
     "node": K.MOVE_NODE,
     "reverse": K.MOVE_REVERSE,
     "lookahead": K.MOVE_LOOKAHEAD,  # the reinsertions' look-ahead, not a move of its own
+    "local": K.MOVE_LOCAL,  # most single-object reinsertions local, not a move of its own
 }
 
 

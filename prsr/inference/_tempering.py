@@ -147,7 +147,7 @@ class Rungs:
         self.filled = np.zeros(C, dtype=np.int64)
 
     def advance(self, c, succ, pred, state, counts, todo, every, moves, move_set, reverse_p,
-                record, first, codes, kept, fac, pick):  # fmt: skip
+                record, first, codes, kept, fac, pick, near):  # fmt: skip
         """Advance chain c by ``todo`` sweeps; ``succ``, ``pred``, ``counts`` are rung 0's
         rows (private copies, updated in place), ``state`` the chain's generator."""
         all_succ = np.concatenate([succ[None], self.succ[c]])
@@ -163,7 +163,7 @@ class Rungs:
         advance_tempered(
             all_succ, all_pred, self.p_on, self.p_off, self.log_odds, self.betas,
             self.energy_lo, state, all_counts, swaps, todo, every, moves, move_set,
-            reverse_p, record, first, self.phase, codes, kept, hot, fac, pick,
+            reverse_p, record, first, self.phase, codes, kept, hot, fac, pick, near,
         )  # fmt: skip
         succ[:], pred[:], counts[:] = all_succ[0], all_pred[0], all_counts[0]
         self.succ[c], self.pred[c], self.counts[c] = all_succ[1:], all_pred[1:], all_counts[1:]
@@ -190,7 +190,7 @@ def _energy(succ, energy_lo, n):
 @njit(**K._OPTIONS, nogil=True)
 def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, counts, swaps,
                      num_sweeps, thin, moves, move_set, reverse_p, record, offset, phase,
-                     codes_out, succ_out, hot_out, fac, pick):  # fmt: skip
+                     codes_out, succ_out, hot_out, fac, pick, near):  # fmt: skip
     """:func:`~prsr.inference._mcmc_kernels.advance_chain` for a ladder of R rungs:
     ``succ``, ``pred`` (R, n), ``p_on``, ``p_off``, ``log_odds`` (R, n, n), ``counts``
     (R, NUM_COUNTERS), ``swaps`` (R - 1, 2) proposed and accepted exchanges of each
@@ -198,7 +198,9 @@ def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, cou
     then proposes the exchanges of the module docstring; draws record rung 0's codes and
     world, and the other rungs' worlds in ``hot_out`` (R - 1, draws, n); ``fac`` the
     look-ahead's scratch (:func:`~prsr.inference._mcmc_kernels.lookahead_scratch`), ``pick``
-    the reinsertions' weights (:func:`~prsr.inference._mcmc_kernels.pick_weights`, of the cold P).
+    the reinsertions' weights (:func:`~prsr.inference._mcmc_kernels.pick_weights`, of the cold P)
+    and ``near`` their near objects (:func:`~prsr.inference._mcmc_kernels.near_masks`, of the
+    cold P, on every rung: any fixed sets will do).
     ``phase`` is the number of sweeps the chain made before (which pairs go first)."""
     R = succ.shape[0]
     n = succ.shape[1]
@@ -207,10 +209,14 @@ def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, cou
     full = K._ZERO
     for k in range(n):
         full |= K._bit(k)
+    everyone = np.empty(n, dtype=np.uint64)
+    for k in range(n):
+        everyone[k] = full
     for t in range(num_sweeps):
         for r in range(R):
             K.sweep(succ[r], pred[r], p_on[r], p_off[r], log_odds[r], n, full, s, counts[r],
-                    order, members, moves, move_set, reverse_p, fac, pick)  # fmt: skip
+                    order, members, moves, move_set, reverse_p, fac, pick, near,
+                    everyone)  # fmt: skip
         a = 0 if R == 2 else (phase + t) % 2
         while a + 1 < R:
             log_ratio = (betas[a] - betas[a + 1]) * (

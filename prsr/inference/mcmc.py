@@ -125,7 +125,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     kept = np.zeros((num_chains, num_samples, n), dtype=np.uint64)
     moves = -(-n // 4) if moves is None else moves
     rungs = None if ladder is None or auto else Rungs(model, ladder, succ, pred, kept)
-    table, pick = _code_table(model), K.pick_weights(model.P)
+    table, picks = _code_table(model), (K.pick_weights(model.P), K.near_masks(model.P))
     bar = None
     if progress:
         bar = tqdm(desc="mcmc sweeps per chain", unit="sweep")
@@ -145,7 +145,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
                 own = [a[c].copy() for a in (succ, pred, states, counts)]
                 out = (codes[c], kept[c]) if record else (codes[c, :0], kept[c, :0])
                 fac = K.lookahead_scratch(move_set, n)
-                args = (todo, every, moves, move_set, reverse_p, record, first, *out, fac, pick)
+                args = (todo, every, moves, move_set, reverse_p, record, first, *out, fac, *picks)
                 if rungs is None:
                     K.advance_chain(own[0], own[1], model.p_on, model.p_off, model.log_odds,
                                     own[2], own[3], *args)  # fmt: skip

@@ -257,7 +257,7 @@ def test_fused_placement_walk_equals_two_separate_walks(regime, lookahead):
         log_new, log_old, L, U, ok = K._placement_paths(
             succ, pred, model.p_on, model.p_off, members, len(members), np.uint64(outside),
             order, len(order), state, not whole_class, np.uint64(L_old), np.uint64(U_old),
-            fac if lookahead else None,
+            fac if lookahead else None, 0,
         )  # fmt: skip
         walk = Placement(W, set(members.tolist()), model.p_on, model.p_off, not whole_class,
                          lookahead)  # fmt: skip
@@ -296,7 +296,7 @@ def test_kernel_proposes_the_placements_of_the_reference(regime):
             _, _, L, U, ok = K._placement_paths(
                 succ, pred, model.p_on, model.p_off, members, 1, np.uint64(outside), order,
                 n - 1, state, True, pred[x] & np.uint64(outside), succ[x] & np.uint64(outside),
-                fac,
+                fac, 0,
             )  # fmt: skip
             key = (int(L), int(U)) if ok else None
             counts[key] = counts.get(key, 0) + 1

@@ -169,7 +169,7 @@ def test_kernel_moves_stay_inside_their_definitions():
                 else:
                     K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
                                members, name == "class", np.empty(2 * n),
-                               K.pick_weights(model.P))  # fmt: skip
+                               K.pick_weights(model.P), np.full(n, full))  # fmt: skip
                 new = K.worlds_from_masks(succ[None], n)[0]
                 assert is_transitive(new)
                 dst = index[int(encode(new[None])[0])]
@@ -224,7 +224,7 @@ def test_warm_up_keeps_the_reversal_where_it_is_accepted(name, expected):
         K.advance_chain(succ, pred, model.p_on, model.p_off, model.log_odds, state, counts[c],
                         500, 1, -(-n // 4), K.MOVES_FULL, 1.0, False, 0,
                         np.zeros((0, n, n), np.int8), np.zeros((0, n), np.uint64),
-                        None, K.pick_weights(P))  # fmt: skip
+                        None, K.pick_weights(P), K.near_masks(P))  # fmt: skip
     assert K.reverse_probability(counts, 0.25) == expected
 
 

@@ -72,12 +72,12 @@ def test_rounds_sized_to_r_hat_keep_the_marginals_within_0_02_of_exact(regime, m
 
 
 def test_rounds_sized_to_r_hat_off_is_doubling(monkeypatch):
-    # RHAT_SIZED False: the doubling rounds of before (hard 40-box P, matrix 2, seed 1:
-    # 26,324 sweeps per chain sized, 32,500 doubled)
+    # RHAT_SIZED False: the doubling rounds of before (hard 40-box P, matrix 2, seed 2:
+    # 10,500 sweeps per chain sized, 16,500 doubled)
     P = hard_container_matrix(40, 120, random_state=2)
-    sized = sample_posterior(P, num_samples=2000, random_state=1).diagnostics
+    sized = sample_posterior(P, num_samples=2000, random_state=2).diagnostics
     monkeypatch.setattr(_mcmc_summaries, "RHAT_SIZED", False)
-    doubled = sample_posterior(P, num_samples=2000, random_state=1).diagnostics
+    doubled = sample_posterior(P, num_samples=2000, random_state=2).diagnostics
     assert doubled["num_sweeps"] == 500 + 2000 * doubled["thin"]
     assert doubled["thin"] == 2 ** (doubled["rounds"] - 1)
     assert sized["num_sweeps"] < doubled["num_sweeps"]

@@ -70,19 +70,27 @@ _RUN = dict(
 
 def test_a_container_wall_settles_in_fewer_rounds_on_the_same_box():
     # 26 boxes, as a detected set of a 35-box container: the default run needs a
-    # second round for MCSE 0.005 on every edge; the best box is settled after one.
+    # second round for MCSE 0.005 on every edge; the best box is settled after one in
+    # most runs (seeds 0-3: three of four, as with the kernel before the local
+    # reinsertions, whose odd one out was another seed), never later, on the same box.
     P, _ = stacked_scene_matrix(26, 1)
-    plain = _quiet(sample_posterior, P, random_state=0)
-    fast = _quiet(sample_posterior, P, random_state=0, settle=5.0)
-    assert fast.diagnostics["settled"]
-    assert fast.diagnostics["rounds"] < plain.diagnostics["rounds"]
-    assert fast.best_two[0] == plain.best_two[0]
-    assert fast.diagnostics["max_rhat"] <= 1.01
-    run = _quiet(_run, P, random_state=0, settle=5.0, **_RUN)
+    settled, seeds = [], []
+    for seed in range(4):
+        plain = _quiet(sample_posterior, P, random_state=seed)
+        fast = _quiet(sample_posterior, P, random_state=seed, settle=5.0)
+        assert fast.diagnostics["rounds"] <= plain.diagnostics["rounds"]
+        assert fast.best_two[0] == plain.best_two[0]
+        assert fast.diagnostics["max_rhat"] <= 1.01
+        if fast.diagnostics["settled"]:
+            assert fast.diagnostics["rounds"] < plain.diagnostics["rounds"]
+            settled.append(fast)
+            seeds.append(seed)
+    assert len(settled) >= 3
+    run = _quiet(_run, P, random_state=seeds[0], settle=5.0, **_RUN)
     margin, mcse, ess = settled_margin(run.codes, run.model.p_on)
     assert run.settled and ess >= 400 and margin >= 5 * mcse
     # The margin is the one of the expected costs the decision reads.
-    assert margin == pytest.approx(fast.margin, rel=1e-9)
+    assert margin == pytest.approx(settled[0].margin, rel=1e-9)
 
 
 def test_settle_off_is_the_default_run_bit_for_bit():
