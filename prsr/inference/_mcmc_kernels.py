@@ -68,10 +68,10 @@ MOVES_FULL = MOVE_GIBBS | MOVE_SPLIT_MERGE | MOVE_CLASS | MOVE_NODE | MOVE_REVER
 #: every LOCAL_EVERY-th after it, re-places x among all objects.  Any fixed near sets keep
 #: detailed balance.  Near are the objects with P > PICK_LIKELY either way, and those
 #: two likely steps away (P > LOCAL_LIKELY both, up or down): they are what x's likely
-#: supports force along.  On the hard 40-box P of issue 14, 0.73x the time per sweep and
-#: 1.2x the sweeps to R-hat <= 1.01 (docs/benchmarks.md, "Local reinsertions"); where
-#: every pair is likely (n = 64 at all-0.5, dense P) near is everyone and the chains are
-#: those of before, bit for bit.
+#: supports force along.  On the hard 40-box P of issue 14, 0.68x the time per sweep and
+#: 1.15-1.23x the sweeps to R-hat <= 1.01 (docs/benchmarks.md, "Local single-object
+#: reinsertions"); where every pair is likely (n = 64 at all-0.5, dense P) near is
+#: everyone and the chains are those of before, bit for bit.
 LOCAL_EVERY = 5
 LOCAL_LIKELY = 0.5
 
