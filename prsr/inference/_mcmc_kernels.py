@@ -673,8 +673,9 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     the block K is x's class, it loses every edge to and from the other objects and
     is placed again with L and U disjoint (so K stays exactly a class).  Otherwise
     K = {x}, x alone loses its edges and may land anywhere, joining a class when L
-    and U meet; only its edges with the objects of ``near[x]`` (n masks; ``full`` in
-    every row: all of them), the others kept as they are, walked first.
+    and U meet; it re-places only its edges with the objects of ``near[x]`` (n masks;
+    ``full`` in every row: all of them) and keeps those with the others, which the walk
+    visits first, each with its old choice.
     The acceptance ratio of the sequential proposal is the ratio of the
     products of its normalisers along the new and the replayed old placement.
     """
