@@ -59,7 +59,7 @@ def argument_types(name: str, lookahead: bool) -> tuple:
     reinsert = (masks, masks, P, P, n, full, state, counts, ints, ints, K._CLASS, fac, pick)
     args = {
         "record_codes": (masks, masks, n, np.zeros((n, n), dtype=np.int8)),
-        "reinsert": (*reinsert, masks),  # near: one mask per object
+        "reinsert": (*reinsert, masks, K._AMONG_ALL),  # near (a mask per object), local
         "split_merge": (masks, masks, P, n, full, state, counts),
     }[name]
     return tuple(numba.typeof(a) for a in args)

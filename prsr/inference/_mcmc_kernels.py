@@ -666,15 +666,15 @@ def _draw_object(s, n, pick):
 
 @_kernel
 def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_class, fac,
-             pick, near):  # fmt: skip
+             pick, near, local):  # fmt: skip
     """Metropolis-Hastings reinsertion of one object or of its whole class (docs/sampler.md).
 
     Pick an object x (:func:`_draw_object`, weighted by ``pick``).  ``whole_class``:
     the block K is x's class, it loses every edge to and from the other objects and
     is placed again with L and U disjoint (so K stays exactly a class).  Otherwise
     K = {x}, x alone loses its edges and may land anywhere, joining a class when L
-    and U meet; it re-places only its edges with the objects of ``near[x]`` (n masks;
-    ``full`` in every row: all of them) and keeps those with the others, which the walk
+    and U meet; where ``local``, it re-places only its edges with the objects of
+    ``near[x]`` (:func:`near_masks`) and keeps those with the others, which the walk
     visits first, each with its old choice.
     The acceptance ratio of the sequential proposal is the ratio of the
     products of its normalisers along the new and the replayed old placement.
@@ -684,7 +684,7 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
     if whole_class and K == _bit(x):
         return  # a one-object class: the single-object variant covers it
     outside = full & ~K
-    free = outside if whole_class else outside & near[x]
+    free = outside & near[x] if local and not whole_class else outside
     m = np.int64(0)  # not the literal 0: numba would compile _placement_paths for it too
     size = np.int64(0)
     for k in range(n):  # the kept objects first, in index order
@@ -810,18 +810,19 @@ def record_codes(succ, pred, n, codes):
             codes[i, j] = 0 if i == j else code
 
 
-# reinsert's whole_class as numpy booleans: numba types a Python True/False argument as a
-# literal and would compile reinsert (and what it calls) once for each.
+# reinsert's whole_class (and local) as numpy booleans: numba types a Python True/False
+# argument as a literal and would compile reinsert (and what it calls) once for each.
 _CLASS = np.bool_(True)
 _NODE = np.bool_(False)
+_AMONG_ALL = np.bool_(False)  # local False: re-place among all objects
 
 
 @njit(**_OPTIONS, nogil=True, inline="always")
 def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-          move_set, reverse_p, fac, pick, near, everyone):  # fmt: skip
+          move_set, reverse_p, fac, pick, near):  # fmt: skip
     """One sweep of :func:`advance_chain` (``order``, ``members``: scratch of n ints;
     ``fac``: the look-ahead's, :func:`lookahead_scratch`; ``pick``: :func:`pick_weights`;
-    ``near``: :func:`near_masks`, ``everyone``: n masks of every object)."""
+    ``near``: :func:`near_masks`)."""
     if move_set & MOVE_GIBBS:
         gibbs_sweep(succ, pred, p_on, n, s, counts)
     if move_set & MOVE_REVERSE and (reverse_p >= 1.0 or rng_uniform(s) < reverse_p):
@@ -831,11 +832,11 @@ def sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members,
             split_merge(succ, pred, log_odds, n, full, s, counts)
         if move_set & MOVE_CLASS:
             reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _CLASS, fac,
-                     pick, everyone)  # fmt: skip
+                     pick, near, _AMONG_ALL)  # fmt: skip
         if move_set & MOVE_NODE:
-            local = move_set & MOVE_LOCAL and r % LOCAL_EVERY != 0
+            local = (move_set & MOVE_LOCAL) != 0 and r % LOCAL_EVERY != 0
             reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, _NODE, fac,
-                     pick, near if local else everyone)  # fmt: skip
+                     pick, near, local)  # fmt: skip
 
 
 @njit(**_OPTIONS, nogil=True)
@@ -864,12 +865,9 @@ def advance_chain(succ, pred, p_on, p_off, log_odds, s, counts, num_sweeps, thin
     full = _ZERO
     for k in range(n):
         full |= _bit(k)
-    everyone = np.empty(n, dtype=np.uint64)  # the plain reinsertions' near: all objects
-    for k in range(n):
-        everyone[k] = full
     for t in range(num_sweeps):
         sweep(succ, pred, p_on, p_off, log_odds, n, full, s, counts, order, members, moves,
-              move_set, reverse_p, fac, pick, near, everyone)  # fmt: skip
+              move_set, reverse_p, fac, pick, near)  # fmt: skip
         if record and (t + 1) % thin == 0:
             d = offset + (t + 1) // thin - 1
             record_codes(succ, pred, n, codes_out[d])

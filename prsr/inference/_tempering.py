@@ -209,14 +209,10 @@ def advance_tempered(succ, pred, p_on, p_off, log_odds, betas, energy_lo, s, cou
     full = K._ZERO
     for k in range(n):
         full |= K._bit(k)
-    everyone = np.empty(n, dtype=np.uint64)
-    for k in range(n):
-        everyone[k] = full
     for t in range(num_sweeps):
         for r in range(R):
             K.sweep(succ[r], pred[r], p_on[r], p_off[r], log_odds[r], n, full, s, counts[r],
-                    order, members, moves, move_set, reverse_p, fac, pick, near,
-                    everyone)  # fmt: skip
+                    order, members, moves, move_set, reverse_p, fac, pick, near)  # fmt: skip
         a = 0 if R == 2 else (phase + t) % 2
         while a + 1 < R:
             log_ratio = (betas[a] - betas[a + 1]) * (

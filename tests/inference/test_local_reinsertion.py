@@ -56,7 +56,7 @@ def _one_move_from_the_posterior(P, near, draws, seed):
     for d, k in enumerate(start):
         succ, pred = masks[k][0].copy(), masks[k][1].copy()
         K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order, members,
-                   K._NODE, np.empty(2 * n), pick, near)  # fmt: skip
+                   K._NODE, np.empty(2 * n), pick, near, np.bool_(True))  # fmt: skip
         after[d] = index[succ.tobytes()]
     return after, start, worlds, prob
 

@@ -169,7 +169,8 @@ def test_kernel_moves_stay_inside_their_definitions():
                 else:
                     K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
                                members, name == "class", np.empty(2 * n),
-                               K.pick_weights(model.P), np.full(n, full))  # fmt: skip
+                               K.pick_weights(model.P), K.near_masks(model.P),
+                               K._AMONG_ALL)  # fmt: skip
                 new = K.worlds_from_masks(succ[None], n)[0]
                 assert is_transitive(new)
                 dst = index[int(encode(new[None])[0])]
