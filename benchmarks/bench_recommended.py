@@ -8,10 +8,13 @@ for its rows only).
    container (:func:`prsr.sim.generate_scene`), every visible box detected (the
    largest sets the maker meets in the loop), decided ``--repeat`` times from the
    boxes and the cloud (features, classifier, hard factors, sampler, unseen load),
-   beside the maker without the physics check (``recommended(physics=False)``) and
-   the paper's payoff maker on the same input; the removal check's own time (its
-   calls, timed inside the decision) is reported separately.  The check runs its
-   candidates' removals on ``default_workers()`` processes, as
+   beside the same maker with its check called after the sampler as a plain callable
+   (the control run not begun ahead; the paired ratio is printed), the maker without
+   the physics check (``recommended(physics=False)``) and the paper's payoff maker on
+   the same input, the makers in turns; the removal check's own time (from
+   the candidates' arrival after the sampler to its answer: the wait for its control
+   run, begun in a worker before the sampler, and the removal runs) is reported
+   separately.  The check runs on ``default_workers()`` processes, as
    ``prsr.policies.recommended()`` does.  Target (issue 16): < 0.5 s.
 2. **A whole container, one core** (``os.sched_setaffinity``, numba and torch one
    thread): the same container unloaded end to end by ``prsr.unload.unload`` with
@@ -63,40 +66,74 @@ def main(argv=None) -> None:
         print(f"recommended maker options: {json.dumps(options)}")
     scene = generate_scene(args.seed, min_boxes=args.boxes, max_boxes=args.boxes)
     boxes = [scene.boxes[i] for i in scene.detectable]
-    check_times = []
 
-    def timed_check(boxes, candidates, *, random_state=None, **phantoms):
-        t0 = time.perf_counter()
-        out = check(boxes, candidates, random_state=random_state, **phantoms)
-        check_times.append(time.perf_counter() - t0)
-        return out
+    class TimedCheck:
+        """The shipped check, timed from the candidates' arrival to its answer; started
+        as the maker starts it (its control run in a worker during the sampler), or,
+        ``ahead=False``, called after the sampler as a plain callable (no ``start``)."""
+
+        def __init__(self, check, ahead=True):
+            self.check, self.times = check, []
+            if ahead:
+                self.start = self._start
+
+        def __call__(self, boxes, candidates, *, random_state=None, **phantoms):
+            t0 = time.perf_counter()
+            out = self.check(boxes, candidates, random_state=random_state, **phantoms)
+            self.times.append(time.perf_counter() - t0)
+            return out
+
+        def _start(self, boxes, **phantoms):
+            started = self.check.start(boxes, **phantoms)
+
+            def timed(candidates, random_state=None):
+                t0 = time.perf_counter()
+                out = started(candidates, random_state=random_state)
+                self.times.append(time.perf_counter() - t0)
+                return out
+
+            return timed
 
     # the shipped maker's check: its removal runs on default_workers() processes (2 here)
-    check = DetectedRemovalCheck(
+    shipped = DetectedRemovalCheck(
         scene.options.container, scene.options.physics, workers=default_workers()
     )
     # the sampler's own defaults, as prsr decide
-    rec = recommended(removal_check=timed_check, **options)
-    plain = recommended(physics=False)
-    pay = PayoffDecisionMaker()
-    rec.choose(boxes, scene.points, random_state=0)  # compile for this size
-    for name, maker in (("recommended", rec), ("recommended-nophysics", plain), ("payoff", pay)):
-        times = []
-        check_times.clear()
-        for k in range(args.repeat):
+    makers = {
+        "recommended": recommended(removal_check=TimedCheck(shipped), **options),
+        "recommended, check after the sampler": recommended(
+            removal_check=TimedCheck(shipped, ahead=False), **options
+        ),
+        "recommended-nophysics": recommended(physics=False),
+        "payoff": PayoffDecisionMaker(),
+    }
+    makers["recommended"].choose(boxes, scene.points, random_state=0)  # compile for this size
+    times = {name: [] for name in makers}
+    actions = {name: [] for name in makers}
+    for k in range(args.repeat):  # the makers in turns, so that they share the load
+        for name, maker in makers.items():
             t0 = time.perf_counter()
-            maker.choose(boxes, scene.points, random_state=k)
-            times.append(time.perf_counter() - t0)
+            actions[name].append(maker.choose(boxes, scene.points, random_state=k).index)
+            times[name].append(time.perf_counter() - t0)
+    for name, maker in makers.items():
+        check = getattr(maker, "removal_check", None)
         share = ""
-        if check_times:  # only the maker with the physics check calls it
-            share = f", of which the removal check median {np.median(check_times):.3f} s"
+        if check is not None:
+            share = f", of which the removal check median {np.median(check.times):.3f} s"
         print(
             f"one decision, {len(boxes)} detected boxes, {len(scene.points)} points, {name}: "
-            f"median {np.median(times):.3f} s, max {max(times):.3f} s over {args.repeat}"
-            + share
-            + (" (target < 0.5 s: " + ("met)" if np.median(times) < 0.5 else "missed)"))
+            f"median {np.median(times[name]):.3f} s, max {max(times[name]):.3f} s over "
+            f"{args.repeat}" + share
+            + (" (target < 0.5 s: " + ("met)" if np.median(times[name]) < 0.5 else "missed)"))
             * (name == "recommended")
-        )
+        )  # fmt: skip
+    ratio = np.array(times["recommended"]) / np.array(times["recommended, check after the sampler"])
+    same = actions["recommended"] == actions["recommended, check after the sampler"]
+    print(
+        f"control run begun before the sampler / after it, paired by seed: median ratio "
+        f"{np.median(ratio):.2f} (range {ratio.min():.2f}-{ratio.max():.2f}), faster in "
+        f"{int((ratio < 1).sum())} of {args.repeat}; the same boxes: {same}"
+    )
 
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})

@@ -177,3 +177,68 @@ def test_a_broken_worker_pool_is_replaced_and_the_check_still_answers():
             proc.join()
     np.testing.assert_array_equal(check(boxes, [0, 3, 4]), first)
     np.testing.assert_array_equal(check(boxes, [0, 3, 4]), first)  # on a new pool
+
+
+@pytest.mark.parametrize(
+    "settings", [{"workers": 2}, {"workers": 1}, {**NOISE, "samples": 2, "workers": 2}]
+)
+def test_a_started_check_gives_the_numbers_of_a_call(settings):
+    """Begun ahead (noise-free, two processes) or not: the movers of a plain call, with
+    phantoms and their weights too."""
+    boxes = _two_towers_and_lone()
+    check = DetectedRemovalCheck(**settings)
+    candidates = [0, 1, 2, 3, 4]
+    here = check(boxes, candidates, random_state=4)
+    assert here[0] >= 2 / 3 and here[3] >= 1  # boxes fall: a comparison with content
+    np.testing.assert_array_equal(check.start(boxes)(candidates, random_state=4), here)
+    low, hidden, beside = _carried_and_beside()
+    extra = {"phantoms": [hidden], "phantom_weights": [2.5]}
+    with_ghost = check([low, beside], [0, 1], random_state=3, **extra)
+    assert with_ghost[0] > 0 and with_ghost[1] == 0.0  # the phantom falls (in some draws)
+    started = check.start([low, beside], **extra)
+    np.testing.assert_array_equal(started([0, 1], random_state=3), with_ghost)
+
+
+def test_a_started_noise_free_check_runs_its_control_run_in_a_worker(monkeypatch):
+    from prsr.sim import _pool, detected
+
+    boxes = _two_towers_and_lone()
+    check = DetectedRemovalCheck(workers=2)
+    expected = check(boxes, [0, 3])  # the pool exists from here on (forked before the patch)
+    here = []
+    control = detected.DetectedRemovalCheck._control
+    monkeypatch.setattr(
+        detected.DetectedRemovalCheck, "_control", lambda *a: here.append(1) or control(*a)
+    )
+    started = check.start(boxes)
+    assert len(_pool._POOLS) >= 1 and here == []  # not run here
+    np.testing.assert_array_equal(started([0, 3]), expected)
+    assert here == []
+    check.with_options(workers=1).start(boxes)([0, 3])
+    assert here == [1]  # one process: the control run is this process's
+
+
+def test_a_started_check_refuses_bad_input_at_once_or_with_the_candidates():
+    check = DetectedRemovalCheck(workers=2)
+    with pytest.raises(InvalidInputError, match="phantom_weights must be one finite number"):
+        check.start(_tower_and_lone(), phantoms=[Box(CARTON, (0.6, 2.0, 0.6))],
+                    phantom_weights=[-1.0])  # fmt: skip
+    started = check.start(_tower_and_lone())
+    with pytest.raises(InvalidInputError, match=r"candidates must be indices in \[0, 2\]"):
+        started([3])
+
+
+def test_a_started_check_survives_a_broken_worker_pool():
+    from prsr.sim import _pool
+
+    boxes = _two_towers_and_lone()
+    check = DetectedRemovalCheck(workers=2)
+    first = check(boxes, [0, 3, 4])
+    started = check.start(boxes)
+    started([0])  # its control run done: the pool is idle
+    for pool in list(_pool._POOLS.values()):  # kill the workers, as an OOM killer would
+        for proc in list(pool._processes.values()):
+            proc.kill()
+            proc.join()
+    np.testing.assert_array_equal(check.start(boxes)([0, 3, 4]), first)
+    np.testing.assert_array_equal(check.start(boxes)([0, 3, 4]), first)  # on a new pool

@@ -1,11 +1,14 @@
 """The physics check's candidates, and how its movers (and a learned risk) score them (private).
 
-:class:`prsr.decision.recommended.RecommendedDecisionMaker` tests a few candidates with
-its removal check (:func:`removal_candidates`) and chooses among them by
+:class:`prsr.decision.recommended.RecommendedDecisionMaker` starts its removal check
+before it samples (:func:`started_check`), tests a few candidates with it
+(:func:`removal_candidates`) and chooses among them by
 :func:`tested_scores`, the highest of those tied within the returned tolerance.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 
@@ -27,6 +30,27 @@ def removal_candidates(costs, boxes, physics_candidates: int, height_candidates:
         highest = np.argsort(-heights, kind="stable")[:height_candidates]
         tested = np.concatenate([tested, np.setdiff1d(highest, tested)])
     return tested
+
+
+def started_check(removal_check, boxes, phantoms=None):
+    """The removal check of ``boxes``, begun at once where the check can, as
+    ``movers(candidates, random_state=...)`` -> one float per candidate (checked).
+
+    A check with a ``start`` method (as :meth:`prsr.sim.detected.DetectedRemovalCheck.start`,
+    whose control run then goes on in a worker while the maker samples) is started; a
+    plain callable is called with the candidates.  ``phantoms``: its keyword arguments
+    ``phantoms`` and ``phantom_weights``, or None.
+    """
+    extra = phantoms or {}
+    if hasattr(removal_check, "start"):
+        check = removal_check.start(boxes, **extra)
+    else:
+        check = partial(removal_check, boxes, **extra)
+
+    def movers(tested, random_state=None):
+        return checked_movers(check(tested, random_state=random_state), tested)
+
+    return movers
 
 
 def checked_movers(found, tested) -> np.ndarray:

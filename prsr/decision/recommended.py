@@ -72,7 +72,7 @@ from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
-from ._candidates import PHYSICS_RULES, checked_movers, removal_candidates, tested_scores
+from ._candidates import PHYSICS_RULES, removal_candidates, started_check, tested_scores
 from ._decide import METHODS, choose_method
 from ._result import Decision, RecommendedDecision
 from .evidence import check_nonnegative, impossible_support, unseen_load
@@ -113,7 +113,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     removal_check : callable, optional
         ``removal_check(boxes, candidates, random_state=...)`` -> movers per
         candidate (:class:`prsr.sim.detected.DetectedRemovalCheck`); None: no
-        physics.
+        physics.  One with a ``start(boxes)`` method is started before the sampler
+        (:func:`prsr.decision._candidates.started_check`).
     physics_candidates : int >= 1, default 5
         How many boxes of lowest :math:`C_j` the check tests.
     physics_weight : float >= 0, default 1
@@ -325,6 +326,16 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         if self.rule_out_above:
             P[impossible_support(boxes)] = 0.0
         method = "exact" if choose_method(n, self.method) == "exact" else "mcmc"
+        where = bounds if bounds is not None else self.load_options.get("bounds")
+        where = DEFAULT_BOUNDS if where is None else where  # the container, for the cloud
+        check = None
+        if self.removal_check is not None:  # begun before the sampler: see started_check
+            extra = None
+            if self.phantoms and points is not None:
+                ghosts = phantom_boxes(boxes, points, bounds=where, **self.phantom_options)
+                weights = self.phantom_weight * carton_counts(ghosts, boxes)
+                extra = {"phantoms": ghosts, "phantom_weights": weights}
+            check = started_check(self.removal_check, boxes, extra)
         if method == "exact":
             posterior = exact_posterior(P)
         else:
@@ -340,19 +351,11 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         costs = u + M @ (1.0 + u)
         movers = risk = None
         score, tolerance = costs, self.tie_tolerance
-        if self.removal_check is not None:
+        if check is not None:
             rng = check_random_state(random_state)
             k, h = self.physics_candidates, self.height_candidates
             tested = removal_candidates(costs, boxes, k, h)
-            where = bounds if bounds is not None else self.load_options.get("bounds")
-            where = DEFAULT_BOUNDS if where is None else where  # the container, for the cloud
-            extra = {}
-            if self.phantoms and points is not None:
-                ghosts = phantom_boxes(boxes, points, bounds=where, **self.phantom_options)
-                weights = self.phantom_weight * carton_counts(ghosts, boxes)
-                extra = {"phantoms": ghosts, "phantom_weights": weights}
-            found = checked_movers(self.removal_check(boxes, tested, random_state=rng, **extra),
-                                   tested)  # fmt: skip
+            found = check(tested, random_state=rng)
             movers = np.full(n, np.nan)
             movers[tested] = found
             if self.risk_model is not None:

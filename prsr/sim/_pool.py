@@ -2,7 +2,9 @@
 
 pybullet holds the GIL while it steps, so runs that do not depend on each other
 (the candidate removals of :class:`prsr.sim.detected.DetectedRemovalCheck`) go to
-other processes to use more than one core.  The pool is made on first use and kept
+other processes to use more than one core (:func:`run_spread`), and a run whose result
+is needed later can begin in a worker while this process works on (:class:`Ahead`: the
+check's control run while the decision maker samples).  The pool is made on first use and kept
 for the process's later calls (started by ``fork`` where there is one: a child
 inherits the imported simulator and is ready in milliseconds).  Every run is
 deterministic and builds its own empty world (:mod:`prsr.sim._world`), so where it
@@ -34,6 +36,27 @@ def _executor(size: int) -> ProcessPoolExecutor:
         context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
         _POOLS[size] = ProcessPoolExecutor(max_workers=size, mp_context=context)
     return _POOLS[size]
+
+
+class Ahead:
+    """``fn(item)`` begun in a worker process; :meth:`result` waits for it, or computes it
+    here where no worker took it (no pool of that size, or a broken one)."""
+
+    def __init__(self, fn, item, workers: int):
+        self._fn, self._item, self._future, self._size = fn, item, None, workers - 1
+        if workers > 1:
+            try:
+                self._future = _executor(self._size).submit(fn, item)
+            except (BrokenProcessPool, RuntimeError):  # broken, or shut down at exit
+                _POOLS.pop(self._size, None)
+
+    def result(self):
+        if self._future is not None:
+            try:
+                return self._future.result()
+            except BrokenProcessPool:
+                _POOLS.pop(self._size, None)
+        return self._fn(self._item)
 
 
 def run_spread(fn, items: list, workers: int) -> list:

@@ -40,7 +40,7 @@ from ..scene.geometry import Box
 from ..scene.options import Container, GroundTruthOptions, PhysicsOptions
 from . import _world
 from ._checks import as_boxes, separate_boxes
-from ._pool import run_spread, usable_cores
+from ._pool import Ahead, run_spread, usable_cores
 from ._pybullet import pybullet as p
 
 __all__ = ["DetectedRemovalCheck", "default_workers"]
@@ -168,6 +168,64 @@ class DetectedRemovalCheck:
             did not move in the control run (held), averaged over the pose draws;
             a phantom counts its weight.
         """
+        boxes, ghosts, counts = self._scene(boxes, phantoms, phantom_weights)
+        idx = _candidates(candidates, len(boxes))
+        if not self.is_noisy:
+            return self._movers(boxes + ghosts, idx, counts, len(boxes))
+        rng = check_random_state(random_state)
+        draws = [
+            self._movers(self._drawn(boxes, rng, ghosts), idx, counts, len(boxes))
+            for _ in range(int(self.samples))
+        ]
+        return np.mean(draws, axis=0)
+
+    def start(self, boxes, *, phantoms=(), phantom_weights=None):
+        """The check of these boxes, its control run begun at once where it can be.
+
+        The control run (nothing removed) does not depend on the candidates, and
+        every candidate's run starts from its end poses.  Noise-free and with
+        ``workers`` > 1, it goes to a worker process now, so that the caller can
+        work meanwhile (the decision maker samples its posterior); otherwise it runs
+        when the candidates come.  The numbers are those of :meth:`__call__` either way.
+
+        Parameters
+        ----------
+        boxes, phantoms, phantom_weights
+            As :meth:`__call__`.
+
+        Returns
+        -------
+        callable
+            ``check(candidates, random_state=None)`` -> the movers of :meth:`__call__`.
+
+        Examples
+        --------
+        >>> from prsr import Box
+        >>> tower = [Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)), Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.6))]
+        >>> DetectedRemovalCheck(workers=2).start(tower)([0, 1]).tolist()
+        [1.0, 0.0]
+        """
+        boxes, ghosts, counts = self._scene(boxes, phantoms, phantom_weights)
+        if self.is_noisy or self.workers <= 1:
+            weights = counts[len(boxes) :]
+            return lambda candidates, random_state=None: self(
+                boxes, candidates, random_state=random_state, phantoms=ghosts,
+                phantom_weights=weights,
+            )  # fmt: skip
+        scene = boxes + ghosts
+        control = Ahead(_control_run, (self, scene, len(boxes)), int(self.workers))
+
+        def check(candidates, random_state=None):  # noise-free: random_state unread
+            idx = _candidates(candidates, len(boxes))
+            ends, held = control.result()
+            start = [b if h else e for b, e, h in zip(scene, ends, held, strict=True)]
+            return self._counted(start, idx, counts, held)
+
+        return check
+
+    @staticmethod
+    def _scene(boxes, phantoms, phantom_weights):
+        """The checked boxes, the phantoms, and what each counts when it moves."""
         boxes = as_boxes(boxes)
         ghosts = as_boxes(phantoms) if len(phantoms) else []
         if phantom_weights is None:
@@ -183,23 +241,7 @@ class DetectedRemovalCheck:
                     f"phantom_weights must be one finite number >= 0 per phantom "
                     f"({len(ghosts)}); got {np.asarray(phantom_weights).tolist()!r}."
                 )
-        idx = np.asarray(candidates).reshape(-1)
-        if idx.size and (
-            not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0 or idx.max() >= len(boxes)
-        ):
-            raise InvalidInputError(
-                f"candidates must be indices in [0, {len(boxes) - 1}] for {len(boxes)} boxes; "
-                f"got {np.asarray(candidates).tolist()!r}."
-            )
-        counts = np.concatenate([np.ones(len(boxes)), weights])
-        if not self.is_noisy:
-            return self._movers(boxes + ghosts, idx, counts, len(boxes))
-        rng = check_random_state(random_state)
-        draws = [
-            self._movers(self._drawn(boxes, rng, ghosts), idx, counts, len(boxes))
-            for _ in range(int(self.samples))
-        ]
-        return np.mean(draws, axis=0)
+        return boxes, ghosts, np.concatenate([np.ones(len(boxes)), weights])
 
     def _drawn(self, boxes: list[Box], rng: np.random.Generator, ghosts: list[Box]) -> list[Box]:
         out = []
@@ -296,6 +338,23 @@ class DetectedRemovalCheck:
 def default_workers() -> int:
     """Processes for the check's removal runs by default: two where two cores are free."""
     return min(2, usable_cores())
+
+
+def _candidates(candidates, n: int) -> np.ndarray:
+    """The candidates as an index array into ``n`` boxes, or an error."""
+    idx = np.asarray(candidates).reshape(-1)
+    if idx.size and (not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0 or idx.max() >= n):
+        raise InvalidInputError(
+            f"candidates must be indices in [0, {n - 1}] for {n} boxes; "
+            f"got {np.asarray(candidates).tolist()!r}."
+        )
+    return idx
+
+
+def _control_run(task) -> tuple:
+    """The control run's end poses and held boxes (here or in a worker)."""
+    check, boxes, n_detected = task
+    return check._control(boxes, n_detected)
 
 
 def _removal_run(task) -> tuple:

@@ -543,3 +543,45 @@ class _Risk:
 def test_bad_physics_rules_are_refused(kwargs, message):
     with pytest.raises(InvalidInputError, match=message):
         RecommendedDecisionMaker(**kwargs)
+
+
+def test_a_check_with_start_is_begun_before_the_sampler_and_decides_the_same(monkeypatch):
+    """``removal_check.start(boxes)`` comes before the posterior (so the simulator's
+    control run can go on meanwhile), its callable after it; the decision is the one a
+    plain callable check gives."""
+    import prsr.decision.recommended as module
+    from prsr.sim.detected import DetectedRemovalCheck
+
+    rng = np.random.default_rng(3)
+    boxes = [Box(CARTON, (x, 2.0, z)) for x in (-0.9, -0.45, 0.0, 0.45) for z in (0.2, 0.6)]
+    P = rng.uniform(0.0, 0.3, (8, 8))
+    events = []
+    sampler = module.sample_posterior
+
+    def sampled(*args, **kwargs):
+        events.append("sample")
+        return sampler(*args, **kwargs)
+
+    monkeypatch.setattr(module, "sample_posterior", sampled)
+    real = DetectedRemovalCheck(workers=2)
+
+    class Started:
+        def __call__(self, boxes, candidates, *, random_state=None):
+            raise AssertionError("a check with start is not called directly")
+
+        def start(self, boxes):
+            events.append("start")
+            check = real.start(boxes)
+            return lambda tested, random_state=None: events.append("check") or check(tested)
+
+    opts = {"method": "mcmc", "num_samples": 200}
+    ahead = RecommendedDecisionMaker(removal_check=Started(), **opts).decide(
+        P, boxes, random_state=1
+    )
+    assert events == ["start", "sample", "check"]
+    plain = RecommendedDecisionMaker(
+        removal_check=lambda b, c, random_state=None: real(b, c), **opts
+    ).decide(P, boxes, random_state=1)
+    assert np.nanmax(plain.physics_movers) >= 1  # bottom boxes carry the top ones
+    np.testing.assert_array_equal(ahead.physics_movers, plain.physics_movers)
+    assert ahead.action == plain.action
