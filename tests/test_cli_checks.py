@@ -73,6 +73,13 @@ def _two_boxes():
     ]
 
 
+def _in_millimetres(boxes):
+    return [
+        {**b, "size": [1000 * v for v in b["size"]], "position": [1000 * v for v in b["position"]]}
+        for b in boxes
+    ]
+
+
 def _model_of_20_features(tmp_path) -> str:
     """A model file as another prsr (or a hand-made script) could write: 20 columns."""
     import prsr.learning.model_file as C
@@ -133,6 +140,10 @@ CASES = {
     "decide: 65 boxes, over the sampler's 64": (
         lambda t: ["decide", _scene(t, _grid_boxes(65)), "--points", _cloud(t)],
         ["65 boxes", "at most 64"],
+    ),
+    "decide: a scene in millimetres, no cloud, before features": (
+        lambda t: ["decide", _scene(t, _in_millimetres(_two_boxes()))],
+        ["box 'A'", "600 m long", "millimetres", "--allow-outside"],
     ),
     "decide: 2000 boxes with a cloud, before features": (
         lambda t: ["decide", _scene(t, _grid_boxes(2000)), "--points", _cloud(t, 20_000)],

@@ -140,6 +140,46 @@ def test_domain_warnings_in_report_and_on_stderr(capsys, tmp_path):
     assert json.loads(out)["domain_warnings"] == [] and "warning" not in err
 
 
+def test_without_a_cloud_the_boxes_are_still_checked_against_the_training_domain(capsys, tmp_path):
+    odd = json.loads(json.dumps(SCENE))
+    odd["boxes"][2]["size"] = [0.5, 0.35, 0.25]  # a carton unlike the training types
+    scene = tmp_path / "odd.json"
+    scene.write_text(json.dumps(odd))
+    code, out, err = run_cli(capsys, scene)
+    assert code == 0, err
+    report = json.loads(out)
+    # the missing cloud is said once, by the input checks; the odd carton by the domain
+    assert [w["kind"] for w in report["domain_warnings"]] == ["box_size"]
+    assert report["domain_warnings"][0]["boxes"] == ["side"]
+    assert any("no point cloud given" in w for w in report["input"]["warnings"])
+    assert f"warning: {report['domain_warnings'][0]['message']}" in err
+    scene.write_text(json.dumps(SCENE))  # training cartons: no domain warning
+    code, out, err = run_cli(capsys, scene)
+    assert code == 0 and json.loads(out)["domain_warnings"] == [], err
+
+
+def test_a_scene_in_millimetres_is_refused_and_allowed_with_a_warning(capsys, tmp_path):
+    mm = json.loads(json.dumps(SCENE))
+    for b in mm["boxes"]:
+        b["size"] = [1000 * v for v in b["size"]]
+        b["position"] = [1000 * v for v in b["position"]]
+    scene = tmp_path / "mm.json"
+    scene.write_text(json.dumps(mm))
+    code, out, err = run_cli(capsys, scene, "--probabilities", _p_file(tmp_path))
+    assert code == 2 and out == ""
+    assert "box 'base' (boxes[0]) is 600 m long" in err and "3 boxes are over 12.1 m" in err
+    code, out, err = run_cli(capsys, scene, "--probabilities", _p_file(tmp_path), "--allow-outside")
+    assert code == 0, err
+    (warning,) = [w for w in json.loads(out)["input"]["warnings"] if "600 m long" in w]
+    assert warning.endswith("Allowed by --allow-outside.")
+
+
+def _p_file(tmp_path):
+    path = tmp_path / "P.npy"
+    np.save(path, P_TEST)
+    return path
+
+
 @pytest.mark.parametrize("suffix", [".png", ".svg", ".pdf"])
 def test_figure_by_extension(capsys, tmp_path, files, suffix):
     scene, P = files

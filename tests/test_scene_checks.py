@@ -94,6 +94,18 @@ def test_frame_bounds_and_tolerance():
         assert face in warnings[0] and "Allowed by --allow-outside" in warnings[0]
 
 
+def test_a_box_longer_than_any_container_is_refused_as_a_unit_mistake():
+    carton = Box((0.6, 0.4, 0.4), (0.0, 3.0, 0.2))
+    longest = Box((12.0, 2.3, 2.6), (0.0, 6.1, 1.3))  # a 40-ft container's load: allowed
+    assert checks.check_scene(_scene(longest)) == ((), [])
+    in_mm = Box((600.0, 400.0, 400.0), (0.0, 3000.0, 200.0))
+    with pytest.raises(SceneError, match=r"box 'b1' \(boxes\[1\]\) is 600 m long") as err:
+        checks.check_scene(_scene(carton, in_mm))
+    assert "millimetres" in str(err.value) and "--allow-outside" in str(err.value)
+    _, warnings = checks.check_scene(_scene(carton, in_mm), allow_outside=True)
+    assert "600 m long" in warnings[0] and "Allowed by --allow-outside" in warnings[0]
+
+
 def re_escape(text):
     import re
 

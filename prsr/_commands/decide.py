@@ -67,7 +67,7 @@ def register(subparsers) -> None:
         "--allow-outside",
         action="store_true",
         help="decide even if a box lies below the floor, in front of the door or outside the "
-        "scene's frame (a warning instead of an error)",
+        "scene's frame, or is longer than any container (a warning instead of an error)",
     )
     p.add_argument(
         "--allow-overlap",
@@ -189,8 +189,9 @@ def run(args: argparse.Namespace) -> int:
         if args.points is not None:
             points, dropped = load_points(args.points, return_dropped=True)
         warnings += check_cloud(scene, points, dropped)
-        if points is not None:  # without a cloud check_cloud has said all there is
-            outside = _domain_warnings(scene.boxes, points, scene.ids)
+        outside = _domain_warnings(scene.boxes, points, scene.ids)
+        if points is None:  # check_cloud has said that there is no cloud
+            outside = [w for w in outside if w.kind != "cloud_empty"]
         points = np.zeros((0, 3)) if points is None else points
         num_points = len(points)
         P = _probabilities_from_points(scene.boxes, points, say)

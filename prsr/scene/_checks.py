@@ -5,8 +5,10 @@ across the container, y from the door, y = 0, inward; z up with the floor top at
 z = 0; quaternions (x, y, z, w)).  Nothing in a file says whether it really is in
 that frame, so these checks look for the marks a wrong frame or unit leaves:
 
-- a box below the floor or in front of the door, or (with the scene's ``frame``)
-  through a wall or the roof: an error naming the box (``allow_outside`` opts out);
+- a box longer than any shipping container (:data:`MAX_BOX_EXTENT`, sizes in
+  millimetres or centimetres?), below the floor or in front of the door, or (with
+  the scene's ``frame``) through a wall or the roof: an error naming the box
+  (``allow_outside`` opts out);
 - two boxes that interpenetrate by more than :data:`OVERLAP_TOLERANCE`: an error
   naming the pair and the depth (``allow_overlap`` opts out); every overlap
   deeper than :data:`OVERLAP_REPORT` is reported;
@@ -41,6 +43,10 @@ OVERLAP_TOLERANCE = 0.02
 #: Overlaps deeper than this (metres) are listed in the report; shallower ones are
 #: boxes that touch.
 OVERLAP_REPORT = 1e-3
+
+#: No carton in a shipping container is longer than this (metres: the inside of a 40-ft
+#: ISO container is 12.03 m long); a longer box is a mark of millimetres or centimetres.
+MAX_BOX_EXTENT = 12.1
 
 #: Warn when the lowest box's bottom is higher than this above the floor (metres).
 FLOATING_HEIGHT = 1.0
@@ -181,7 +187,8 @@ def check_scene(
     ----------
     scene : prsr.io.Scene
     allow_outside : bool, default False
-        Turn the error for a box outside the container into a warning.
+        Turn the error for a box outside the container, or longer than any
+        container (:data:`MAX_BOX_EXTENT`), into a warning.
     allow_overlap : bool, default False
         Turn the error for boxes that interpenetrate by more than
         ``overlap_tolerance`` into a warning.
@@ -199,8 +206,9 @@ def check_scene(
     Raises
     ------
     SceneError
-        For the first box outside the container or the deepest overlap past the
-        tolerance; the message names the box(es) and the opt-out.
+        For the first box longer than any container, the first box outside the
+        container, or the deepest overlap past the tolerance; the message names the
+        box(es) and the opt-out.
 
     Examples
     --------
@@ -219,6 +227,26 @@ Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
     """
     prefix = f"{source}: " if source else ""
     warnings: list[str] = []
+
+    huge = [k for k, b in enumerate(scene.boxes) if max(b.size) > MAX_BOX_EXTENT]
+    if huge:
+        k = huge[0]
+        size = [round(float(v), 4) for v in scene.boxes[k].size]
+        message = (
+            f"{_name(scene, k)} is {max(size):.4g} m long (size {size}"
+            + (f"; {len(huge)} boxes are over {MAX_BOX_EXTENT:g} m" if len(huge) > 1 else "")
+            + f"), longer than any shipping container's inside ({MAX_BOX_EXTENT:g} m)."
+        )
+        hint = (
+            " Are the sizes and positions in millimetres or centimetres? prsr reads metres "
+            "(divide by 1000 or 100; docs/schema.md)."
+        )
+        if not allow_outside:
+            raise SceneError(
+                f"{prefix}{message}{hint} Fix the boxes, or pass --allow-outside "
+                "(allow_outside=True) to decide anyway."
+            )
+        warnings.append(f"{message} Allowed by --allow-outside.")
 
     outside = _outside(scene, FRAME_TOLERANCE)
     if outside:
