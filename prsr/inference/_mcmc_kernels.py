@@ -49,7 +49,10 @@ NODE_MOVED = 12
 REVERSE_TRIED = 13  # module reversal proposals with a module of two or more objects
 REVERSE_CHANGED = 14  # ... of which the module had edges to reverse
 REVERSE_ACCEPTED = 15
-NUM_COUNTERS = 16
+LOCAL_TRIED = 16  # local single-object reinsertion proposals (not among NODE_TRIED)
+LOCAL_ACCEPTED = 17
+LOCAL_MOVED = 18
+NUM_COUNTERS = 19
 
 # Move sets (bit flags) of the kernels.
 MOVE_GIBBS = 1
@@ -704,7 +707,7 @@ def reinsert(succ, pred, p_on, p_off, n, full, s, counts, order, members, whole_
         t = order[a]
         order[a] = order[b]
         order[b] = t
-    slot = CLASS_TRIED if whole_class else NODE_TRIED
+    slot = CLASS_TRIED if whole_class else (LOCAL_TRIED if local else NODE_TRIED)
     counts[slot] += 1
     L_old = pred[x] & outside
     U_old = succ[x] & outside

@@ -236,6 +236,8 @@ def _acceptance(counts: np.ndarray) -> dict:
         "class_reinsert_moved": _rate(c[K.CLASS_MOVED], c[K.CLASS_TRIED]),
         "node_reinsert": _rate(c[K.NODE_ACCEPTED], c[K.NODE_TRIED]),
         "node_reinsert_moved": _rate(c[K.NODE_MOVED], c[K.NODE_TRIED]),
+        "local_reinsert": _rate(c[K.LOCAL_ACCEPTED], c[K.LOCAL_TRIED]),
+        "local_reinsert_moved": _rate(c[K.LOCAL_MOVED], c[K.LOCAL_TRIED]),
         "reverse": _rate(c[K.REVERSE_ACCEPTED], c[K.REVERSE_CHANGED]),
         "reverse_nontrivial": _rate(c[K.REVERSE_CHANGED], c[K.REVERSE_TRIED]),
     }

@@ -156,3 +156,25 @@ def test_the_sampler_with_local_reinsertions_matches_exact_inference():
                             random_state=2)  # fmt: skip
     exact = exact_posterior(P).marginals
     assert np.abs(post.marginals - exact).max() < 0.02
+
+
+def test_local_and_full_reinsertions_are_counted_apart():
+    n = 6
+    P = _sparse_P(n, 1)
+    model = world_model_of(P)
+    full, pick, near = np.uint64((1 << n) - 1), K.pick_weights(model.P), K.near_masks(P)
+    order, members = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    state = np.random.default_rng(0).integers(1, 2**63, size=4, dtype=np.uint64)
+    succ, pred = (m.copy() for m in K.masks_from_world(np.zeros((n, n), dtype=bool)))
+    counts = np.zeros(K.NUM_COUNTERS, dtype=np.int64)
+    for local, tries in ((True, 30), (False, 20)):
+        for _ in range(tries):
+            K.reinsert(succ, pred, model.p_on, model.p_off, n, full, state, counts, order,
+                       members, K._NODE, np.empty(2 * n), pick, near, np.bool_(local))  # fmt: skip
+    assert counts[K.LOCAL_TRIED] == 30 and counts[K.NODE_TRIED] == 20
+    assert 0 < counts[K.LOCAL_ACCEPTED] <= 30 and 0 < counts[K.NODE_ACCEPTED] <= 20
+    assert counts[K.LOCAL_MOVED] <= counts[K.LOCAL_ACCEPTED]
+    # the sampler reports both rates; both kinds run in the default kernel
+    rates = sample_posterior(P, num_samples=200, random_state=0).diagnostics["acceptance"]
+    assert 0 < rates["local_reinsert"] <= 1 and 0 < rates["node_reinsert"] <= 1
+    assert 0 <= rates["local_reinsert_moved"] <= rates["local_reinsert"]
