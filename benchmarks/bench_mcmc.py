@@ -509,10 +509,7 @@ def hard_rounds(before):
                     if "path" in r:
                         assert os.path.realpath(r["path"]).startswith(os.path.realpath(path)), r
                         continue
-                    key = (r["case"], r["seed"])
-                    if version in rows.get(key, {}):  # a later turn: its own row
-                        key = (r["case"], f"{r['seed']}'")
-                    rows.setdefault(key, {})[version] = r
+                    rows.setdefault((r["case"], r["seed"]), {})[version] = r
     for version, _ in versions:
         rounds = [by[version]["rounds"] for by in rows.values()]
         bad = sum(by[version]["rhat"] > 1.01 for by in rows.values())
