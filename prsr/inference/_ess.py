@@ -13,6 +13,8 @@ diagnostics cost about 6 s of compilation before the first decision).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.fft
 
@@ -122,11 +124,19 @@ def _diagonal_sums(seg: np.ndarray, d: int) -> np.ndarray:
     segment d further; its diagonal j - i = r holds the pairs at lag d L + r.
     """
     q, _, s, lags = seg.shape
-    out = np.zeros((q, 2 * lags - 1))
-    if d < s:
-        prod = np.matmul(seg[:, :, : s - d].swapaxes(2, 3), seg[:, :, d:]).sum(axis=1)
-        for r in range(1 - lags, lags):
-            out[:, lags - 1 + r] = np.trace(prod, offset=r, axis1=1, axis2=2)
+    if d >= s:
+        return np.zeros((q, 2 * lags - 1))
+    prod = np.matmul(seg[:, :, : s - d].swapaxes(2, 3), seg[:, :, d:]).sum(axis=1)
+    return prod.reshape(q, lags * lags) @ _diagonals(lags)
+
+
+@functools.cache
+def _diagonals(lags: int) -> np.ndarray:
+    """(L L, 2 L - 1) 0/1 matrix: entry (i, j) of an L x L matrix, flattened, to column
+    L - 1 + j - i, so that a product with it sums each diagonal of the matrix."""
+    i, j = np.divmod(np.arange(lags * lags), lags)
+    out = np.zeros((lags * lags, 2 * lags - 1))
+    out[np.arange(lags * lags), lags - 1 + j - i] = 1.0
     return out
 
 
