@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint docs bench reproduction clean
+.PHONY: demo test test-fast lint docs bench reproduction clean clean-cache
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -54,3 +54,8 @@ reproduction: $(STAMP)
 
 clean:
 	rm -rf $(VENV) site build *.egg-info
+
+# numba checks a cached function against its own file only: after editing a kernel that
+# another file's kernels call (_mcmc_kernels.py, from _tempering.py), drop the cache.
+clean-cache:
+	find prsr -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -192,7 +192,10 @@ def test_counters_are_those_of_rung_0_and_swaps_are_counted_per_pair():
     run = _run(P, tempering=4, **kwargs)
     sweeps = 500
     moves = 2  # ceil(6 / 4)
-    assert np.all(run.counts[:, K.NODE_TRIED] == sweeps * moves)  # one rung's proposals
+    # one rung's proposals: round 0 of a sweep re-places the object among all, round 1
+    # among its near objects (K.LOCAL_EVERY > 2)
+    assert np.all(run.counts[:, K.NODE_TRIED] == sweeps)
+    assert np.all(run.counts[:, K.LOCAL_TRIED] == sweeps * (moves - 1))
     swaps = run.rungs.swaps
     assert swaps.shape == (2, 3, 2)
     # even sweeps try pairs (0, 1), (2, 3); odd sweeps (1, 2)
