@@ -234,3 +234,25 @@ def test_bad_view_options_exit_2_before_any_work(
     assert code == 2 and out == ""
     assert err.startswith("prsr decide: error: ") and fragment in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_nonzero_diagonal_of_the_users_p_is_ignored_with_a_warning(capsys, tmp_path, files):
+    from prsr.io import load_probabilities
+
+    shifted = P_TEST.copy()
+    shifted[1, 1], shifted[2, 2] = 0.8, 0.3
+    path = tmp_path / "P.npy"
+    np.save(path, shifted)
+    P, diagonal = load_probabilities(path, n=3, return_diagonal=True)
+    np.testing.assert_array_equal(np.diag(P), 0.0)
+    np.testing.assert_array_equal(diagonal, [0.0, 0.8, 0.3])
+    code, out, err = run_cli(capsys, tmp_path / "scene.json", "--probabilities", path)
+    assert code == 0, err
+    report = json.loads(out)
+    (warning,) = [w for w in report["input"]["warnings"] if "diagonal" in w]
+    assert "2 of its 3 entries are not 0 ('top': 0.8, 'side': 0.3)" in warning
+    assert f"warning: {warning}" in err
+    np.save(path, P_TEST)  # a zero diagonal: no such warning, the same decision
+    code, out2, err = run_cli(capsys, tmp_path / "scene.json", "--probabilities", path)
+    assert code == 0 and "diagonal" not in err
+    assert json.loads(out2)["chosen"] == report["chosen"]

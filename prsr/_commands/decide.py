@@ -132,6 +132,20 @@ def _probabilities_from_points(boxes, points, say):
     return support_probabilities(list(boxes), points)
 
 
+def _diagonal_warning(diagonal, ids, source) -> list:
+    """A warning when the user's P has a nonzero diagonal (ignored: is it shifted?)."""
+    odd = [k for k, v in enumerate(diagonal) if not v == 0]  # NaN too
+    if not odd:
+        return []
+    shown = ", ".join(f"{ids[k]!r}: {diagonal[k]:.3g}" for k in odd[:5])
+    more = f" and {len(odd) - 5} more" if len(odd) > 5 else ""
+    return [
+        f"{source}: the diagonal is ignored (a box does not support itself), but {len(odd)} of "
+        f"its {len(ids)} entries are not 0 ({shown}{more}): are the rows or columns shifted, "
+        "or in another order than the scene's boxes?"
+    ]
+
+
 def _domain_warnings(boxes, points, ids) -> list:
     """Where the scene lies outside the default classifier's training data."""
     from ..learning._domain import domain_warnings, training_domain
@@ -183,8 +197,9 @@ def run(args: argparse.Namespace) -> int:
     num_points, dropped, points, outside = None, 0, None, []
     say = (lambda _: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     if args.probabilities is not None:
-        P = load_probabilities(args.probabilities, n=len(scene))
+        P, diagonal = load_probabilities(args.probabilities, n=len(scene), return_diagonal=True)
         source = str(args.probabilities)
+        warnings += _diagonal_warning(diagonal, scene.ids, source)
     else:
         if args.points is not None:
             points, dropped = load_points(args.points, return_dropped=True)

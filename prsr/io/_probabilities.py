@@ -11,7 +11,7 @@ from ..exceptions import InvalidInputError
 from ._points import read_numpy_points
 
 
-def load_probabilities(path, n: int | None = None) -> np.ndarray:
+def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = False):
     """Read a support-probability matrix ``P`` (``P[i, j]`` = P(i supports j)).
 
     Parameters
@@ -22,10 +22,15 @@ def load_probabilities(path, n: int | None = None) -> np.ndarray:
     n : int, optional
         Expected number of boxes; the matrix must then be (n, n).
 
+    return_diagonal : bool, default False
+        Also return the file's diagonal as read (ignored: a box does not support
+        itself; nonzero values may mean a shifted or mislabelled matrix).
+
     Returns
     -------
     ndarray of shape (n, n)
-        Validated, float64, diagonal set to 0.
+        Validated, float64, diagonal set to 0; with ``return_diagonal``, the pair
+        (P, diagonal as read).
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -51,4 +56,6 @@ def load_probabilities(path, n: int | None = None) -> np.ndarray:
             f"{path}: the probability matrix must be ({n}, {n}), one row and column per box "
             f"of the scene in file order; got shape {P.shape}."
         )
+    if return_diagonal:
+        return P, np.diagonal(np.asarray(arr, dtype=np.float64)).copy()
     return P
