@@ -35,3 +35,17 @@ def test_non_finite_row_is_reported_with_its_index():
 def test_unconvertible_input_names_its_type():
     with pytest.raises(InvalidInputError, match="could not convert a dict"):
         check_points({"x": 1})
+
+
+def test_no_cloud_as_none_names_the_empty_cloud_to_pass():
+    from prsr import Box
+    from prsr.policies import recommended
+
+    with pytest.raises(
+        InvalidInputError, match=r"got None\. With no cloud, pass .*zeros\(\(0, 3\)\)"
+    ):
+        check_points(None)
+    boxes = [Box((0.6, 0.4, 0.4), (0.0, 2.0, 0.2))]
+    with pytest.raises(InvalidInputError, match="got None"):  # what a user of choose() sees
+        recommended().choose(boxes, None)
+    assert recommended().choose(boxes, np.zeros((0, 3))).action == 0

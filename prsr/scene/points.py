@@ -23,6 +23,11 @@ def check_points(points, name: str = "points") -> np.ndarray:
     >>> check_points([[0, 0, 1]]).shape
     (1, 3)
     """
+    if points is None:
+        raise InvalidInputError(
+            f"{name} must be an (N, 3) array of x, y, z coordinates in metres; got None. With "
+            "no cloud, pass an empty one, np.zeros((0, 3)) (the density features are then 0)."
+        )
     try:
         arr = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError):
