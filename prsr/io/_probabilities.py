@@ -21,7 +21,6 @@ def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = Fa
         (comma-separated rows).
     n : int, optional
         Expected number of boxes; the matrix must then be (n, n).
-
     return_diagonal : bool, default False
         Also return the file's diagonal as read (ignored: a box does not support
         itself; nonzero values may mean a shifted or mislabelled matrix).
