@@ -4,8 +4,8 @@ pybullet holds the GIL while it steps, so runs that do not depend on each other
 (the candidate removals of :class:`prsr.sim.detected.DetectedRemovalCheck`) go to
 other processes to use more than one core (:func:`run_spread`), and a run whose result
 is needed later can begin in a worker while this process works on (:class:`Ahead`: the
-check's control run while the decision maker samples).  The pool is made on first use and kept
-for the process's later calls (started by ``fork`` where there is one: a child
+check's control run while the decision maker samples).  The pool is made on first use
+and kept for the process's later calls (started by ``fork`` where there is one: a child
 inherits the imported simulator and is ready in milliseconds).  Every run is
 deterministic and builds its own empty world (:mod:`prsr.sim._world`), so where it
 runs does not change its bits.

@@ -217,9 +217,7 @@ class DetectedRemovalCheck:
 
         def check(candidates, random_state=None):  # noise-free: random_state unread
             idx = _candidates(candidates, len(boxes))
-            ends, held = control.result()
-            start = [b if h else e for b, e, h in zip(scene, ends, held, strict=True)]
-            return self._counted(start, idx, counts, held)
+            return self._movers(scene, idx, counts, len(boxes), control.result())
 
         return check
 
@@ -293,9 +291,11 @@ class DetectedRemovalCheck:
         return ends, disp, rot
 
     def _movers(
-        self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray, n_detected: int
-    ) -> np.ndarray:
-        ends, held = self._control(boxes, n_detected)
+        self, boxes: list[Box], candidates: np.ndarray, counts: np.ndarray, n_detected: int,
+        control=None,
+    ) -> np.ndarray:  # fmt: skip
+        """The candidates' movers; ``control``: the control run's result if already run."""
+        ends, held = self._control(boxes, n_detected) if control is None else control
         start = [b if h else e for b, e, h in zip(boxes, ends, held, strict=True)]
         return self._counted(start, candidates, counts, held)
 
