@@ -42,5 +42,9 @@ class ConvergenceWarning(UserWarning):
     """A sampler run did not converge (split R-hat above its threshold)."""
 
 
+class SceneWarning(UserWarning):
+    """A scene is decided, but something in it looks wrong (e.g. sizes in millimetres)."""
+
+
 class ModelVersionWarning(UserWarning):
     """A saved model was written by another version of prsr or scikit-learn."""

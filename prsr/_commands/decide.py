@@ -12,9 +12,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from ..exceptions import InvalidInputError, PrsrError
+from ..exceptions import InvalidInputError, PrsrError, SceneWarning
 
 HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
 
@@ -162,6 +163,14 @@ def _domain_warnings(boxes, points, ids) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
+    with warnings.catch_warnings():
+        # check_scene has refused, or under --allow-outside reported, every box too long
+        # for metres: the library's SceneWarning would say it a second time
+        warnings.simplefilter("ignore", SceneWarning)
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..decision import decide
@@ -188,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     _check_size(len(scene), args.method)
     options = _sampler_options(args, len(scene))
-    overlaps, warnings = check_scene(
+    overlaps, notes = check_scene(
         scene,
         allow_outside=args.allow_outside,
         allow_overlap=args.allow_overlap,
@@ -199,11 +208,11 @@ def run(args: argparse.Namespace) -> int:
     if args.probabilities is not None:
         P, diagonal = load_probabilities(args.probabilities, n=len(scene), return_diagonal=True)
         source = str(args.probabilities)
-        warnings += _diagonal_warning(diagonal, scene.ids, source)
+        notes += _diagonal_warning(diagonal, scene.ids, source)
     else:
         if args.points is not None:
             points, dropped = load_points(args.points, return_dropped=True)
-        warnings += check_cloud(scene, points, dropped)
+        notes += check_cloud(scene, points, dropped)
         outside = _domain_warnings(scene.boxes, points, scene.ids)
         if points is None:  # check_cloud has said that there is no cloud
             outside = [w for w in outside if w.kind != "cloud_empty"]
@@ -211,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
         num_points = len(points)
         P = _probabilities_from_points(scene.boxes, points, say)
         source = "classifier"
-    checks = InputCheck(num_points, dropped, overlaps, tuple(warnings))
+    checks = InputCheck(num_points, dropped, overlaps, tuple(notes))
     if not args.quiet:  # before inference, which may take a while
         for warning in checks.warnings:
             print(f"prsr decide: warning: {warning}", file=sys.stderr)

@@ -3,7 +3,8 @@
 :class:`prsr.decision.recommended.RecommendedDecisionMaker` starts its removal check
 before it samples (:func:`started_check`), tests a few candidates with it
 (:func:`removal_candidates`) and chooses among them by
-:func:`tested_scores`, the highest of those tied within the returned tolerance.
+:func:`tested_scores`, the highest of those tied within the returned tolerance
+(:func:`highest_tied`).
 """
 
 from __future__ import annotations
@@ -13,11 +14,33 @@ from functools import partial
 import numpy as np
 
 from ..exceptions import InvalidInputError
+from ..inference.posterior import argmin_cost
 
 #: What decides among the tested candidates (``physics_rule``): the least
 #: :math:`C_j + w\,m_j` ("score"), or the highest whose check moves at most
 #: ``still_threshold`` boxes, else the least score ("highest-still").
 PHYSICS_RULES = ("score", "highest-still")
+
+
+def check_physics_options(removal_check, risk_model, physics_rule) -> None:
+    """Refuse a risk model or a physics rule that the maker's other options cannot serve."""
+    if risk_model is not None and (removal_check is None or not hasattr(risk_model, "predict")):
+        raise InvalidInputError(
+            "risk_model must be a fitted removal risk with predict() (prsr.learning."
+            "removal_risk.load_default_removal_risk()), and reads the removal check's "
+            f"movers; got {type(risk_model).__name__} with removal_check="
+            f"{type(removal_check).__name__}. Pass both, or neither."
+        )
+    if physics_rule not in PHYSICS_RULES:
+        raise InvalidInputError(
+            f"physics_rule must be one of {PHYSICS_RULES}; got {physics_rule!r}."
+        )
+    if physics_rule != "score" and (removal_check is None or risk_model is not None):
+        raise InvalidInputError(
+            f"physics_rule={physics_rule!r} decides by the removal check's movers: it needs "
+            f"a removal_check and no risk_model; got removal_check="
+            f"{type(removal_check).__name__}, risk_model={type(risk_model).__name__}."
+        )
 
 
 def removal_candidates(costs, boxes, physics_candidates: int, height_candidates: int = 0):
@@ -100,3 +123,13 @@ def _only(score, tested, keep) -> float:
     score[tested] = np.inf
     score[keep] = 0.0
     return 1.0
+
+
+def highest_tied(score: np.ndarray, boxes, tolerance: float) -> int:
+    """The box of least ``score``; among those within ``tolerance`` of it, the highest (by
+    centre; the lowest index of equally high ones).  ``tolerance`` 0: the paper's ties."""
+    if tolerance == 0:
+        return argmin_cost(score)
+    tied = np.flatnonzero(score <= float(score.min()) + tolerance)
+    heights = np.array([boxes[int(k)].position[2] for k in tied])
+    return int(tied[np.argmax(heights)])

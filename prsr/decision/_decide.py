@@ -35,6 +35,33 @@ def choose_method(n: int, method: str = "auto") -> str:
     return method
 
 
+def check_decidable(n: int, method: str = "auto") -> None:
+    """Refuse n objects too many for ``method``, with the error its inference would raise.
+
+    For the decision makers, which check this before they compute any feature.
+
+    >>> check_decidable(64)
+    >>> check_decidable(9, "exact")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.TooLargeError: exact inference enumerates every consistent world and \
+stops at n = 8 (642,779,354 worlds); got n = 9. Use method='mcmc' (prsr.sample_posterior) \
+for larger sets.
+    """
+    chosen = choose_method(n, method)
+    if chosen == "exact":
+        from ..inference.exact import MAX_EXACT_N as limit
+        from ..inference.exact import _too_large_for_exact as too_large
+    elif chosen == "pyro":
+        from ..inference.pyro_model import MAX_PYRO_N as limit
+        from ..inference.pyro_model import _too_large as too_large
+    else:
+        from ..inference._starts import too_large_for_sampler as too_large
+        from ..inference.mcmc import MAX_N as limit
+    if n > limit:
+        raise too_large(n)
+
+
 def decide(
     P,
     method: str = "auto",

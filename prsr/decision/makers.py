@@ -92,9 +92,14 @@ class ProbabilityDecisionMaker(DecisionMaker):
         return support_probabilities(boxes, check_points(points), self._get_classifier())
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
+        boxes = check_boxes(boxes)
+        self._check_decidable(len(boxes))  # before the features of every pair
         return self.choose_from_probabilities(
             self.probabilities(boxes, points), boxes, random_state=random_state
         )
+
+    def _check_decidable(self, n: int) -> None:
+        """Refuse a set of n boxes too large for this maker's inference (none by default)."""
 
     def choose_from_probabilities(self, P, boxes=None, *, random_state=None) -> Decision:
         """Choose from precomputed support probabilities.

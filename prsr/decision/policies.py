@@ -39,7 +39,7 @@ from ..inference.posterior import argmin_cost
 from ..learning.removal_risk import load_default_removal_risk
 from ..scene import check_boxes, check_points, check_support, true_costs
 from ..sim.detected import DetectedRemovalCheck, default_workers
-from ._decide import check_method, decide
+from ._decide import check_decidable, check_method, decide
 from ._result import Decision
 from .makers import DecisionMaker, ProbabilityDecisionMaker
 from .recommended import RecommendedDecisionMaker
@@ -117,6 +117,9 @@ class PayoffDecisionMaker(ProbabilityDecisionMaker):
             sampler = SamplerOptions.from_keywords(decide_options)
         self.sampler = sampler
         self.decide_options = decide_options
+
+    def _check_decidable(self, n: int) -> None:
+        check_decidable(n, self.method)
 
     def _choose(self, P, random_state) -> Decision:
         return decide(P, method=self.method, random_state=random_state, sampler=self.sampler)

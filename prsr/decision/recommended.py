@@ -67,13 +67,20 @@ from .._validation import check_probability_matrix, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
-from ..inference.posterior import argmin_cost
 from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
+from ..scene.geometry import warn_oversized
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
-from ._candidates import PHYSICS_RULES, removal_candidates, started_check, tested_scores
-from ._decide import METHODS, choose_method
+from ._candidates import (
+    PHYSICS_RULES,
+    check_physics_options,
+    highest_tied,
+    removal_candidates,
+    started_check,
+    tested_scores,
+)
+from ._decide import check_decidable, choose_method
 from ._result import Decision, RecommendedDecision
 from .evidence import check_nonnegative, impossible_support, unseen_load
 from .makers import ProbabilityDecisionMaker
@@ -86,6 +93,15 @@ __all__ = [
     "removal_candidates",
     "unseen_load",
 ]
+
+
+def _plain(d: RecommendedDecision) -> Decision:
+    """What ``choose`` returns: the action, the costs minimised and P after the hard factors."""
+    return Decision(action=d.action, expected_costs=d.expected_costs, P=d.P)
+
+
+#: The inference methods of the recommended maker (:func:`prsr.decide`'s but "pyro").
+_METHODS = ("auto", "exact", "mcmc")
 
 
 class RecommendedDecisionMaker(ProbabilityDecisionMaker):
@@ -201,8 +217,10 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         for name, flag in flags:
             if not isinstance(flag, bool):
                 raise InvalidInputError(f"{name} must be True or False; got {flag!r}.")
-        if method not in METHODS:
-            raise InvalidInputError(f"method must be one of {METHODS}; got {method!r}.")
+        if method not in _METHODS:
+            raise InvalidInputError(
+                f"method must be one of {_METHODS}; got {method!r} ('pyro': PayoffDecisionMaker)."
+            )
         self.rule_out_above = rule_out_above
         self.use_unseen_load = use_unseen_load
         self.tie_tolerance = check_nonnegative("tie_tolerance", tie_tolerance)
@@ -240,24 +258,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         self.phantoms = phantoms
         self.phantom_weight = check_nonnegative("phantom_weight", phantom_weight)
         self.phantom_options = check_phantom_options(**(phantom_options or {}))
-        if risk_model is not None and (removal_check is None or not hasattr(risk_model, "predict")):
-            raise InvalidInputError(
-                "risk_model must be a fitted removal risk with predict() (prsr.learning."
-                "removal_risk.load_default_removal_risk()), and reads the removal check's "
-                f"movers; got {type(risk_model).__name__} with removal_check="
-                f"{type(removal_check).__name__}. Pass both, or neither."
-            )
+        check_physics_options(removal_check, risk_model, physics_rule)
         self.risk_model = risk_model
-        if physics_rule not in PHYSICS_RULES:
-            raise InvalidInputError(
-                f"physics_rule must be one of {PHYSICS_RULES}; got {physics_rule!r}."
-            )
-        if physics_rule != "score" and (removal_check is None or risk_model is not None):
-            raise InvalidInputError(
-                f"physics_rule={physics_rule!r} decides by the removal check's movers: it needs "
-                f"a removal_check and no risk_model; got removal_check="
-                f"{type(removal_check).__name__}, risk_model={type(risk_model).__name__}."
-            )
         self.physics_rule = physics_rule
         self.still_threshold = check_nonnegative("still_threshold", still_threshold)
         self.risk_threshold = check_nonnegative("risk_threshold", risk_threshold)
@@ -268,10 +270,10 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = check_boxes(boxes)
+        self._check_decidable(len(boxes))  # before the features of every pair
         points = check_points(points)
-        return self.choose_from_probabilities(
-            self.probabilities(boxes, points), boxes, points=points, random_state=random_state
-        )
+        P = self.probabilities(boxes, points)  # warns once if the sizes are not metres
+        return _plain(self._decide(P, boxes, points, random_state, None))
 
     def choose_from_probabilities(
         self, P, boxes=None, *, points=None, random_state=None, bounds=None
@@ -287,7 +289,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             probabilities after the hard factors.
         """
         d = self.decide(P, boxes, points=points, random_state=random_state, bounds=bounds)
-        return Decision(action=d.action, expected_costs=d.expected_costs, P=d.P)
+        return _plain(d)
 
     def decide(self, P, boxes=None, *, points=None, random_state=None, bounds=None):
         """The decision with its posterior, from support probabilities of the detected boxes.
@@ -310,12 +312,16 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         -------
         RecommendedDecision
         """
-        P = check_probability_matrix(P)
         if boxes is None:
             raise InvalidInputError(
                 "the recommended decision maker reads the boxes' geometry: pass boxes= with P."
             )
         boxes = check_boxes(boxes)
+        warn_oversized(boxes)
+        return self._decide(P, boxes, points, random_state, bounds)
+
+    def _decide(self, P, boxes, points, random_state, bounds) -> RecommendedDecision:
+        P = check_probability_matrix(P)
         n = P.shape[0]
         if len(boxes) != n:
             raise InvalidInputError(
@@ -371,7 +377,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 risk_weight=self.risk_weight,
             )  # fmt: skip
         return RecommendedDecision(
-            action=self._tie_broken(score, boxes, tolerance),
+            action=highest_tied(score, boxes, tolerance),
             expected_costs=costs,
             posterior=posterior,
             method=method,
@@ -381,13 +387,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             removal_risk=risk,
         )
 
-    @staticmethod
-    def _tie_broken(score: np.ndarray, boxes, tolerance: float) -> int:
-        if tolerance == 0:
-            return argmin_cost(score)
-        tied = np.flatnonzero(score <= float(score.min()) + tolerance)
-        heights = np.array([boxes[int(k)].position[2] for k in tied])
-        return int(tied[np.argmax(heights)])  # first of the highest: lowest index
+    def _check_decidable(self, n: int) -> None:
+        check_decidable(n, self.method)
 
     def __repr__(self) -> str:
         return (

@@ -13,16 +13,17 @@ from ._mcmc_options import INITS
 from .model import WorldModel, as_world_model, is_consistent, transitive_closure
 
 
+def too_large_for_sampler(n: int) -> TooLargeError:
+    """The error of a set of n objects too large for the bit-set kernels."""
+    return TooLargeError(
+        f"the sampler's bit-set kernels hold at most {K.MAX_N} objects; got P of shape "
+        f"{(n, n)}. Split the scene into independent groups of at most {K.MAX_N} objects."
+    )
+
+
 def world_model_of(P) -> WorldModel:
     """``P`` as a :class:`WorldModel` the bit-set kernels can hold (n <= 64)."""
-
-    def too_large(n):
-        return TooLargeError(
-            f"the sampler's bit-set kernels hold at most {K.MAX_N} objects; got P of shape "
-            f"{(n, n)}. Split the scene into independent groups of at most {K.MAX_N} objects."
-        )
-
-    return as_world_model(P, max_n=K.MAX_N, too_large=too_large)
+    return as_world_model(P, max_n=K.MAX_N, too_large=too_large_for_sampler)
 
 
 def _greedy_world(model: WorldModel, pairs: np.ndarray, take: np.ndarray) -> np.ndarray:

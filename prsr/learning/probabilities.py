@@ -12,7 +12,7 @@ import numpy as np
 from sklearn.pipeline import Pipeline
 
 from ..exceptions import InvalidInputError, ModelFileError
-from ..scene.geometry import Box
+from ..scene.geometry import Box, warn_oversized
 from .features import (
     check_feature_params,
     ordered_pairs,
@@ -113,6 +113,7 @@ def support_probabilities(
     # a prsr pipeline predicts as it is; any other classifier with predict_proba (not
     # necessarily a scikit-learn estimator) reads the rows of the same PairFeatures
     boxes = list(boxes)
+    warn_oversized([b for b in boxes if isinstance(b, Box)])  # the rest: PairFeatures says
     n = len(boxes)
     P = np.zeros((n, n))
     scene = [(boxes, points)]

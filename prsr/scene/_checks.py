@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import SceneError
-from .geometry import overlapping_pairs
+from .geometry import MAX_BOX_EXTENT, overlapping_pairs
 
 #: Metres a box's bounding box may poke below the floor, in front of the door or
 #: (with a ``frame``) through a wall or the roof: registration error.
@@ -43,10 +43,6 @@ OVERLAP_TOLERANCE = 0.02
 #: Overlaps deeper than this (metres) are listed in the report; shallower ones are
 #: boxes that touch.
 OVERLAP_REPORT = 1e-3
-
-#: No carton in a shipping container is longer than this (metres: the inside of a 40-ft
-#: ISO container is 12.03 m long); a longer box is a mark of millimetres or centimetres.
-MAX_BOX_EXTENT = 12.1
 
 #: Warn when the lowest box's bottom is higher than this above the floor (metres).
 FLOATING_HEIGHT = 1.0

@@ -8,13 +8,18 @@ centre and ``orientation`` a unit quaternion in pybullet's (x, y, z, w) order.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
+from ..exceptions import InvalidInputError, SceneWarning
 
 _QUAT_TOL = 1e-6
+
+#: No carton in a shipping container is longer than this (metres: the inside of a 40-ft
+#: ISO container is 12.03 m long); a longer box is a mark of millimetres or centimetres.
+MAX_BOX_EXTENT = 12.1
 
 
 def _vector(value, name: str, length: int) -> tuple[float, ...]:
@@ -255,6 +260,29 @@ def overlapping_pairs(boxes, tol: float = 0.0) -> list[tuple[int, int, float, np
         if depth > tol:
             out.append((int(i), int(j), depth, axis))
     return out
+
+
+def warn_oversized(boxes) -> None:
+    """Warn (:class:`~prsr.exceptions.SceneWarning`) if a box is longer than :data:`MAX_BOX_EXTENT`.
+
+    Such a box is a mark of sizes in millimetres or centimetres: the features, the
+    cloud's evidence and the physics all read metres.  Called where the geometry is
+    first read (:func:`prsr.support_probabilities`, the recommended maker's
+    ``decide``), so that one decision warns once; ``prsr decide`` refuses such a scene
+    unless told ``--allow-outside``.
+    """
+    huge = [k for k, b in enumerate(boxes) if max(b.size) > MAX_BOX_EXTENT]
+    if huge:
+        size = [round(v, 4) for v in boxes[huge[0]].size]
+        warnings.warn(
+            f"boxes[{huge[0]}] is {max(size):.4g} m long (size {size}"
+            + (f"; {len(huge)} boxes are over {MAX_BOX_EXTENT:g} m" if len(huge) > 1 else "")
+            + f"), longer than any shipping container's inside ({MAX_BOX_EXTENT:g} m). Are "
+            "the sizes and positions in millimetres or centimetres? prsr reads metres "
+            "(divide by 1000 or 100); the decision's features are out of range.",
+            SceneWarning,
+            stacklevel=3,  # the caller of the public function that checked
+        )
 
 
 def check_boxes(boxes) -> list[Box]:

@@ -1,0 +1,93 @@
+"""What the Python API checks before it decides, as ``prsr decide`` does: sizes that are not
+metres (a warning) and sets too large for the inference (refused before any feature)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from prsr import Box
+from prsr.decision import makers
+from prsr.decision.recommended import RecommendedDecisionMaker
+from prsr.exceptions import InvalidInputError, SceneWarning, TooLargeError
+from prsr.learning.probabilities import support_probabilities
+from prsr.policies import PayoffDecisionMaker, recommended
+
+CARTON = (0.6, 0.4, 0.4)
+
+
+def _tower(scale=1.0, n=3):
+    return [
+        Box(tuple(scale * v for v in CARTON), (0.0, scale * 2.0, scale * (0.2 + 0.4 * k)))
+        for k in range(n)
+    ]
+
+
+def _cloud(boxes):
+    tops = [(b.position[0], b.position[1], b.aabb[5]) for b in boxes]
+    return np.array(tops, dtype=float)
+
+
+@pytest.mark.parametrize(
+    "maker",
+    [lambda: recommended(physics=False), PayoffDecisionMaker],
+    ids=["recommended", "payoff"],
+)
+def test_a_scene_in_millimetres_is_decided_with_a_warning_naming_the_box(maker):
+    boxes = _tower(1000.0)
+    with pytest.warns(SceneWarning, match=r"boxes\[0\] is 600 m long .*3 boxes are over 12\.1 m"):
+        maker().choose(boxes, _cloud(boxes), random_state=0)
+    with warnings.catch_warnings(record=True) as seen:  # the user's default filter
+        warnings.simplefilter("default")
+        maker().choose(boxes, _cloud(boxes), random_state=0)
+    messages = [str(w.message) for w in seen if w.category is SceneWarning]
+    assert len(messages) == 1, messages  # once, though several steps check the boxes
+    assert "millimetres or centimetres" in messages[0]
+    # the same scene in metres: no warning (the suite turns warnings into errors)
+    maker().choose(_tower(), _cloud(_tower()), random_state=0)
+
+
+def test_support_probabilities_warns_about_millimetres_too():
+    boxes = _tower(1000.0, n=2)
+    with pytest.warns(SceneWarning, match=r"boxes\[0\] is 600 m long"):
+        P = support_probabilities(boxes, _cloud(boxes))
+    assert P.shape == (2, 2)
+
+
+@pytest.fixture
+def no_features(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("the features were computed before the size was checked")
+
+    monkeypatch.setattr(makers, "support_probabilities", refuse)
+
+
+@pytest.mark.parametrize(
+    ("maker", "n", "message"),
+    [
+        (lambda: recommended(physics=False), 65, r"hold at most 64 objects; got P of shape"),
+        (lambda: recommended(method="exact"), 9, r"stops at n = 8 .*got n = 9"),
+        (PayoffDecisionMaker, 65, r"hold at most 64 objects"),
+        (lambda: PayoffDecisionMaker(method="exact"), 9, r"stops at n = 8"),
+        (lambda: PayoffDecisionMaker(method="pyro"), 6, r"stops at n = 5"),
+    ],
+)
+def test_too_many_boxes_are_refused_before_any_feature(no_features, maker, n, message):
+    rng = np.random.default_rng(0)
+    boxes = [Box(CARTON, (rng.uniform(-1, 1), rng.uniform(1, 9), 0.2)) for _ in range(n)]
+    with pytest.raises(TooLargeError, match=message):
+        maker().choose(boxes, np.zeros((0, 3)), random_state=0)
+
+
+def test_as_many_boxes_as_the_inference_holds_reach_the_features(no_features):
+    boxes = _tower(n=8)
+    with pytest.raises(AssertionError, match="features were computed"):
+        recommended(method="exact", physics=False).choose(boxes, np.zeros((0, 3)))
+
+
+def test_the_recommended_maker_refuses_pyro_instead_of_sampling_silently():
+    with pytest.raises(
+        InvalidInputError,
+        match=r"one of \('auto', 'exact', 'mcmc'\); got 'pyro' \('pyro': PayoffDecisionMaker",
+    ):
+        RecommendedDecisionMaker(method="pyro")
