@@ -403,6 +403,21 @@ def test_more_boxes_than_fit_by_volume_are_refused_before_any_draw():
         make_options({**small, "min_boxes": 9, "max_boxes": 9})
     with pytest.raises(InvalidInputError, match="at most 624"):  # 22.47 m^3 / 0.036 m^3
         generate_scene(0, min_boxes=1000, max_boxes=1000)
+    # within the volume bound, but no random stack holds 8: the error says how many fit
+    with pytest.raises(SimulationError, match=r"At most \d of the 8 cartons .* ask for fewer"):
+        generate_scene(0, **small, min_boxes=8, max_boxes=8)
+
+
+def test_a_container_no_carton_fits_is_refused_and_one_some_fit_is_stacked():
+    from prsr.sim._options import make_options
+
+    with pytest.raises(InvalidInputError, match=r"no carton type fits .*0\.3 x 4 x 2\.39 m"):
+        make_options({"width": 0.3})
+    # 0.45 m wide: the cartons fit across with their 0.3 or 0.4 m sides only; those drawn
+    # the other way round are left out (they crashed the draw), the rest are stacked
+    scene = generate_scene(0, width=0.45, min_boxes=10, max_boxes=30)
+    assert len(scene.boxes) >= 10
+    assert all(b.aabb[3] - b.aabb[0] < 0.45 for b in scene.boxes)
 
 
 def test_option_objects_and_flat_keywords_combine():

@@ -48,6 +48,17 @@ class SimulationOptions:
         # Checked here, before any simulation: a scene that cannot hold min_boxes
         # cartons would otherwise fail only after max_attempts full draws.
         c, layout = self.container, self.layout
+        inside = sorted((c.width, c.length, c.height))
+        if not any(
+            all(a < b for a, b in zip(sorted(size), inside)) for size, _ in layout.box_types
+        ):
+            smallest = min((size for size, _ in layout.box_types), key=lambda s: sorted(s))
+            raise InvalidInputError(
+                f"no carton type fits in the container ({c.width:g} x {c.length:g} x "
+                f"{c.height:g} m, width x length x height) whichever way up: the smallest is "
+                f"{' x '.join(f'{v:g}' for v in smallest)} m. Give a larger container (width, "
+                "length, height) or smaller box_types."
+            )
         volume = c.width * c.length * c.height
         smallest = min(sx * sy * sz for (sx, sy, sz), _ in layout.box_types)
         most = int(volume // smallest)

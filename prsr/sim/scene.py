@@ -58,7 +58,8 @@ def draw_layout(rng: np.random.Generator, container: Container, layout: LayoutOp
     above the highest bounding box already placed under its footprint, and its
     centre must lie over one of the boxes at that height (or the floor).  When none
     of these spots has room below the roof, spots anywhere along the container are
-    tried; a carton that fits nowhere is left out (the caller checks the count).
+    tried; a carton that fits nowhere, or is wider than the container the way it was
+    drawn, is left out (the caller checks the count).
     """
     w, length, h = container.width, container.length, container.height
     margin = 0.005
@@ -74,6 +75,8 @@ def draw_layout(rng: np.random.Generator, container: Container, layout: LayoutOp
         q = _quat_mul(yaw_quaternion(yaw), q)
         probe = Box(size=size, position=(0.0, 0.0, 0.0), orientation=q, mass=mass)
         half = probe.half_extents_world
+        if 2 * (half[0] + margin) > w:
+            continue  # wider than the container this way round: left out
         best = None
         # when no spot near the back wall has room below the roof, look further forward
         for c in range(layout.placement_candidates + _EXTRA_CANDIDATES):
@@ -189,12 +192,13 @@ def generate_scene(random_state, **options) -> SimulatedScene:
     """
     seed = recorded_seed(random_state)
     opts = make_options(options, where="generate_scene")
-    errors = []
+    errors, fits = [], []  # fits: the cartons placed by draws that placed too few
     for attempt in range(opts.layout.max_attempts):
         layout_rng = check_random_state(derive_seed(seed, attempt, 0))
         boxes = draw_layout(layout_rng, opts.container, opts.layout)
         if len(boxes) < opts.layout.min_boxes:
             errors.append(f"attempt {attempt}: only {len(boxes)} boxes fit")
+            fits.append(len(boxes))
             continue
         try:
             settled = settle_boxes(boxes, opts)
@@ -226,9 +230,16 @@ def generate_scene(random_state, **options) -> SimulatedScene:
             )
         except SimulationError as exc:
             errors.append(f"attempt {attempt}: {exc}")
+    hint = (
+        f" At most {max(fits)} of the {opts.layout.min_boxes} cartons asked for fit in a draw: "
+        "ask for fewer (min_boxes; on the command line --boxes or --min-boxes) or a larger "
+        "container."
+        if len(fits) == len(errors)
+        else " Another seed, or more max_attempts, may find one."
+    )
     raise SimulationError(
         f"generate_scene(random_state={seed}) found no valid scene in max_attempts="
-        f"{opts.layout.max_attempts} draws: " + "; ".join(errors)
+        f"{opts.layout.max_attempts} draws: " + "; ".join(errors) + "." + hint
     )
 
 
