@@ -183,12 +183,16 @@ def no_simulation(monkeypatch):
 _OUTSIDE = {"size": [0.4, 0.4, 0.4], "position": [5.0, 3.0, 0.2]}
 _THROUGH_WALL = {"size": [0.4, 0.4, 0.4], "position": [1.025, 1.0, 0.2]}
 _OVERLAP = {"size": [0.4, 0.4, 0.4], "position": [0.1, 3.0, 0.2]}
+_MILLIMETRES = {"size": [400.0, 400.0, 400.0], "position": [0.0, 3000.0, 200.0]}
 
 
 @pytest.mark.parametrize(
     ("command", "extra", "options", "message"),
     [
         ("simulate", {"far": _OUTSIDE}, [], "box 'far' (boxes[4]) lies outside the container"),
+        ("simulate", {"far": _OUTSIDE}, [], "its centre (5.0, 3.0, 0.2) is not in the interior"),
+        ("simulate", {"mm": _MILLIMETRES}, [], "box 'mm' (boxes[4]) is 400 m long"),
+        ("unload", {"mm": _MILLIMETRES}, [], "in millimetres or centimetres? prsr reads metres"),
         ("simulate", {"wall": _THROUGH_WALL}, [], "box 'wall' (boxes[4]) pokes 5.0 cm through"),
         ("simulate", {"twin": _OVERLAP}, [], "box 'bottom' (boxes[0]) and box 'twin'"),
         ("simulate", {"bottom": _OUTSIDE}, [], 'boxes[4].id: duplicate id "bottom"'),

@@ -66,9 +66,13 @@ def _named(message: str, ids) -> str:
 def check_in_container(scene, path, options: dict) -> None:
     """Refuse, before any simulation, boxes outside the container or interpenetrating
     (with ``separate``: that cannot be pushed apart)."""
+    from ..scene.geometry import METRES_HINT, oversized
     from ..scene.simulation_options import make_options
     from ..sim.physics import prepare_boxes
 
+    message = oversized(scene.boxes, lambda k: f"box {scene.ids[k]!r} (boxes[{k}])")
+    if message is not None:
+        raise SceneError(f"{path}: {message} {METRES_HINT}")
     opts = make_options(options, ("container", "physics", "sensor", "ground_truth"))
     try:
         prepare_boxes(list(scene.boxes), opts.container, opts.physics)  # geometry only

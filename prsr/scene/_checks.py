@@ -5,8 +5,9 @@ across the container, y from the door, y = 0, inward; z up with the floor top at
 z = 0; quaternions (x, y, z, w)).  Nothing in a file says whether it really is in
 that frame, so these checks look for the marks a wrong frame or unit leaves:
 
-- a box longer than any shipping container (:data:`MAX_BOX_EXTENT`, sizes in
-  millimetres or centimetres?), below the floor or in front of the door, or (with
+- a box longer than any shipping container
+  (:data:`prsr.scene.geometry.MAX_BOX_EXTENT`; sizes in millimetres or
+  centimetres?), below the floor or in front of the door, or (with
   the scene's ``frame``) through a wall or the roof: an error naming the box
   (``allow_outside`` opts out);
 - two boxes that interpenetrate by more than :data:`OVERLAP_TOLERANCE`: an error
@@ -30,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import SceneError
-from .geometry import MAX_BOX_EXTENT, overlapping_pairs
+from .geometry import METRES_HINT, overlapping_pairs, oversized
 
 #: Metres a box's bounding box may poke below the floor, in front of the door or
 #: (with a ``frame``) through a wall or the roof: registration error.
@@ -184,7 +185,7 @@ def check_scene(
     scene : prsr.io.Scene
     allow_outside : bool, default False
         Turn the error for a box outside the container, or longer than any
-        container (:data:`MAX_BOX_EXTENT`), into a warning.
+        container (:data:`prsr.scene.geometry.MAX_BOX_EXTENT`), into a warning.
     allow_overlap : bool, default False
         Turn the error for boxes that interpenetrate by more than
         ``overlap_tolerance`` into a warning.
@@ -224,22 +225,11 @@ Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
     prefix = f"{source}: " if source else ""
     warnings: list[str] = []
 
-    huge = [k for k, b in enumerate(scene.boxes) if max(b.size) > MAX_BOX_EXTENT]
-    if huge:
-        k = huge[0]
-        size = [round(float(v), 4) for v in scene.boxes[k].size]
-        message = (
-            f"{_name(scene, k)} is {max(size):.4g} m long (size {size}"
-            + (f"; {len(huge)} boxes are over {MAX_BOX_EXTENT:g} m" if len(huge) > 1 else "")
-            + f"), longer than any shipping container's inside ({MAX_BOX_EXTENT:g} m)."
-        )
-        hint = (
-            " Are the sizes and positions in millimetres or centimetres? prsr reads metres "
-            "(divide by 1000 or 100; docs/schema.md)."
-        )
+    message = oversized(scene.boxes, lambda k: _name(scene, k))
+    if message is not None:
         if not allow_outside:
             raise SceneError(
-                f"{prefix}{message}{hint} Fix the boxes, or pass --allow-outside "
+                f"{prefix}{message} {METRES_HINT} Fix the boxes, or pass --allow-outside "
                 "(allow_outside=True) to decide anyway."
             )
         warnings.append(f"{message} Allowed by --allow-outside.")

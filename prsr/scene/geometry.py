@@ -262,6 +262,34 @@ def overlapping_pairs(boxes, tol: float = 0.0) -> list[tuple[int, int, float, np
     return out
 
 
+#: What :func:`oversized` adds: the way out of a scene in millimetres or centimetres.
+METRES_HINT = (
+    "Are the sizes and positions in millimetres or centimetres? prsr reads metres "
+    "(divide by 1000 or 100; docs/schema.md)."
+)
+
+
+def oversized(boxes, name=None) -> str | None:
+    """What is wrong with boxes longer than :data:`MAX_BOX_EXTENT`, or None if none is.
+
+    ``name(k)`` names box k in the text (default ``boxes[k]``).
+
+    >>> oversized([Box((600, 400, 400), (0, 2000, 200))])  # doctest: +NORMALIZE_WHITESPACE
+    "boxes[0] is 600 m long (size [600.0, 400.0, 400.0]), longer than any shipping
+    container's inside (12.1 m)."
+    """
+    huge = [k for k, b in enumerate(boxes) if max(b.size) > MAX_BOX_EXTENT]
+    if not huge:
+        return None
+    size = [round(float(v), 4) for v in boxes[huge[0]].size]
+    label = name(huge[0]) if name is not None else f"boxes[{huge[0]}]"
+    return (
+        f"{label} is {max(size):.4g} m long (size {size}"
+        + (f"; {len(huge)} boxes are over {MAX_BOX_EXTENT:g} m" if len(huge) > 1 else "")
+        + f"), longer than any shipping container's inside ({MAX_BOX_EXTENT:g} m)."
+    )
+
+
 def warn_oversized(boxes) -> None:
     """Warn (:class:`~prsr.exceptions.SceneWarning`) if a box is longer than :data:`MAX_BOX_EXTENT`.
 
@@ -271,15 +299,10 @@ def warn_oversized(boxes) -> None:
     ``decide``), so that one decision warns once; ``prsr decide`` refuses such a scene
     unless told ``--allow-outside``.
     """
-    huge = [k for k, b in enumerate(boxes) if max(b.size) > MAX_BOX_EXTENT]
-    if huge:
-        size = [round(v, 4) for v in boxes[huge[0]].size]
+    message = oversized(boxes)
+    if message is not None:
         warnings.warn(
-            f"boxes[{huge[0]}] is {max(size):.4g} m long (size {size}"
-            + (f"; {len(huge)} boxes are over {MAX_BOX_EXTENT:g} m" if len(huge) > 1 else "")
-            + f"), longer than any shipping container's inside ({MAX_BOX_EXTENT:g} m). Are "
-            "the sizes and positions in millimetres or centimetres? prsr reads metres "
-            "(divide by 1000 or 100); the decision's features are out of range.",
+            f"{message} {METRES_HINT} The decision's features are out of range.",
             SceneWarning,
             stacklevel=3,  # the caller of the public function that checked
         )

@@ -81,8 +81,9 @@ def check_configuration(boxes: list[Box], container: Container, tol: float) -> N
     for k, b in enumerate(boxes):
         c = np.asarray(b.position)
         if np.any(c < bounds[:3]) or np.any(c > bounds[3:]):
+            centre = tuple(round(float(v), 3) for v in c)
             raise SceneError(
-                f"boxes[{k}] lies outside the container: its centre {tuple(np.round(c, 3))} is "
+                f"boxes[{k}] lies outside the container: its centre {centre} is "
                 f"not in the interior x in [{bounds[0]}, {bounds[3]}], y in [0, {bounds[4]}], "
                 f"z in [0, {bounds[5]}] (y = 0 is the door, z = 0 the floor)."
             )
