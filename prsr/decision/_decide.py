@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.model import WorldModel, as_world_model
 from ..inference.options import SamplerOptions
@@ -110,6 +111,7 @@ def decide(
     (2, 'exact')
     """
     check_method(method)
+    check_random_state(random_state)  # also where exact inference would not read it
     if sampler_options:
         if sampler is not None:
             raise InvalidInputError(

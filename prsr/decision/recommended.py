@@ -322,6 +322,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
 
     def _decide(self, P, boxes, points, random_state, bounds) -> RecommendedDecision:
         P = check_probability_matrix(P)
+        rng = check_random_state(random_state)  # the check's; checked also for exact inference
         n = P.shape[0]
         if len(boxes) != n:
             raise InvalidInputError(
@@ -358,7 +359,6 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         movers = risk = None
         score, tolerance = costs, self.tie_tolerance
         if check is not None:
-            rng = check_random_state(random_state)
             k, h = self.physics_candidates, self.height_candidates
             tested = removal_candidates(costs, boxes, k, h)
             found = check(tested, random_state=rng)

@@ -91,3 +91,15 @@ def test_the_recommended_maker_refuses_pyro_instead_of_sampling_silently():
         match=r"one of \('auto', 'exact', 'mcmc'\); got 'pyro' \('pyro': PayoffDecisionMaker",
     ):
         RecommendedDecisionMaker(method="pyro")
+
+
+@pytest.mark.parametrize("seed", ["a", 1.5, -1, True])
+def test_a_bad_seed_is_refused_also_where_exact_inference_reads_none(seed):
+    from prsr import decide
+
+    P = [[0, 0.9, 0.2], [0.1, 0, 0.8], [0.3, 0.2, 0]]
+    with pytest.raises(InvalidInputError, match="random_state must be"):
+        decide(P, method="exact", random_state=seed)
+    with pytest.raises(InvalidInputError, match="random_state must be"):
+        recommended(physics=False).choose(_tower(), np.zeros((0, 3)), random_state=seed)
+    assert decide(P, method="exact", random_state=0).action == decide(P, method="exact").action
