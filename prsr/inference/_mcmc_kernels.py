@@ -499,6 +499,23 @@ def _lookahead(DL, UU, rest, down_k, up_k, fac, p_on, x, w0, w1, w2, w3):
 
 
 @_helper
+def _placed(choice, DL, UU, L_out, U_out, above_L, below_U, bk, down_k, up_k):
+    """A path's state of :func:`_placement_paths` after object k (``bk`` its bit; ``down_k``,
+    ``up_k`` its closures) takes ``choice`` (bit 0: in L, bit 1: in U)."""
+    if choice & 1:
+        DL |= down_k
+        above_L &= up_k
+    else:
+        L_out |= bk
+    if choice & 2:
+        UU |= up_k
+        below_U &= down_k
+    else:
+        U_out |= bk
+    return DL, UU, L_out, U_out, above_L, below_U
+
+
+@_helper
 def _pick(c, a0, a1, a2, a3):
     """The c-th of four values (the choices none, L, U, both)."""
     return a0 if c == 0 else (a1 if c == 1 else (a2 if c == 2 else a3))
@@ -568,17 +585,11 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
         rest &= ~bk
         down_k = (pred[k] & outside) | bk
         up_k = (succ[k] & outside) | bk
+        old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
         if idx < kept:  # its old choice, legal: the old placement is a transitive world's
-            if _has(L_old, k):
-                DL |= down_k
-                above_L &= up_k
-            else:
-                L_out |= bk
-            if _has(U_old, k):
-                UU |= up_k
-                below_U &= down_k
-            else:
-                U_out |= bk
+            DL, UU, L_out, U_out, above_L, below_U = _placed(
+                old, DL, UU, L_out, U_out, above_L, below_U, bk, down_k, up_k
+            )
             if idx + 1 == kept:  # the replay starts from the same state
                 DLo, UUo, L_outo, U_outo = DL, UU, L_out, U_out
                 above_Lo, below_Uo = above_L, below_U
@@ -608,7 +619,6 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
             gc = _pick(choice, g0, g1, g2, g3)
             if gc != 1.0:
                 g_new, log_g_new = _rescale(g_new * gc, log_g_new)
-        old = (1 if _has(L_old, k) else 0) + (2 if _has(U_old, k) else 0)
         if ok_old:
             if not same:
                 w0, w1, w2, w3 = _choice_weights(DLo, UUo, L_outo, U_outo, above_Lo, below_Uo,
@@ -628,26 +638,12 @@ def _placement_paths(succ, pred, p_on, p_off, members, size, outside, order, m, 
                     gc = _pick(old, g0, g1, g2, g3)
                     if gc != 1.0:
                         g_old, log_g_old = _rescale(g_old * gc, log_g_old)
-        if choice & 1:
-            DL |= down_k
-            above_L &= up_k
-        else:
-            L_out |= bk
-        if choice & 2:
-            UU |= up_k
-            below_U &= down_k
-        else:
-            U_out |= bk
-        if old & 1:
-            DLo |= down_k
-            above_Lo &= up_k
-        else:
-            L_outo |= bk
-        if old & 2:
-            UUo |= up_k
-            below_Uo &= down_k
-        else:
-            U_outo |= bk
+        DL, UU, L_out, U_out, above_L, below_U = _placed(
+            choice, DL, UU, L_out, U_out, above_L, below_U, bk, down_k, up_k
+        )
+        DLo, UUo, L_outo, U_outo, above_Lo, below_Uo = _placed(
+            old, DLo, UUo, L_outo, U_outo, above_Lo, below_Uo, bk, down_k, up_k
+        )
         same = same and choice == old
     log_new += math.log(z_new)
     log_old += math.log(z_old)
