@@ -35,7 +35,8 @@ AHEAD = ("reinsert", "split_merge", "record_codes")
 #: Turns it off where set to "0".
 ENV = "PRSR_COMPILE_AHEAD"
 
-_started = []  # the process started, once per process
+_looked = False  # whether this process has looked whether to start one (once per process)
+_child = None  # the process started, if one was
 
 # The second process compiles for the prsr of the first (the package's parent folder
 # first on its path) and for nothing else: it stops if another prsr comes first.
@@ -84,7 +85,8 @@ def _cache_is_cold() -> bool:
 def compile_ahead(move_set: int):
     """Start the second process for a sampler run with ``move_set``, if it helps here
     (see the module's docstring); returns it, or None where none was started."""
-    if _started:  # every sampler run after the first: nothing more to look at
+    global _looked, _child
+    if _looked:  # every sampler run after the first: nothing more to look at
         return None
     # no interpreter to start: an embedded Python, or a frozen application (its
     # executable is the application itself)
@@ -94,7 +96,7 @@ def compile_ahead(move_set: int):
     worker = multiprocessing.parent_process() is not None
     if off or worker or numba.get_num_threads() < 2:
         return None
-    _started.append(None)
+    _looked = True
     if K.advance_chain.signatures or not _cache_is_cold():
         return None
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -109,7 +111,7 @@ def compile_ahead(move_set: int):
         )
     except OSError:  # no second process: the sampler compiles everything itself
         return None
-    _started[0] = child
+    _child = child
     threading.Thread(target=child.wait, daemon=True).start()  # reaped when it ends
     return child
 
@@ -117,5 +119,5 @@ def compile_ahead(move_set: int):
 def wait() -> None:
     """Wait for this process's second process, if one was started (the warm-up at
     install does, so that the cache is whole when it returns)."""
-    if _started and _started[0] is not None:
-        _started[0].wait()
+    if _child is not None:
+        _child.wait()

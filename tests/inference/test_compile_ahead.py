@@ -84,7 +84,8 @@ print(json.dumps([first is not None, again is not None, first.returncode if firs
 @pytest.fixture
 def first_run(monkeypatch):
     """This process as if no sampler had run yet; starting a process is an error."""
-    monkeypatch.setattr(A, "_started", [])
+    monkeypatch.setattr(A, "_looked", False)
+    monkeypatch.setattr(A, "_child", None)
     monkeypatch.delenv(A.ENV, raising=False)
 
     def refused(*args, **kwargs):
@@ -97,13 +98,13 @@ def first_run(monkeypatch):
 def test_nothing_starts_where_the_kernels_are_compiled_or_switched_off(first_run):
     P = np.full((4, 4), 0.3)
     np.fill_diagonal(P, 0.0)
-    first_run.setattr(A, "_started", [None])  # as if started: this run compiles or loads
+    first_run.setattr(A, "_looked", True)  # as if started: this run compiles or loads
     with warnings.catch_warnings():  # 20 draws: not converged, and not the point here
         warnings.simplefilter("ignore", ConvergenceWarning)
         sample_posterior(P, num_samples=20, num_warmup=5, thin=1, random_state=0)
-    first_run.setattr(A, "_started", [])
-    assert A.compile_ahead(0) is None and A._started == [None]  # compiled: once, and no more
-    first_run.setattr(A, "_started", [])
+    first_run.setattr(A, "_looked", False)
+    assert A.compile_ahead(0) is None and A._looked and A._child is None  # compiled: no more
+    first_run.setattr(A, "_looked", False)
     first_run.setenv(A.ENV, "0")
     assert A.compile_ahead(MOVE_LOOKAHEAD) is None
 
@@ -118,11 +119,11 @@ def test_one_core_a_worker_a_frozen_app_or_a_failed_start_leave_the_sampler_to_c
     first_run.setattr(A, "_cache_is_cold", lambda: True)
     first_run.setattr(A.numba, "get_num_threads", lambda: 1)
     assert A.compile_ahead(0) is None  # one core: nothing to gain
-    first_run.setattr(A, "_started", [])
+    first_run.setattr(A, "_looked", False)
     first_run.setattr(A.numba, "get_num_threads", lambda: 2)
     first_run.setattr(A.multiprocessing, "parent_process", lambda: object())
     assert A.compile_ahead(0) is None  # a pool's worker: its siblings use the cores
-    first_run.setattr(A, "_started", [])
+    first_run.setattr(A, "_looked", False)
     first_run.setattr(A.multiprocessing, "parent_process", lambda: None)
     first_run.setattr(A.sys, "frozen", True, raising=False)
     assert A.compile_ahead(0) is None  # a frozen application: its executable is itself
