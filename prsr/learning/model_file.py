@@ -16,7 +16,6 @@ import zipfile
 from pathlib import Path
 
 import sklearn
-import skops.io as sio
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
@@ -24,6 +23,7 @@ from sklearn.utils.validation import check_is_fitted
 from .. import __version__
 from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
+from ._skops import sio
 from .features import (
     FEATURE_NAMES,
     FEATURE_SET_VERSION,

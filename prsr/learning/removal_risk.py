@@ -35,13 +35,13 @@ import importlib.resources
 from pathlib import Path
 
 import numpy as np
-import skops.io as sio
 from sklearn.ensemble import HistGradientBoostingRegressor
 
 from .._files import atomic_target
 from ..exceptions import InvalidInputError, ModelFileError
 from ..scene import check_boxes, check_points
 from ..scene.points import DEFAULT_BOUNDS, check_bounds, in_any_box, interior_mask
+from ._skops import sio
 from .model_file import read_trusted
 
 __all__ = [
