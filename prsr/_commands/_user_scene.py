@@ -70,9 +70,9 @@ def check_in_container(scene, path, options: dict) -> None:
     from ..scene.simulation_options import make_options
     from ..sim.physics import prepare_boxes
 
-    message = oversized(scene.boxes, lambda k: f"box {scene.ids[k]!r} (boxes[{k}])")
+    message = oversized(scene.boxes)
     if message is not None:
-        raise SceneError(f"{path}: {message} {METRES_HINT}")
+        raise SceneError(f"{path}: {_named(message, scene.ids)} {METRES_HINT}")
     opts = make_options(options, ("container", "physics", "sensor", "ground_truth"))
     try:
         prepare_boxes(list(scene.boxes), opts.container, opts.physics)  # geometry only

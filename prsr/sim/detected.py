@@ -168,7 +168,11 @@ class DetectedRemovalCheck:
             did not move in the control run (held), averaged over the pose draws;
             a phantom counts its weight.
         """
-        boxes, ghosts, counts = self._scene(boxes, phantoms, phantom_weights)
+        return self._checked(*self._scene(boxes, phantoms, phantom_weights), candidates,
+                             random_state)  # fmt: skip
+
+    def _checked(self, boxes, ghosts, counts, candidates, random_state) -> np.ndarray:
+        """:meth:`__call__` on a scene already checked by :meth:`_scene`."""
         idx = _candidates(candidates, len(boxes))
         if not self.is_noisy:
             return self._movers(boxes + ghosts, idx, counts, len(boxes))
@@ -207,11 +211,9 @@ class DetectedRemovalCheck:
         """
         boxes, ghosts, counts = self._scene(boxes, phantoms, phantom_weights)
         if self.is_noisy or self.workers <= 1:
-            weights = counts[len(boxes) :]
-            return lambda candidates, random_state=None: self(
-                boxes, candidates, random_state=random_state, phantoms=ghosts,
-                phantom_weights=weights,
-            )  # fmt: skip
+            return lambda candidates, random_state=None: self._checked(
+                boxes, ghosts, counts, candidates, random_state
+            )
         scene = boxes + ghosts
         control = Ahead(_control_run, (self, scene, len(boxes)), int(self.workers))
 
