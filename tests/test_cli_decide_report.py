@@ -140,6 +140,29 @@ def test_domain_warnings_in_report_and_on_stderr(capsys, tmp_path):
     assert json.loads(out)["domain_warnings"] == [] and "warning" not in err
 
 
+@pytest.mark.parametrize("cloud", ["zeros", "one point"])
+def test_repeated_cloud_points_are_reported_not_a_crash(capsys, files, cloud):
+    """A sensor that writes its pixels without a return as (0, 0, 0): the domain check
+    divided by a zero spacing and the command died with a traceback."""
+    scene, _ = files
+    points = _cloud(SCENE["boxes"])
+    if cloud == "zeros":
+        points = np.vstack([points, np.zeros((len(points) // 2, 3))])
+    else:
+        points = np.tile(points[:1], (50, 1))
+    np.save(scene.parent / "c.npy", points)
+    code, out, err = run_cli(capsys, scene, "--points", scene.parent / "c.npy")
+    assert code == 0, err
+    assert "Traceback" not in err
+    found = {w["kind"]: w["message"] for w in json.loads(out)["domain_warnings"]}
+    if cloud == "zeros":
+        assert set(found) == {"cloud_duplicates"}
+        assert "[0.0, 0.0, 0.0]" in found["cloud_duplicates"]
+    else:
+        assert set(found) == {"cloud_duplicates", "cloud_density"}
+        assert "fewer than two distinct points" in found["cloud_density"]
+
+
 def test_without_a_cloud_the_boxes_are_still_checked_against_the_training_domain(capsys, tmp_path):
     odd = json.loads(json.dumps(SCENE))
     odd["boxes"][2]["size"] = [0.5, 0.35, 0.25]  # a carton unlike the training types

@@ -320,6 +320,25 @@ def test_bad_cloud(tmp_path, array, fragment):
     assert fragment in str(err.value)
 
 
+def test_cloud_out_of_range_is_refused(tmp_path, cloud):
+    far = cloud.copy()
+    far[3, 2] = 2.5e7  # a coordinate in micrometres, or garbage
+    np.save(tmp_path / "far.npy", far)
+    np.savetxt(tmp_path / "far.csv", far, delimiter=",")
+    for name in ("far.npy", "far.csv"):
+        with pytest.raises(InvalidInputError) as err:
+            io.load_points(tmp_path / name)
+        message = str(err.value)
+        assert message.startswith(f"{tmp_path / name}: point 3 is out of range"), message
+        assert "z = 2.5e+07 (1 of" in message and "Are the units metres?" in message
+
+
+def test_two_column_cloud_gets_no_hint_to_keep_three(tmp_path):
+    np.save(tmp_path / "xy.npy", np.zeros((10, 2)))
+    with pytest.raises(InvalidInputError, match=r"got shape \(10, 2\)\.$"):
+        io.load_points(tmp_path / "xy.npy")
+
+
 def test_bad_cloud_files(tmp_path, cloud):
     with pytest.raises(InvalidInputError, match="point-cloud file not found"):
         io.load_points(tmp_path / "missing.ply")
@@ -423,6 +442,11 @@ def test_text_table_nan_rows_and_errors(tmp_path, cloud):
     (tmp_path / "word.xyz").write_text("1 2 3\n4 five 6\n")
     with pytest.raises(InvalidInputError, match="first three columns"):
         io.load_points(tmp_path / "word.xyz")
+    # rows of numbers that are too short are data, not a header (they read as an
+    # empty cloud before)
+    (tmp_path / "xy.csv").write_text("x,y\n0.1,0.2\n0.3,0.4\n")
+    with pytest.raises(InvalidInputError, match=r'xy\.csv: line 3 holds 2 numbers \("0\.3,0\.4"\)'):
+        io.load_points(tmp_path / "xy.csv")
     (tmp_path / "prose.txt").write_text("not a cloud\n" * 200)
     with pytest.raises(InvalidInputError, match=r"no row of three numbers \(x, y, z\)"):
         io.load_points(tmp_path / "prose.txt")
@@ -486,6 +510,13 @@ def test_load_probabilities(tmp_path, rng):
         io.load_probabilities(tmp_path / "r.npy")
     with pytest.raises(InvalidInputError, match="unknown probability-matrix format"):
         io.load_probabilities(tmp_path / "p.txt")
+
+
+def test_empty_probability_csv_is_one_clear_error(tmp_path, recwarn):
+    (tmp_path / "e.csv").write_text("")
+    with pytest.raises(InvalidInputError, match=r"e\.csv: the CSV file holds no numbers"):
+        io.load_probabilities(tmp_path / "e.csv")
+    assert not recwarn.list  # numpy's "input contained no data" does not leak out
 
 
 # --------------------------------------------------------------------------- writing

@@ -124,3 +124,24 @@ def test_no_cloud_and_unknown_domain(training_scene, domain):
     assert training_domain({"box_types": []}) is None
     assert training_domain(None) is None
     assert training_domain({"features": {}}) is None
+
+
+def test_repeated_points_warn_and_are_not_spacing(training_scene, domain):
+    """A sensor that writes its pixels without a return as (0, 0, 0): warned, and the
+    density is judged on the distinct points (a cloud of repeats used to crash)."""
+    boxes, points, _ = training_scene
+    zeros = np.zeros((len(points) // 4, 3))
+    found = domain_warnings(boxes, np.vstack([points, zeros]), domain)
+    assert kinds(found) == ["cloud_duplicates"]
+    assert "[0.0, 0.0, 0.0]" in found[0].message and "20%" in found[0].message
+    assert 0.9 < angular_spacing_ratio(np.vstack([points, zeros]), domain) < 1.1
+    # every point written 20 times: the spacing of the distinct points, one warning each
+    tiled = np.tile(points, (20, 1))
+    assert 0.9 < angular_spacing_ratio(tiled, domain) < 1.1
+    assert kinds(domain_warnings(boxes, tiled, domain)) == ["cloud_duplicates"]
+    # one point, many times: nothing to measure, said so
+    found = domain_warnings(boxes, np.tile(points[:1], (100, 1)), domain)
+    assert kinds(found) == ["cloud_duplicates", "cloud_density"]
+    assert "fewer than two distinct points" in found[1].message
+    # a simulated scan repeats no point
+    assert "cloud_duplicates" not in kinds(domain_warnings(boxes, points, domain))

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._files import atomic_target as _atomic_target
 from ..exceptions import InvalidInputError
-from ._scene import quote
+from ._scene import MAX_COORDINATE, quote
 
 _POINT_SUFFIXES = (".npy", ".npz", ".ply", ".pcd", ".xyz", ".csv", ".txt")
 _SAVE_SUFFIXES = (".npy", ".npz", ".ply")
@@ -44,9 +44,10 @@ def load_points(path, *, return_dropped: bool = False):
         (PCL's format, ASCII, binary or binary_compressed, read by ``pypcd4``; fields
         ``x``, ``y``, ``z``) or a text table ``.xyz``, ``.csv`` or ``.txt`` (one point
         per line, the first three columns, separated by commas, semicolons or
-        whitespace; header lines before the first numeric row and lines starting
-        with ``#`` or ``//`` are skipped).  Other columns and properties, such as
-        colour or intensity, are ignored.
+        whitespace; header lines before the first row of three numbers and lines
+        starting with ``#`` or ``//`` are skipped, but a second line of fewer than
+        three numbers is data too short for a point, an error).  Other columns and
+        properties, such as colour or intensity, are ignored.
     return_dropped : bool, default False
         Also return the number of rows dropped for a non-finite coordinate.
 
@@ -60,8 +61,9 @@ def load_points(path, *, return_dropped: bool = False):
     Raises
     ------
     InvalidInputError
-        Missing file, unknown extension, an unreadable file or an array of another
-        shape; the message names the file and the problem.
+        Missing file, unknown extension, an unreadable file, an array of another
+        shape, or a coordinate beyond +/-``MAX_COORDINATE`` (10 km; the units are not
+        metres); the message names the file and the problem.
 
     Examples
     --------
@@ -175,7 +177,7 @@ def _is_number_text(text: str) -> bool:
 
 def _read_text_table(path: Path) -> np.ndarray:
     """The first three columns of a text table; header lines before the data skipped."""
-    skip, delimiter = 0, None
+    skip, delimiter, short = 0, None, 0
     try:
         with open(path, encoding="utf-8-sig") as fh:
             for lineno, line in enumerate(fh):
@@ -184,9 +186,17 @@ def _read_text_table(path: Path) -> np.ndarray:
                     continue
                 delimiter = "," if "," in stripped else ";" if ";" in stripped else None
                 fields = [f.strip() for f in stripped.split(delimiter)][:3]
-                if len(fields) == 3 and all(_is_number_text(f) for f in fields):
+                numeric = all(_is_number_text(f) for f in fields)
+                if len(fields) == 3 and numeric:
                     skip = lineno
                     break
+                short += numeric
+                if short > 1:  # data, not a header (one count line is): too few columns
+                    raise InvalidInputError(
+                        f"{path}: line {lineno + 1} holds {len(fields)} number"
+                        f"{'s' if len(fields) > 1 else ''} ({quote(stripped)}); every point "
+                        "needs x, y, z as its first three columns."
+                    )
                 if lineno >= MAX_HEADER_LINES:
                     raise InvalidInputError(
                         f"{path}: no row of three numbers (x, y, z) in the first "
@@ -229,9 +239,18 @@ def _check_points(arr, path: Path, *, drop_nonfinite: bool) -> tuple[np.ndarray,
         raise InvalidInputError(
             f"{path}: a point cloud must have shape (N, 3) (x, y, z per row) or (H, W, 3) (an "
             f"organised cloud); got shape {arr.shape}."
-            + (" Keep the first three columns." if arr.ndim == 2 else "")
+            + (" Keep the first three columns." if arr.ndim == 2 and arr.shape[1] > 3 else "")
         )
     arr = arr.astype(np.float64)
+    huge = np.isfinite(arr) & (np.abs(arr) > MAX_COORDINATE)
+    if huge.any():
+        k, c = (int(v) for v in np.argwhere(huge)[0])
+        far = int(huge.any(axis=1).sum())
+        raise InvalidInputError(
+            f"{path}: point {k} is out of range: coordinates must lie within "
+            f"+/-{MAX_COORDINATE:g} m; got {'xyz'[c]} = {arr[k, c]:.6g} ({far} of {len(arr)} "
+            "points). Are the units metres?"
+        )
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         if not drop_nonfinite:

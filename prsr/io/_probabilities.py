@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +42,16 @@ def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = Fa
         raise InvalidInputError(f"{path}: probability-matrix file not found.")
     if suffix == ".csv":
         try:
-            arr = np.loadtxt(path, delimiter=",", ndmin=2)
+            with warnings.catch_warnings():  # an empty file: the error below says it
+                warnings.filterwarnings("ignore", "loadtxt: input contained no data")
+                arr = np.loadtxt(path, delimiter=",", ndmin=2)
         except ValueError as exc:
             raise InvalidInputError(f"{path}: could not read the CSV file ({exc}).") from None
+        if arr.size == 0:
+            raise InvalidInputError(
+                f"{path}: the CSV file holds no numbers; write one row of n comma-separated "
+                "probabilities per box."
+            )
     else:
         arr = read_numpy_points(path, "P", "probability-matrix")
     try:

@@ -20,6 +20,11 @@ and :func:`domain_warnings` names what in a scene lies outside it:
     is more than :data:`DENSITY_FACTOR` times finer or coarser than the training
     sensor's pixel pitch (:func:`angular_spacing_ratio`; about 10x the points per
     area at 1.6x finer), or a cloud of fewer than :data:`MIN_POINTS` points;
+``cloud_duplicates``
+    at least :data:`DUPLICATE_FRACTION` of the points repeat another point exactly
+    (a sensor that writes its pixels without a return as one fixed point, often
+    (0, 0, 0), or a cloud merged with itself); they count as surfaces in the
+    density features.  Simulated scans hold no such points;
 ``cloud_empty``
     no cloud: the features then carry only the box geometry, which the model
     never saw alone;
@@ -44,8 +49,13 @@ TILTED_FRACTION = 0.5
 DENSITY_FACTOR = 1.6
 #: Fewer points than this are too few to judge a cloud's density.
 MIN_POINTS = 10
+#: Warn when at least this fraction of the queried points repeats another point exactly.
+DUPLICATE_FRACTION = 0.05
 # Points whose nearest-neighbour spacing is measured (evenly spread over the cloud).
 _QUERY_POINTS = 5000
+# Neighbours looked at for the nearest distinct one (a point repeated more often
+# than this is left out of the spacing).
+_NEIGHBOURS = 8
 
 
 @dataclass(frozen=True)
@@ -75,8 +85,8 @@ class DomainWarning:
     Attributes
     ----------
     kind : str
-        ``"box_size"``, ``"tilt"``, ``"cloud_density"``, ``"cloud_empty"`` or
-        ``"unknown_domain"``.
+        ``"box_size"``, ``"tilt"``, ``"cloud_density"``, ``"cloud_duplicates"``,
+        ``"cloud_empty"`` or ``"unknown_domain"``.
     boxes : tuple of int
         Indices of the boxes concerned (empty for the cloud).
     message : str
@@ -149,19 +159,39 @@ def angular_spacing_ratio(points, domain: TrainingDomain) -> float:
 
     About 1 for a cloud scanned like the training data (0.96-1.01 measured on
     simulated training scenes); above 1 for a sparser cloud, below for a denser
-    one (the spacing scales with 1 / sqrt(points per area)).  NaN with fewer
-    than 2 points.  Up to 5000 evenly spread points are queried against the whole
-    cloud (scipy's cKDTree).
+    one (the spacing scales with 1 / sqrt(points per area)).  The spacing is to the
+    nearest *distinct* point: exact repeats of a point are not spacing.  NaN with
+    fewer than 2 distinct points.  Up to 5000 evenly spread points are queried
+    against the whole cloud (scipy's cKDTree).
     """
+    return _spacing(points, domain)[0]
 
+
+def _spacing(points, domain: TrainingDomain) -> tuple[float, float, np.ndarray | None]:
+    """(:func:`angular_spacing_ratio`, the fraction of the queried points that repeat
+    another point exactly, the most repeated of those or None)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(pts) < 2:
-        return float("nan")
+        return float("nan"), 0.0, None
     query = pts[:: max(1, len(pts) // _QUERY_POINTS)]
-    dist, _ = cKDTree(pts).query(query, k=2)
-    rng = np.linalg.norm(query - domain.camera_position, axis=1)
+    dist, _ = cKDTree(pts).query(query, k=min(_NEIGHBOURS, len(pts)))
+    dist = dist[:, 1:]  # the first neighbour is the point itself (or a repeat of it)
+    repeated = dist[:, 0] == 0
+    distinct = (dist > 0) & np.isfinite(dist)
+    has = distinct.any(axis=1)
+    example = None
+    if repeated.any():
+        values, counts = np.unique(query[repeated], axis=0, return_counts=True)
+        example = values[int(np.argmax(counts))]
+    if 2 * has.sum() < len(query):  # most points repeated more than _NEIGHBOURS times
+        unique = np.unique(pts, axis=0)
+        ratio = _spacing(unique, domain)[0] if len(unique) < len(pts) else float("nan")
+        return ratio, float(repeated.mean()), example
+    nearest = dist[has, distinct[has].argmax(axis=1)]
+    rng = np.linalg.norm(query[has] - domain.camera_position, axis=1)
     ok = rng > 0
-    return float(np.median(dist[ok, 1] / rng[ok]) / domain.pixel_pitch)
+    ratio = float(np.median(nearest[ok] / rng[ok]) / domain.pixel_pitch) if ok.any() else np.nan
+    return ratio, float(repeated.mean()), example
 
 
 def _names(indices, ids) -> str:
@@ -257,8 +287,28 @@ def domain_warnings(boxes, points, domain: TrainingDomain | None, ids=None) -> l
             )
         )
     else:
-        ratio = angular_spacing_ratio(pts, domain)
-        if not (1.0 / DENSITY_FACTOR <= ratio <= DENSITY_FACTOR):
+        ratio, repeated, example = _spacing(pts, domain)
+        if repeated >= DUPLICATE_FRACTION:
+            out.append(
+                DomainWarning(
+                    "cloud_duplicates",
+                    (),
+                    f"{repeated:.0%} of the cloud's points repeat another point exactly (the "
+                    f"most often {[round(float(v), 4) for v in example]}): a sensor's pixels "
+                    "without a return written as one point? They count as surfaces in the "
+                    "density features; drop them (or write them as NaN)",
+                )
+            )
+        if np.isnan(ratio):
+            out.append(
+                DomainWarning(
+                    "cloud_density",
+                    (),
+                    "the cloud's points coincide: fewer than two distinct points, so its "
+                    "density cannot be judged; the training clouds had thousands",
+                )
+            )
+        elif not (1.0 / DENSITY_FACTOR <= ratio <= DENSITY_FACTOR):
             word = "sparser" if ratio > 1 else "denser"
             out.append(
                 DomainWarning(
