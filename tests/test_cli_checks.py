@@ -224,6 +224,49 @@ CASES = {
         lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), *_boxes(1000)],
         ["min_boxes=1000", "cannot fit"],
     ),
+    "simulate: --max-boxes past what the container holds, before simulating": (
+        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--max-boxes", "5000"],
+        ["max_boxes=5000", "cannot fit", "at most 624"],
+    ),
+    "simulate: a removal test of 1e9 simulated seconds": (
+        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--duration", "1e9"],
+        ["GroundTruthOptions.duration must be <= 60.0", "got 1000000000.0"],
+    ),
+    "simulate: a container width in millimetres": (
+        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--width", "2350"],
+        ["Container.width must be <= 100.0", "got 2350.0"],
+    ),
+    "simulate: a rotation threshold past a half turn": (
+        lambda t: [
+            "simulate",
+            "--scenes",
+            "1",
+            "--out",
+            str(t / "d"),
+            "--rotation-threshold",
+            "500",
+        ],
+        ["rotation_threshold must be <= 180.0"],
+    ),
+    "unload: two billion containers": (
+        lambda t: ["unload", "--containers", "2000000000"],
+        ["--containers must be at most 100000", "got 2000000000"],
+    ),
+    "unload: --samples whose draws do not fit in memory, before simulating": (
+        lambda t: ["unload", "--containers", "1", "--samples", "2000000000"],
+        ["--samples 2000000000", "GB of draws", "Ask for at most"],
+    ),
+    "decide: --samples whose draws do not fit in memory, before features": (
+        lambda t: [
+            "decide",
+            _scene(t, _grid_boxes(10)),
+            "--method",
+            "mcmc",
+            "--samples",
+            "2000000000",
+        ],
+        ["--samples 2000000000", "GB of draws (4 chains of 10 objects)", "Ask for at most"],
+    ),
     "train: --data names an existing file": (
         lambda t: ["train", "--data", _a_file(t), "--out", str(t / "m.skops")],
         ["--data", "is a file"],
@@ -289,6 +332,38 @@ def test_bad_input_fails_first_in_one_line(case, tmp_path, capfd, monkeypatch):
     made = {p.name for p in tmp_path.rglob("*")} - {"cloud.npy", "cloud.ply", "taken"}
     assert not any(n.endswith((".npz", ".skops", ".png", ".md")) for n in made - {"wide.skops"})
     assert not any(n.startswith(".") and n.endswith(".tmp") for n in made)
+
+
+HUGE = "1" + "0" * 20  # 10**20
+
+TOO_LARGE = [
+    (["simulate", "--scenes", "1", "--out", "d", "--max-boxes", HUGE], "--max-boxes", "integer"),
+    (["simulate", "--scenes", "1", "--out", "d", "--workers", "2147483647"], "--workers", "1024"),
+    (["unload", "--containers", HUGE], "--containers", "integer"),
+    (["unload", "--jobs", "5000"], "--jobs", "1024"),
+    (["evaluate", "--small", "--processes", "2000"], "--processes", "1024"),
+    (["train", "--scenes", "2", "--workers", HUGE], "--workers", "integer"),
+    (["decide", "s.json", "--samples", HUGE], "--samples", "integer"),
+]
+
+
+@pytest.mark.parametrize(("argv", "flag", "bound"), TOO_LARGE)
+def test_counts_too_large_for_the_machine_are_usage_errors(
+    argv, flag, bound, tmp_path, capfd, monkeypatch
+):
+    """Each of these died with an OverflowError or a ValueError from numpy or a process
+    pool, some after simulating a container."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    out, err = capfd.readouterr()
+    assert exit_.value.code == 2
+    assert "Traceback" not in out + err
+    last = err.splitlines()[-1]
+    assert last.startswith(f"prsr {argv[0]}: error: argument {flag}: must be "), last
+    expected = "at most 1024 processes" if bound == "1024" else "integer of at most 2147483647"
+    assert expected in last and argv[-1] in last
+    assert list(tmp_path.iterdir()) == []
 
 
 def _mode(path) -> int:

@@ -16,6 +16,7 @@ import warnings
 from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError, SceneWarning
+from ._args import count
 
 HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
 
@@ -63,7 +64,9 @@ def register(subparsers) -> None:
         "tests; payoff: the paper's Eq. 12-13 unchanged",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the sampler (default 0)")
-    p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument(
+        "--samples", type=count, default=None, metavar="N", help="sampler draws per chain"
+    )
     p.add_argument(
         "--allow-outside",
         action="store_true",
@@ -386,4 +389,12 @@ def _sampler_options(args: argparse.Namespace, n: int):
                 "and takes none. Drop --samples or use --method mcmc."
             )
         return None
+    if args.samples is not None:  # the draws must fit in memory: said before any work
+        from ..inference._starts import check_draws
+        from ..inference.options import DEFAULT_NUM_CHAINS
+
+        try:
+            check_draws(args.samples, DEFAULT_NUM_CHAINS, n)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"--samples {args.samples}: {exc}") from None
     return SamplerOptions(num_samples=args.samples, progress=not args.quiet)

@@ -17,6 +17,7 @@ from .._validation import check_random_state
 from ..decision import AUTO_EXACT_MAX_N
 from ..exceptions import InvalidInputError
 from ..io import check_output_folder
+from ._args import count
 
 
 def register(sub):
@@ -33,7 +34,7 @@ def register(sub):
     )
     p.add_argument(
         "--boxes",
-        type=int,
+        type=count,
         default=None,
         help="number of boxes in the container (default: 30-40 at random, as in the paper)",
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 
 from . import _cluster
+from ._args import processes
 
 HELP = "reproduce the paper's decision-making results (Fig. 4 and Fig. 6) against baselines"
 
@@ -50,7 +51,7 @@ def register(subparsers) -> None:
         "both side by side (default)",
     )
     p.add_argument(
-        "--processes", type=int, default=None, metavar="N", help="simulation worker processes"
+        "--processes", type=processes, default=None, metavar="N", help="simulation worker processes"
     )
     p.add_argument(
         "--recommended",

@@ -6,6 +6,7 @@ import argparse
 
 from ..exceptions import InvalidInputError
 from . import _cluster, _user_scene
+from ._args import count, processes
 
 
 def _pair(text: str, kind=float, sep="x") -> tuple:
@@ -29,7 +30,7 @@ def register(sub) -> None:
         "manifest.json go to --out; rerunning with the same arguments resumes. With --scene, "
         "your own scene file (prsr.scene/1) is settled, scanned and labelled instead.",
     )
-    p.add_argument("--scenes", type=int, help="number of scenes (paper: 200)")
+    p.add_argument("--scenes", type=count, help="number of scenes (paper: 200)")
     p.add_argument(
         "--scene",
         metavar="FILE",
@@ -39,8 +40,8 @@ def register(sub) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="data set seed (default 0)")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--min-boxes", type=int, help="fewest boxes per scene (30)")
-    p.add_argument("--max-boxes", type=int, help="most boxes per scene (40)")
+    p.add_argument("--min-boxes", type=count, help="fewest boxes per scene (30)")
+    p.add_argument("--max-boxes", type=count, help="most boxes per scene (40)")
     p.add_argument("--length", type=float, help="container depth L in m (4.0)")
     p.add_argument("--width", type=float, help="container width W in m (2.35)")
     p.add_argument("--height", type=float, help="container height H in m (2.39)")
@@ -75,7 +76,7 @@ def register(sub) -> None:
         "GroundTruthOptions' default)",
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: all cores)"
+        "--workers", type=processes, default=None, help="worker processes (default: all cores)"
     )
     _user_scene.add_options(p)
     _cluster.add_option(p, "scenes")

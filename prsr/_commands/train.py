@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..exceptions import InvalidInputError
 from . import _cluster
+from ._args import count, processes
 from ._train_models import classifiers, make_classifier
 from ._train_report import box_types, command_line
 
@@ -57,7 +58,7 @@ def register(sub) -> None:
         metavar="NAME",
         help="use a data set labelled by another rule than the default labeller",
     )
-    data.add_argument("--scenes", type=int, help="number of scenes to simulate (default 200)")
+    data.add_argument("--scenes", type=count, help="number of scenes to simulate (default 200)")
     data.add_argument("--seed", type=int, help="data set seed when simulating (default 0)")
     data.add_argument(
         "--box-type",
@@ -66,9 +67,9 @@ def register(sub) -> None:
         metavar="SX,SY,SZ,MASS",
         help="a carton type to simulate, repeat for several (default: the simulator's two)",
     )
-    data.add_argument("--min-boxes", type=int, help="fewest boxes per simulated scene")
-    data.add_argument("--max-boxes", type=int, help="most boxes per simulated scene")
-    data.add_argument("--workers", type=int, help="simulation processes (default: all cores)")
+    data.add_argument("--min-boxes", type=count, help="fewest boxes per simulated scene")
+    data.add_argument("--max-boxes", type=count, help="most boxes per simulated scene")
+    data.add_argument("--workers", type=processes, help="simulation processes (default: all cores)")
     _cluster.add_option(data, "simulation of the data set")
     pairs = p.add_argument_group("pairs")
     pairs.add_argument(
@@ -77,12 +78,12 @@ def register(sub) -> None:
         default="sets",
         help="train on the pairs of incomplete sets (default) or on all detected pairs",
     )
-    pairs.add_argument("--set-size", type=int, default=5, help="boxes per incomplete set (5)")
+    pairs.add_argument("--set-size", type=count, default=5, help="boxes per incomplete set (5)")
     pairs.add_argument(
-        "--num-sets", type=int, default=5, help="incomplete sets per training scene (5)"
+        "--num-sets", type=count, default=5, help="incomplete sets per training scene (5)"
     )
     pairs.add_argument(
-        "--test-sets", type=int, default=1, help="--evaluate: sets per test scene (1)"
+        "--test-sets", type=count, default=1, help="--evaluate: sets per test scene (1)"
     )
     pairs.add_argument("--pair-seed", type=int, default=0, help="seed of sets and split (0)")
     pairs.add_argument(
@@ -114,7 +115,7 @@ def register(sub) -> None:
     )
     model.add_argument("--C", type=float, help="fix the SVM's C (default: grid search)")
     model.add_argument("--gamma", type=float, help="fix the RBF gamma (default: grid search)")
-    model.add_argument("--cv", type=int, default=10, help="cross-validation folds (10)")
+    model.add_argument("--cv", type=count, default=10, help="cross-validation folds (10)")
     model.add_argument("--class-weight", choices=["none", "balanced"], default="none")
     model.add_argument(
         "--calibration", choices=["sigmoid", "isotonic", "libsvm"], default="sigmoid"

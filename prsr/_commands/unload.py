@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..exceptions import InvalidInputError
 from . import _cluster, _user_scene
+from ._args import count, processes
 
 HELP = "unload simulated containers box by box with a policy and count the boxes knocked over"
 
@@ -37,7 +38,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--containers",
-        type=int,
+        type=count,
         default=None,
         metavar="N",
         help="containers (10); with --scene, runs on your scene (1)",
@@ -86,17 +87,19 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of containers and loop (0)")
     p.add_argument("--out", metavar="DIR", help="write results (and the report) here")
-    p.add_argument("--jobs", type=int, default=1, metavar="J", help="processes (1)")
-    p.add_argument("--max-steps", type=int, default=None, metavar="K", help="step limit")
-    p.add_argument("--min-boxes", type=int, default=None, metavar="N", help="boxes (30)")
-    p.add_argument("--max-boxes", type=int, default=None, metavar="N", help="boxes (40)")
+    p.add_argument("--jobs", type=processes, default=1, metavar="J", help="processes (1)")
+    p.add_argument("--max-steps", type=count, default=None, metavar="K", help="step limit")
+    p.add_argument("--min-boxes", type=count, default=None, metavar="N", help="boxes (30)")
+    p.add_argument("--max-boxes", type=count, default=None, metavar="N", help="boxes (40)")
     p.add_argument(
         "--method",
         choices=("auto", "exact", "mcmc"),
         default="auto",
         help="inference of the payoff policy (auto: exact for small sets, else the sampler)",
     )
-    p.add_argument("--samples", type=int, default=None, metavar="N", help="sampler draws per chain")
+    p.add_argument(
+        "--samples", type=count, default=None, metavar="N", help="sampler draws per chain"
+    )
     p.add_argument(
         "--report",
         action="store_true",
@@ -163,11 +166,20 @@ def _detections(args, names: list[str]):
     return models
 
 
+#: The most containers one run unloads (each takes about a minute on one core).
+MAX_CONTAINERS = 100_000
+
+
 def _check_args(args) -> None:
     for name in ("containers", "jobs"):
         value = getattr(args, name)
         if value < 1:
             raise InvalidInputError(f"--{name} must be an integer >= 1; got {value}.")
+    if args.containers > MAX_CONTAINERS:
+        raise InvalidInputError(
+            f"--containers must be at most {MAX_CONTAINERS} (each takes about a minute on "
+            f"one core); got {args.containers}. Split the study into runs with other --seed."
+        )
     if args.seed < 0:
         raise InvalidInputError(f"--seed must be a non-negative integer; got {args.seed}.")
     for name in ("max_steps", "min_boxes", "max_boxes", "samples"):
@@ -180,9 +192,17 @@ def _check_args(args) -> None:
     from ..scene.simulation_options import make_options
 
     try:
-        make_options(_scene_options(args))
+        layout = make_options(_scene_options(args)).layout
     except InvalidInputError as exc:
         raise InvalidInputError(f"--min-boxes/--max-boxes: {exc}") from None
+    if args.samples is not None:  # the draws of the largest container must fit in memory
+        from ..inference._starts import check_draws
+        from ..inference.options import DEFAULT_NUM_CHAINS
+
+        try:
+            check_draws(args.samples, DEFAULT_NUM_CHAINS, layout.max_boxes)
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"--samples {args.samples}: {exc}") from None
 
 
 def _check_out(args) -> None:

@@ -5,8 +5,11 @@ reverse."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
+from .._validation import check_positive_int
 from ..exceptions import InvalidInputError, TooLargeError
 from . import _mcmc_kernels as K
 from ._mcmc_options import INITS
@@ -19,6 +22,34 @@ def too_large_for_sampler(n: int) -> TooLargeError:
         f"the sampler's bit-set kernels hold at most {K.MAX_N} objects; got P of shape "
         f"{(n, n)}. Split the scene into independent groups of at most {K.MAX_N} objects."
     )
+
+
+#: The kept draws may take at most this fraction of the machine's memory: the
+#: convergence diagnostics hold several float copies of them.
+DRAWS_MEMORY_FRACTION = 1 / 8
+
+
+def check_draws(num_samples, num_chains, n: int) -> tuple[int, int]:
+    """``num_samples`` and ``num_chains`` as ints >= 1, refused before any work when
+    their kept draws (``num_chains x num_samples x n x (n + 8)`` bytes) would take more
+    than :data:`DRAWS_MEMORY_FRACTION` of this machine's memory."""
+    num_samples = check_positive_int(num_samples, "num_samples", 1)
+    num_chains = check_positive_int(num_chains, "num_chains", 1)
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):  # not on this platform: not checked
+        return num_samples, num_chains
+    per_draw = num_chains * n * (n + 8)
+    most = int(DRAWS_MEMORY_FRACTION * memory // per_draw)
+    if num_samples > most:
+        raise TooLargeError(
+            f"num_samples={num_samples} keeps {num_samples * per_draw / 1e9:.3g} GB of draws "
+            f"({num_chains} chains of {n} objects), more than 1/{round(1 / DRAWS_MEMORY_FRACTION)}"
+            f" of this machine's {memory / 1e9:.3g} GB, which the convergence diagnostics need "
+            f"several times over. Ask for at most {most} (the adaptive run lengthens its "
+            "rounds by thinning, not by keeping more draws)."
+        )
+    return num_samples, num_chains
 
 
 def world_model_of(P) -> WorldModel:

@@ -76,7 +76,7 @@ from ._mcmc_summaries import (  # noqa: F401
     run_diagnostics,
 )
 from ._settle import check_settle, is_settled
-from ._starts import initial_worlds, log_weight, spread_starts, world_model_of  # noqa: F401
+from ._starts import check_draws, initial_worlds, spread_starts, world_model_of  # noqa: F401
 from ._tempering import Rungs, switch_on, tempering_plan
 from ._threads import run_threads
 from .posterior import Posterior
@@ -97,9 +97,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     model = world_model_of(P)
     if num_samples is None:
         num_samples = DEFAULT_NUM_SAMPLES_SMALL if model.n <= SMALL_N else DEFAULT_NUM_SAMPLES
-    num_samples = check_positive_int(num_samples, "num_samples", 1)
     num_warmup = check_positive_int(num_warmup, "num_warmup", 0)
-    num_chains = check_positive_int(num_chains, "num_chains", 1)
+    num_samples, num_chains = check_draws(num_samples, num_chains, model.n)
     adaptive = thin is None
     thin = 1 if adaptive else check_positive_int(thin, "thin", 1)
     target_mcse = _check_target_mcse(target_mcse)

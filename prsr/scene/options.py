@@ -28,6 +28,15 @@ _MOVED = {
 __getattr__ = moved_names(__name__, _MOVED)
 
 
+#: Metres: no container, trailer or hold the simulator models is larger in any extent
+#: (a 53-ft trailer is 16.2 m long); a larger one is a typo or another unit.
+MAX_CONTAINER_EXTENT = 100.0
+
+#: Simulated seconds: the longest removal test (the default is 1 s; a test ends early
+#: once nothing moves, but a scene that never settles runs the whole duration).
+MAX_TEST_DURATION = 60.0
+
+
 @dataclass(frozen=True)
 class Container(OptionGroup):
     """The container's interior, open at the door (y = 0).
@@ -51,7 +60,14 @@ class Container(OptionGroup):
             object.__setattr__(
                 self,
                 name,
-                check_number("Container", name, getattr(self, name), low=0, low_open=True),
+                check_number(
+                    "Container",
+                    name,
+                    getattr(self, name),
+                    low=0,
+                    low_open=True,
+                    high=MAX_CONTAINER_EXTENT,
+                ),
             )
 
     @property
@@ -363,10 +379,12 @@ class GroundTruthOptions(OptionGroup):
 
     def __post_init__(self):
         o = "GroundTruthOptions"
+        highs = {"duration": MAX_TEST_DURATION, "rotation_threshold": 180.0}
         for name in ("duration", "position_threshold", "rotation_threshold"):
-            object.__setattr__(
-                self, name, check_number(o, name, getattr(self, name), low=0, low_open=True)
+            value = check_number(
+                o, name, getattr(self, name), low=0, low_open=True, high=highs.get(name)
             )
+            object.__setattr__(self, name, value)
         check_flag(o, "control_test", self.control_test)
         check_flag(o, "early_stop", self.early_stop)
         if not isinstance(self.labeller, str) or self.labeller not in LABELLERS:

@@ -62,9 +62,12 @@ class SimulationOptions:
         volume = c.width * c.length * c.height
         smallest = min(sx * sy * sz for (sx, sy, sz), _ in layout.box_types)
         most = int(volume // smallest)
-        if layout.min_boxes > most:
+        for name in ("min_boxes", "max_boxes"):
+            asked = getattr(layout, name)
+            if asked <= most:
+                continue
             raise InvalidInputError(
-                f"min_boxes={layout.min_boxes} cartons cannot fit in the container: it holds "
+                f"{name}={asked} cartons cannot fit in the container: it holds "
                 f"{volume:.3g} m^3 ({c.width:g} x {c.length:g} x {c.height:g} m) and the "
                 f"smallest box type has {smallest:.3g} m^3, so at most {most} would fit even "
                 "packed without gaps (a random stack holds far fewer). Ask for fewer boxes or "

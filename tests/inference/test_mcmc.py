@@ -682,3 +682,18 @@ def test_progress_bar_does_not_crash(capsys):
     post = sample_posterior(P, progress=True, random_state=0)
     assert post.marginals.shape == (9, 9)
     assert "mcmc sweeps per chain" in capsys.readouterr().err
+
+
+def test_draws_that_cannot_fit_in_memory_are_refused_before_any_sweep(monkeypatch):
+    """num_samples=10**9 at n = 40 asked for 6.7 TB of draws: numpy failed, or the machine
+    swapped, after the starts and the warm-up were built."""
+    import prsr.inference._starts as S
+    import prsr.inference.mcmc as M
+
+    called = []
+    monkeypatch.setattr(M, "initial_worlds", lambda *a: called.append(a))
+    P = stacked_scene_matrix(40, 1)[0]
+    with pytest.raises(TooLargeError, match=r"num_samples=1000000000 keeps .* GB of draws"):
+        sample_posterior(P, num_samples=10**9, random_state=0)
+    assert not called
+    assert S.check_draws(4000, 4, 40) == (4000, 4)  # the default fits anywhere
