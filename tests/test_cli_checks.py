@@ -248,6 +248,18 @@ CASES = {
         ],
         ["rotation_threshold must be <= 180.0"],
     ),
+    "simulate: a position threshold no box can pass": (
+        lambda t: [
+            "simulate",
+            "--scenes",
+            "1",
+            "--out",
+            str(t / "d"),
+            "--position-threshold",
+            "1e9",
+        ],
+        ["position_threshold must be <= 1.0"],
+    ),
     "unload: two billion containers": (
         lambda t: ["unload", "--containers", "2000000000"],
         ["--containers must be at most 100000", "got 2000000000"],

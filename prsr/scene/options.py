@@ -379,7 +379,12 @@ class GroundTruthOptions(OptionGroup):
 
     def __post_init__(self):
         o = "GroundTruthOptions"
-        highs = {"duration": MAX_TEST_DURATION, "rotation_threshold": 180.0}
+        # a box that moves a metre has moved; past half a turn every rotation is less
+        highs = {
+            "duration": MAX_TEST_DURATION,
+            "position_threshold": 1.0,
+            "rotation_threshold": 180.0,
+        }
         for name in ("duration", "position_threshold", "rotation_threshold"):
             value = check_number(
                 o, name, getattr(self, name), low=0, low_open=True, high=highs.get(name)
