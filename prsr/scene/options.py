@@ -56,19 +56,10 @@ class Container(OptionGroup):
     wall_thickness: float = 0.1
 
     def __post_init__(self):
+        o, high = "Container", MAX_CONTAINER_EXTENT
         for name in ("width", "height", "length", "wall_thickness"):
-            object.__setattr__(
-                self,
-                name,
-                check_number(
-                    "Container",
-                    name,
-                    getattr(self, name),
-                    low=0,
-                    low_open=True,
-                    high=MAX_CONTAINER_EXTENT,
-                ),
-            )
+            value = check_number(o, name, getattr(self, name), low=0, low_open=True, high=high)
+            object.__setattr__(self, name, value)
 
     @property
     def bounds(self) -> tuple[float, float, float, float, float, float]:
