@@ -66,6 +66,11 @@ def _cloud(tmp_path, n=200) -> str:
     return str(path)
 
 
+def _simulate(tmp_path, *options) -> list[str]:
+    """``prsr simulate`` of one scene into a new folder, with ``options``."""
+    return ["simulate", "--scenes", "1", "--out", str(tmp_path / "d"), *options]
+
+
 def _two_boxes():
     return [
         {"id": "A", "size": [0.6, 0.4, 0.4], "position": [0.0, 3.0, 0.2]},
@@ -225,39 +230,23 @@ CASES = {
         ["min_boxes=1000", "cannot fit"],
     ),
     "simulate: --max-boxes past what the container holds, before simulating": (
-        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--max-boxes", "5000"],
+        lambda t: _simulate(t, "--max-boxes", "5000"),
         ["max_boxes=5000", "cannot fit", "at most 624"],
     ),
     "simulate: a removal test of 1e9 simulated seconds": (
-        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--duration", "1e9"],
+        lambda t: _simulate(t, "--duration", "1e9"),
         ["GroundTruthOptions.duration must be <= 60.0", "got 1000000000.0"],
     ),
     "simulate: a container width in millimetres": (
-        lambda t: ["simulate", "--scenes", "1", "--out", str(t / "d"), "--width", "2350"],
+        lambda t: _simulate(t, "--width", "2350"),
         ["Container.width must be <= 100.0", "got 2350.0"],
     ),
     "simulate: a rotation threshold past a half turn": (
-        lambda t: [
-            "simulate",
-            "--scenes",
-            "1",
-            "--out",
-            str(t / "d"),
-            "--rotation-threshold",
-            "500",
-        ],
+        lambda t: _simulate(t, "--rotation-threshold", "500"),
         ["rotation_threshold must be <= 180.0"],
     ),
     "simulate: a position threshold no box can pass": (
-        lambda t: [
-            "simulate",
-            "--scenes",
-            "1",
-            "--out",
-            str(t / "d"),
-            "--position-threshold",
-            "1e9",
-        ],
+        lambda t: _simulate(t, "--position-threshold", "1e9"),
         ["position_threshold must be <= 1.0"],
     ),
     "unload: two billion containers": (
