@@ -3,7 +3,7 @@
 Each command lives in its own module under :mod:`prsr._commands` and exposes
 ``register(subparsers)``, which adds its parser and sets ``func(args) -> int``.
 Exit codes: 0 success, 2 bad input (a :class:`prsr.exceptions.InvalidInputError`
-or a usage error), 1 any other failure.
+or a usage error), 1 any other failure, 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -50,6 +50,14 @@ def main(argv=None) -> int:
     except PrsrError as exc:
         print(f"prsr {args.command}: failed: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: one line, as for any other stop
+        print(
+            f"\nprsr {args.command}: interrupted; the files it wrote are whole (each is "
+            "written to a temporary name and renamed), and `prsr simulate` and `prsr train "
+            "--data` resume from theirs when run again with the same arguments",
+            file=sys.stderr,
+        )
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

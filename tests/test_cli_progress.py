@@ -188,3 +188,47 @@ def test_unload_progress(tmp_path):
     code, out, err = run_in_pty(argv, tmp_path)
     _check(code, out, err, argv)
     assert "payoff" in out  # the table
+
+
+def test_ctrl_c_stops_simulate_in_one_line_and_the_rerun_resumes(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) ended `prsr simulate`
+    with a KeyboardInterrupt traceback; now one line, exit 130, and the scenes written
+    so far are kept and resumed from."""
+    import signal
+
+    out = tmp_path / "data"
+    argv = ["simulate", "--scenes", "12", "--workers", "2", "--out", str(out)]
+
+    def own_group():  # a shell started without job control would ignore SIGINT
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.setpgrp()
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "prsr", *argv],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=own_group,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("scene_*.npz")) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert err.splitlines()[-1].startswith("prsr simulate: interrupted; the files it wrote")
+    manifest = json.loads((out / "manifest.json").read_text())
+    done = len(manifest["scenes"])
+    assert not manifest["complete"] and 1 <= done < 12
+    rerun = subprocess.run(
+        [sys.executable, "-m", "prsr", *argv, "--quiet"], capture_output=True, text=True
+    )
+    assert rerun.returncode == 0, rerun.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["complete"] and len(manifest["scenes"]) == 12
