@@ -333,6 +333,18 @@ def test_cloud_out_of_range_is_refused(tmp_path, cloud):
         assert "z = 2.5e+07 (1 of" in message and "Are the units metres?" in message
 
 
+@pytest.mark.parametrize("suffix", [".npy", ".npz"])
+def test_a_text_file_named_like_numpy_is_not_called_a_pickle(tmp_path, suffix):
+    path = tmp_path / f"cloud{suffix}"
+    path.write_text("0 1 0.5\n")
+    with pytest.raises(InvalidInputError) as err:
+        io.load_points(path)
+    assert (
+        str(err.value)
+        == f"{path}: could not read the point-cloud file (it is not a {suffix} file)."
+    )
+
+
 def test_two_column_cloud_gets_no_hint_to_keep_three(tmp_path):
     np.save(tmp_path / "xy.npy", np.zeros((10, 2)))
     with pytest.raises(InvalidInputError, match=r"got shape \(10, 2\)\.$"):

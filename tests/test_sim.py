@@ -131,8 +131,10 @@ def test_npz_round_trip(tmp_path):
     assert back.params == s.params and back.seed == s.seed and back.kind == "random"
     assert back.options.layout.max_boxes == 5
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(InvalidInputError, match="cannot read scene file"):
+    with pytest.raises(InvalidInputError, match="cannot read scene file") as err:
         SimulatedScene.from_npz(tmp_path / "junk.npz")
+    # numpy's reason for such a file is that it holds a pickle: not repeated to the user
+    assert str(err.value).endswith("junk.npz: it is not an .npz archive")
     np.savez(tmp_path / "other.npz", a=np.zeros(2))
     with pytest.raises(InvalidInputError, match="not a prsr scene file"):
         SimulatedScene.from_npz(tmp_path / "other.npz")

@@ -95,7 +95,9 @@ def read_numpy_points(path: Path, key: str, what: str) -> np.ndarray:
     try:
         loaded = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
-        raise InvalidInputError(f"{path}: could not read the {what} file ({exc}).") from None
+        # numpy takes a file that is neither .npy nor .npz for a pickle, and says so
+        why = f"it is not a {path.suffix} file" if "pickled" in str(exc) else exc
+        raise InvalidInputError(f"{path}: could not read the {what} file ({why}).") from None
     if not isinstance(loaded, np.lib.npyio.NpzFile):
         return loaded
     with loaded:

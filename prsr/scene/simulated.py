@@ -167,7 +167,9 @@ class SimulatedScene:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise InvalidInputError(f"cannot read scene file {path}: {exc}") from None
+            # numpy takes a file that is neither .npy nor zip for a pickle, and says so
+            why = "it is not an .npz archive" if "pickled" in str(exc) else str(exc)
+            raise InvalidInputError(f"cannot read scene file {path}: {why}") from None
         if str(arrays.get("format", "")) != SCENE_FORMAT:
             raise InvalidInputError(f"{path} is not a prsr scene file (no format={SCENE_FORMAT}).")
         version = int(arrays["format_version"])
