@@ -1,5 +1,6 @@
 """Files written atomically (a temporary file in the target folder, then :func:`os.replace`),
-and the checks, before any work, that they can be written.
+the checks, before any work, that they can be written, and numpy's reason for a file it
+cannot read put in a person's words.
 
 Below every layer (like :mod:`prsr.exceptions`): the model files of :mod:`prsr.learning`
 and the reports of :mod:`prsr.io` and :mod:`prsr.experiments` are all written through it;
@@ -155,3 +156,14 @@ def atomic_write_bytes(path, data: bytes) -> Path:
         fh.flush()
         os.fsync(fh.fileno())
     return path
+
+
+def numpy_load_reason(exc: Exception, expected: str) -> str:
+    """Why ``np.load`` failed, for a person: numpy takes a file that is neither ``.npy``
+    nor a zip archive for a pickle and says so, with a hint to load it unsafely;
+    that becomes "it is not ``expected``".
+
+    >>> numpy_load_reason(ValueError("This file contains pickled (object) data."), "a .npy file")
+    'it is not a .npy file'
+    """
+    return f"it is not {expected}" if "pickled" in str(exc) else str(exc)

@@ -49,3 +49,18 @@ def processes(text: str) -> int:
             f"{os.cpu_count() or 1} cores); got {value}"
         )
     return value
+
+
+def check_samples_fit(samples: int | None, n: int) -> None:
+    """Refuse ``--samples`` whose kept draws for ``n`` boxes would not fit in memory
+    (:func:`prsr.inference._starts.check_draws`), before any work; None passes."""
+    if samples is None:
+        return
+    from ..exceptions import InvalidInputError
+    from ..inference._starts import check_draws
+    from ..inference.options import DEFAULT_NUM_CHAINS
+
+    try:
+        check_draws(samples, DEFAULT_NUM_CHAINS, n)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"--samples {samples}: {exc}") from None

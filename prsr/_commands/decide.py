@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError, SceneWarning
-from ._args import count
+from ._args import check_samples_fit, count
 
 HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
 
@@ -389,12 +389,5 @@ def _sampler_options(args: argparse.Namespace, n: int):
                 "and takes none. Drop --samples or use --method mcmc."
             )
         return None
-    if args.samples is not None:  # the draws must fit in memory: said before any work
-        from ..inference._starts import check_draws
-        from ..inference.options import DEFAULT_NUM_CHAINS
-
-        try:
-            check_draws(args.samples, DEFAULT_NUM_CHAINS, n)
-        except InvalidInputError as exc:
-            raise InvalidInputError(f"--samples {args.samples}: {exc}") from None
+    check_samples_fit(args.samples, n)
     return SamplerOptions(num_samples=args.samples, progress=not args.quiet)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..exceptions import InvalidInputError
 from . import _cluster, _user_scene
-from ._args import count, processes
+from ._args import check_samples_fit, count, processes
 
 HELP = "unload simulated containers box by box with a policy and count the boxes knocked over"
 
@@ -195,14 +195,7 @@ def _check_args(args) -> None:
         layout = make_options(_scene_options(args)).layout
     except InvalidInputError as exc:
         raise InvalidInputError(f"--min-boxes/--max-boxes: {exc}") from None
-    if args.samples is not None:  # the draws of the largest container must fit in memory
-        from ..inference._starts import check_draws
-        from ..inference.options import DEFAULT_NUM_CHAINS
-
-        try:
-            check_draws(args.samples, DEFAULT_NUM_CHAINS, layout.max_boxes)
-        except InvalidInputError as exc:
-            raise InvalidInputError(f"--samples {args.samples}: {exc}") from None
+    check_samples_fit(args.samples, layout.max_boxes)  # the largest container's draws
 
 
 def _check_out(args) -> None:

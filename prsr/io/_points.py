@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_target as _atomic_target
+from .._files import numpy_load_reason
 from ..exceptions import InvalidInputError
 from ._scene import MAX_COORDINATE, quote
 
@@ -95,8 +96,7 @@ def read_numpy_points(path: Path, key: str, what: str) -> np.ndarray:
     try:
         loaded = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
-        # numpy takes a file that is neither .npy nor .npz for a pickle, and says so
-        why = f"it is not a {path.suffix} file" if "pickled" in str(exc) else exc
+        why = numpy_load_reason(exc, f"a {path.suffix} file")
         raise InvalidInputError(f"{path}: could not read the {what} file ({why}).") from None
     if not isinstance(loaded, np.lib.npyio.NpzFile):
         return loaded

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import numpy_load_reason
 from ..exceptions import InvalidInputError
 from .geometry import Box
 from .simulation_options import SimulationOptions, with_labeller
@@ -167,8 +168,7 @@ class SimulatedScene:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            # numpy takes a file that is neither .npy nor zip for a pickle, and says so
-            why = "it is not an .npz archive" if "pickled" in str(exc) else str(exc)
+            why = numpy_load_reason(exc, "an .npz archive")
             raise InvalidInputError(f"cannot read scene file {path}: {why}") from None
         if str(arrays.get("format", "")) != SCENE_FORMAT:
             raise InvalidInputError(f"{path} is not a prsr scene file (no format={SCENE_FORMAT}).")
