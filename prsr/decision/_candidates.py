@@ -43,6 +43,17 @@ def check_physics_options(removal_check, risk_model, physics_rule) -> None:
         )
 
 
+def check_choosable(choosable, n: int) -> int:
+    """How many of the ``n`` boxes, from the first, may be chosen (checked)."""
+    if isinstance(choosable, bool) or not isinstance(choosable, (int, np.integer)):
+        raise InvalidInputError(f"choosable must be an integer count; got {choosable!r}.")
+    if not 1 <= choosable <= n:
+        raise InvalidInputError(
+            f"choosable must be between 1 and the {n} boxes given; got {choosable}."
+        )
+    return int(choosable)
+
+
 def removal_candidates(costs, boxes, physics_candidates: int, height_candidates: int = 0):
     """The boxes the removal check tests: the ``physics_candidates`` of lowest cost (ties
     to the highest centre), then those of the ``height_candidates`` highest not among them."""

@@ -74,6 +74,7 @@ from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
 from ._candidates import (
     PHYSICS_RULES,
+    check_choosable,
     check_physics_options,
     highest_tied,
     removal_candidates,
@@ -276,7 +277,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         return _plain(self._decide(P, boxes, points, random_state, None))
 
     def choose_from_probabilities(
-        self, P, boxes=None, *, points=None, random_state=None, bounds=None
+        self, P, boxes=None, *, points=None, random_state=None, bounds=None, choosable=None
     ) -> Decision:
         """Choose from precomputed support probabilities of the detected boxes.
 
@@ -288,10 +289,12 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             ``expected_costs``: the costs :math:`C_j` minimised; ``P``: the support
             probabilities after the hard factors.
         """
-        d = self.decide(P, boxes, points=points, random_state=random_state, bounds=bounds)
+        d = self.decide(
+            P, boxes, points=points, random_state=random_state, bounds=bounds, choosable=choosable
+        )
         return _plain(d)
 
-    def decide(self, P, boxes=None, *, points=None, random_state=None, bounds=None):
+    def decide(self, P, boxes=None, *, points=None, random_state=None, bounds=None, choosable=None):
         """The decision with its posterior, from support probabilities of the detected boxes.
 
         Parameters
@@ -307,6 +310,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         bounds : sequence of 6 floats, optional
             The container's interior, for :func:`unseen_load` (default: as in
             ``load_options``, else :data:`prsr.scene.points.DEFAULT_BOUNDS`).
+        choosable : int, optional
+            Only the first ``choosable`` boxes may be chosen; the others are context
+            (boxes remembered from earlier scans, :mod:`prsr.decision.memory`).  None: all.
 
         Returns
         -------
@@ -318,9 +324,9 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             )
         boxes = check_boxes(boxes)
         warn_oversized(boxes)
-        return self._decide(P, boxes, points, random_state, bounds)
+        return self._decide(P, boxes, points, random_state, bounds, choosable)
 
-    def _decide(self, P, boxes, points, random_state, bounds) -> RecommendedDecision:
+    def _decide(self, P, boxes, points, random_state, bounds, choosable=None):
         P = check_probability_matrix(P)
         rng = check_random_state(random_state)  # the check's; checked also for exact inference
         n = P.shape[0]
@@ -357,10 +363,14 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             u = unseen_load(boxes, points, **options)
         costs = u + M @ (1.0 + u)
         movers = risk = None
-        score, tolerance = costs, self.tie_tolerance
+        open_costs = costs.copy()
+        if choosable is not None:
+            open_costs[check_choosable(choosable, n) :] = np.inf  # context, not candidates
+        score, tolerance = open_costs, self.tie_tolerance
         if check is not None:
             k, h = self.physics_candidates, self.height_candidates
-            tested = removal_candidates(costs, boxes, k, h)
+            tested = removal_candidates(open_costs, boxes, k, h)
+            tested = tested[np.isfinite(open_costs[tested])]
             found = check(tested, random_state=rng)
             movers = np.full(n, np.nan)
             movers[tested] = found

@@ -6,11 +6,12 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..decision import AUTO_EXACT_MAX_N, policies
+from ..decision.memory import DetectionMemory
 from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..sim import removal_test
 from ..sim.detected import DetectedRemovalCheck
@@ -38,6 +39,7 @@ class Step:
     sim_options: dict
     times: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    choosable: int | None = None  # the first boxes of detected that may be chosen
 
 
 def timed(step: Step, stage: str, fn, *args, **kwargs):
@@ -68,6 +70,8 @@ class _MakerPolicy:
         if self.name.startswith("recommended"):
             bounds = step.sim_options["container"].bounds
             scene = {"boxes": step.detected, "points": step.points, "bounds": bounds}
+            if step.choosable is not None:
+                scene["choosable"] = step.choosable
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ConvergenceWarning)
             choice = timed(
@@ -171,6 +175,24 @@ class _TimedCheck:
         return out
 
 
+class _MemoryPolicy:
+    """A recommended policy that also reads the boxes it detected at earlier steps and
+    the cloud still shows in place (:class:`prsr.decision.memory.DetectionMemory`), as
+    context: it chooses among the current detections."""
+
+    def __init__(self, inner):
+        self.inner, self.name = inner, inner.name
+        self.memory = DetectionMemory()
+
+    def choose(self, step: Step) -> int:
+        recalled = timed(step, "features", self.memory.recall, step.detected, step.points)
+        now = len(step.detected)
+        k = self.inner.choose(replace(step, detected=list(step.detected) + recalled, choosable=now))
+        step.info["recalled"] = len(recalled)
+        self.memory.forget(step.detected[k])
+        return k
+
+
 class _RecommendedPolicy(_MakerPolicy):
     """The recommended maker with the removal check on the detected boxes (timed)."""
 
@@ -209,10 +231,11 @@ def make_policy(
             for k in ("pos_noise", "yaw_noise", "size_noise"):
                 settings[k] = getattr(detection, k)
         check = _TimedCheck(DetectedRemovalCheck(**settings))
-        maker = policies.recommended(
-            classifier, method=method, removal_check=check, **decide_options
-        )
-        return _RecommendedPolicy(name, maker, check)
+        options = dict(decide_options)
+        memory = options.pop("memory", False)
+        maker = policies.recommended(classifier, method=method, removal_check=check, **options)
+        policy = _RecommendedPolicy(name, maker, check)
+        return _MemoryPolicy(policy) if memory else policy
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
