@@ -139,6 +139,26 @@ def test_tower_is_unloaded_top_first_without_damage_by_the_payoff_policy():
     assert remove_box(list(scene.boxes), 0).moved.all()
 
 
+def test_the_recommended_policy_with_memory_recalls_boxes_missed_now_and_is_reproducible(
+    small_scene,
+):
+    runs = [
+        unload(small_scene, "recommended", "incomplete", random_state=2, memory=True)
+        for _ in range(2)
+    ]
+    assert _without_times(runs[0]) == _without_times(runs[1])
+    _check_invariants(runs[0], small_scene)
+    recalled = [s.info["recalled"] for s in runs[0].steps]
+    assert recalled[0] == 0 and sum(recalled) > 0  # nothing to remember at the first scan
+    seen, gone = set(), set()
+    for s in runs[0].steps:
+        # a recalled box was detected before, is missed now and has not been taken out
+        assert s.info["recalled"] <= len(seen - set(s.detected) - gone)
+        assert s.chosen in s.detected  # remembered boxes are context, never chosen
+        seen |= set(s.detected)
+        gone |= {s.chosen, *s.fell_out}
+
+
 def test_step_limit_stops_the_loop(small_scene):
     r = unload(small_scene, "height", max_steps=2)
     assert len(r.steps) == 2 and r.stop_reason == "step limit"

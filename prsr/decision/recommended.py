@@ -35,20 +35,15 @@ paper's world model and payoff as its core and adds what the robot has:
    choice is the candidate of least :math:`C_j + w\\,m_j` (``w`` =
    ``physics_weight``), ties to the highest.  The decision layer does not run the
    simulator itself: the check is passed in (:func:`prsr.policies.recommended`
-   wires the simulator's).  With ``phantoms=True`` (an option, off by default) the
-   check's scene also holds *phantoms*, boxes fitted to the cloud points no detected
-   box explains (:func:`prsr.scene.phantoms.phantom_boxes`); a phantom that moves
-   counts the cartons it stands for.  With ``physics_rule="highest-still"`` (an
-   option, off by default) the choice is instead the *highest* tested candidate whose
-   check moves at most ``still_threshold`` boxes, the greedy oracle's habit (the
-   highest box that moves nothing); when none does, the score above decides.
-5. **Learned removal risk** (optional, ``risk_model``): a model fitted to removal tests
-   on the true state of simulated containers
-   (:mod:`prsr.learning.removal_risk`) predicts, for each tested candidate, how many
-   boxes of the whole container move when it is removed, from the geometry, the
-   unexplained cloud points around it, :math:`C_j`, :math:`u_j` and :math:`m_j`.  The
-   choice is then the highest candidate whose risk is below ``risk_threshold`` (the
-   oracle's habit: the highest box that moves nothing), else the one of least risk.
+   wires the simulator's).  Options, off by default: ``phantoms=True`` puts boxes
+   fitted to the unexplained cloud points into the check's scene
+   (:func:`prsr.scene.phantoms.phantom_boxes`); ``physics_rule="highest-still"`` takes
+   the highest tested candidate whose check moves at most ``still_threshold`` boxes.
+5. **Learned removal risk** (optional, ``risk_model``, :mod:`prsr.learning.removal_risk`):
+   the tested candidates scored by a model of how many boxes of the whole container
+   move, fitted to removal tests of simulated containers.
+
+Boxes remembered from earlier scans (:mod:`prsr.decision.memory`) join as context.
 
 ``P[i, j]`` is everywhere the probability that box i supports box j.
 
@@ -276,12 +271,10 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         P = self.probabilities(boxes, points)  # warns once if the sizes are not metres
         return _plain(self._decide(P, boxes, points, random_state, None))
 
-    def choose_from_probabilities(
-        self, P, boxes=None, *, points=None, random_state=None, bounds=None, choosable=None
-    ) -> Decision:
+    def choose_from_probabilities(self, P, boxes=None, **options) -> Decision:
         """Choose from precomputed support probabilities of the detected boxes.
 
-        Parameters are those of :meth:`decide`.
+        Parameters and keywords are those of :meth:`decide`.
 
         Returns
         -------
@@ -289,10 +282,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             ``expected_costs``: the costs :math:`C_j` minimised; ``P``: the support
             probabilities after the hard factors.
         """
-        d = self.decide(
-            P, boxes, points=points, random_state=random_state, bounds=bounds, choosable=choosable
-        )
-        return _plain(d)
+        return _plain(self.decide(P, boxes, **options))
 
     def decide(self, P, boxes=None, *, points=None, random_state=None, bounds=None, choosable=None):
         """The decision with its posterior, from support probabilities of the detected boxes.
@@ -311,8 +301,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             The container's interior, for :func:`unseen_load` (default: as in
             ``load_options``, else :data:`prsr.scene.points.DEFAULT_BOUNDS`).
         choosable : int, optional
-            Only the first ``choosable`` boxes may be chosen; the others are context
-            (boxes remembered from earlier scans, :mod:`prsr.decision.memory`).  None: all.
+            Only the first ``choosable`` boxes may be chosen (None: all); the others are
+            context, as boxes remembered from earlier scans (:mod:`prsr.decision.memory`).
 
         Returns
         -------
@@ -335,6 +325,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
                 f"P describes {n} objects but {len(boxes)} boxes were given; pass the P of "
                 "this set."
             )
+        last = n if choosable is None else check_choosable(choosable, n)  # before the work
         P = P.copy()
         if self.rule_out_above:
             P[impossible_support(boxes)] = 0.0
@@ -364,8 +355,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         costs = u + M @ (1.0 + u)
         movers = risk = None
         open_costs = costs.copy()
-        if choosable is not None:
-            open_costs[check_choosable(choosable, n) :] = np.inf  # context, not candidates
+        open_costs[last:] = np.inf  # context (remembered boxes), not candidates
         score, tolerance = open_costs, self.tie_tolerance
         if check is not None:
             k, h = self.physics_candidates, self.height_candidates
