@@ -185,7 +185,10 @@ def unload(
         Keep the true boxes before every step (for :func:`plot_unloading`).
     **decide_options
         Options of :func:`prsr.sample_posterior` for the sets the sampler decides
-        ("payoff" only; default :data:`SAMPLER_OPTIONS`).
+        ("payoff"; default :data:`SAMPLER_OPTIONS`), or of :func:`prsr.policies.recommended`
+        for the "recommended" policy, with ``memory=True`` there: the boxes detected at
+        earlier steps that the cloud still shows in place join each decision as context
+        (:class:`prsr.decision.memory.DetectionMemory`; each step's ``info["recalled"]``).
 
     Returns
     -------
