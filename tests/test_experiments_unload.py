@@ -159,6 +159,12 @@ def test_the_recommended_policy_with_memory_recalls_boxes_missed_now_and_is_repr
         gone |= {s.chosen, *s.fell_out}
 
 
+@pytest.mark.parametrize(("policy", "memory"), [("height", True), ("recommended", "yes")])
+def test_memory_is_refused_where_it_does_not_apply(small_scene, policy, memory):
+    with pytest.raises(InvalidInputError, match="memory must be True or False, for the rec"):
+        unload(small_scene, policy, "incomplete", memory=memory)
+
+
 def test_step_limit_stops_the_loop(small_scene):
     r = unload(small_scene, "height", max_steps=2)
     assert len(r.steps) == 2 and r.stop_reason == "step limit"

@@ -211,6 +211,22 @@ class _RecommendedPolicy(_MakerPolicy):
             step.times["decision"] = step.times.get("decision", 0.0) + spent
 
 
+def _recommended(name, classifier, method, options, sim_options, detection):
+    """The loop's recommended policy ``name`` (with or without the removal check)."""
+    # prsr.policies.recommended: the shipped maker, its 500 draws per chain included
+    if name == "recommended-nophysics":
+        maker = policies.recommended(classifier, physics=False, method=method, **options)
+        return _MakerPolicy(name, maker)
+    sim = sim_options or {}
+    settings = {k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
+    if detection is not None:
+        for k in ("pos_noise", "yaw_noise", "size_noise"):
+            settings[k] = getattr(detection, k)
+    check = _TimedCheck(DetectedRemovalCheck(**settings))
+    maker = policies.recommended(classifier, method=method, removal_check=check, **options)
+    return _RecommendedPolicy(name, maker, check)
+
+
 def make_policy(
     name: str, classifier, method: str, decide_options: dict, sim_options=None, detection=None
 ):
@@ -220,22 +236,17 @@ def make_policy(
 
     if name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
+    options = dict(decide_options or {})
+    memory = options.pop("memory", False)
+    if not isinstance(memory, bool) or (memory and not name.startswith("recommended")):
+        raise InvalidInputError(
+            f"memory must be True or False, for the recommended policies only; got "
+            f"memory={memory!r} with policy={name!r}."
+        )
     if name.startswith("recommended"):
-        # prsr.policies.recommended: the shipped maker, its 500 draws per chain included
-        if name == "recommended-nophysics":
-            maker = policies.recommended(classifier, physics=False, method=method, **decide_options)
-            return _MakerPolicy(name, maker)
-        sim = sim_options or {}
-        settings = {k: sim[k] for k in ("container", "physics", "ground_truth") if k in sim}
-        if detection is not None:
-            for k in ("pos_noise", "yaw_noise", "size_noise"):
-                settings[k] = getattr(detection, k)
-        check = _TimedCheck(DetectedRemovalCheck(**settings))
-        options = dict(decide_options)
-        memory = options.pop("memory", False)
-        maker = policies.recommended(classifier, method=method, removal_check=check, **options)
-        policy = _RecommendedPolicy(name, maker, check)
+        policy = _recommended(name, classifier, method, options, sim_options, detection)
         return _MemoryPolicy(policy) if memory else policy
+    decide_options = options
     if decide_options and name != "payoff":
         raise InvalidInputError(
             f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
