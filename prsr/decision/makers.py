@@ -15,6 +15,7 @@ from ..exceptions import InvalidInputError
 from ..learning.model_file import load_default_classifier
 from ..learning.probabilities import support_probabilities
 from ..scene import Box, check_boxes, check_points
+from ..scene.geometry import warn_overlapping
 from ._result import Decision
 
 __all__ = ["DecisionMaker", "ProbabilityDecisionMaker"]
@@ -94,6 +95,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = check_boxes(boxes)
         self._check_decidable(len(boxes))  # before the features of every pair
+        warn_overlapping(boxes)
         return self.choose_from_probabilities(
             self.probabilities(boxes, points), boxes, random_state=random_state
         )

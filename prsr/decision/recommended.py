@@ -43,9 +43,8 @@ paper's world model and payoff as its core and adds what the robot has:
    the tested candidates scored by a model of how many boxes of the whole container
    move, fitted to removal tests of simulated containers.
 
-Boxes remembered from earlier scans (:mod:`prsr.decision.memory`) join as context.
-
-``P[i, j]`` is everywhere the probability that box i supports box j.
+``P[i, j]`` is everywhere the probability that box i supports box j.  Boxes remembered
+from earlier scans (:mod:`prsr.decision.memory`) join as context (``choosable``).
 
 References
 ----------
@@ -64,7 +63,7 @@ from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
 from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
-from ..scene.geometry import warn_oversized
+from ..scene.geometry import warn_overlapping, warn_oversized
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
 from ._candidates import (
@@ -267,6 +266,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = check_boxes(boxes)
         self._check_decidable(len(boxes))  # before the features of every pair
+        warn_overlapping(boxes)
         points = check_points(points)
         P = self.probabilities(boxes, points)  # warns once if the sizes are not metres
         return _plain(self._decide(P, boxes, points, random_state, None))

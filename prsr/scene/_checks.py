@@ -31,15 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import SceneError
-from .geometry import METRES_HINT, overlapping_pairs, oversized
+from .geometry import METRES_HINT, OVERLAP_TOLERANCE, overlapping_pairs, oversized
 
 #: Metres a box's bounding box may poke below the floor, in front of the door or
 #: (with a ``frame``) through a wall or the roof: registration error.
 FRAME_TOLERANCE = 0.05
-
-#: Metres two boxes may interpenetrate (separating-axis depth) before the scene is
-#: refused; registered poses overlap by a centimetre or two.
-OVERLAP_TOLERANCE = 0.02
 
 #: Overlaps deeper than this (metres) are listed in the report; shallower ones are
 #: boxes that touch.

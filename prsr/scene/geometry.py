@@ -308,6 +308,52 @@ def warn_oversized(boxes) -> None:
         )
 
 
+#: Metres two boxes may interpenetrate (separating-axis depth) before a scene is suspect;
+#: registered poses overlap by a centimetre or two.
+OVERLAP_TOLERANCE = 0.02
+
+#: The makers' ``choose`` warns of an overlap deeper than this share of the smaller box's
+#: shortest side: registration errors of 2 cm and 5 degrees overlap cartons by up to 5 cm
+#: (the registered pile of ``tests/decision/test_recommended_out_of_range.py``); one box
+#: detected twice, or poses from two frames, overlap by far more.
+OVERLAP_WARN_SHARE = 0.25
+
+
+def warn_overlapping(boxes) -> None:
+    """Warn (:class:`~prsr.exceptions.SceneWarning`) if two boxes interpenetrate by more
+    than :data:`OVERLAP_WARN_SHARE` of the smaller one's shortest side, naming the deepest.
+
+    Rigid cartons cannot: the mark of one box detected twice, or of poses from two
+    frames.  Called by the makers' ``choose``, where a user's boxes first arrive, so
+    that one decision warns once.  ``prsr decide`` is stricter: it refuses overlaps past
+    :data:`OVERLAP_TOLERANCE` unless told ``--allow-overlap``.
+
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     twice = [Box((0.4, 0.4, 0.4), (0, 2, 0.2)), Box((0.4, 0.4, 0.4), (0.05, 2, 0.2))]
+    ...     warn_overlapping(twice)
+    >>> print(caught[0].message)  # doctest: +ELLIPSIS
+    boxes[0] and boxes[1] interpenetrate by 35.0 cm, more than a quarter of the smaller...
+    """
+    pairs = [
+        (i, j, depth)
+        for i, j, depth, _ in overlapping_pairs(boxes, OVERLAP_TOLERANCE)
+        if depth > OVERLAP_WARN_SHARE * min(min(boxes[i].size), min(boxes[j].size))
+    ]
+    if pairs:
+        i, j, depth = max(pairs, key=lambda t: t[2])
+        more = f"; {len(pairs)} pairs do" if len(pairs) > 1 else ""
+        warnings.warn(
+            f"boxes[{i}] and boxes[{j}] interpenetrate by {100 * depth:.1f} cm, more than a "
+            f"quarter of the smaller box's shortest side{more}: one box detected twice, or "
+            "poses from two frames? The decision goes on; fix the poses (prsr decide refuses "
+            f"overlaps past {100 * OVERLAP_TOLERANCE:g} cm unless told --allow-overlap).",
+            SceneWarning,
+            stacklevel=3,  # the caller of the public function that checked
+        )
+
+
 def check_boxes(boxes) -> list[Box]:
     """The detected boxes as a non-empty list of :class:`Box`, or InvalidInputError.
 

@@ -47,6 +47,24 @@ def test_a_scene_in_millimetres_is_decided_with_a_warning_naming_the_box(maker):
     maker().choose(_tower(), _cloud(_tower()), random_state=0)
 
 
+@pytest.mark.parametrize(
+    "maker",
+    [lambda: recommended(physics=False), PayoffDecisionMaker],
+    ids=["recommended", "payoff"],
+)
+def test_one_box_detected_twice_is_decided_with_a_warning_naming_the_pair(maker):
+    boxes = _tower()
+    twice = [*boxes, boxes[2].moved(position=(0.03, 2.0, 1.0))]  # the top box, 3 cm aside
+    with pytest.warns(SceneWarning, match=r"boxes\[2\] and boxes\[3\] interpenetrate by 40\.0 cm"):
+        choice = maker().choose(twice, _cloud(twice), random_state=0)
+    assert 0 <= choice.index < 4
+    # registration errors of a few centimetres are no mark of a wrong scene: no warning
+    shaken = [boxes[0], boxes[1], boxes[2].moved(position=(0.0, 2.0, 0.97))]  # 3 cm into box 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        maker().choose(shaken, _cloud(shaken), random_state=0)
+
+
 def test_support_probabilities_warns_about_millimetres_too():
     boxes = _tower(1000.0, n=2)
     with pytest.warns(SceneWarning, match=r"boxes\[0\] is 600 m long"):
