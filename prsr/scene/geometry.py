@@ -313,8 +313,8 @@ def warn_oversized(boxes) -> None:
 OVERLAP_TOLERANCE = 0.02
 
 #: The makers' ``choose`` warns of an overlap deeper than this share of the smaller box's
-#: shortest side: registration errors of 2 cm and 5 degrees overlap cartons by up to 5 cm
-#: (the registered pile of ``tests/decision/test_recommended_out_of_range.py``); one box
+#: shortest side: registration errors of 2 cm and 5 degrees (one draw) overlapped cartons by
+#: 5.4 cm (the registered pile of ``tests/decision/test_recommended_out_of_range.py``); one box
 #: detected twice, or poses from two frames, overlap by far more.
 OVERLAP_WARN_SHARE = 0.25
 
