@@ -21,16 +21,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..scene.geometry import Box
+from ..scene.points import box_frame
 
 __all__ = ["DetectionMemory", "surface_counts"]
 
 #: Points within this of a box's faces count as its surface (metres).
 SURFACE_TOLERANCE = 0.015
-
-
-def _local(box: Box, points: np.ndarray) -> np.ndarray:
-    """|points| in the box's frame, shape (N, 3)."""
-    return np.abs((points - np.asarray(box.position)) @ box.rotation)
 
 
 def surface_counts(box: Box, points: np.ndarray, tolerance: float = SURFACE_TOLERANCE):
@@ -44,7 +40,7 @@ def surface_counts(box: Box, points: np.ndarray, tolerance: float = SURFACE_TOLE
     if len(points) == 0:
         return 0, 0
     half = 0.5 * np.asarray(box.size)
-    q = _local(box, points)
+    q = np.abs(box_frame(points, box))
     grown = np.all(q <= half + tolerance, axis=1)
     inner = np.all(q <= half - tolerance, axis=1)
     deep = np.all(q <= half - 2 * tolerance, axis=1)

@@ -246,23 +246,21 @@ def make_policy(
     if name.startswith("recommended"):
         policy = _recommended(name, classifier, method, options, sim_options, detection)
         return _MemoryPolicy(policy) if memory else policy
-    decide_options = options
-    if decide_options and name != "payoff":
+    if options and name != "payoff":
         raise InvalidInputError(
-            f"sampler options {sorted(decide_options)} apply to policy 'payoff' only; got "
-            f"policy={name!r}."
+            f"sampler options {sorted(options)} apply to policy 'payoff' only; got policy={name!r}."
         )
     if name == "payoff":
         if method not in ("auto", "exact", "mcmc"):
             raise InvalidInputError(f"method must be one of auto, exact, mcmc; got {method!r}.")
-        options = dict(decide_options) if decide_options else dict(SAMPLER_OPTIONS)
         if method == "exact":
-            if decide_options:
+            if options:
                 raise InvalidInputError(
-                    f"sampler options {sorted(decide_options)} apply to method 'mcmc' or "
+                    f"sampler options {sorted(options)} apply to method 'mcmc' or "
                     "'auto'; got method='exact'."
                 )
             return _MakerPolicy(name, policies.PayoffDecisionMaker(classifier, "exact"))
+        options = options or dict(SAMPLER_OPTIONS)
         sampler = policies.PayoffDecisionMaker(classifier, "mcmc", **options)
         if method == "mcmc":
             return _MakerPolicy(name, sampler)

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..exceptions import SceneError
 from .geometry import METRES_HINT, OVERLAP_TOLERANCE, overlapping_pairs, oversized
+from .points import box_frame
 
 #: Metres a box's bounding box may poke below the floor, in front of the door or
 #: (with a ``frame``) through a wall or the roof: registration error.
@@ -304,8 +305,7 @@ def _near_fraction(scene, points: np.ndarray) -> float:
         rest = ~near
         if not rest.any():
             break
-        local = (p[rest] - np.asarray(b.position)) @ b.rotation  # box coordinates
-        gap = np.maximum(np.abs(local) - 0.5 * np.asarray(b.size), 0.0)
+        gap = np.maximum(np.abs(box_frame(p[rest], b)) - 0.5 * np.asarray(b.size), 0.0)
         near[rest] = np.einsum("ij,ij->i", gap, gap) <= NEAR_DISTANCE**2
     return float(near.mean())
 

@@ -8,7 +8,14 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 
-__all__ = ["DEFAULT_BOUNDS", "check_bounds", "check_points", "in_any_box", "interior_mask"]
+__all__ = [
+    "DEFAULT_BOUNDS",
+    "box_frame",
+    "check_bounds",
+    "check_points",
+    "in_any_box",
+    "interior_mask",
+]
 
 #: Interior (xmin, ymin, zmin, xmax, ymax, zmax) of the simulator's default container
 #: (:class:`prsr.sim.Container`): its walls and ceiling are in the cloud too.
@@ -90,6 +97,17 @@ def interior_mask(
     return inside
 
 
+def box_frame(points: np.ndarray, box) -> np.ndarray:
+    """``points`` (N, 3) in ``box``'s own frame: its centre at the origin, its edges along
+    the axes (so that the box is ``|x| <= box.size / 2``).
+
+    >>> from prsr import Box
+    >>> box_frame(np.array([[1.0, 2.0, 0.5]]), Box((0.4, 0.4, 0.4), (1, 2, 0.2))).round(6).tolist()
+    [[0.0, 0.0, 0.3]]
+    """
+    return (points - np.asarray(box.position)) @ box.rotation
+
+
 def in_any_box(points: np.ndarray, boxes, margin: float) -> np.ndarray:
     """Points inside at least one of ``boxes`` (prsr.Box) grown by ``margin`` on every side.
 
@@ -100,6 +118,5 @@ def in_any_box(points: np.ndarray, boxes, margin: float) -> np.ndarray:
     """
     out = np.zeros(len(points), dtype=bool)
     for b in boxes:
-        local = (points - np.asarray(b.position)) @ b.rotation
-        out |= np.all(np.abs(local) <= 0.5 * np.asarray(b.size) + margin, axis=1)
+        out |= np.all(np.abs(box_frame(points, b)) <= 0.5 * np.asarray(b.size) + margin, axis=1)
     return out
