@@ -85,6 +85,52 @@ def _check_writable(path: Path, folder: Path, option: str) -> None:
         ) from None
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file: the same resolved path, or (both existing) the
+    same inode, so that a hard link or a symbolic link is caught too."""
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+    except (OSError, ValueError):  # a path the system refuses: check_writable says why
+        return False
+
+
+def check_distinct_outputs(outputs: dict, inputs: dict) -> None:
+    """Check, before any work, that no output file would replace an input or another output.
+
+    ``outputs`` and ``inputs`` map an option's name (``"--out"``, ``"SCENE.json"``) to its
+    path, or to None when it was not given.  ``prsr decide scene.json --out scene.json``
+    would otherwise replace the user's scene with the report.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming both options, the path and a way out.
+
+    >>> check_distinct_outputs({"--out": "r.json"}, {"SCENE.json": "s.json"})
+    >>> check_distinct_outputs({"--out": "s.json"}, {"SCENE.json": "s.json"})
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: --out s.json: is the file of SCENE.json (s.json);
+    writing there would replace it. Give --out another file name.
+    """
+    given_out = [(k, Path(v)) for k, v in outputs.items() if v is not None]
+    given_in = [(k, Path(v)) for k, v in inputs.items() if v is not None]
+    for n, (option, path) in enumerate(given_out):
+        for other, other_path in given_in + given_out[:n]:
+            if _same_file(path, other_path):
+                what = (
+                    "writing there would replace it"
+                    if (other, other_path) in given_in
+                    else "one would overwrite the other"
+                )
+                raise InvalidInputError(
+                    f"{option} {path}: is the file of {other} ({other_path}); {what}. "
+                    f"Give {option} another file name."
+                )
+
+
 def check_output_folder(path, option: str = "--out") -> Path:
     """Create the output folder ``path`` now (parents too) and check a file can be written in it.
 

@@ -12,6 +12,7 @@ import json
 import os
 import stat
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -217,6 +218,18 @@ CASES = {
         ],
         ["--out", "does not exist"],
     ),
+    "decide: --out names the scene file": (
+        lambda t: ["decide", _scene(t, _two_boxes()), "--out", str(t / "scene.json")],
+        ["--out", "is the file of SCENE.json", "would replace it", "another file name"],
+    ),
+    "decide: --out names the cloud file": (
+        lambda t: ["decide", _scene(t, _two_boxes()), "--points", _cloud(t), "--out", "cloud.npy"],
+        ["--out cloud.npy", "is the file of --points", "would replace it"],
+    ),
+    "decide: --figure names --out's file": (
+        lambda t: ["decide", _scene(t, _two_boxes()), "--out", "d.svg", "--figure", "d.svg"],
+        ["--figure d.svg", "is the file of --out", "one would overwrite the other"],
+    ),
     "simulate: --out names an existing file": (
         lambda t: ["simulate", "--scenes", "1", "--out", _a_file(t)],
         ["--out", "is a file"],
@@ -333,6 +346,20 @@ def test_bad_input_fails_first_in_one_line(case, tmp_path, capfd, monkeypatch):
     made = {p.name for p in tmp_path.rglob("*")} - {"cloud.npy", "cloud.ply", "taken"}
     assert not any(n.endswith((".npz", ".skops", ".png", ".md")) for n in made - {"wide.skops"})
     assert not any(n.startswith(".") and n.endswith(".tmp") for n in made)
+
+
+def test_an_output_that_names_an_input_leaves_the_input_as_it_was(tmp_path, capfd):
+    """--out on the scene file (also through a symbolic link) is refused and the scene kept."""
+    scene = Path(_scene(tmp_path, _two_boxes()))
+    before = scene.read_bytes()
+    (tmp_path / "link.json").symlink_to(scene)
+    for out in (scene, tmp_path / "link.json", tmp_path / "." / "scene.json"):
+        assert main(["decide", str(scene), "--out", str(out), "--quiet"]) == 2
+        assert "is the file of SCENE.json" in capfd.readouterr().err
+        assert scene.read_bytes() == before
+    out = tmp_path / "r.json"
+    assert main(["decide", str(scene), "--out", str(out), "--quiet", "--policy", "payoff"]) == 0
+    assert json.loads(out.read_text())["schema"] == "prsr.decision/1"
 
 
 HUGE = "1" + "0" * 20  # 10**20

@@ -176,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from .._files import check_distinct_outputs
     from ..decision import decide
     from ..io import (
         atomic_write_text,
@@ -196,6 +197,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_writable(args.out, "--out")
     _check_views(args)
+    check_distinct_outputs(
+        {"--out": args.out, "--figure": args.figure, "--html": args.html},
+        {"SCENE.json": args.scene, "--points": args.points, "--probabilities": args.probabilities},
+    )
 
     scene = load_scene(args.scene)
     _check_size(len(scene), args.method)
