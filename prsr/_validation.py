@@ -29,7 +29,7 @@ def check_random_state(random_state) -> np.random.Generator:
     if isinstance(random_state, numbers.Integral) and not isinstance(random_state, bool):
         if random_state < 0:
             raise InvalidInputError(
-                f"random_state must be a non-negative int, a numpy Generator or None; "
+                "random_state must be None, a non-negative int or a numpy.random.Generator; "
                 f"got {random_state}."
             )
         return np.random.default_rng(int(random_state))

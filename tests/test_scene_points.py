@@ -28,7 +28,8 @@ def test_non_finite_row_is_reported_with_its_index():
     pts = np.zeros((5, 3))
     pts[3, 1] = np.nan
     pts[4, 0] = np.inf
-    with pytest.raises(InvalidInputError, match=r"points\[3\] = \[0.0, nan, 0.0\] \(2 bad rows"):
+    message = r"points\[3\] = \[0.0, nan, 0.0\] \(2 of 5 rows bad"
+    with pytest.raises(InvalidInputError, match=message):
         check_points(pts)
 
 

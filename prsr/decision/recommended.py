@@ -61,6 +61,7 @@ from .._validation import check_probability_matrix, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
+from ..inference.options import check_sampler_keywords
 from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
 from ..scene.geometry import warn_overlapping, warn_oversized
@@ -247,8 +248,8 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             )
         if phantom_options is not None and not isinstance(phantom_options, dict):
             raise InvalidInputError(
-                f"phantom_options must be a dict of options of prsr.scene.phantoms."
-                f"phantom_boxes; got {type(phantom_options).__name__}."
+                f"phantom_options must be a dict of prsr.scene.phantoms.phantom_boxes options; "
+                f"got {type(phantom_options).__name__}."
             )
         self.phantoms = phantoms
         self.phantom_weight = check_nonnegative("phantom_weight", phantom_weight)
@@ -261,7 +262,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         self.risk_weight = (
             None if risk_weight is None else check_nonnegative("risk_weight", risk_weight)
         )
-        self.sampler_options = sampler_options
+        self.sampler_options = check_sampler_keywords(sampler_options, type(self))
 
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = check_boxes(boxes)
@@ -322,8 +323,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         n = P.shape[0]
         if len(boxes) != n:
             raise InvalidInputError(
-                f"P describes {n} objects but {len(boxes)} boxes were given; pass the P of "
-                "this set."
+                f"P describes {n} objects but {len(boxes)} boxes were given; pass this set's P."
             )
         last = n if choosable is None else check_choosable(choosable, n)  # before the work
         P = P.copy()

@@ -3,6 +3,8 @@ imports it before any kernel)."""
 
 from __future__ import annotations
 
+import difflib
+import inspect
 from dataclasses import dataclass, fields
 
 from ..exceptions import InvalidInputError
@@ -60,3 +62,37 @@ class SamplerOptions:
     def keywords(self) -> dict:
         """The options as keyword arguments of :func:`~prsr.sample_posterior`."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def check_sampler_keywords(options: dict, owner) -> dict:
+    """``options`` (a copy) if every name is a :class:`SamplerOptions` field, else an error.
+
+    For the makers that take the sampler's options as loose keyword arguments beside their
+    own (``owner``, the class): a misspelt option of the maker lands there too, and would
+    be ignored wherever exact inference decides, so the error names the nearest of both.
+
+    >>> from prsr.decision.recommended import RecommendedDecisionMaker as R
+    >>> check_sampler_keywords({"num_samples": 10}, R)
+    {'num_samples': 10}
+    >>> check_sampler_keywords({"physics_candidate": 3}, R)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: RecommendedDecisionMaker: unknown option \
+'physics_candidate' (did you mean 'physics_candidates'?); ...
+    """
+    valid = sorted(f.name for f in fields(SamplerOptions))
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        own = [
+            k for k, p in inspect.signature(owner).parameters.items() if p.kind == p.KEYWORD_ONLY
+        ]
+        near = {k: difflib.get_close_matches(k, own + valid, n=1) for k in unknown}
+        name = next((k for k in unknown if near[k]), unknown[0])  # a misspelling first
+        hint = f" (did you mean {near[name][0]!r}?)" if near[name] else ""
+        raise InvalidInputError(
+            f"{owner.__name__}: unknown option {name!r}{hint}; it takes {sorted(own)} and the "
+            f"sampler's {valid}"
+            + (f" (also unknown: {[k for k in unknown if k != name]})" if len(unknown) > 1 else "")
+            + "."
+        )
+    return dict(options)

@@ -282,7 +282,8 @@ def domain_warnings(boxes, points, domain: TrainingDomain | None, ids=None) -> l
             DomainWarning(
                 "cloud_density",
                 (),
-                f"the cloud has only {len(pts)} points; the training clouds had thousands "
+                f"the cloud has only {len(pts)} point{'s' * (len(pts) != 1)}; the training "
+                "clouds had thousands "
                 "(one per sensor pixel)",
             )
         )

@@ -53,8 +53,8 @@ def check_points(points, name: str = "points") -> np.ndarray:
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise InvalidInputError(
-            f"{name} must be finite; {name}[{k}] = {arr[k].tolist()} ({int(bad.sum())} bad "
-            f"rows in all). Drop them first, e.g. points[np.isfinite(points).all(axis=1)]."
+            f"{name} must be finite; {name}[{k}] = {arr[k].tolist()} ({int(bad.sum())} of "
+            f"{len(arr)} rows bad). Drop them first, e.g. points[np.isfinite(points).all(axis=1)]."
         )
     return arr
 

@@ -111,6 +111,25 @@ def test_the_recommended_maker_refuses_pyro_instead_of_sampling_silently():
         RecommendedDecisionMaker(method="pyro")
 
 
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"nonsense": 1}, r"'nonsense'; it takes \[.*'tie_tolerance'"),
+        ({"physics_candidate": 3}, r"'physics_candidate' \(did you mean 'physics_candidates'\?\)"),
+        ({"num_sample": 9, "zz": 1}, r"'num_sample' \(did you mean 'num_samples'\?\).*\['zz'\]"),
+    ],
+)
+def test_an_unknown_option_is_refused_though_exact_inference_would_never_read_it(options, message):
+    """Loose keywords go to the sampler, which a small set never runs: they used to be
+    accepted and ignored."""
+    with pytest.raises(
+        InvalidInputError, match="RecommendedDecisionMaker: unknown option " + message
+    ):
+        recommended(physics=False, **options)
+    sampled = recommended(physics=False, num_samples=50, num_warmup=20)
+    assert sampled.sampler_options == {"num_samples": 50, "num_warmup": 20}
+
+
 @pytest.mark.parametrize("seed", ["a", 1.5, -1, True])
 def test_a_bad_seed_is_refused_also_where_exact_inference_reads_none(seed):
     from prsr import decide
