@@ -313,6 +313,14 @@ CASES = {
         lambda t: ["demo", "--boxes", "1000", "--no-figure"],
         ["--boxes 1000", "cannot fit"],
     ),
+    "demo: --set-size over --boxes, before simulating": (
+        lambda t: ["demo", "--boxes", "3", "--set-size", "10", "--no-figure"],
+        ["--set-size 10", "holds 3 boxes", "--set-size all"],
+    ),
+    "demo: --set-size over the default container's boxes, before simulating": (
+        lambda t: ["demo", "--set-size", "45", "--no-figure"],
+        ["--set-size 45", "holds 30 to 40 boxes"],
+    ),
     "demo: figure folder below a file": (
         lambda t: ["demo", "--boxes", "5", "--out", os.path.join(_a_file(t), "fig")],
         ["--out", "cannot create"],

@@ -57,7 +57,9 @@ def test_demo_every_detectable_box_uses_the_sampler(tmp_path, capsys):
     "argv, message",
     [
         (["--set-size", "0"], "--set-size must be a positive integer"),
-        (["--set-size", "20"], "--set-size must be between 1"),  # known after simulating
+        (["--set-size", "20"], "--set-size 20: the container holds 4 boxes (--boxes)"),
+        # known only after simulating: 13 of the 15 boxes of seed 0 are detectable
+        (["--boxes", "15", "--set-size", "14"], "between 1 and the 13 detectable boxes"),
         (["--set-size", "many"], "--set-size must be a positive integer"),
         (["--boxes", "1"], "--boxes must be an integer >= 2"),
         (["--seed", "-3"], "--seed must be a non-negative"),

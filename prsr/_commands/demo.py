@@ -102,9 +102,19 @@ def run(args) -> int:
     from ..scene.simulation_options import make_options
 
     try:
-        make_options(options)
+        layout = make_options(options).layout
     except InvalidInputError as exc:
         raise InvalidInputError(f"--boxes {args.boxes}: {exc}") from None
+    if wanted is not None and wanted > layout.max_boxes:  # nor are all of them detectable
+        holds = (
+            f"{args.boxes} boxes (--boxes)"
+            if args.boxes is not None
+            else f"{layout.min_boxes} to {layout.max_boxes} boxes"
+        )
+        raise InvalidInputError(
+            f"--set-size {wanted}: the container holds {holds}; use a smaller --set-size, "
+            "or --set-size all for every detectable box."
+        )
     if not args.no_figure:
         check_output_folder(args.out, "--out")
 
