@@ -21,6 +21,7 @@ from prsr.training import (
     reliability_curve,
     roc_summary,
     split_by_configuration,
+    train_support_classifier,
     training_pairs,
 )
 
@@ -151,6 +152,19 @@ def test_training_pairs_modes(scenes):
     assert len(every) == sum(len(s.detectable) * (len(s.detectable) - 1) for s in scenes)
     with pytest.raises(InvalidInputError, match="pairs"):
         training_pairs(scenes, pairs="some")
+
+
+def test_scenes_that_give_no_training_pair_are_refused_before_scikit_learn(rng):
+    small = _fake_scene(rng, n_columns=1, height=2)
+    small.detectable = np.arange(2)  # two detected boxes: no strict subset of 2
+    with pytest.raises(InvalidInputError, match="no training pairs: the one scene has more"):
+        train_support_classifier([small], set_size=2)
+    single = _fake_scene(rng, n_columns=1, height=1)
+    single.detectable = np.arange(1)
+    with pytest.raises(InvalidInputError, match="none of the 2 scenes has two detected boxes"):
+        train_support_classifier([single, single], pairs="all")
+    fitted = train_support_classifier([small], SupportClassifier(C=1.0, gamma=1.0), pairs="all")
+    assert fitted.metadata_["training"]["num_pairs"] == 2  # both orders of the one pair
 
 
 def test_protocol_holds_test_scenes_out(scenes, rng):

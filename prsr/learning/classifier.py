@@ -286,7 +286,8 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
         if len(self.classes_) < 2:
             raise InvalidInputError(
                 f"y must contain at least two classes to learn from; got 1 class "
-                f"({self.classes_[0]!r}). Add examples of both SUPP and not-SUPP pairs."
+                f"({getattr(self.classes_[0], 'item', lambda: self.classes_[0])()!r}). Add "
+                "examples of both SUPP and not-SUPP pairs."
             )
         seed = int(check_random_state(self.random_state).integers(2**31 - 1))
         splits = self._splits(X, y, groups, seed)

@@ -21,6 +21,7 @@ from functools import partial
 
 from .._moved import moved_names
 from .._validation import check_random_state
+from ..exceptions import InvalidInputError
 from ..scene.incomplete import check_protocol, draw_sets
 from .classifier import SupportClassifier
 from .features import check_feature_params
@@ -103,6 +104,18 @@ def train_support_classifier(
         progress=progress,
         **params,
     )
+    if len(data) == 0:  # before scikit-learn's "Found array with 0 sample(s)"
+        who = "the one scene has" if len(scenes) == 1 else f"none of the {len(scenes)} scenes has"
+        if pairs == "sets":
+            why = (
+                f"{who} more than set_size={set_size} detected boxes, so none gives an "
+                "incomplete set (a strict subset of its detected boxes). Train on more or larger "
+                "scenes (--scenes, --min-boxes), with a smaller set_size (--set-size) or "
+                "pairs='all' (--pairs all)"
+            )
+        else:
+            why = f"{who} two detected boxes. Train on more or larger scenes"
+        raise InvalidInputError(f"no training pairs: {why}.")
     if "groups" in inspect.signature(classifier.fit).parameters:
         classifier.fit(data.X, data.y, groups=data.scene)
     else:
