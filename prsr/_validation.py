@@ -108,6 +108,8 @@ def check_probability_matrix(P, name: str = "P") -> np.ndarray:
     ``P[i, j]`` is the probability that object i supports object j.  The diagonal
     is ignored (set to 0 in the returned copy).
     """
+    if P is None:
+        raise InvalidInputError(f"{name} must be a square (n, n) array of probabilities; got None.")
     try:
         arr = np.asarray(P)
     except Exception as exc:  # ragged lists and the like

@@ -660,6 +660,7 @@ def test_bad_init_worlds():
         ([[0, np.nan], [0.5, 0]], InvalidInputError, "finite"),
         ([[0, 1.5], [0.5, 0]], InvalidInputError, r"\[0, 1\]"),
         (np.zeros((2, 3)), InvalidInputError, "square"),
+        (None, InvalidInputError, r"square \(n, n\) array of probabilities; got None\.$"),
         (
             [[0, 1, 0], [0, 0, 1], [0.5, 0.5, 0]],
             InconsistentEvidenceError,
