@@ -167,6 +167,24 @@ def test_unload_scene_runs_and_reports(tmp_path, capsys):
     assert run["stop_reason"] == "empty"
 
 
+def test_a_box_the_sensor_never_sees_is_named_by_simulate_and_unload(tmp_path, capsys):
+    """A carton on the floor just inside the door lies below the sensor's field of view."""
+    doorstep = {"size": [0.4, 0.4, 0.4], "position": [0.0, 0.6, 0.2], "mass": 5}
+    scene = _tower_scene(tmp_path / "scene.json", doorstep=doorstep)
+    out = tmp_path / "s"
+    assert main(["simulate", "--scene", str(scene), "--out", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("prsr simulate: warning: 1 of 5 boxes are not seen")
+    assert "'doorstep'" in err[0] and "field of view" in err[0]
+    report = json.loads((out / "simulation.json").read_text())
+    assert report["warnings"] == err and "doorstep" not in report["detectable"]
+    argv = ["unload", "--scene", str(scene), "--policy", "height", "--out", str(tmp_path / "u")]
+    assert main([*argv, "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert "prsr unload: warning: 1 of 5 boxes are not seen" in captured.err
+    assert "(none visible); left: 'doorstep'" in captured.out  # the one box never taken
+
+
 @pytest.fixture
 def no_simulation(monkeypatch):
     """Fail the test if pybullet settles anything."""

@@ -143,6 +143,28 @@ def settling_warning(moves: dict, simulated, command: str) -> str | None:
     )
 
 
+def unseen_warning(ids, simulated, command: str) -> str | None:
+    """The warning line when the sensor does not see some of the settled boxes (out of its
+    field of view, or hidden behind others), so that they cannot be detected."""
+    seen = set(int(k) for k in simulated.detectable)
+    unseen = [box_id for k, box_id in enumerate(ids) if k not in seen]
+    if not unseen:
+        return None
+    sensor = simulated.options.sensor
+    listed = ", ".join(map(repr, unseen[:5])) + (
+        f" and {len(unseen) - 5} more" if len(unseen) > 5 else ""
+    )
+    at = ", ".join(f"{v:g}" for v in sensor.camera_position)
+    return (
+        f"prsr {command}: warning: {len(unseen)} of {len(ids)} boxes are not seen by the "
+        f"sensor at the door: {listed}. They lie out "
+        f"of its field of view (at [{at}] m, pitched {-sensor.camera_pitch:g} deg down, "
+        f"{sensor.fov[0]:g} x {sensor.fov[1]:g} deg: boxes low and near the door fall below "
+        "it) or behind other boxes; a box never seen is never detected (unloading counts it "
+        "unreachable)."
+    )
+
+
 def warn(message: str | None) -> None:
     if message:
         print(message, file=sys.stderr)

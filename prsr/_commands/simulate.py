@@ -214,7 +214,14 @@ def run_scene(args) -> int:
 
     sim = _user_scene.simulate(scene, args.scene, options, args.seed)
     moves = _user_scene.settling(scene, sim)
-    warning = _user_scene.settling_warning(moves, sim, "simulate")
+    warnings = [
+        w
+        for w in (
+            _user_scene.settling_warning(moves, sim, "simulate"),
+            _user_scene.unseen_warning(scene.ids, sim, "simulate"),
+        )
+        if w
+    ]
     c = sim.options.container
     frame = {"width": c.width, "length": c.length, "height": c.height}
     ids = list(scene.ids)
@@ -237,7 +244,7 @@ def run_scene(args) -> int:
             "rotation": sim.rotation.tolist(),
         },
         "settling": moves,
-        "warnings": [warning] if warning else [],
+        "warnings": warnings,
         "points": {
             "file": "cloud.ply",
             "count": len(sim.points),
@@ -254,7 +261,8 @@ def run_scene(args) -> int:
         "diagnostics": sim.diagnostics,
     }
     atomic_write_text(out / "simulation.json", json.dumps(report, indent=1) + "\n")
-    _user_scene.warn(warning)
+    for warning in warnings:
+        _user_scene.warn(warning)
     if not args.quiet:
         k = int(np.argmax([m["translation"] for m in moves.values()]))
         top = moves[ids[k]]

@@ -269,6 +269,7 @@ def _simulate_scene(args, user) -> list:
     _user_scene.warn(
         _user_scene.settling_warning(_user_scene.settling(scene, simulated), simulated, "unload")
     )
+    _user_scene.warn(_user_scene.unseen_warning(scene.ids, simulated, "unload"))
     return [simulated] * args.containers
 
 
