@@ -67,3 +67,27 @@ def test_tuning_a_constant_model_is_refused_with_a_way_out(imbalanced):
     clf = DummyClassifier(strategy="prior").fit(X, y)
     with pytest.raises(InvalidInputError, match="use rule='prior'"):
         threshold_rule(clf, X, y, "tuned")
+
+
+def test_folds_by_scene_are_no_more_than_the_scenes_holding_supp(imbalanced):
+    """3 scenes hold SUPP pairs: the tuned rule and the classifier's search take 3 folds
+    where 5 and 10 were asked (scikit-learn refused 5 folds of 3 groups; a search over
+    folds without SUPP scored NaN and chose a corner of the grid)."""
+    import warnings
+
+    X, y, groups = imbalanced
+    rare = y & (groups >= 3)
+    y, X = y & ~rare, X[~rare]  # drop the SUPP pairs of every scene but 0, 1 and 2
+    y, groups = y[~rare], groups[~rare]
+    assert len(np.unique(groups[y])) == 3
+    clf = LogisticRegression().fit(X, y)
+    r = threshold_rule(clf, X, y, "tuned", groups=groups, cv=5, random_state=0)
+    assert 0.0 < r.threshold < 0.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # scikit-learn warns of non-finite test scores
+        search = SupportClassifier(cv=10, random_state=0).fit(X, y, groups=groups)
+    assert search.cv_ == 3
+    assert np.isfinite(search.search_results_["mean_test_score"]).all()
+    only = y & (groups == 0)  # SUPP in one scene: no two folds can score
+    with pytest.raises(InvalidInputError, match="rule='tuned' needs at least 2 folds"):
+        threshold_rule(clf, X, only, "tuned", groups=groups, cv=5)

@@ -41,6 +41,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from .._moved import moved_names
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError, NotFittedError
+from ._folds import fold_count
 
 # Names this module held before issue 12 split it; ``prsr.classifier.X`` keeps working.
 _MOVED = {
@@ -244,8 +245,6 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
 
     def _splits(self, X, y, groups, seed):
         """Fold indices, or None when the data are too few for two folds."""
-        _, counts = np.unique(y, return_counts=True)
-        n_splits = min(int(self.cv), int(counts.min()))
         if groups is not None:
             groups = np.asarray(groups)
             if groups.shape != (len(y),):
@@ -253,7 +252,9 @@ class SupportClassifier(ClassifierMixin, BaseEstimator):
                     f"groups must have one entry per sample, shape ({len(y)},); got shape "
                     f"{groups.shape}."
                 )
-            n_splits = min(int(self.cv), len(np.unique(groups)))
+        # no more folds than scenes holding each class: a test fold without SUPP pairs
+        # scores NaN, and a search over NaN scores picks a corner of the grid
+        n_splits = fold_count(y, groups, self.cv)
         if n_splits < 2:
             return None
         if groups is not None:

@@ -34,6 +34,7 @@ from sklearn.model_selection import (
 )
 
 from ..exceptions import InvalidInputError
+from ._folds import fold_count
 
 __all__ = ["RULES", "threshold_rule"]
 
@@ -73,7 +74,7 @@ def threshold_rule(
     groups : array_like of shape (m,), optional
         Scene of each pair: the "tuned" folds then never split a scene.
     cv : int, default 5
-        Folds of the "tuned" rule.
+        Folds of the "tuned" rule (fewer where fewer scenes hold a class).
     random_state : int, default 0
         Seeds the "tuned" folds.
 
@@ -106,11 +107,19 @@ def threshold_rule(
     elif rule == "prior":
         threshold = float(np.mean(y == pos))
     else:
+        k = fold_count(y, groups, cv)
+        if k < 2:
+            where = "scene" if groups is not None else "pair"
+            raise InvalidInputError(
+                f"rule='tuned' needs at least 2 folds with both classes; the {len(y)} training "
+                f"pairs hold a class in only one {where}. Use rule='prior' or more training "
+                "data."
+            )
         if groups is not None:
-            folds = StratifiedGroupKFold(cv, shuffle=True, random_state=random_state)
+            folds = StratifiedGroupKFold(k, shuffle=True, random_state=random_state)
             splits = list(folds.split(X, y, groups))
         else:
-            folds = StratifiedKFold(cv, shuffle=True, random_state=random_state)
+            folds = StratifiedKFold(k, shuffle=True, random_state=random_state)
             splits = list(folds.split(X, y))
         tuner = TunedThresholdClassifierCV(
             _tuning_copy(classifier),
