@@ -107,6 +107,40 @@ def test_close_call_is_said_on_stderr(capsys, tmp_path, files):
     assert f"is best) = {p:.2f}" in line
 
 
+def test_a_tie_sent_to_the_higher_box_is_said_as_such(capsys, tmp_path):
+    """The recommended maker takes the higher of two boxes whose costs lie within 0.05:
+    the runner-up has the lower cost, and the note says why the chosen box won."""
+    boxes = [
+        {"id": "tall", "size": [0.6, 0.4, 0.6], "position": [-0.8, 3.0, 0.3]},  # top 0.6
+        {"id": "base", "size": [0.6, 0.4, 0.4], "position": [0.0, 3.0, 0.2]},
+        {"id": "high", "size": [0.6, 0.4, 0.4], "position": [0.0, 3.0, 0.6]},  # on base
+    ]
+    scene = tmp_path / "tie.json"
+    scene.write_text(json.dumps({"schema": "prsr.scene/1", "boxes": boxes}))
+    P = np.zeros((3, 3))
+    P[1, 2] = 0.9  # base holds high
+    P[2, 0] = 0.03  # high might hold tall (not ruled out: high's bottom is below tall's top)
+    np.save(tmp_path / "tie.npy", P)
+    args = ("--probabilities", tmp_path / "tie.npy", "--policy", "recommended-nophysics")
+    code, out, err = run_cli(capsys, scene, *args)
+    assert code == 0, err
+    report = json.loads(out)
+    assert report["chosen"] == "high" and report["choice"]["runner_up"] == "tall"
+    margin = report["choice"]["margin"]
+    assert -0.05 < margin < 0
+    # the shipped schema's bounds hold for the choice block (they said margin >= 0)
+    from prsr.io import json_schema
+
+    for key, spec in json_schema("decision")["properties"]["choice"]["properties"].items():
+        value = report["choice"][key]
+        if value is not None and "minimum" in spec:
+            assert value >= spec["minimum"], key
+    (line,) = [x for x in err.splitlines() if "close call" in x]
+    assert f"'tall' has the lower expected cost, by {-margin:.3f}" in line
+    assert "'high' is taken because the two are tied (costs within 0.05 tie)" in line
+    assert "nearly equal" not in line
+
+
 def _cloud(boxes_json, resolution=(160, 120)):
     from prsr import Box
 
@@ -279,3 +313,24 @@ def test_a_nonzero_diagonal_of_the_users_p_is_ignored_with_a_warning(capsys, tmp
     code, out2, err = run_cli(capsys, tmp_path / "scene.json", "--probabilities", path)
     assert code == 0 and "diagonal" not in err
     assert json.loads(out2)["chosen"] == report["chosen"]
+
+
+def test_a_runner_up_of_lower_cost_that_the_check_saw_move_boxes_is_said_as_such():
+    from prsr._commands.decide import _choice_lines
+
+    report = {
+        "chosen": "b",
+        "choice": {
+            "runner_up": "a",
+            "margin": -0.2,
+            "margin_mcse": None,
+            "close_call": True,
+            "prob_chosen_best": None,
+        },
+        "physics_movers": {"a": 2.0, "b": 0.0},
+    }
+    (line,) = _choice_lines(report)
+    assert line == (
+        "close call: 'a' has the lower expected cost, by 0.200; 'b' is taken because the "
+        "removal check moved 2 detected boxes when 'a' was removed and 0 for 'b'"
+    )

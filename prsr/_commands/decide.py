@@ -13,10 +13,10 @@ import argparse
 import json
 import sys
 import warnings
-from pathlib import Path
 
 from ..exceptions import InvalidInputError, PrsrError, SceneWarning
 from ._args import check_samples_fit, count
+from ._decide_views import check_views, write_views
 
 HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
 
@@ -196,7 +196,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"--samples must be a positive integer; got {args.samples}.")
     if args.out is not None:
         check_writable(args.out, "--out")
-    _check_views(args)
+    check_views(args)
     check_distinct_outputs(
         {"--out": args.out, "--figure": args.figure, "--html": args.html},
         {"SCENE.json": args.scene, "--points": args.points, "--probabilities": args.probabilities},
@@ -262,7 +262,7 @@ def _run(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
     else:
         atomic_write_text(args.out, text)
-    _write_views(args, scene, points, decision)
+    write_views(args, scene, points, decision)
     if not args.quiet:
         chosen = report["chosen"]
         print(
@@ -308,12 +308,31 @@ def _recommended(args, scene, P, points, options):
 
 def _choice_lines(report: dict) -> list:
     """The close-call note for stderr (the report's ``choice`` says the same)."""
+    from ..decision._candidates import TIE_TOLERANCE
+
     choice = report["choice"]
     if not choice["close_call"]:
         return []
     chosen, other = report["chosen"], choice["runner_up"]
     mcse = choice["margin_mcse"]
     prob = choice["prob_chosen_best"]
+    if choice["margin"] < 0:  # the recommended maker took a box of higher expected cost
+        movers = report.get("physics_movers", {})
+        m_chosen, m_other = movers.get(chosen), movers.get(other)
+        if m_chosen is not None and m_other is not None and m_other > m_chosen:
+            why = (
+                f"the removal check moved {m_other:g} detected boxes when {other!r} was removed "
+                f"and {m_chosen:g} for {chosen!r}"
+            )
+        else:
+            why = (
+                f"the two are tied (costs within {TIE_TOLERANCE:g} tie) and ties go to the "
+                "higher box"
+            )
+        return [
+            f"close call: {other!r} has the lower expected cost, by {-choice['margin']:.3f}; "
+            f"{chosen!r} is taken because {why}"
+        ]
     return [
         f"close call: {chosen!r} and {other!r} are nearly equal (expected costs differ by "
         f"{choice['margin']:.3f}"
@@ -321,66 +340,6 @@ def _choice_lines(report: dict) -> list:
         + ")"
         + (f"; P({chosen!r} is best) = {prob:.2f}" if prob is not None else "")
     ]
-
-
-_FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
-_HTML_SUFFIXES = (".html", ".htm")
-
-
-def _check_views(args: argparse.Namespace) -> None:
-    """--figure, --html and --edge-threshold, checked before any work."""
-    import math
-
-    from ..io import check_writable
-
-    t = args.edge_threshold
-    if not (math.isfinite(t) and 0.0 <= t <= 1.0):
-        raise InvalidInputError(f"--edge-threshold must be a probability in [0, 1]; got {t}.")
-    for option, value, suffixes in (
-        ("--figure", args.figure, _FIGURE_SUFFIXES),
-        ("--html", args.html, _HTML_SUFFIXES),
-    ):
-        if value is None:
-            continue
-        path = Path(value)
-        if path.is_dir():
-            raise InvalidInputError(f"{option} {path}: is a folder; give a file name.")
-        if path.suffix.lower() not in suffixes:
-            got = repr(path.suffix) if path.suffix else "no extension"
-            raise InvalidInputError(
-                f"{option} {path}: the extension must be one of {', '.join(suffixes)} "
-                f"(got {got}); e.g. {option} decision{suffixes[0]}."
-            )
-        check_writable(path, option)
-
-
-def _write_views(args: argparse.Namespace, scene, points, decision) -> None:
-    from ..io import atomic_write_bytes, atomic_write_text
-
-    if args.figure is not None:
-        import io
-
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from ..plotting import plot_decision
-
-        fig = plot_decision(
-            scene.boxes, decision, points, labels=scene.ids, threshold=args.edge_threshold
-        )
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format=Path(args.figure).suffix.lower()[1:], dpi=110)
-        plt.close(fig)
-        atomic_write_bytes(args.figure, buffer.getvalue())
-    if args.html is not None:
-        from ..interactive import decision_html
-
-        page = decision_html(
-            scene.boxes, decision, labels=scene.ids, points=points, threshold=args.edge_threshold
-        )
-        atomic_write_text(args.html, page)
 
 
 def _sampler_options(args: argparse.Namespace, n: int):

@@ -21,6 +21,9 @@ from ..inference.posterior import argmin_cost
 #: ``still_threshold`` boxes, else the least score ("highest-still").
 PHYSICS_RULES = ("score", "highest-still")
 
+#: Costs within this of the least tie, and ties go to the highest box (:func:`highest_tied`).
+TIE_TOLERANCE = 0.05
+
 
 def check_physics_options(removal_check, risk_model, physics_rule) -> None:
     """Refuse a risk model or a physics rule that the maker's other options cannot serve."""

@@ -25,9 +25,8 @@ paper's world model and payoff as its core and adds what the robot has:
    with the support marginals of the paper's posterior over consistent worlds
    (Eq. 8-10; exact enumeration for up to 7 boxes, the constrained sampler beyond).
    With ``u = 0`` this is Eq. 13 exactly.
-3. **Ties to the highest box**: boxes whose costs are within ``tie_tolerance`` of
-   the minimum are told apart by the height of their centre (the highest first),
-   as the "highest first" rule does, instead of by their index.
+3. **Ties to the highest box**: costs within ``tie_tolerance`` of the minimum are told
+   apart by the height of the boxes' centres (the highest first), not by index.
 4. **Physics on what was detected** (optional, injected): a ``removal_check``
    callable (:class:`prsr.sim.detected.DetectedRemovalCheck`) removes each of the
    ``physics_candidates`` boxes of lowest :math:`C_j` from a scene rebuilt from the
@@ -69,6 +68,7 @@ from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
 from ._candidates import (
     PHYSICS_RULES,
+    TIE_TOLERANCE,
     check_choosable,
     check_physics_options,
     highest_tied,
@@ -187,7 +187,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         *,
         rule_out_above: bool = True,
         use_unseen_load: bool = True,
-        tie_tolerance: float = 0.05,
+        tie_tolerance: float = TIE_TOLERANCE,
         method: str = "auto",
         load_options: dict | None = None,
         removal_check=None,
