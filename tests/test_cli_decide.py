@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _schema import check_against_schema
 from plyfile import PlyData, PlyElement
 
 from prsr import cli
@@ -85,6 +86,8 @@ def run_cli(capsys, *args):
     policy = () if "--policy" in args else ("--policy", "payoff")
     code = cli.main(["decide", *map(str, args), *policy])
     out, err = capsys.readouterr()
+    if code == 0 and out.strip():  # every report on stdout holds to the shipped schema
+        check_against_schema(json.loads(out), "decision")
     return code, out, err
 
 

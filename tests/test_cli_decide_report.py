@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 from _brute import inserted_worlds
+from _schema import check_against_schema
 
 from prsr import cli
 from prsr.sim import scan
@@ -40,6 +41,8 @@ def run_cli(capsys, *args):
     policy = () if "--policy" in args else ("--policy", "payoff")
     code = cli.main(["decide", *map(str, args), *policy])
     out, err = capsys.readouterr()
+    if code == 0 and out.strip():  # every report on stdout holds to the shipped schema
+        check_against_schema(json.loads(out), "decision")
     return code, out, err
 
 

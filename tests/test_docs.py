@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _schema import check_against_schema
 
 from prsr import count_consistent_worlds, io
 from prsr.exceptions import SceneError
@@ -63,6 +64,8 @@ def test_scene_examples_load():
     examples = _blocks("schema.md", "json")[:1] + _blocks("getting-started.md", "json")
     assert len(examples) == 2
     scenes = [io.scene_from_dict(json.loads(text)) for text in examples]
+    for text in examples:
+        check_against_schema(json.loads(text), "scene")
     assert scenes[0].ids == ("A", "B", "7")
     assert scenes[1].ids == ("base", "top")
 
@@ -70,6 +73,7 @@ def test_scene_examples_load():
 def test_decision_example_is_consistent():
     report = json.loads(_blocks("schema.md", "json")[1])
     assert set(report) == set(io.json_schema("decision")["required"])
+    check_against_schema(report, "decision")
     for box, cost in report["expected_costs"].items():
         # Eq. 13 through linearity: the row sum of the marginals (shown to 3 decimals).
         assert cost == pytest.approx(sum(report["marginals"][box].values()), abs=1.5e-3)

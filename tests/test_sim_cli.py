@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from _schema import check_against_schema
 
 from prsr.cli import main
 from prsr.sim import generate_scene, load_dataset
@@ -112,6 +113,7 @@ def test_simulate_scene_at_rest(tmp_path, capsys):
     assert report["warnings"] == [] and "warning" not in captured.err
     # the files read back: the settled scene (same ids, poses within 5 mm of the given
     # ones), the full record, and the cloud (x, y, z and the box of each point)
+    check_against_schema(json.loads((out / "settled.json").read_text()), "scene")
     given, settled = load_scene(scene), load_scene(out / "settled.json")
     assert settled.ids == given.ids and settled.metadata == {"source": "test"}
     assert settled.frame == {"width": 2.35, "length": 4.0, "height": 2.39}
