@@ -351,6 +351,18 @@ def test_two_column_cloud_gets_no_hint_to_keep_three(tmp_path):
         io.load_points(tmp_path / "xy.npy")
 
 
+def test_a_folder_or_no_path_is_named_as_such_for_clouds_and_matrices(tmp_path):
+    """A folder has no extension: it used to be called an unknown format ''."""
+    with pytest.raises(InvalidInputError, match="expected a point-cloud file; got a folder"):
+        io.load_points(tmp_path)
+    with pytest.raises(InvalidInputError, match="expected a probability-matrix file; got a fold"):
+        io.load_probabilities(tmp_path)
+    with pytest.raises(InvalidInputError, match="must be a point-cloud file's path; got None"):
+        io.load_points(None)
+    with pytest.raises(InvalidInputError, match="must be a probability-matrix file's path; got 3"):
+        io.load_probabilities(3)
+
+
 def test_bad_cloud_files(tmp_path, cloud):
     with pytest.raises(InvalidInputError, match="point-cloud file not found"):
         io.load_points(tmp_path / "missing.ply")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
@@ -32,7 +33,11 @@ def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = Fa
         Validated, float64, diagonal set to 0; with ``return_diagonal``, the pair
         (P, diagonal as read).
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"path must be a probability-matrix file's path; got {path!r}.")
     path = Path(path)
+    if path.is_dir():  # before the extension check: a folder has none
+        raise InvalidInputError(f"{path}: expected a probability-matrix file; got a folder.")
     suffix = path.suffix.lower()
     if suffix not in (".npy", ".npz", ".csv"):
         raise InvalidInputError(
