@@ -185,6 +185,10 @@ def test_a_box_the_sensor_never_sees_is_named_by_simulate_and_unload(tmp_path, c
     captured = capsys.readouterr()
     assert "prsr unload: warning: 1 of 5 boxes are not seen" in captured.err
     assert "(none visible); left: 'doorstep'" in captured.out  # the one box never taken
+    results = json.loads((tmp_path / "u" / "unload_results.json").read_text())
+    assert results["scene"]["warnings"] == [
+        line for line in captured.err.splitlines() if line.startswith("prsr unload: warning")
+    ]
 
 
 @pytest.fixture

@@ -165,6 +165,16 @@ def unseen_warning(ids, simulated, command: str) -> str | None:
     )
 
 
+def scene_warnings(scene, simulated, moves: dict, command: str) -> list:
+    """The warnings about the user's settled scene: boxes that moved while settling
+    (``moves``, :func:`settling`) and boxes the sensor does not see."""
+    found = (
+        settling_warning(moves, simulated, command),
+        unseen_warning(scene.ids, simulated, command),
+    )
+    return [w for w in found if w]
+
+
 def warn(message: str | None) -> None:
     if message:
         print(message, file=sys.stderr)

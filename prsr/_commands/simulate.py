@@ -214,14 +214,7 @@ def run_scene(args) -> int:
 
     sim = _user_scene.simulate(scene, args.scene, options, args.seed)
     moves = _user_scene.settling(scene, sim)
-    warnings = [
-        w
-        for w in (
-            _user_scene.settling_warning(moves, sim, "simulate"),
-            _user_scene.unseen_warning(scene.ids, sim, "simulate"),
-        )
-        if w
-    ]
+    warnings = _user_scene.scene_warnings(scene, sim, moves, "simulate")
     c = sim.options.container
     frame = {"width": c.width, "length": c.length, "height": c.height}
     ids = list(scene.ids)

@@ -262,15 +262,16 @@ def _scene_input(args):
     return _user_scene.load(args.scene, extra={"separate": args.separate})
 
 
-def _simulate_scene(args, user) -> list:
-    """The user's scene settled and labelled, once per run (``--containers``)."""
+def _simulate_scene(args, user) -> tuple[list, list]:
+    """The user's scene settled and labelled, once per run (``--containers``), and the
+    warnings about it (printed now, and kept in ``unload_results.json``)."""
     scene, options = user
     simulated = _user_scene.simulate(scene, args.scene, options, args.seed)
-    _user_scene.warn(
-        _user_scene.settling_warning(_user_scene.settling(scene, simulated), simulated, "unload")
-    )
-    _user_scene.warn(_user_scene.unseen_warning(scene.ids, simulated, "unload"))
-    return [simulated] * args.containers
+    moves = _user_scene.settling(scene, simulated)
+    warnings = _user_scene.scene_warnings(scene, simulated, moves, "unload")
+    for warning in warnings:
+        _user_scene.warn(warning)
+    return [simulated] * args.containers, warnings
 
 
 def _print_orders(study, ids) -> None:
@@ -349,7 +350,7 @@ def run(args: argparse.Namespace) -> int:
                 out.mkdir(parents=True, exist_ok=True)
             containers, scene_options = args.containers, _scene_options(args)
             if user is not None:
-                containers, scene_options = _simulate_scene(args, user), {}
+                (containers, scene_warnings), scene_options = _simulate_scene(args, user), {}
             executor = process_executor(args.jobs)
             study = unload_containers(
                 containers,
@@ -380,7 +381,11 @@ def run(args: argparse.Namespace) -> int:
 
         results = study.to_dict()
         if user is not None:
-            results["scene"] = {"file": str(args.scene), "ids": list(user[0].ids)}
+            results["scene"] = {
+                "file": str(args.scene),
+                "ids": list(user[0].ids),
+                "warnings": scene_warnings,
+            }
         atomic_write_text(out / "unload_results.json", json.dumps(results, indent=1))
         atomic_write_text(out / "unload_summary.md", table + "\n")
     return 0
