@@ -139,9 +139,10 @@ def test_a_tie_sent_to_the_higher_box_is_said_as_such(capsys, tmp_path):
         if value is not None and "minimum" in spec:
             assert value >= spec["minimum"], key
     (line,) = [x for x in err.splitlines() if "close call" in x]
-    assert f"'tall' has the lower expected cost, by {-margin:.3f}" in line
-    assert "'high' is taken because the two are tied (costs within 0.05 tie)" in line
-    assert "nearly equal" not in line
+    assert line.endswith(
+        f"close call: 'tall' and 'high' tie on expected costs ('tall' lower by {-margin:.3f}, "
+        "within 0.05); 'high' is taken as the higher box"
+    )
 
 
 def _cloud(boxes_json, resolution=(160, 120)):
@@ -318,22 +319,20 @@ def test_a_nonzero_diagonal_of_the_users_p_is_ignored_with_a_warning(capsys, tmp
     assert json.loads(out2)["chosen"] == report["chosen"]
 
 
-def test_a_runner_up_of_lower_cost_that_the_check_saw_move_boxes_is_said_as_such():
-    from prsr._commands.decide import _choice_lines
+def test_the_recommended_margin_is_that_of_the_score_the_check_decided():
+    """A box of lower expected cost that the removal check saw move a box is no close
+    call: the margin is that of C + m, which the maker minimised."""
+    from prsr import Box
+    from prsr.decision.recommended import RecommendedDecisionMaker
 
-    report = {
-        "chosen": "b",
-        "choice": {
-            "runner_up": "a",
-            "margin": -0.2,
-            "margin_mcse": None,
-            "close_call": True,
-            "prob_chosen_best": None,
-        },
-        "physics_movers": {"a": 2.0, "b": 0.0},
-    }
-    (line,) = _choice_lines(report)
-    assert line == (
-        "close call: 'a' has the lower expected cost, by 0.200; 'b' is taken because the "
-        "removal check moved 2 detected boxes when 'a' was removed and 0 for 'b'"
-    )
+    class Check:  # the removal check's movers, made up: box 0 moves one box
+        def __call__(self, boxes, candidates, random_state=None):
+            return np.array([1.0 if k == 0 else 0.0 for k in candidates])
+
+    boxes = [Box((0.4, 0.4, 0.4), (x, 3.0, 0.2)) for x in (-0.5, 0.0)]
+    P = np.array([[0.0, 0.0], [0.2, 0.0]])  # C = (0, 0.2): box 0 the lower cost
+    d = RecommendedDecisionMaker(removal_check=Check()).decide(P, boxes, random_state=0)
+    assert d.action == 1 and d.expected_costs[0] < d.expected_costs[1]
+    assert d.runner_up == 0
+    assert d.margin == pytest.approx((0.0 + 1.0) - 0.2)  # scores C + m: 1.0 against 0.2
+    assert not d.is_close_call

@@ -313,29 +313,19 @@ def _choice_lines(report: dict) -> list:
     choice = report["choice"]
     if not choice["close_call"]:
         return []
-    chosen, other = report["chosen"], choice["runner_up"]
+    chosen, other, margin = report["chosen"], choice["runner_up"], choice["margin"]
     mcse = choice["margin_mcse"]
     prob = choice["prob_chosen_best"]
-    if choice["margin"] < 0:  # the recommended maker took a box of higher expected cost
-        movers = report.get("physics_movers", {})
-        m_chosen, m_other = movers.get(chosen), movers.get(other)
-        if m_chosen is not None and m_other is not None and m_other > m_chosen:
-            why = (
-                f"the removal check moved {m_other:g} detected boxes when {other!r} was removed "
-                f"and {m_chosen:g} for {chosen!r}"
-            )
-        else:
-            why = (
-                f"the two are tied (costs within {TIE_TOLERANCE:g} tie) and ties go to the "
-                "higher box"
-            )
+    what = "expected costs"
+    if "physics_movers" in report:  # the recommended maker with its check
+        what = "expected cost + removal-check movers"
+    if margin < 0:  # the recommended maker: a tie sent to the higher box
         return [
-            f"close call: {other!r} has the lower expected cost, by {-choice['margin']:.3f}; "
-            f"{chosen!r} is taken because {why}"
+            f"close call: {other!r} and {chosen!r} tie on {what} ({other!r} lower by "
+            f"{-margin:.3f}, within {TIE_TOLERANCE:g}); {chosen!r} is taken as the higher box"
         ]
     return [
-        f"close call: {chosen!r} and {other!r} are nearly equal (expected costs differ by "
-        f"{choice['margin']:.3f}"
+        f"close call: {chosen!r} and {other!r} are nearly equal ({what} differ by {margin:.3f}"
         + (f", Monte Carlo error {mcse:.3f}" if mcse is not None else "")
         + ")"
         + (f"; P({chosen!r} is best) = {prob:.2f}" if prob is not None else "")

@@ -141,14 +141,18 @@ class RecommendedDecision(Decision):
     ``expected_costs`` are the costs :math:`C_j` it minimised (unseen load
     included); ``posterior`` is the paper's posterior over consistent worlds of
     the detected boxes, after the hard factors; ``unseen_load`` the estimated
-    undetected boxes on each detected box.  The runner-up and the margin are
-    those of :math:`C`; ``prob_best`` and ``prob_zero_cost`` (of the posterior's
-    own costs, without the unseen load) are None.  ``physics_movers``: the boxes
-    the removal check saw move for each tested candidate (NaN where untested), or
-    None without a check; ``removal_risk``: the learned risk of each tested
-    candidate (NaN where untested), or None without a risk model.
+    undetected boxes on each detected box.  ``scores``: what the choice minimised,
+    :math:`C_j + w m_j` on the candidates the removal check tested (inf on the
+    others), :math:`C` without a check.  The runner-up and the margin are those of
+    the scores (of :math:`C` where fewer than two are finite), so that a margin below
+    0 is a tie sent to the higher box; ``prob_best`` and ``prob_zero_cost`` (of the
+    posterior's own costs, without the unseen load) are None.  ``physics_movers``:
+    the boxes the removal check saw move for each tested candidate (NaN where
+    untested), or None without a check; ``removal_risk``: the learned risk of each
+    tested candidate (NaN where untested), or None without a risk model.
     """
 
+    scores: np.ndarray | None = None
     unseen_load: np.ndarray | None = None
     P: np.ndarray | None = None
     physics_movers: np.ndarray | None = None
@@ -170,12 +174,19 @@ class RecommendedDecision(Decision):
         # C_j = u_j + sum_y M[j, y] (1 + u_y): the draws' error on M, scaled
         return mcse * (1.0 + float(np.max(self.unseen_load, initial=0.0)))
 
+    def _ranked(self) -> np.ndarray:
+        """The scores, or C where fewer than two scores are finite (one tested box)."""
+        costs = np.asarray(self.expected_costs, dtype=np.float64)
+        if self.scores is None or np.isfinite(self.scores).sum() < 2:
+            return costs
+        return np.asarray(self.scores, dtype=np.float64)
+
     @property
     def runner_up(self):
-        costs = np.asarray(self.expected_costs, dtype=np.float64)
-        if len(costs) < 2:
+        ranked = self._ranked()
+        if len(ranked) < 2:
             return None
-        rest = costs.copy()
+        rest = ranked.copy()
         rest[self.action] = np.inf
         return best_two(rest)[0]
 
@@ -184,7 +195,8 @@ class RecommendedDecision(Decision):
         k = self.runner_up
         if k is None:
             return None
-        return float(self.expected_costs[k] - self.expected_costs[self.action])
+        ranked = self._ranked()
+        return float(ranked[k] - ranked[self.action])
 
     @property
     def margin_mcse(self):

@@ -354,8 +354,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             u = unseen_load(boxes, points, **options)
         costs = u + M @ (1.0 + u)
         movers = risk = None
-        open_costs = costs.copy()
-        open_costs[last:] = np.inf  # context (remembered boxes), not candidates
+        open_costs = np.where(np.arange(n) < last, costs, np.inf)  # context: no candidate
         score, tolerance = open_costs, self.tie_tolerance
         if check is not None:
             k, h = self.physics_candidates, self.height_candidates
@@ -381,6 +380,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             expected_costs=costs,
             posterior=posterior,
             method=method,
+            scores=score,
             unseen_load=u,
             P=P,
             physics_movers=movers,
