@@ -370,6 +370,17 @@ def test_an_output_that_names_an_input_leaves_the_input_as_it_was(tmp_path, capf
     assert json.loads(out.read_text())["schema"] == "prsr.decision/1"
 
 
+def test_train_refuses_to_write_its_model_over_a_file_of_the_data_set(tmp_path, capfd):
+    data = tmp_path / "d"
+    data.mkdir()
+    for name in ("manifest.json", "scene_00000.npz"):
+        (data / name).write_text("kept\n")
+        assert main(["train", "--data", str(data), "--out", str(data / name)]) == 2
+        err = capfd.readouterr().err
+        assert f"--out {data / name}: is a file of the data set --data {data}" in err
+        assert (data / name).read_text() == "kept\n"
+
+
 HUGE = "1" + "0" * 20  # 10**20
 
 TOO_LARGE = [

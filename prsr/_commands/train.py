@@ -244,6 +244,14 @@ def _check_before_work(args) -> bool:
             check_output_folder(args.report, "--report")
     else:
         check_writable(args.out, "--out")
+        out = Path(args.out)
+        if out.resolve().parent == data.resolve() and (
+            out.name == MANIFEST_NAME or out.suffix == ".npz"
+        ):
+            raise InvalidInputError(
+                f"--out {out}: is a file of the data set --data {data}; writing the model "
+                "there would replace it. Give --out another file name (e.g. model.skops)."
+            )
     make_classifier(args)._validate_params()  # imports scikit-learn: after the cheap checks
     if args.evaluate:
         classifiers(args)
