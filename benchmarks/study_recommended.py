@@ -20,7 +20,9 @@ containers told apart by their scene seed, so that the files of several study se
 ``--alias OLD=NEW,...`` reads policy OLD as NEW (the same maker under two names).
 A variant's JSON may hold ``"check": {...}``: fields of the removal check
 (:class:`prsr.sim.detected.DetectedRemovalCheck`, e.g. ``{"duration": 1.0}``) for
-that variant's runs, beside the loop's container, physics and thresholds.
+that variant's runs, beside the loop's container, physics and thresholds, and
+``"policy": NAME``: the loop's policy it varies (default "recommended"; e.g.
+``{"policy": "payoff", "num_samples": 2000}``).
 """
 
 from __future__ import annotations
@@ -70,7 +72,8 @@ def _policy(spec: str):
     label, _, options = spec.partition("=")
     if not options:
         return label, label, {}
-    return label, "recommended", json.loads(options)
+    options = json.loads(options)
+    return label, options.pop("policy", "recommended"), options
 
 
 @contextlib.contextmanager
