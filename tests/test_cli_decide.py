@@ -559,3 +559,21 @@ def test_all_nan_cloud_is_an_empty_one(tmp_path, capsys, scene_file, fake_classi
     (warning,) = checked["warnings"]
     assert warning.startswith("the point cloud has no points (5 were NaN or infinite")
     assert fake_classifier[0][1].shape == (0, 3)
+
+
+def test_a_sampler_that_has_not_converged_is_said_in_the_commands_words(capsys, tmp_path):
+    """The library's ConvergenceWarning came out raw: a file path, the source line, and
+    advice in the API's names only."""
+    scene = tmp_path / "s.json"
+    scene.write_text(json.dumps(SCENE))
+    np.save(tmp_path / "P.npy", np.full((3, 3), 0.5))
+    args = (scene, "--probabilities", tmp_path / "P.npy", "--method", "mcmc", "--samples", "5")
+    code, out, err = run_cli(capsys, *args)
+    assert code == 0, err
+    (line,) = [x for x in err.splitlines() if "not converged" in x]
+    assert line.startswith("prsr decide: warning: the sampler has not converged")
+    assert "Here --samples N sets num_samples" in line
+    assert ".py:" not in err and "sample_posterior(" not in err
+    assert json.loads(out)["diagnostics"]["max_rhat"] > 1.01  # the report holds it
+    code, out, err = run_cli(capsys, *args, "--quiet")
+    assert code == 0 and err == ""

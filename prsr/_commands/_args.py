@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+import warnings
 
 #: The largest count a command takes (a C int: process pools and index arrays hold no
 #: more); anything above is a typo, and failed deep inside the work before.
@@ -64,3 +66,16 @@ def check_samples_fit(samples: int | None, n: int) -> None:
         check_draws(samples, DEFAULT_NUM_CHAINS, n)
     except InvalidInputError as exc:
         raise InvalidInputError(f"--samples {samples}: {exc}") from None
+
+
+def say_warnings(caught, command: str, quiet: bool, hint: str) -> None:
+    """The warnings ``caught`` during a command's inference: the sampler's convergence
+    warning in the command's words (its advice names the API's options; ``hint`` says
+    what the command offers), on stderr unless ``quiet``; any other as Python shows it."""
+    from ..exceptions import ConvergenceWarning
+
+    for w in caught:
+        if not issubclass(w.category, ConvergenceWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        elif not quiet:
+            print(f"prsr {command}: warning: {w.message} {hint}", file=sys.stderr)

@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .._validation import check_random_state
 from ..decision import AUTO_EXACT_MAX_N
-from ..exceptions import InvalidInputError
+from ..exceptions import ConvergenceWarning, InvalidInputError
 from ..io import check_output_folder
-from ._args import count
+from ._args import count, say_warnings
 
 
 def register(sub):
@@ -143,21 +144,25 @@ def run(args) -> int:
     if not sampler:
         say(f"exact inference over the consistent worlds of {size} boxes ...")
     extra = {"progress": not args.quiet} if sampler else {}
-    if args.policy == "payoff":
-        d = decide(P, method=args.method, random_state=args.seed, **extra)
-    else:
-        from ..decision.policies import recommended
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        if args.policy == "payoff":
+            d = decide(P, method=args.method, random_state=args.seed, **extra)
+        else:
+            from ..decision.policies import recommended
 
-        physics = args.policy == "recommended"
-        container = scene.options.container if physics else None
-        maker = recommended(physics=physics, container=container, method=args.method, **extra)
-        d = maker.decide(
-            P,
-            boxes,
-            points=scene.points,
-            random_state=args.seed,
-            bounds=scene.options.container.bounds,
-        )
+            physics = args.policy == "recommended"
+            container = scene.options.container if physics else None
+            maker = recommended(physics=physics, container=container, method=args.method, **extra)
+            d = maker.decide(
+                P,
+                boxes,
+                points=scene.points,
+                random_state=args.seed,
+                bounds=scene.options.container.bounds,
+            )
+    hint = "prsr demo runs the default draws; prsr decide --samples N sets them."
+    say_warnings(caught, "demo", args.quiet, hint)
     times["inference"] = time.perf_counter() - t0
 
     truth = scene.support[np.ix_(subset, subset)]
