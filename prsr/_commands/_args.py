@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
@@ -68,12 +69,17 @@ def check_samples_fit(samples: int | None, n: int) -> None:
         raise InvalidInputError(f"--samples {samples}: {exc}") from None
 
 
-def say_warnings(caught, command: str, quiet: bool, hint: str) -> None:
-    """The warnings ``caught`` during a command's inference: the sampler's convergence
-    warning in the command's words (its advice names the API's options; ``hint`` says
-    what the command offers), on stderr unless ``quiet``; any other as Python shows it."""
+@contextlib.contextmanager
+def sampler_warnings(command: str, quiet: bool, hint: str):
+    """Around a command's inference: the sampler's convergence warning said in the
+    command's words when the block ends (its advice names the API's options; ``hint``
+    says what the command offers), on stderr unless ``quiet``; any other warning as
+    Python shows it."""
     from ..exceptions import ConvergenceWarning
 
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ConvergenceWarning)
+        yield
     for w in caught:
         if not issubclass(w.category, ConvergenceWarning):
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)

@@ -14,8 +14,8 @@ import json
 import sys
 import warnings
 
-from ..exceptions import ConvergenceWarning, InvalidInputError, PrsrError, SceneWarning
-from ._args import check_samples_fit, count, say_warnings
+from ..exceptions import InvalidInputError, PrsrError, SceneWarning
+from ._args import check_samples_fit, count, sampler_warnings
 from ._decide_views import check_views, write_views
 
 HELP = "decide which box of your own scene (JSON + point cloud) to unload first"
@@ -237,18 +237,12 @@ def _run(args: argparse.Namespace) -> int:
 
     if options is None:  # the sampler draws its own bar
         say(f"prsr decide: exact inference over the consistent worlds of {len(scene)} boxes ...")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ConvergenceWarning)
+    hint = "Here --samples N sets num_samples; the report's diagnostics hold max_rhat and min_ess."
+    with sampler_warnings("decide", args.quiet, hint):
         if args.policy == "payoff":
             decision = decide(P, method=args.method, random_state=args.seed, sampler=options)
         else:
             decision = _recommended(args, scene, P, points, options)
-    say_warnings(
-        caught,
-        "decide",
-        args.quiet,
-        "Here --samples N sets num_samples; the report's diagnostics hold max_rhat and min_ess.",
-    )
 
     report = decision_to_dict(
         decision, scene.ids, P, probabilities_source=source, domain_warnings=outside

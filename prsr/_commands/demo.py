@@ -9,16 +9,15 @@ from __future__ import annotations
 
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .._validation import check_random_state
 from ..decision import AUTO_EXACT_MAX_N
-from ..exceptions import ConvergenceWarning, InvalidInputError
+from ..exceptions import InvalidInputError
 from ..io import check_output_folder
-from ._args import count, say_warnings
+from ._args import count, sampler_warnings
 
 
 def register(sub):
@@ -144,8 +143,8 @@ def run(args) -> int:
     if not sampler:
         say(f"exact inference over the consistent worlds of {size} boxes ...")
     extra = {"progress": not args.quiet} if sampler else {}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ConvergenceWarning)
+    hint = "prsr demo runs the default draws; prsr decide --samples N sets them."
+    with sampler_warnings("demo", args.quiet, hint):
         if args.policy == "payoff":
             d = decide(P, method=args.method, random_state=args.seed, **extra)
         else:
@@ -161,8 +160,6 @@ def run(args) -> int:
                 random_state=args.seed,
                 bounds=scene.options.container.bounds,
             )
-    hint = "prsr demo runs the default draws; prsr decide --samples N sets them."
-    say_warnings(caught, "demo", args.quiet, hint)
     times["inference"] = time.perf_counter() - t0
 
     truth = scene.support[np.ix_(subset, subset)]
