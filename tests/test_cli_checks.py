@@ -250,6 +250,10 @@ CASES = {
         lambda t: _simulate(t, "--duration", "1e9"),
         ["GroundTruthOptions.duration must be <= 60.0", "got 1000000000.0"],
     ),
+    "simulate: a sensor of ten billion rays, before simulating": (
+        lambda t: _simulate(t, "--resolution", "100000x100000"),
+        ["resolution 100000x100000", "10,000,000,000 rays", "at most 2048 x 2048"],
+    ),
     "simulate: a container width in millimetres": (
         lambda t: _simulate(t, "--width", "2350"),
         ["Container.width must be <= 100.0", "got 2350.0"],

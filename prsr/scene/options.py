@@ -277,6 +277,11 @@ class SensorOptions(OptionGroup):
                 f"{o}.resolution must be (columns, rows); got {self.resolution!r}."
             )
         res = tuple(check_integer(o, "resolution", v, low=1) for v in res)
+        if res[0] * res[1] > 2048 * 2048:  # measured: 20 s and 1 GB for one such scan
+            raise InvalidInputError(
+                f"{o}.resolution {res[0]}x{res[1]} casts {res[0] * res[1]:,} rays per scan; at "
+                f"most 2048 x 2048 = {2048 * 2048:,} (a Kinect v1's depth image is 640x480)."
+            )
         object.__setattr__(self, "resolution", res)
         fov = check_vector(o, "fov", self.fov, 2, low=0, low_open=True)
         if max(fov) >= 170:
