@@ -1,6 +1,6 @@
 """Files written atomically (a temporary file in the target folder, then :func:`os.replace`),
-the checks, before any work, that they can be written, and numpy's reason for a file it
-cannot read put in a person's words.
+the checks, before any work, that they can be written and that an input file is one,
+and numpy's reason for a file it cannot read put in a person's words.
 
 Below every layer (like :mod:`prsr.exceptions`): the model files of :mod:`prsr.learning`
 and the reports of :mod:`prsr.io` and :mod:`prsr.experiments` are all written through it;
@@ -129,6 +129,35 @@ def check_distinct_outputs(outputs: dict, inputs: dict) -> None:
                     f"{option} {path}: is the file of {other} ({other_path}); {what}. "
                     f"Give {option} another file name."
                 )
+
+
+def input_file(path, what: str, allowed: tuple | None = None, hint: str | None = None) -> Path:
+    """``path`` as a :class:`~pathlib.Path` to an existing ``what`` file, checked in the
+    order a person reads the answers: not a path; a folder (before the extension: a
+    folder has none); an extension not in ``allowed`` (``hint`` follows "use", by default
+    the list); not found.
+
+    >>> input_file(None, "scene")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: path must be a scene file's path; got None.
+    >>> input_file("cloud.las", "point-cloud", (".npy", ".ply"))
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: cloud.las: unknown point-cloud format '.las'; use one
+    of .npy, .ply.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"path must be a {what} file's path; got {path!r}.")
+    path = Path(path)
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
+    if allowed is not None and path.suffix.lower() not in allowed:
+        hint = hint or f"one of {', '.join(allowed)}"
+        raise InvalidInputError(f"{path}: unknown {what} format {path.suffix!r}; use {hint}.")
+    if not path.exists():
+        raise InvalidInputError(f"{path}: {what} file not found.")
+    return path
 
 
 def check_output_folder(path, option: str = "--out") -> Path:

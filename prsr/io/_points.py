@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from .._files import atomic_target as _atomic_target
-from .._files import numpy_load_reason
+from .._files import input_file, numpy_load_reason
 from ..exceptions import InvalidInputError
 from ._scene import MAX_COORDINATE, quote
 
@@ -76,13 +75,8 @@ def load_points(path, *, return_dropped: bool = False):
     >>> points.tolist(), dropped
     ([[0.0, 1.0, 0.5], [0.2, 1.0, 0.5]], 1)
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"path must be a point-cloud file's path; got {path!r}.")
-    if Path(path).is_dir():  # before the extension check: a folder has none
-        raise InvalidInputError(f"{path}: expected a point-cloud file; got a folder.")
-    path, suffix = _point_file(path)
-    if not path.exists():
-        raise InvalidInputError(f"{path}: point-cloud file not found.")
+    path = input_file(path, "point-cloud", _POINT_SUFFIXES)
+    suffix = path.suffix.lower()
     if suffix == ".ply":
         arr = _read_ply(path)
     elif suffix == ".pcd":

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import warnings
-from pathlib import Path
 
 import numpy as np
 
+from .._files import input_file
 from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError
 from ._points import read_numpy_points
@@ -33,18 +32,8 @@ def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = Fa
         Validated, float64, diagonal set to 0; with ``return_diagonal``, the pair
         (P, diagonal as read).
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"path must be a probability-matrix file's path; got {path!r}.")
-    path = Path(path)
-    if path.is_dir():  # before the extension check: a folder has none
-        raise InvalidInputError(f"{path}: expected a probability-matrix file; got a folder.")
+    path = input_file(path, "probability-matrix", (".npy", ".npz", ".csv"), ".npy, .npz or .csv")
     suffix = path.suffix.lower()
-    if suffix not in (".npy", ".npz", ".csv"):
-        raise InvalidInputError(
-            f"{path}: unknown probability-matrix format {path.suffix!r}; use .npy, .npz or .csv."
-        )
-    if not path.exists():
-        raise InvalidInputError(f"{path}: probability-matrix file not found.")
     if suffix == ".csv":
         try:
             with warnings.catch_warnings():  # an empty file: the error below says it

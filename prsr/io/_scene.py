@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .._files import atomic_write_text
+from .._files import atomic_write_text, input_file
 from ..exceptions import InvalidInputError, SceneError
 from ..scene.geometry import Box
 from ._schema import SCENE_SCHEMA
@@ -298,10 +298,6 @@ def _no_duplicate_keys(pairs):
 
 
 def _read_text(path: Path, what: str) -> str:
-    if not path.exists():
-        raise InvalidInputError(f"{path}: {what} file not found.")
-    if path.is_dir():
-        raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
     try:
         return path.read_text(encoding="utf-8-sig")  # tolerate a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
@@ -331,7 +327,7 @@ def load_scene(path) -> Scene:
     --------
     save_scene, scene_from_dict
     """
-    path = Path(path)
+    path = input_file(path, "scene")
     text = _read_text(path, "scene")
     try:
         data = json.loads(
