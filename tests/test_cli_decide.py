@@ -570,8 +570,8 @@ def test_a_sampler_that_has_not_converged_is_said_in_the_commands_words(capsys, 
     args = (scene, "--probabilities", tmp_path / "P.npy", "--method", "mcmc", "--samples", "5")
     code, out, err = run_cli(capsys, *args)
     assert code == 0, err
-    (line,) = [x for x in err.splitlines() if "not converged" in x]
-    assert line.startswith("prsr decide: warning: the sampler has not converged")
+    (line,) = [x for x in err.splitlines() if "converge" in x]  # 5 draws: too few to tell
+    assert line.startswith("prsr decide: warning: too few draws to confirm convergence")
     assert "Here --samples N sets num_samples" in line
     assert ".py:" not in err and "sample_posterior(" not in err
     assert json.loads(out)["diagnostics"]["max_rhat"] > 1.01  # the report holds it

@@ -13,6 +13,7 @@ from ..exceptions import ConvergenceWarning
 from . import _mcmc_kernels as K
 from ._diagnostic_codes import summarize_codes
 from ._starts import log_weight
+from ._stopping import few_draws_message
 
 if TYPE_CHECKING:  # pragma: no cover
     from .model import WorldModel
@@ -340,6 +341,11 @@ def _warn_if_unconverged(d: dict) -> None:
     elif max_rhat > RHAT_THRESHOLD:
         masked = np.where(np.isnan(rhat), -np.inf, rhat)
         i, j = (int(v) for v in np.unravel_index(np.argmax(masked), rhat.shape))
+        few = few_draws_message(max_rhat, d["num_samples"], d["num_chains"], rhat.shape[0],
+                                RHAT_THRESHOLD)  # fmt: skip
+        if few:
+            warnings.warn(f"{few} (worst: SUPP({i}, {j})).", ConvergenceWarning, stacklevel=3)
+            return _warn_rungs_and_modes(d, advice)
         warnings.warn(
             f"the sampler has not converged: split R-hat of SUPP({i}, {j}) is {max_rhat:.4g} > "
             f"{RHAT_THRESHOLD} ({int((rhat > RHAT_THRESHOLD).sum())} edges above). {advice}, "
@@ -347,6 +353,10 @@ def _warn_if_unconverged(d: dict) -> None:
             ConvergenceWarning,
             stacklevel=3,
         )
+    _warn_rungs_and_modes(d, advice)
+
+
+def _warn_rungs_and_modes(d: dict, advice: str) -> None:
     swaps = d.get("swap_acceptance") or ()
     stuck = [k for k, rate in enumerate(swaps) if rate == 0.0]
     if stuck:

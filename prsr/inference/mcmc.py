@@ -77,6 +77,7 @@ from ._mcmc_summaries import (  # noqa: F401
 )
 from ._settle import check_settle, is_settled
 from ._starts import check_draws, initial_worlds, spread_starts, world_model_of  # noqa: F401
+from ._stopping import adaptive_done
 from ._tempering import Rungs, switch_on, tempering_plan
 from ._threads import run_threads
 from .posterior import Posterior
@@ -167,16 +168,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     off = ~np.eye(n, dtype=bool).ravel()
 
     def finished(stats, draws):
-        rhat_ok = bool(np.all(stats[off, 0] <= RHAT_THRESHOLD))
-        if not rhat_ok:
-            return False
-        if sweeps >= num_warmup + budget:
-            return True
-        short = stats[off, 2] > target_mcse
-        # Thinning cannot push the ESS above the number of kept draws.
-        return not short.any() or bool(
-            np.all(stats[off, 1][short] >= 0.5 * num_chains * draws)
-        )
+        spent = sweeps >= num_warmup + budget
+        return adaptive_done(stats[off], draws, num_chains, target_mcse, spent, RHAT_THRESHOLD)
 
     stats, full, settled = None, False, False
     filled = num_samples  # draws held per chain: num_samples, or fewer after a shorter round

@@ -9,7 +9,7 @@ from _brute import brute_marginals, inserted_worlds
 
 from prsr._synthetic import REGIMES, hard_container_matrix, regime_matrix
 from prsr.exceptions import ConvergenceWarning
-from prsr.inference import _mcmc_summaries, mcmc
+from prsr.inference import _mcmc_summaries, _stopping, mcmc
 from prsr.inference.mcmc import sample_posterior, sample_worlds
 
 
@@ -115,3 +115,45 @@ def test_a_round_past_max_sweeps_is_cut_to_the_sweeps_left(monkeypatch):
     with pytest.warns(ConvergenceWarning):
         d = sample_posterior(P, max_sweeps=ends[1] + (ends[2] - ends[1]) // 3, **options)
     assert d.diagnostics["num_sweeps"] == ends[1]
+
+
+def test_rhat_noise_matches_the_largest_rhat_of_independent_draws():
+    # The reference: split R-hat over 12 edges of independent draws, simulated.  Its median
+    # is what rhat_noise(passing=0.5) predicts, and 99 % of the runs stay within the band.
+    rng = np.random.default_rng(0)
+    n, chains, draws = 4, 4, 40
+    table = np.tile([0.0, 0.3, 1.0], (n * n, 1))
+    off = ~np.eye(n, dtype=bool).ravel()
+    largest = np.array([
+        _mcmc_summaries._stats(
+            rng.choice(3, size=(chains, draws, n, n), p=[0.3, 0.4, 0.3]).astype(np.int8),
+            table, rhat_only=True,
+        )[off, 0].max()
+        for _ in range(300)
+    ])  # fmt: skip
+    typical = _stopping.rhat_noise(draws, chains, 12, passing=0.5)
+    band = _stopping.rhat_noise(draws, chains, 12)
+    assert 0.4 <= np.mean(largest <= typical) <= 0.6
+    assert np.mean(largest <= band) >= 0.97
+    assert typical > _mcmc_summaries.RHAT_THRESHOLD  # 40 draws cannot pass 1.01 reliably
+
+
+def test_a_run_of_few_draws_stops_at_the_noise_of_rhat_and_says_so():
+    # 20 draws per chain: split R-hat <= 1.01 fails on some edge of independent draws most
+    # of the time.  The run used to thin on until max_sweeps (3.9 million sweeps, 19 s);
+    # it stops once R-hat is within that noise, warns so, and is still near exact.
+    P = regime_matrix("uniform", 4, 104)
+    exact = brute_marginals(P, inserted_worlds(4))
+    with pytest.warns(ConvergenceWarning, match=r"too few draws .* num_samples \(now 20\)"):
+        post = sample_posterior(P, num_samples=20, random_state=0)
+    assert post.diagnostics["num_sweeps"] < 10_000
+    assert np.abs(post.marginals - exact).max() <= 0.15
+    # the default draws pass R-hat: unchanged, no warning
+    default = sample_posterior(P, random_state=0)
+    assert default.diagnostics["max_rhat"] <= 1.01
+
+
+def test_a_run_whose_rhat_is_beyond_the_noise_of_its_draws_goes_on():
+    stats = np.array([[1.5, 5.0, 0.2], [1.001, 70.0, 0.01]])
+    assert not _stopping.adaptive_done(stats, 20, 4, 0.005, True, 1.01)
+    assert _stopping.adaptive_done(stats * [1.06 / 1.5, 1, 1], 20, 4, 0.005, True, 1.01)

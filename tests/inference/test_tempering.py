@@ -13,7 +13,7 @@ from test_mcmc import _check_against_exact, _exact
 from prsr._synthetic import frustrated_matrix, regime_matrix, stacked_scene_matrix
 from prsr.exceptions import ConvergenceWarning, InvalidInputError
 from prsr.inference import _mcmc_kernels as K
-from prsr.inference import _starts, _tempering
+from prsr.inference import _starts, _stopping, _tempering
 from prsr.inference._tempering import (
     DEFAULT_BETA_MIN,
     check_tempering,
@@ -268,10 +268,13 @@ def test_a_ladder_whose_rungs_never_exchange_warns_and_a_connected_one_does_not(
     assert near.diagnostics["swap_acceptance"][0] > 0.5
 
 
-def test_hot_rungs_worlds_are_recorded_at_the_kept_draws_through_the_rounds():
+def test_hot_rungs_worlds_are_recorded_at_the_kept_draws_through_the_rounds(monkeypatch):
     # The mode check reads the hot rungs' worlds at the kept draws.  An adaptive run keeps
     # every other draw at each doubling; the hot draws must follow (no unwritten slot:
     # every world of this P holds its certain edges), and the last one is the rung's world.
+    # 16 draws keep the rounds short; the stop for R-hat within their noise would end the
+    # run before the rounds this test follows.
+    monkeypatch.setattr(_stopping, "too_few_draws", lambda *args: False)
     P = regime_matrix("hard", 7, 9)
     kwargs = dict(num_samples=16, num_warmup=50, num_chains=3, thin=None, target_mcse=0.005,
                   max_sweeps=None, random_state=2, init="spread", kernel="full",

@@ -94,7 +94,7 @@ def test_decide_checks_P_once(monkeypatch, method):
 
     monkeypatch.setattr(model_module, "check_probability_matrix", counting)
     P = np.full((4, 4), 0.3)
-    decide(P, method=method, random_state=0, num_samples=100) if method == "mcmc" else decide(
+    decide(P, method=method, random_state=0, num_samples=400) if method == "mcmc" else decide(
         P, method=method
     )
     assert len(calls) == 1
