@@ -157,6 +157,22 @@ def check_positive_int(value, name: str, minimum: int = 1) -> int:
     return int(value)
 
 
+def check_flag(value, name: str) -> bool:
+    """``value`` as a bool if it is True or False (a numpy bool too), else raise: a string
+    such as "no" is truthy, and would silently mean True.
+
+    >>> check_flag(np.True_, "progress")
+    True
+    >>> check_flag("no", "progress")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: progress must be True or False; got 'no'.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidInputError(f"{name} must be True or False; got {value!r}.")
+    return bool(value)
+
+
 def is_positive_number(value) -> bool:
     """Whether ``value`` is a finite real number > 0 (a Python or numpy int or float, not bool)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_random_state
+from .._validation import check_flag, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
@@ -286,10 +286,7 @@ def recommended(
     >>> recommended(physics=False).removal_check is None
     True
     """
-    if not isinstance(physics, bool):
-        raise InvalidInputError(f"physics must be True or False; got {physics!r}.")
-    if not isinstance(risk, bool):
-        raise InvalidInputError(f"risk must be True or False; got {risk!r}.")
+    physics, risk = check_flag(physics, "physics"), check_flag(risk, "risk")
     if risk:
         if not physics:
             raise InvalidInputError(

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_probability_matrix, check_random_state
+from .._validation import check_flag, check_probability_matrix, check_random_state
 from ..exceptions import InvalidInputError
 from ..inference.exact import exact_posterior
 from ..inference.mcmc import sample_posterior
@@ -210,9 +210,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             ("use_unseen_load", use_unseen_load),
             ("phantoms", phantoms),
         )
-        for name, flag in flags:
-            if not isinstance(flag, bool):
-                raise InvalidInputError(f"{name} must be True or False; got {flag!r}.")
+        rule_out_above, use_unseen_load, phantoms = (check_flag(f, name) for name, f in flags)
         if method not in _METHODS:
             raise InvalidInputError(
                 f"method must be one of {_METHODS}; got {method!r} ('pyro': PayoffDecisionMaker)."

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import recorded_seed, seed_alias
+from .._validation import check_flag, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, ModelFileError
 from ..learning.model_file import load_default_classifier, save_classifier
 from ..learning.training import train_classifier
@@ -186,6 +186,7 @@ def reproduce(
     if protocol not in (*PROTOCOLS, "both"):
         raise InvalidInputError(f"protocol must be 'random', 'local' or 'both'; got {protocol!r}.")
     protocols = PROTOCOLS if protocol == "both" else (protocol,)
+    small, quiet = check_flag(small, "small"), check_flag(quiet, "quiet")
     preset = REPRODUCTION_SETTINGS["small" if small else "full"]
     unknown = sorted(set(settings or {}) - set(preset))
     if unknown:
@@ -193,8 +194,7 @@ def reproduce(
             f"unknown settings {unknown}; valid: {sorted(preset)} (REPRODUCTION_SETTINGS)."
         )
     settings = {**preset, **(settings or {})}
-    if not isinstance(recommended, bool):
-        raise InvalidInputError(f"recommended must be True or False; got {recommended!r}.")
+    recommended = check_flag(recommended, "recommended")
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     timing: dict[str, float] = {}

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_positive_int, recorded_seed, seed_alias
+from .._validation import check_flag, check_positive_int, recorded_seed, seed_alias
 from ..decision import decide
 from ..decision import policies as makers
 from ..exceptions import ConvergenceWarning, InvalidInputError, SimulationError
@@ -288,6 +288,7 @@ def unload_containers(
     """
 
     seed = recorded_seed(random_state)
+    record_frames = check_flag(record_frames, "record_frames")  # here, not in a worker
     scene_options = dict(scene_options or {})
     if isinstance(containers, numbers.Integral) and not isinstance(containers, bool):
         scenes = [None] * check_positive_int(containers, "containers", minimum=1)

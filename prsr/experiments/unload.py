@@ -44,7 +44,7 @@ import time
 import numpy as np
 
 from .._moved import moved_names
-from .._validation import check_positive_int, recorded_seed, seed_alias
+from .._validation import check_flag, check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box
 from ..scene.simulated import SimulatedScene, derive_seed
@@ -218,8 +218,7 @@ def unload(
     seed = recorded_seed(random_state)
     if max_steps is not None:
         max_steps = check_positive_int(max_steps, "max_steps", minimum=1)
-    if not isinstance(record_frames, bool):
-        raise InvalidInputError(f"record_frames must be True or False; got {record_frames!r}.")
+    record_frames = check_flag(record_frames, "record_frames")
     model = detection_model(detection)
     opts = scene.options
     sim_options = {

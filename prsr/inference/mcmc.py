@@ -44,7 +44,7 @@ import time
 import numpy as np
 from tqdm.auto import tqdm
 
-from .._validation import check_positive_int, check_random_state
+from .._validation import check_flag, check_positive_int, check_random_state
 from . import _mcmc_kernels as K
 from ._compile_ahead import compile_ahead
 from ._cost_draws import sampled_cost_summaries
@@ -127,7 +127,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     rungs = None if ladder is None or auto else Rungs(model, ladder, succ, pred, kept)
     table, picks = _code_table(model), (K.pick_weights(model.P), K.near_masks(model.P))
     bar = None
-    if progress:
+    if check_flag(progress, "progress"):
         bar = tqdm(desc="mcmc sweeps per chain", unit="sweep")
 
     def advance(sweeps, every, record, offset):

@@ -8,6 +8,7 @@ import numpy as np
 
 from .._files import atomic_target as _atomic_target
 from .._files import input_file, numpy_load_reason
+from .._validation import check_flag
 from ..exceptions import InvalidInputError
 from ._scene import MAX_COORDINATE, quote
 
@@ -75,6 +76,7 @@ def load_points(path, *, return_dropped: bool = False):
     >>> points.tolist(), dropped
     ([[0.0, 1.0, 0.5], [0.2, 1.0, 0.5]], 1)
     """
+    return_dropped = check_flag(return_dropped, "return_dropped")
     path = input_file(path, "point-cloud", _POINT_SUFFIXES)
     suffix = path.suffix.lower()
     if suffix == ".ply":
@@ -276,6 +278,7 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     -------
     Path
     """
+    binary = check_flag(binary, "binary")
     path, suffix = _point_file(path, _SAVE_SUFFIXES)
     pts, _ = _check_points(
         np.asarray(points, dtype=np.float64), Path("points"), drop_nonfinite=False

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from .._files import input_file
-from .._validation import check_probability_matrix
+from .._validation import check_flag, check_probability_matrix
 from ..exceptions import InvalidInputError
 from ._points import read_numpy_points
 
@@ -32,6 +32,7 @@ def load_probabilities(path, n: int | None = None, *, return_diagonal: bool = Fa
         Validated, float64, diagonal set to 0; with ``return_diagonal``, the pair
         (P, diagonal as read).
     """
+    return_diagonal = check_flag(return_diagonal, "return_diagonal")
     path = input_file(path, "probability-matrix", (".npy", ".npz", ".csv"), ".npy, .npz or .csv")
     suffix = path.suffix.lower()
     if suffix == ".csv":

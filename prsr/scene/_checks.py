@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import check_flag
 from ..exceptions import SceneError
 from .geometry import METRES_HINT, OVERLAP_TOLERANCE, overlapping_pairs, oversized
 from .points import box_frame
@@ -219,6 +220,8 @@ def check_scene(
 1.0 cm, more than the tolerance of 0.5 cm (separating-axis depth of the oriented boxes). \
 Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
     """
+    allow_outside = check_flag(allow_outside, "allow_outside")
+    allow_overlap = check_flag(allow_overlap, "allow_overlap")
     prefix = f"{source}: " if source else ""
     warnings: list[str] = []
 

@@ -7,6 +7,7 @@ import math
 import numbers
 from dataclasses import fields
 
+from .._validation import check_flag as _check_flag
 from ..exceptions import InvalidInputError
 
 
@@ -41,9 +42,7 @@ def check_vector(owner: str, name: str, value, length: int, **bounds) -> tuple[f
 
 
 def check_flag(owner: str, name: str, value) -> bool:
-    if not isinstance(value, bool):
-        raise InvalidInputError(f"{owner}.{name} must be True or False; got {value!r}.")
-    return value
+    return _check_flag(value, f"{owner}.{name}")
 
 
 def jsonable(value):

@@ -39,6 +39,7 @@ import numbers
 import numpy as np
 from scipy import ndimage
 
+from .._validation import check_flag
 from ..exceptions import InvalidInputError
 from .geometry import Box, check_boxes
 from .points import DEFAULT_BOUNDS, check_bounds, check_points, in_any_box, interior_mask
@@ -95,10 +96,7 @@ def check_phantom_options(**options) -> dict:
         raise InvalidInputError(
             f"phantom option depth must be 'median' or 'back'; got {out['depth']!r}."
         )
-    if not isinstance(out["split"], bool):
-        raise InvalidInputError(
-            f"phantom option split must be True or False; got {out['split']!r}."
-        )
+    out["split"] = check_flag(out["split"], "phantom option split")
     return out
 
 

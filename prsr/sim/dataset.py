@@ -26,7 +26,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from .._validation import check_positive_int, recorded_seed, seed_alias
+from .._validation import check_flag, check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, PrsrError, SimulationError
 from ..scene.dataset import (
     DATASET_FORMAT,
@@ -154,8 +154,7 @@ def generate_dataset(
     """
     num_scenes = check_positive_int(num_scenes, "num_scenes", minimum=1)
     seed = recorded_seed(random_state)
-    if not isinstance(progress, bool):
-        raise InvalidInputError(f"progress must be True or False; got {progress!r}.")
+    progress = check_flag(progress, "progress")
     if executor is not None and not isinstance(executor, concurrent.futures.Executor):
         raise InvalidInputError(
             f"executor must be a concurrent.futures.Executor (or None for a process pool); "

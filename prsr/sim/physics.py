@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import check_flag
 from ..exceptions import InvalidInputError, SimulationError
 from ..scene.geometry import Box
 from ..scene.options import Container, PhysicsOptions
@@ -315,8 +316,7 @@ def remove_box(
     >>> r.kept, r.moved
     (array([1]), array([False]))
     """
-    if not isinstance(require_settled, bool):
-        raise InvalidInputError(f"require_settled must be True or False; got {require_settled!r}.")
+    require_settled = check_flag(require_settled, "require_settled")
     opts = make_options(options, GROUND_TRUTH_GROUPS, where="remove_box")
     boxes, _ = prepare_boxes(boxes, opts.container, opts.physics)
     removed = _removed_indices(index, len(boxes))

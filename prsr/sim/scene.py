@@ -9,8 +9,8 @@ from importlib import metadata
 import numpy as np
 
 from .. import __version__
-from .._validation import check_random_state, recorded_seed, seed_alias
-from ..exceptions import InvalidInputError, SimulationError
+from .._validation import check_flag, check_random_state, recorded_seed, seed_alias
+from ..exceptions import SimulationError
 from ..scene.geometry import Box, yaw_quaternion
 from ..scene.options import Container, LayoutOptions
 from ..scene.simulated import SimulatedScene, derive_seed
@@ -287,8 +287,7 @@ def simulate_configuration(
            [False, False]])
     """
     seed = recorded_seed(random_state)
-    if not isinstance(settle, bool):
-        raise InvalidInputError(f"settle must be True or False; got {settle!r}.")
+    settle = check_flag(settle, "settle")
     opts = make_options(options, _CONFIG_GROUPS, where="simulate_configuration")
     boxes, separation = prepare_boxes(as_boxes(boxes), opts.container, opts.physics)
     diagnostics = {"attempt": 0, "settle_time": 0.0}
