@@ -6,8 +6,11 @@ and so did the light and the occlusions.  An unloading robot keeps what it detec
 those that no current detection covers and that the current point cloud still shows
 where they were: at least half as many points on their surface (within
 ``surface_tolerance``) as when they were last detected, and hardly more inside them
-(a box that fell or slid leaves its old place empty, or another surface seen through it).
-The chosen box is forgotten once it is taken out.
+(a box that fell or slid leaves its old place empty, or another surface seen through it),
+and that do not cut into a box detected now or recalled before them (deeper than the
+2 cm overlap tolerance of :func:`prsr.scene.geometry.warn_overlapping`: a box that slid
+sideways leaves its old front face half covered by its new one, a *ghost*).  The chosen
+box is forgotten once it is taken out.
 
 The recalled boxes are context for a decision (support, unseen load, the removal check's
 scene), not candidates: the robot grasps what it detects now, at its current pose
@@ -20,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.geometry import Box
+from ..scene.geometry import OVERLAP_TOLERANCE, Box, obb_penetration
 from ..scene.points import box_frame
 
 __all__ = ["DetectionMemory", "surface_counts"]
@@ -51,6 +54,11 @@ def _same(a: Box, b: Box) -> bool:
     """Two detections of one box: centres closer than a quarter of the smaller extent."""
     gap = np.linalg.norm(np.subtract(a.position, b.position))
     return bool(gap < 0.25 * min(min(a.size), min(b.size)))
+
+
+def _cuts_into(box: Box, others) -> bool:
+    """Whether ``box`` interpenetrates one of ``others`` deeper than the overlap tolerance."""
+    return any(obb_penetration(box, o)[0] > OVERLAP_TOLERANCE for o in others)
 
 
 class DetectionMemory:
@@ -92,8 +100,8 @@ class DetectionMemory:
         remembers ``detected`` (with their surface points) in their place."""
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         recalled, kept = [], []
-        for box, seen, inside in self._boxes:
-            if any(_same(box, d) for d in detected):
+        for box, seen, inside in self._boxes:  # the latest detections first
+            if any(_same(box, d) for d in detected) or _cuts_into(box, [*detected, *recalled]):
                 continue
             surface, deep = surface_counts(box, points, self.surface_tolerance)
             enough = surface >= max(self.min_points, self.keep_fraction * seen)

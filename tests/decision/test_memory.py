@@ -66,3 +66,21 @@ def test_bad_choosable_is_refused(bad):
     tower = [Box(CARTON, (0.0, 2.0, 0.2 + 0.4 * k)) for k in range(3)]
     with pytest.raises(InvalidInputError, match="choosable must be"):
         recommended(physics=False).decide(np.zeros((3, 3)), tower, choosable=bad)
+
+
+def test_a_remembered_box_that_cuts_into_a_detection_now_is_not_recalled():
+    # Box 2 is detected 30 cm taller at the next scan (its size estimate changed, or it
+    # was merged with what lies on it), so its centre moved 15 cm: not the same detection.
+    # Its old pose still passes the surface test (the new box's front face covers the old
+    # one, nothing lies inside it), but it cuts 40 cm into the detection now: a ghost that
+    # would put the box into the decision twice.
+    tall = Box((0.4, 0.4, 0.7), (0.5, 2.0, 0.35))
+    points, _ = scan(ROW, random_state=0)
+    tall_points, _ = scan([*ROW[:2], tall], random_state=1)
+    memory = DetectionMemory()
+    memory.recall(ROW, points)
+    old, _ = surface_counts(ROW[2], points)
+    still, deep = surface_counts(ROW[2], tall_points)
+    assert still >= 0.5 * old and deep == 0  # the surface test alone would recall it
+    assert memory.recall([*ROW[:2], tall], tall_points) == []
+    assert memory.recall(ROW[:2], tall_points) == [tall]  # missed now: the latest pose only
