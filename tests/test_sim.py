@@ -346,6 +346,10 @@ def test_bad_configurations_name_the_box(boxes, match):
             r"boxes\[1\]: Box orientation must be a unit quaternion",
         ),
         ({"size": CUBE, "pos": (0, 2, 0.2)}, r"boxes\[1\] has unknown key"),
+        # float()'s ValueError and TypeError before
+        ({"size": CUBE, "position": (0, 2, 0.2), "mass": "x"}, r"Box mass must be a positive"),
+        ({"size": CUBE, "position": (0, 2, 0.2), "mass": None}, r"positive number; got None"),
+        ({"size": CUBE, "position": (0, 2, 0.2), "mass": True}, r"positive number; got True"),
         ("a string", r"boxes\[1\] must be a prsr.Box"),
     ],
 )

@@ -70,3 +70,12 @@ def _check_target_mcse(value) -> float:
             f"every marginal); got {value!r}."
         )
     return float(value)
+
+
+def check_sweeps(num_warmup: int, num_samples: int, thin: int) -> None:
+    """Refuse a run whose sweeps per chain the kernels' int64 counters cannot hold."""
+    if num_warmup + num_samples * thin >= 2**62:
+        raise InvalidInputError(
+            f"num_warmup + num_samples x thin must be below 2**62 sweeps per chain; got "
+            f"{num_warmup} + {num_samples} x {thin}."
+        )

@@ -27,6 +27,10 @@ from . import _mcmc_kernels as K
 #: Smallest beta of the ladder that ``tempering=K`` (an int) spaces geometrically.
 DEFAULT_BETA_MIN = 0.5
 
+#: Most rungs of a ladder: every rung is a whole sampler run of its own (a ladder of a
+#: million rungs took numpy's "Maximum allowed size exceeded" before the check).
+MAX_RUNGS = 64
+
 #: The rungs scale the log-odds of the edges whose log-odds exceed this (every finite one
 #: by default).  A larger value, e.g. 0 (only P > 1/2), tempers the likely edges alone: the
 #: energy of the swaps then sums over those edges only (the others keep beta = 1 on every
@@ -80,6 +84,11 @@ def check_tempering(value) -> np.ndarray | None:
                 f"got {value}. Use tempering=None for no tempering, or e.g. tempering=3 or "
                 f"'auto'."
             )
+        if value > MAX_RUNGS:
+            raise InvalidInputError(
+                f"tempering as an int is the number of rungs of the ladder, at most {MAX_RUNGS} "
+                f"(each rung costs a run of its own); got {value}. Use e.g. tempering=3 or 'auto'."
+            )
         if value == 1:
             return np.ones(1)
         return DEFAULT_BETA_MIN ** (np.arange(int(value)) / (int(value) - 1))
@@ -95,11 +104,12 @@ def check_tempering(value) -> np.ndarray | None:
         or not np.all(np.isfinite(betas))
         or not np.all(betas > 0)
         or not np.all(np.diff(betas) < 0)
+        or betas.size > MAX_RUNGS
     ):
         raise InvalidInputError(
             f"tempering must be None, 'auto', an int >= 1 (rungs) or a strictly decreasing "
-            f"sequence of betas in (0, 1] starting at 1; got {value!r}. Use e.g. "
-            f"tempering=(1.0, 0.7, 0.5)."
+            f"sequence of at most {MAX_RUNGS} betas in (0, 1] starting at 1; got {value!r}. "
+            f"Use e.g. tempering=(1.0, 0.7, 0.5)."
         )
     return betas
 

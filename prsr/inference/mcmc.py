@@ -59,6 +59,7 @@ from ._mcmc_options import (  # noqa: F401 - the options' old home
     SMALL_N,
     _check_target_mcse,
     _move_set,
+    check_sweeps,
     work_budget,
 )
 from ._mcmc_summaries import (  # noqa: F401
@@ -102,6 +103,7 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
     num_samples, num_chains = check_draws(num_samples, num_chains, model.n)
     adaptive = thin is None
     thin = 1 if adaptive else check_positive_int(thin, "thin", 1)
+    check_sweeps(num_warmup, num_samples, thin)
     target_mcse = _check_target_mcse(target_mcse)
     move_set = _move_set(kernel, model.P)
     settle = check_settle(settle)

@@ -70,7 +70,6 @@ def _unit_tables(n: int):
     return factor_tables(ones, ones)
 
 
-@cache
 def count_consistent_worlds(n: int) -> int:
     """Number of consistent worlds (preorders) on n labelled objects.
 
@@ -98,6 +97,11 @@ def count_consistent_worlds(n: int) -> int:
             f"(642,779,354 worlds); got n = {n}. The count grows super-exponentially "
             "(OEIS A000798)."
         )
+    return _count(n)
+
+
+@cache
+def _count(n: int) -> int:
     if n == 1:
         return 1
     tin, tout = _unit_tables(n)

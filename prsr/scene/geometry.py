@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import is_positive_number
 from ..exceptions import InvalidInputError, SceneWarning
 
 _QUAT_TOL = 1e-6
@@ -97,9 +98,9 @@ class Box:
                 f"Box orientation must be a unit quaternion (x, y, z, w); got {q} with norm "
                 f"{norm:.6g}. Normalise it first (q / |q|)."
             )
-        mass = float(self.mass)
-        if not math.isfinite(mass) or mass <= 0:
+        if not is_positive_number(self.mass):
             raise InvalidInputError(f"Box mass must be a positive number; got {self.mass!r}.")
+        mass = float(self.mass)
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "position", position)
         object.__setattr__(self, "orientation", q)

@@ -635,6 +635,9 @@ def test_rejection_sampler_refuses_hopeless_runs():
         ({"init": np.zeros((3, 3))}, r"init as an array must have shape"),
         ({"kernel": "fast"}, "kernel must be one of"),
         ({"random_state": -1}, "random_state"),
+        # numba's OverflowError before: the kernels count sweeps in int64
+        ({"num_warmup": 10**30}, r"num_warmup \+ num_samples x thin must be below 2\*\*62"),
+        ({"thin": 2**61, "num_samples": 4}, r"below 2\*\*62 sweeps per chain; got 500 \+ 4 x"),
     ],
 )
 def test_bad_sampler_settings(kwargs, match):

@@ -247,6 +247,8 @@ def test_decide_and_sampler_options_take_tempering():
         ([[1.0, 0.5]], "strictly decreasing"),
         ("hot", "got 'hot'"),
         (2.5, "got 2.5"),
+        (10**30, r"at most 64 \(each rung costs a run of its own\); got 10{30}"),
+        (list(np.linspace(1.0, 0.1, 65)), "sequence of at most 64 betas"),
     ],
 )
 def test_bad_tempering(tempering, match):

@@ -79,6 +79,8 @@ def test_worlds_are_distinct_consistent_and_irreflexive(n):
 def test_bad_n():
     with pytest.raises(InvalidInputError, match="n must be an integer >= 1"):
         count_consistent_worlds(0)
+    with pytest.raises(InvalidInputError, match=r"n must be an integer >= 1; got \[3\]"):
+        count_consistent_worlds([3])  # was the cache's TypeError: unhashable type
     with pytest.raises(InvalidInputError):
         consistent_worlds(2.5)
     with pytest.raises(TooLargeError, match="n = 9"):
