@@ -166,8 +166,11 @@ def check_output_folder(path, option: str = "--out") -> Path:
     Raises
     ------
     InvalidInputError
-        ``path`` is a file, lies below a file, or cannot be created or written.
+        ``path`` is not a path, is a file, lies below a file, or cannot be created or
+        written.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"{option} must be a folder's path; got {path!r}.")
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InvalidInputError(
@@ -207,6 +210,19 @@ def atomic_target(path: Path, suffix: str = ".tmp"):
         raise
 
 
+def output_path(path, what: str = "file") -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it is one (or a str), else InvalidInputError.
+
+    >>> output_path(3, "scene")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: path must be the scene file's path to write; got 3.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"path must be the {what} file's path to write; got {path!r}.")
+    return Path(path)
+
+
 def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`.
 
@@ -215,7 +231,7 @@ def atomic_write_text(path, text: str) -> Path:
     The file gets mode ``0o666`` less the process's umask (``0o644`` with the
     usual umask 022), whether it is new or replaces one (its old mode is not kept).
     """
-    path = Path(path)
+    path = output_path(path)
     with atomic_target(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         fh.write(text)
         fh.flush()
@@ -225,7 +241,7 @@ def atomic_write_text(path, text: str) -> Path:
 
 def atomic_write_bytes(path, data: bytes) -> Path:
     """:func:`atomic_write_text` for bytes (a figure, say)."""
-    path = Path(path)
+    path = output_path(path)
     with atomic_target(path) as tmp, open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()

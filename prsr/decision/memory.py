@@ -8,9 +8,10 @@ where they were: at least half as many points on their surface (within
 ``surface_tolerance``) as when they were last detected, and hardly more inside them
 (a box that fell or slid leaves its old place empty, or another surface seen through it),
 and that do not cut into a box detected now or recalled before them (deeper than the
-2 cm overlap tolerance of :func:`prsr.scene.geometry.warn_overlapping`: a box that slid
-sideways leaves its old front face half covered by its new one, a *ghost*).  The chosen
-box is forgotten once it is taken out.
+2 cm overlap tolerance of :func:`prsr.scene.geometry.warn_overlapping`): a box detected
+again at another size, or moved by more than a quarter of its extent, while the cloud
+still covers its old place, would otherwise come back as a *ghost* beside itself.  The
+chosen box is forgotten once it is taken out.
 
 The recalled boxes are context for a decision (support, unseen load, the removal check's
 scene), not candidates: the robot grasps what it detects now, at its current pose

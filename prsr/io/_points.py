@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_target as _atomic_target
-from .._files import input_file, numpy_load_reason
+from .._files import input_file, numpy_load_reason, output_path
 from .._validation import check_flag
 from ..exceptions import InvalidInputError
 from ._scene import MAX_COORDINATE, quote
@@ -21,7 +21,7 @@ MAX_HEADER_LINES = 100
 
 
 def _point_file(path, suffixes=_POINT_SUFFIXES) -> tuple[Path, str]:
-    path = Path(path)
+    path = output_path(path, "point-cloud")
     suffix = path.suffix.lower()
     if suffix not in suffixes:
         raise InvalidInputError(
@@ -280,9 +280,13 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     """
     binary = check_flag(binary, "binary")
     path, suffix = _point_file(path, _SAVE_SUFFIXES)
-    pts, _ = _check_points(
-        np.asarray(points, dtype=np.float64), Path("points"), drop_nonfinite=False
-    )
+    try:
+        arr = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(
+            f"points must be an (N, 3) array of x, y, z in metres; got {quote(points)}."
+        ) from None
+    pts, _ = _check_points(arr, Path("points"), drop_nonfinite=False)
     with _atomic_target(path, suffix=suffix) as tmp:
         if suffix == ".npy":
             np.save(tmp, pts)

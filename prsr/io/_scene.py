@@ -7,11 +7,11 @@ import json
 import math
 import numbers
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .._files import atomic_write_text, input_file
+from .._files import atomic_write_text, input_file, output_path
 from ..exceptions import InvalidInputError, SceneError
 from ..scene.geometry import Box
 from ._schema import SCENE_SCHEMA
@@ -61,6 +61,12 @@ class Scene:
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        for name in ("ids", "boxes"):
+            value = getattr(self, name)
+            if isinstance(value, str) or not isinstance(value, Iterable):
+                raise InvalidInputError(
+                    f"Scene {name} must be a sequence (one per box); got {value!r}."
+                )
         ids = tuple(self.ids)
         boxes = tuple(self.boxes)
         if len(ids) != len(boxes):
@@ -275,6 +281,8 @@ def scene_to_dict(scene: Scene) -> dict:
     >>> scene_to_dict(s)["boxes"][0]["orientation"]
     [0.0, 0.0, 0.0, 1.0]
     """
+    if not isinstance(scene, Scene):
+        raise InvalidInputError(f"scene must be a prsr.io.Scene; got {type(scene).__name__}.")
     out: dict = {"schema": SCENE_SCHEMA}
     if scene.frame is not None:
         out["frame"] = dict(scene.frame)
@@ -360,9 +368,15 @@ def save_scene(path, scene: Scene | tuple) -> Path:
     Path
         The file written.
     """
+    path = output_path(path, "scene")
     if not isinstance(scene, Scene):
-        ids, boxes = scene
-        scene = Scene(ids=tuple(str(i) for i in ids), boxes=tuple(boxes))
+        try:
+            ids, boxes = scene
+            scene = Scene(ids=tuple(str(i) for i in ids), boxes=tuple(boxes))
+        except (TypeError, ValueError):
+            raise InvalidInputError(
+                f"scene must be a prsr.io.Scene or an (ids, boxes) pair; got {quote(scene)}."
+            ) from None
     return atomic_write_text(path, json.dumps(scene_to_dict(scene), indent=2) + "\n")
 
 

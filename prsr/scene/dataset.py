@@ -13,6 +13,7 @@ writes it)::
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -39,8 +40,16 @@ def scene_file_name(index: int) -> str:
     return f"scene_{index:05d}.npz"
 
 
-def read_manifest(directory: Path) -> dict:
+def read_manifest(directory) -> dict:
     """The parsed ``manifest.json`` of a data set directory, or InvalidInputError."""
+    if not isinstance(directory, (str, os.PathLike)):
+        raise InvalidInputError(f"directory must be a data set folder's path; got {directory!r}.")
+    directory = Path(directory)
+    if directory.is_file():
+        raise InvalidInputError(
+            f"{directory} is a file; a prsr data set is the folder that holds its "
+            f"{MANIFEST_NAME} and scenes: pass {str(directory.parent)!r}."
+        )
     path = directory / MANIFEST_NAME
     try:
         manifest = json.loads(path.read_text())
@@ -132,8 +141,8 @@ def load_dataset(directory, *, accept_labeller: str | None = None) -> SimulatedD
         The directory has no valid manifest, or its labels were made by another rule
         than the default and ``accept_labeller``.
     """
-    directory = Path(directory)
     manifest = read_manifest(directory)
+    directory = Path(directory)
     default = GroundTruthOptions().labeller
     if accept_labeller is not None:
         GroundTruthOptions(labeller=accept_labeller)  # an unknown name is refused

@@ -37,6 +37,11 @@ def incomplete_sets(
     Mojtahedzadeh et al., ICRA 2014, Section V: "5 carton boxes, which have been
     detected by the simulated 3D range sensor are selected at random to create ISets".
     """
+    if not hasattr(scene, "detectable"):
+        raise InvalidInputError(
+            f"scene must be a prsr.sim.SimulatedScene (it knows which boxes are detectable); "
+            f"got {type(scene).__name__}."
+        )
     size = check_positive_int(size, "size", minimum=1)
     num_sets = check_positive_int(num_sets, "num_sets", minimum=1)
     rng = check_random_state(random_state)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+import numbers
 import os
 import zipfile
 from dataclasses import dataclass, field
@@ -55,7 +56,16 @@ def derive_seed(seed: int, *keys: int) -> int:
 
     >>> derive_seed(0, 1) == derive_seed(0, 1) != derive_seed(0, 2)
     True
+    >>> derive_seed(2.5, 1)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: derive_seed takes integers >= 0 ...; got seed=2.5.
     """
+    for name, value in (("seed", seed), *((f"keys[{k}]", v) for k, v in enumerate(keys))):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+            raise InvalidInputError(
+                f"derive_seed takes integers >= 0 (a seed, then keys); got {name}={value!r}."
+            )
     state = np.random.SeedSequence([int(seed), *(int(k) for k in keys)]).generate_state(2)
     return int(state[0]) << 32 | int(state[1])
 

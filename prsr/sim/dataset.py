@@ -26,6 +26,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
+from .._files import check_output_folder
 from .._validation import check_flag, check_positive_int, recorded_seed, seed_alias
 from ..exceptions import InvalidInputError, PrsrError, SimulationError
 from ..scene.dataset import (
@@ -161,8 +162,7 @@ def generate_dataset(
             f"got {type(executor).__name__}."
         )
     params = make_options(options, where="generate_dataset").to_dict()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_folder(out_dir, option="out_dir")
     manifest_path = out / MANIFEST_NAME
     if manifest_path.exists():
         old = read_manifest(out)

@@ -1,0 +1,54 @@
+"""The public API given the wrong kind of value: a clear InvalidInputError naming the argument,
+not Python's TypeError, ValueError or AttributeError from deep inside (each case below
+raised one of those before)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from prsr import Box
+from prsr.exceptions import InvalidInputError
+from prsr.io import Scene, check_output_folder, save_points, save_scene, scene_to_dict
+from prsr.sim import derive_seed, generate_dataset, incomplete_sets, load_dataset
+
+BOXES = (Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)),)
+SCENE = Scene(ids=("a",), boxes=BOXES)
+
+CASES = [
+    (lambda: Scene(ids=3, boxes=BOXES), r"^Scene ids must be a sequence \(one per box\); got 3\."),
+    (lambda: Scene(ids="a", boxes=BOXES), r"^Scene ids must be a sequence .*; got 'a'\."),
+    (lambda: Scene(ids=("a",), boxes=None), r"^Scene boxes must be a sequence .*; got None\."),
+    (lambda: save_scene(3, SCENE), r"^path must be the scene file's path to write; got 3\."),
+    (lambda: save_scene("s.json", 3), r"^scene must be a prsr\.io\.Scene or an \(ids, boxes\)"),
+    (lambda: save_scene("s.json", "ab"), r"an \(ids, boxes\) pair; got \"ab\"\."),
+    (lambda: scene_to_dict([SCENE]), r"^scene must be a prsr\.io\.Scene; got list\."),
+    (lambda: save_points(None, np.zeros((1, 3))), r"^path must be the point-cloud file's"),
+    (lambda: save_points("p.npy", "x"), r"^points must be an \(N, 3\) array .*; got \"x\"\."),
+    (lambda: check_output_folder(None), r"^--out must be a folder's path; got None\."),
+    (lambda: generate_dataset(3, 1, 0, progress=False), r"^out_dir must be a folder's path"),
+    (lambda: load_dataset(None), r"^directory must be a data set folder's path; got None\."),
+    (lambda: derive_seed(2.5, 1), r"got seed=2\.5\.$"),  # was derive_seed(2, 1), silently
+    (lambda: derive_seed(1, -1), r"got keys\[0\]=-1\.$"),
+    (lambda: derive_seed("7"), r"integers >= 0 \(a seed, then keys\); got seed='7'\.$"),
+    (lambda: incomplete_sets(SCENE), r"^scene must be a prsr\.sim\.SimulatedScene .*; got Scene"),
+]
+
+
+@pytest.mark.parametrize("call, match", CASES, ids=[str(k) for k in range(len(CASES))])
+def test_the_wrong_kind_of_value_is_refused_by_name(call, match, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InvalidInputError, match=match):
+        call()
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_a_data_set_file_given_for_its_folder_says_which_folder(tmp_path):
+    data = tmp_path / "data"
+    generate_dataset(data, 1, 0, progress=False)
+    for given in (data / "manifest.json", data / "scene_00000.npz"):
+        with pytest.raises(InvalidInputError, match=rf"is a file; .*: pass '{data}'\.$"):
+            load_dataset(given)  # NotADirectoryError on 'manifest.json/manifest.json' before
+    with pytest.raises(InvalidInputError, match=r"out_dir .*manifest\.json: is a file, not a fol"):
+        generate_dataset(data / "manifest.json", 1, 0, progress=False)  # FileExistsError
+    assert len(load_dataset(data)) == 1
