@@ -7,13 +7,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from prsr import Box
+from prsr import Box, pair_features, support_probabilities
 from prsr.exceptions import InvalidInputError
 from prsr.io import Scene, check_output_folder, save_points, save_scene, scene_to_dict
+from prsr.policies import PayoffDecisionMaker, recommended
 from prsr.sim import derive_seed, generate_dataset, incomplete_sets, load_dataset
 
 BOXES = (Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)),)
 SCENE = Scene(ids=("a",), boxes=BOXES)
+CLOUD = np.zeros((0, 3))
 
 CASES = [
     (lambda: Scene(ids=3, boxes=BOXES), r"^Scene ids must be a sequence \(one per box\); got 3\."),
@@ -32,6 +34,12 @@ CASES = [
     (lambda: derive_seed(1, -1), r"got keys\[0\]=-1\.$"),
     (lambda: derive_seed("7"), r"integers >= 0 \(a seed, then keys\); got seed='7'\.$"),
     (lambda: incomplete_sets(SCENE), r"^scene must be a prsr\.sim\.SimulatedScene .*; got Scene"),
+    # AttributeError: 'str' object has no attribute 'classes_', at the first decision
+    (lambda: PayoffDecisionMaker("model.skops"), r"^classifier must be a fitted binary class"),
+    (lambda: support_probabilities(BOXES, CLOUD, 3), r"; got int 3\. A model file is read"),
+    (lambda: support_probabilities(None, CLOUD), r"^boxes must be a sequence of prsr\.Box; got"),
+    (lambda: pair_features(3, CLOUD), r"^boxes must be a sequence of prsr\.Box; got 3\.$"),
+    (lambda: recommended(method=np.zeros(0)), r"^method must be one of"),  # numpy's truth
 ]
 
 

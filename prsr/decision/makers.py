@@ -13,7 +13,7 @@ import numpy as np
 from .._validation import check_probability_matrix
 from ..exceptions import InvalidInputError
 from ..learning.model_file import load_default_classifier
-from ..learning.probabilities import support_probabilities
+from ..learning.probabilities import check_classifier, support_probabilities
 from ..scene import Box, check_boxes, check_points
 from ..scene.geometry import warn_overlapping
 from ._result import Decision
@@ -77,7 +77,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
     reads_points = False
 
     def __init__(self, classifier=None):
-        self.classifier = classifier
+        self.classifier = check_classifier(classifier)
         self._loaded = None
 
     def _get_classifier(self):

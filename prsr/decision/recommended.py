@@ -211,7 +211,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
             ("phantoms", phantoms),
         )
         rule_out_above, use_unseen_load, phantoms = (check_flag(f, name) for name, f in flags)
-        if method not in _METHODS:
+        if not isinstance(method, str) or method not in _METHODS:
             raise InvalidInputError(
                 f"method must be one of {_METHODS}; got {method!r} ('pyro': PayoffDecisionMaker)."
             )

@@ -12,13 +12,35 @@ import numpy as np
 from sklearn.pipeline import Pipeline
 
 from ..exceptions import InvalidInputError, ModelFileError
-from ..scene.geometry import Box, warn_oversized
+from ..scene.geometry import Box, box_list, warn_oversized
 from .features import (
     check_feature_params,
     ordered_pairs,
 )
 from .model_file import load_default_classifier
 from .pipeline import PairFeatures
+
+
+def check_classifier(classifier):
+    """``classifier`` if it can rate pairs (a fitted classifier with ``predict_proba`` and
+    ``classes_``) or None (the default model), else InvalidInputError.
+
+    >>> check_classifier("model.skops")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: classifier must be a fitted binary classifier with \
+predict_proba and classes_ (or None: the default model); got str 'model.skops'. A model \
+file is read with prsr.learning.load_classifier(path).
+    """
+    if classifier is None or (
+        callable(getattr(classifier, "predict_proba", None)) and hasattr(classifier, "classes_")
+    ):
+        return classifier
+    raise InvalidInputError(
+        f"classifier must be a fitted binary classifier with predict_proba and classes_ (or "
+        f"None: the default model); got {type(classifier).__name__} {classifier!r:.60}. A "
+        "model file is read with prsr.learning.load_classifier(path)."
+    )
 
 
 def positive_column(classifier) -> int:
@@ -96,7 +118,7 @@ def support_probabilities(
     >>> P.shape, float(P[0, 0]), bool(0 <= P.min() and P.max() <= 1)
     ((2, 2), 0.0, True)
     """
-    if classifier is None:
+    if check_classifier(classifier) is None:
         classifier = load_default_classifier()
     trained = classifier_feature_params(classifier)
     given = {"d": d, "sigma": sigma, "normaliser": normaliser}
@@ -112,7 +134,7 @@ def support_probabilities(
     params = check_feature_params(**{k: base[k] if v is None else v for k, v in given.items()})
     # a prsr pipeline predicts as it is; any other classifier with predict_proba (not
     # necessarily a scikit-learn estimator) reads the rows of the same PairFeatures
-    boxes = list(boxes)
+    boxes = box_list(boxes)
     warn_oversized([b for b in boxes if isinstance(b, Box)])  # the rest: PairFeatures says
     n = len(boxes)
     P = np.zeros((n, n))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -159,9 +160,17 @@ class Box:
         }
 
 
+def box_list(boxes) -> list:
+    """``boxes`` as a list if it is a sequence (of anything: the items are checked where
+    they are used), else InvalidInputError."""
+    if isinstance(boxes, (str, bytes)) or not isinstance(boxes, Iterable):
+        raise InvalidInputError(f"boxes must be a sequence of prsr.Box; got {boxes!r:.60}.")
+    return list(boxes)
+
+
 def box_arrays(boxes) -> tuple[np.ndarray, np.ndarray]:
     """Centroids (n, 3) and axis-aligned bounding boxes (n, 6) of a sequence of boxes."""
-    boxes = list(boxes)
+    boxes = box_list(boxes)
     if not boxes:
         return np.zeros((0, 3)), np.zeros((0, 6))
     for k, b in enumerate(boxes):
