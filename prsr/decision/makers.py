@@ -15,6 +15,7 @@ from ..exceptions import InvalidInputError
 from ..learning.model_file import load_default_classifier
 from ..learning.probabilities import check_classifier, support_probabilities
 from ..scene import Box, check_boxes, check_points
+from ..scene._frame import warn_frame
 from ..scene.geometry import warn_overlapping
 from ._result import Decision
 
@@ -96,6 +97,7 @@ class ProbabilityDecisionMaker(DecisionMaker):
         boxes = check_boxes(boxes)
         self._check_decidable(len(boxes))  # before the features of every pair
         warn_overlapping(boxes)
+        warn_frame(boxes)
         return self.choose_from_probabilities(
             self.probabilities(boxes, points), boxes, random_state=random_state
         )

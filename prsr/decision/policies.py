@@ -38,6 +38,7 @@ from ..inference.options import SamplerOptions
 from ..inference.posterior import argmin_cost
 from ..learning.removal_risk import load_default_removal_risk
 from ..scene import check_boxes, check_points, check_support, true_costs
+from ..scene._frame import warn_frame
 from ..sim.detected import DetectedRemovalCheck, default_workers
 from ._decide import check_decidable, check_method, decide
 from ._result import Decision
@@ -168,6 +169,7 @@ class HeightDecisionMaker(DecisionMaker):
     def choose(self, boxes, points, *, random_state=None, support=None) -> Decision:
         boxes = check_boxes(boxes)
         check_points(points)
+        warn_frame(boxes)  # "highest" reads z up
         heights = np.array([b.position[2] for b in boxes], dtype=np.float64)
         return Decision(action=argmin_cost(-heights))
 

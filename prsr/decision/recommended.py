@@ -63,6 +63,7 @@ from ..inference.mcmc import sample_posterior
 from ..inference.options import check_sampler_keywords
 from ..learning.removal_risk import removal_features
 from ..scene import check_boxes, check_points
+from ..scene._frame import warn_frame
 from ..scene.geometry import warn_overlapping, warn_oversized
 from ..scene.phantoms import carton_counts, check_phantom_options, phantom_boxes
 from ..scene.points import DEFAULT_BOUNDS
@@ -266,6 +267,7 @@ class RecommendedDecisionMaker(ProbabilityDecisionMaker):
         boxes = check_boxes(boxes)
         self._check_decidable(len(boxes))  # before the features of every pair
         warn_overlapping(boxes)
+        warn_frame(boxes)
         points = check_points(points)
         P = self.probabilities(boxes, points)  # warns once if the sizes are not metres
         return _plain(self._decide(P, boxes, points, random_state, None))

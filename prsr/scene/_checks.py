@@ -135,11 +135,11 @@ _LOWER = ("left wall (x = -width/2)", "door plane (y = 0)", "floor (z = 0)")
 _UPPER = ("right wall (x = +width/2)", "back wall (y = length)", "roof (z = height)")
 
 
-def _outside(scene, tol: float) -> list[tuple[int, float, str]]:
+def _outside(boxes, frame, tol: float) -> list[tuple[int, float, str]]:
     """(box, excess, face) of boxes poking through a face of the container by more than tol."""
-    lo, hi = container_bounds(scene.frame)
+    lo, hi = container_bounds(frame)
     out = []
-    for k, b in enumerate(scene.boxes):
+    for k, b in enumerate(boxes):
         a = b.aabb
         excess = np.concatenate([lo - a[:3], a[3:] - hi])
         f = int(np.argmax(excess))
@@ -234,7 +234,7 @@ Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
             )
         warnings.append(f"{message} Allowed by --allow-outside.")
 
-    outside = _outside(scene, FRAME_TOLERANCE)
+    outside = _outside(scene.boxes, scene.frame, FRAME_TOLERANCE)
     if outside:
         k, excess, face = outside[0]
         b = scene.boxes[k]

@@ -11,7 +11,7 @@ from prsr.decision import makers
 from prsr.decision.recommended import RecommendedDecisionMaker
 from prsr.exceptions import InvalidInputError, SceneWarning, TooLargeError
 from prsr.learning.probabilities import support_probabilities
-from prsr.policies import PayoffDecisionMaker, recommended
+from prsr.policies import HeightDecisionMaker, PayoffDecisionMaker, recommended
 
 CARTON = (0.6, 0.4, 0.4)
 
@@ -63,6 +63,34 @@ def test_one_box_detected_twice_is_decided_with_a_warning_naming_the_pair(maker)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         maker().choose(shaken, _cloud(shaken), random_state=0)
+
+
+@pytest.mark.parametrize(
+    "maker",
+    [lambda: recommended(physics=False), PayoffDecisionMaker, HeightDecisionMaker],
+    ids=["recommended", "payoff", "height"],
+)
+def test_poses_in_a_camera_frame_are_decided_with_a_warning(maker):
+    # A camera's frame (x right, y down, z forward) read as prsr's (x across, y from the
+    # door, z up): "highest" is then the lowest box and the features see gravity sideways.
+    # prsr decide refuses such a scene; the API said nothing.
+    camera = [b.moved(position=(b.position[0], -b.position[2], b.position[1])) for b in _tower()]
+    with pytest.warns(
+        SceneWarning,
+        match=r"boxes\[0\] pokes 40\.0 cm through the container.s door "
+        r"plane \(y = 0\) .*3 boxes are outside\): are the poses in another frame",
+    ):
+        maker().choose(camera, _cloud(camera), random_state=0)
+    below = [b.moved(position=(0.0, 2.0, -b.position[2])) for b in _tower()]  # z down
+    with pytest.warns(SceneWarning, match=r"through the container's floor \(z = 0\)"):
+        maker().choose(below, _cloud(below), random_state=0)
+    # (w, x, y, z) quaternions of upright boxes
+    wxyz = [Box(b.size, b.position, (1.0, 0.0, 0.0, 0.0)) for b in _tower()]
+    with pytest.warns(SceneWarning, match=r"did you give w, x, y, z\?"):
+        maker().choose(wxyz, _cloud(wxyz), random_state=0)
+    # a box 5 cm into the floor (registration noise): no warning (warnings are errors here)
+    sunk = [_tower()[0].moved(position=(0.0, 2.0, 0.15)), *_tower()[1:]]
+    maker().choose(sunk, _cloud(sunk), random_state=0)
 
 
 def test_support_probabilities_warns_about_millimetres_too():
