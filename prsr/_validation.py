@@ -157,6 +157,17 @@ def check_positive_int(value, name: str, minimum: int = 1) -> int:
     return int(value)
 
 
+def check_decision(decision, where: str):
+    """``decision`` if it is a decision (``action``, ``expected_costs``, ``posterior``), else
+    InvalidInputError naming the function ``where`` and its argument order."""
+    if not all(hasattr(decision, a) for a in ("action", "expected_costs", "posterior")):
+        raise InvalidInputError(
+            f"{where} takes (boxes, decision, ...): decision must be a prsr.Decision (from "
+            f"prsr.decide or a maker's choose); got {type(decision).__name__}."
+        )
+    return decision
+
+
 def check_flag(value, name: str) -> bool:
     """``value`` as a bool if it is True or False (a numpy bool too), else raise: a string
     such as "no" is truthy, and would silently mean True.

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._validation import check_decision
 from .exceptions import InvalidInputError
+from .scene import check_boxes
 
 __all__ = ["decision_figure", "decision_html"]
 
@@ -75,7 +77,8 @@ def decision_figure(boxes, decision, labels=None, points=None, threshold: float 
     """
     import plotly.graph_objects as go
 
-    boxes = list(boxes)
+    boxes = check_boxes(boxes)
+    check_decision(decision, "decision_figure")
     n = len(boxes)
     names = [str(k) for k in range(n)] if labels is None else [str(v) for v in labels]
     if len(names) != n:

@@ -7,15 +7,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from prsr import Box, pair_features, support_probabilities
+from prsr import Box, decide, pair_features, support_probabilities
 from prsr.exceptions import InvalidInputError
+from prsr.experiments.detection import detection_model
+from prsr.experiments.study import unload_containers
+from prsr.interactive import decision_figure
 from prsr.io import Scene, check_output_folder, save_points, save_scene, scene_to_dict
+from prsr.learning import load_classifier, save_classifier
+from prsr.plotting import plot_decision, plot_marginals, plot_payoff_matrix, plot_scene
 from prsr.policies import PayoffDecisionMaker, recommended
 from prsr.sim import derive_seed, generate_dataset, incomplete_sets, load_dataset
 
 BOXES = (Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)),)
 SCENE = Scene(ids=("a",), boxes=BOXES)
 CLOUD = np.zeros((0, 3))
+DECISION = decide([[0.0, 0.5], [0.5, 0.0]])
 
 CASES = [
     (lambda: Scene(ids=3, boxes=BOXES), r"^Scene ids must be a sequence \(one per box\); got 3\."),
@@ -40,6 +46,18 @@ CASES = [
     (lambda: support_probabilities(None, CLOUD), r"^boxes must be a sequence of prsr\.Box; got"),
     (lambda: pair_features(3, CLOUD), r"^boxes must be a sequence of prsr\.Box; got 3\.$"),
     (lambda: recommended(method=np.zeros(0)), r"^method must be one of"),  # numpy's truth
+    (lambda: unload_containers(1, [np.zeros(0)]), r"^policy must be one of"),
+    (lambda: detection_model(np.zeros(0)), r"^detection must be one of"),
+    (lambda: load_classifier(None), r"^path must be a model file's path \(\.skops\); got None"),
+    (lambda: save_classifier(None, "m.skops"), r"^classifier must be a fitted scikit-learn"),
+    (lambda: save_classifier(None, 3), r"^path must be the model file's path to write; got 3"),
+    # the arguments swapped: TypeError 'Decision' object is not iterable
+    (lambda: decision_figure(DECISION, BOXES), r"^boxes must be a sequence of prsr\.Box"),
+    (lambda: decision_figure(BOXES, BOXES), r"^decision_figure takes \(boxes, decision, \.\.\.\)"),
+    (lambda: plot_decision(BOXES, None), r"^plot_decision takes .*; got NoneType\.$"),
+    (lambda: plot_scene(3), r"^boxes must be a sequence of prsr\.Box; got int\.$"),
+    (lambda: plot_payoff_matrix(DECISION), r"^payoff must be a prsr\.PayoffMatrix"),
+    (lambda: plot_marginals("x"), r"must be a square \(n, n\) matrix of numbers; got 'x'\."),
 ]
 
 

@@ -234,7 +234,7 @@ def make_policy(
     container with its physics and thresholds, and draws poses under ``detection``'s
     noise (a :class:`prsr.experiments.detection.DetectionModel`; None: noise-free)."""
 
-    if name not in POLICIES:
+    if not isinstance(name, str) or name not in POLICIES:
         raise InvalidInputError(f"policy must be one of {', '.join(POLICIES)}; got {name!r}.")
     options = dict(decide_options or {})
     memory = options.pop("memory", False)

@@ -206,7 +206,7 @@ def detection_model(
                 "together with a DetectionModel."
             )
         return name
-    if name not in DETECTIONS:
+    if not isinstance(name, str) or name not in DETECTIONS:
         raise InvalidInputError(
             f"detection must be one of {', '.join(DETECTIONS)} (or a DetectionModel); got {name!r}."
         )

@@ -327,7 +327,8 @@ def unload_containers(
     if not runs:
         raise InvalidInputError("no runs to make: give at least one policy and one detection.")
     for p, _ in runs:
-        make_policy(p, None, method, decide_options if p in _TAKES_OPTIONS else {})
+        takes = isinstance(p, str) and p in _TAKES_OPTIONS  # make_policy refuses a non-name
+        make_policy(p, None, method, decide_options if takes else {})
     task = {
         "seed": seed,
         "runs": [(p, detection_params(m.to_dict())) for p, m in runs],

@@ -13,7 +13,6 @@ import importlib.resources
 import os
 import warnings
 import zipfile
-from pathlib import Path
 
 import sklearn
 from sklearn.exceptions import NotFittedError as SklearnNotFittedError
@@ -22,6 +21,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from .. import __version__
 from .._files import atomic_target as _atomic_target
+from .._files import output_path
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
 from ._skops import sio
 from .features import (
@@ -100,6 +100,7 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
     (mode ``0o666`` less the umask, as :func:`prsr.io.atomic_write_text`).
     """
 
+    path = output_path(path, "model")
     if isinstance(classifier, Pipeline) and isinstance(classifier.steps[0][1], PairFeatures):
         features = classifier.steps[0][1].params
         classifier = classifier.steps[-1][1]
@@ -114,6 +115,11 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
         check_is_fitted(classifier)
     except SklearnNotFittedError:
         raise NotFittedError("save_classifier needs a fitted classifier; call fit first.") from None
+    except TypeError:  # scikit-learn's "... is not an estimator instance"
+        raise InvalidInputError(
+            f"classifier must be a fitted scikit-learn classifier (or a support_pipeline); got "
+            f"{type(classifier).__name__} {classifier!r:.60}."
+        ) from None
     definition = feature_set()
     n_in = getattr(classifier, "n_features_in_", None)
     if n_in is not None and n_in != len(definition["names"]):
@@ -133,7 +139,6 @@ def save_classifier(classifier, path, *, metadata: dict | None = None) -> None:
         "metadata": meta,
         "classifier": classifier,
     }
-    path = Path(path)
     with _atomic_target(path, suffix=".skops") as tmp:
         sio.dump(payload, os.fspath(tmp), compression=zipfile.ZIP_DEFLATED)
 
@@ -219,6 +224,8 @@ def load_classifier(path, *, feature_params: dict | None = None):
         The file was written by another prsr (major.minor) or scikit-learn version.
     """
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidInputError(f"path must be a model file's path (.skops); got {path!r:.60}.")
     path = os.fspath(path)
     payload = read_trusted(
         path,

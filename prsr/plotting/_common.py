@@ -16,7 +16,12 @@ def new_axes(ax, projection=None, figsize=(6.0, 5.0)):
 
 
 def square_matrix(matrix, name: str) -> np.ndarray:
-    arr = np.asarray(matrix, dtype=np.float64)
+    try:
+        arr = np.asarray(matrix, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(
+            f"{name} must be a square (n, n) matrix of numbers; got {matrix!r:.60}."
+        ) from None
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
         raise InvalidInputError(f"{name} must be a square (n, n) matrix; got shape {arr.shape}.")
     return arr

@@ -115,6 +115,11 @@ def plot_payoff_matrix(payoff, labels=None, max_worlds: int = 20, ax=None):
     """
     import matplotlib.patches as mpatches
 
+    if not (hasattr(payoff, "probabilities") and hasattr(payoff, "costs")):
+        raise InvalidInputError(
+            f"payoff must be a prsr.PayoffMatrix (prsr.payoff_matrix(P)); got "
+            f"{type(payoff).__name__}."
+        )
     probs = np.asarray(payoff.probabilities, dtype=np.float64)
     costs = np.asarray(payoff.costs, dtype=np.float64)
     if costs.ndim != 2 or probs.shape != (costs.shape[0],):

@@ -4,7 +4,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from .._validation import check_decision
 from ..exceptions import InvalidInputError
+from ..scene import check_boxes
 from ._common import matrix_labels, new_axes, square_matrix
 
 # Box faces as indices into Box.corners, whose order is (sx, sy, sz) in {-1, 1}^3
@@ -60,7 +62,7 @@ def plot_scene(
     import matplotlib as mpl
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    boxes = list(boxes)
+    boxes = check_boxes(boxes)
     n = len(boxes)
     names = matrix_labels(labels, n)
     if costs is not None:
@@ -319,7 +321,8 @@ def plot_decision(boxes, decision, points=None, labels=None, threshold: float = 
     """
     import matplotlib.pyplot as plt
 
-    boxes = list(boxes)
+    boxes = check_boxes(boxes)
+    check_decision(decision, "plot_decision")
     names = matrix_labels(labels, len(boxes))
     if fig is None:
         fig = plt.figure(figsize=(14, 6))
