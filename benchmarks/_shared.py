@@ -13,9 +13,9 @@ import os
 import platform
 from pathlib import Path
 
-#: Seeds that judge the recommended maker; never tune, ablate or analyse on them (6967:
+#: Seeds that judge the recommended maker; never tune, ablate or analyse on them (2323:
 #: drawn on 2026-12-25 by ``secrets.randbelow`` for the next evaluation, not yet run).
-EVALUATION_SEEDS = (1616, 5150, 6143, 3907, 9431, 7135, 6967)
+EVALUATION_SEEDS = (1616, 5150, 6143, 3907, 9431, 7135, 6967, 2323)
 
 
 def finished_containers(path) -> set:
