@@ -31,10 +31,15 @@ def rhat_noise(draws: int, num_chains: int, edges: int, passing: float = 0.99) -
 
 def too_few_draws(max_rhat, draws: int, num_chains: int, edges: int, threshold) -> bool:
     """Whether an R-hat above ``threshold`` is the noise of too few draws: independent
-    draws would typically fail it too (their largest R-hat, the median one, is above
-    it), and ``max_rhat`` lies within their scatter (:func:`rhat_noise`)."""
-    typical = rhat_noise(draws, num_chains, edges, passing=0.5)
-    return typical > threshold and max_rhat <= rhat_noise(draws, num_chains, edges)
+    draws would fail it too, 9 times in 10 (:func:`rhat_noise` at ``passing`` 0.1 above
+    it), and ``max_rhat`` lies within their scatter (at ``passing`` 0.99).  Where a
+    rerun would pass more often, the run goes on as before (doubling, then passing).
+
+    >>> too_few_draws(1.03, 20, 4, 12, 1.01), too_few_draws(1.03, 100, 4, 12, 1.01)
+    (True, False)
+    """
+    hopeless = rhat_noise(draws, num_chains, edges, passing=0.1) > threshold
+    return hopeless and max_rhat <= rhat_noise(draws, num_chains, edges)
 
 
 def few_draws_message(max_rhat, draws: int, num_chains: int, n: int, threshold) -> str:
@@ -54,17 +59,20 @@ def few_draws_message(max_rhat, draws: int, num_chains: int, n: int, threshold) 
     )
 
 
-def adaptive_done(stats, draws, num_chains, target_mcse, spent, threshold) -> bool:
+def adaptive_done(stats, draws, num_chains, target_mcse, spent, threshold, held_all=True) -> bool:
     """Whether an adaptive run whose off-diagonal ``stats`` (R-hat, ESS, MCSE; ESS and MCSE
     NaN when only R-hat was read) come from ``draws`` per chain is done: every R-hat
     passes ``threshold`` and the work budget is ``spent``, or the MCSE target is met, or
     thinning cannot help (the ESS of every edge that misses it is half the draws held).
     R-hat that fails from :func:`too_few_draws` (a run of a few dozen draws) also ends
-    the run: thinning cannot lower that noise, and rerolling until one draw passes by
-    chance doubles the run each time (such runs used to thin on to ``max_sweeps``, 19 s
-    for 4 boxes and 20 draws against 0.2 s for the default 8000); the run then warns.
+    the run once it holds all its draws (``held_all``; a round sized to R-hat may hold
+    fewer until the next completes them): thinning cannot lower that noise, and
+    rerolling until one round passes by chance doubles the run each time (such runs used
+    to thin on to ``max_sweeps``: 8.8 s for 4 boxes and 20 draws against 0.12 s for the
+    default 8000); the run then warns.
 
-    >>> stats = np.array([[1.03, 70.0, 0.05], [1.002, 80.0, 0.05]])
+    >>> stats = np.tile([[1.002, 80.0, 0.05]], (12, 1))  # 12 edges (4 objects)
+    >>> stats[0, 0] = 1.03
     >>> adaptive_done(stats, 20, 4, 0.005, False, 1.01)  # within the noise of 20 draws
     True
     >>> adaptive_done(stats, 2000, 4, 0.005, True, 1.01)  # 2000 draws: it failed
@@ -72,7 +80,8 @@ def adaptive_done(stats, draws, num_chains, target_mcse, spent, threshold) -> bo
     """
     rhat = stats[:, 0]
     if np.any(rhat > threshold):
-        return too_few_draws(float(np.max(rhat)), draws, num_chains, len(stats), threshold)
+        noise = too_few_draws(float(np.max(rhat)), draws, num_chains, len(stats), threshold)
+        return held_all and noise
     short = stats[:, 2] > target_mcse
     half = 0.5 * num_chains * draws  # thinning cannot push the ESS above the draws held
     return spent or not short.any() or bool(np.all(stats[short, 1] >= half))

@@ -171,7 +171,8 @@ def _run(P, *, num_samples, num_warmup, num_chains, thin, target_mcse, max_sweep
 
     def finished(stats, draws):
         spent = sweeps >= num_warmup + budget
-        return adaptive_done(stats[off], draws, num_chains, target_mcse, spent, RHAT_THRESHOLD)
+        return adaptive_done(stats[off], draws, num_chains, target_mcse, spent, RHAT_THRESHOLD,
+                             held_all=draws == num_samples)  # fmt: skip
 
     stats, full, settled = None, False, False
     filled = num_samples  # draws held per chain: num_samples, or fewer after a shorter round

@@ -132,10 +132,12 @@ def test_rhat_noise_matches_the_largest_rhat_of_independent_draws():
         for _ in range(300)
     ])  # fmt: skip
     typical = _stopping.rhat_noise(draws, chains, 12, passing=0.5)
+    low = _stopping.rhat_noise(draws, chains, 12, passing=0.1)
     band = _stopping.rhat_noise(draws, chains, 12)
     assert 0.4 <= np.mean(largest <= typical) <= 0.6
+    assert 0.05 <= np.mean(largest <= low) <= 0.15
     assert np.mean(largest <= band) >= 0.97
-    assert typical > _mcmc_summaries.RHAT_THRESHOLD  # 40 draws cannot pass 1.01 reliably
+    assert low > _mcmc_summaries.RHAT_THRESHOLD  # 40 draws pass 1.01 less than 1 time in 10
 
 
 def test_a_run_of_few_draws_stops_at_the_noise_of_rhat_and_says_so():
@@ -154,6 +156,11 @@ def test_a_run_of_few_draws_stops_at_the_noise_of_rhat_and_says_so():
 
 
 def test_a_run_whose_rhat_is_beyond_the_noise_of_its_draws_goes_on():
-    stats = np.array([[1.5, 5.0, 0.2], [1.001, 70.0, 0.01]])
-    assert not _stopping.adaptive_done(stats, 20, 4, 0.005, True, 1.01)
-    assert _stopping.adaptive_done(stats * [1.06 / 1.5, 1, 1], 20, 4, 0.005, True, 1.01)
+    stats = np.tile([[1.001, 70.0, 0.01]], (12, 1))  # 4 objects
+    stats[0] = (1.5, 5.0, 0.2)
+    assert not _stopping.adaptive_done(stats, 20, 4, 0.005, True, 1.01)  # far past the noise
+    stats[0, 0] = 1.06
+    assert _stopping.adaptive_done(stats, 20, 4, 0.005, True, 1.01)  # within it
+    # 100 draws: a rerun passes more than 1 time in 10, so the run goes on (rerolls)
+    stats[0, 0] = 1.02
+    assert not _stopping.adaptive_done(stats, 100, 4, 0.005, True, 1.01)
