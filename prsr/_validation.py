@@ -168,6 +168,20 @@ def check_decision(decision, where: str):
     return decision
 
 
+def float_array(value, requirement: str) -> np.ndarray:
+    """``value`` as a float64 array, else InvalidInputError saying ``requirement`` and the value.
+
+    >>> float_array("x", "points must be an (N, 3) array")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: points must be an (N, 3) array; got 'x'.
+    """
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{requirement}; got {value!r:.60}.") from None
+
+
 def check_flag(value, name: str) -> bool:
     """``value`` as a bool if it is True or False (a numpy bool too), else raise: a string
     such as "no" is truthy, and would silently mean True.

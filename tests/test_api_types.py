@@ -32,7 +32,7 @@ CASES = [
     (lambda: save_scene("s.json", "ab"), r"an \(ids, boxes\) pair; got \"ab\"\."),
     (lambda: scene_to_dict([SCENE]), r"^scene must be a prsr\.io\.Scene; got list\."),
     (lambda: save_points(None, np.zeros((1, 3))), r"^path must be the point-cloud file's"),
-    (lambda: save_points("p.npy", "x"), r"^points must be an \(N, 3\) array .*; got \"x\"\."),
+    (lambda: save_points("p.npy", "x"), r"^points must be an \(N, 3\) array .*; got 'x'\."),
     (lambda: check_output_folder(None), r"^--out must be a folder's path; got None\."),
     (lambda: generate_dataset(3, 1, 0, progress=False), r"^out_dir must be a folder's path"),
     (lambda: load_dataset(None), r"^directory must be a data set folder's path; got None\."),

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._files import atomic_target as _atomic_target
 from .._files import input_file, numpy_load_reason, output_path
-from .._validation import check_flag
+from .._validation import check_flag, float_array
 from ..exceptions import InvalidInputError
 from ._scene import MAX_COORDINATE, quote
 
@@ -280,12 +280,7 @@ def save_points(path, points, *, binary: bool = True) -> Path:
     """
     binary = check_flag(binary, "binary")
     path, suffix = _point_file(path, _SAVE_SUFFIXES)
-    try:
-        arr = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"points must be an (N, 3) array of x, y, z in metres; got {quote(points)}."
-        ) from None
+    arr = float_array(points, "points must be an (N, 3) array of x, y, z in metres")
     pts, _ = _check_points(arr, Path("points"), drop_nonfinite=False)
     with _atomic_target(path, suffix=suffix) as tmp:
         if suffix == ".npy":

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from .._validation import float_array
 from ..exceptions import InvalidInputError
 
 
@@ -16,12 +17,7 @@ def new_axes(ax, projection=None, figsize=(6.0, 5.0)):
 
 
 def square_matrix(matrix, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(matrix, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"{name} must be a square (n, n) matrix of numbers; got {matrix!r:.60}."
-        ) from None
+    arr = float_array(matrix, f"{name} must be a square (n, n) matrix of numbers")
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
         raise InvalidInputError(f"{name} must be a square (n, n) matrix; got shape {arr.shape}.")
     return arr
