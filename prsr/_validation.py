@@ -177,6 +177,8 @@ def float_array(value, requirement: str) -> np.ndarray:
     prsr.exceptions.InvalidInputError: points must be an (N, 3) array; got 'x'.
     """
     try:
+        if value is None:  # numpy reads it as NaN
+            raise TypeError
         return np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise InvalidInputError(f"{requirement}; got {value!r:.60}.") from None

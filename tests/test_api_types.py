@@ -13,10 +13,17 @@ from prsr.experiments.detection import detection_model
 from prsr.experiments.study import unload_containers
 from prsr.interactive import decision_figure
 from prsr.io import Scene, check_output_folder, save_points, save_scene, scene_to_dict
-from prsr.learning import load_classifier, save_classifier
+from prsr.learning import dbaf, load_classifier, save_classifier
 from prsr.plotting import plot_decision, plot_marginals, plot_payoff_matrix, plot_scene
 from prsr.policies import PayoffDecisionMaker, recommended
-from prsr.sim import derive_seed, generate_dataset, incomplete_sets, load_dataset
+from prsr.sim import (
+    derive_seed,
+    generate_dataset,
+    incomplete_sets,
+    kinect_axial_sigma,
+    kinect_lateral_sigma,
+    load_dataset,
+)
 
 BOXES = (Box((0.4, 0.4, 0.4), (0.0, 2.0, 0.2)),)
 SCENE = Scene(ids=("a",), boxes=BOXES)
@@ -58,6 +65,11 @@ CASES = [
     (lambda: plot_scene(3), r"^boxes must be a sequence of prsr\.Box; got int\.$"),
     (lambda: plot_payoff_matrix(DECISION), r"^payoff must be a prsr\.PayoffMatrix"),
     (lambda: plot_marginals("x"), r"must be a square \(n, n\) matrix of numbers; got 'x'\."),
+    # numpy's "cannot reshape" and "could not convert string to float"
+    (lambda: dbaf([1.0, 2.0], CLOUD), r"^centres must be an \(n, 3\) array .*; got shape \(2,\)"),
+    (lambda: dbaf("x", CLOUD), r"^centres must be an \(n, 3\) array of box centres; got 'x'\."),
+    (lambda: kinect_axial_sigma("far"), r"^depth must be a number or an array of depths"),
+    (lambda: kinect_lateral_sigma(1.0, None), r"^incidence must be a number .*; got None\."),
 ]
 
 

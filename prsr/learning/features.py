@@ -35,6 +35,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._validation import float_array
 from ..exceptions import InvalidInputError
 from ..scene.geometry import Box, box_arrays
 from ..scene.points import check_points
@@ -184,7 +185,12 @@ def dbaf(centres, points, *, d=1.0, sigma=0.5, normaliser="density") -> np.ndarr
     """
     params = check_feature_params(d, sigma, normaliser)
     d, sigma = params["d"], params["sigma"]
-    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    centres = float_array(centres, "centres must be an (n, 3) array of box centres")
+    if centres.size and (centres.ndim > 2 or centres.shape[-1:] != (3,)):
+        raise InvalidInputError(
+            f"centres must be an (n, 3) array of box centres; got shape {centres.shape}."
+        )
+    centres = centres.reshape(-1, 3)
     points = check_points(points)
     n, num_points = len(centres), len(points)
     if n == 0 or num_points == 0:

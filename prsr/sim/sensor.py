@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._validation import check_random_state
+from .._validation import check_random_state, float_array
 from ..scene.geometry import Box
 from ..scene.options import Container, SensorOptions
 from ..scene.simulation_options import make_options
@@ -58,7 +58,7 @@ def kinect_axial_sigma(depth) -> np.ndarray:
     >>> float(kinect_axial_sigma(0.4))
     0.0012
     """
-    z = np.asarray(depth, dtype=np.float64)
+    z = float_array(depth, "depth must be a number or an array of depths in metres")
     return 0.0012 + 0.0019 * (z - 0.4) ** 2
 
 
@@ -72,8 +72,9 @@ def kinect_lateral_sigma(depth, incidence, focal_length: float = 585.0) -> np.nd
     >>> round(float(kinect_lateral_sigma(1.0, 0.0)), 6)  # 0.8 px at 1 m
     0.001368
     """
-    z = np.asarray(depth, dtype=np.float64)
-    theta = np.clip(np.asarray(incidence, dtype=np.float64), 0.0, math.radians(80.0))
+    z = float_array(depth, "depth must be a number or an array of depths in metres")
+    theta = float_array(incidence, "incidence must be a number or an array of angles in radians")
+    theta = np.clip(theta, 0.0, math.radians(80.0))
     return (0.8 + 0.035 * theta / (math.pi / 2 - theta)) * z / focal_length
 
 
