@@ -148,6 +148,23 @@ def _outside(boxes, frame, tol: float) -> list[tuple[int, float, str]]:
     return out
 
 
+#: What a box outside the floor or the door plane may mean (after "are" or "Are").
+ANOTHER_FRAME = (
+    "the poses in another frame (a camera's, y down)? prsr's frame: x across, y from the "
+    "door inward, z up, floor at z = 0, metres (docs/schema.md)."
+)
+
+
+def wxyz_reading(q) -> str:
+    """What an orientation that looks like (w, x, y, z) says, and the (x, y, z, w) it means."""
+    x, y, z, w = q
+    return (
+        f"orientation {[round(v, 4) for v in (x, y, z, w)]} read as (x, y, z, w) turns the box "
+        "upside down about x; did you give w, x, y, z? prsr expects (x, y, z, w), here "
+        f"[{y:.4g}, {z:.4g}, {w:.4g}, {x:.4g}]."
+    )
+
+
 def _looks_wxyz(q) -> bool:
     """True for (x, y, z, w) that turn a box upside down about x, but read as (w, x, y, z)
     are a yaw of less than ~50 degrees with little tilt."""
@@ -239,8 +256,7 @@ Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
         k, excess, face = outside[0]
         b = scene.boxes[k]
         frame_hint = (
-            " Are the poses in another frame (a camera's, y down)? prsr's frame: x across, "
-            "y from the door inward, z up, floor at z = 0, metres (docs/schema.md)."
+            f" Are {ANOTHER_FRAME}"
             if face.startswith(("floor", "door"))
             else " Is the scene's frame right?"
         )
@@ -275,13 +291,8 @@ Fix the poses, or pass --allow-overlap (allow_overlap=True) to decide anyway.
     wxyz = _wxyz_suspects(scene.boxes)
     if wxyz:
         k = wxyz[0]
-        x, y, z, w = scene.boxes[k].orientation
         more = f" and {len(wxyz) - 1} more" if len(wxyz) > 1 else ""
-        warnings.append(
-            f"{_name(scene, k)}{more}: orientation {[round(v, 4) for v in (x, y, z, w)]} read "
-            "as (x, y, z, w) turns the box upside down about x; did you give w, x, y, z? "
-            f"prsr expects (x, y, z, w), here [{y:.4g}, {z:.4g}, {w:.4g}, {x:.4g}]."
-        )
+        warnings.append(f"{_name(scene, k)}{more}: {wxyz_reading(scene.boxes[k].orientation)}")
 
     lowest = min(b.aabb[2] for b in scene.boxes)
     if lowest > FLOATING_HEIGHT:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import warnings
 
 from ..exceptions import SceneWarning
-from ._checks import FRAME_TOLERANCE, _cm, _outside, _wxyz_suspects
+from ._checks import ANOTHER_FRAME, FRAME_TOLERANCE, _cm, _outside, _wxyz_suspects, wxyz_reading
 
 #: A box's bounding box may poke this share of its shortest side below the floor or in
 #: front of the door before the API warns: its centre is then at or past the plane.  A
@@ -45,18 +45,11 @@ def warn_frame(boxes) -> None:
         more = f"; {len(outside)} boxes are outside" if len(outside) > 1 else ""
         message = (
             f"boxes[{k}] pokes {_cm(excess)} through the container's {face} (position "
-            f"{[round(v, 3) for v in boxes[k].position]}{more}): are the poses in another frame "
-            "(a camera's, y down)? prsr's frame: x across, y from the door inward, z up, floor "
-            "at z = 0, metres (docs/schema.md). The decision goes on; its features and the "
-            "unseen load read the container's frame."
+            f"{[round(v, 3) for v in boxes[k].position]}{more}): are {ANOTHER_FRAME} The "
+            "decision goes on; its features and the unseen load read the container's frame."
         )
     elif wxyz:
-        x, y, z, w = boxes[wxyz[0]].orientation
-        message = (
-            f"boxes[{wxyz[0]}]'s orientation {[round(v, 4) for v in (x, y, z, w)]} read as "
-            "(x, y, z, w) turns the box upside down about x; did you give w, x, y, z? prsr "
-            f"expects (x, y, z, w), here [{y:.4g}, {z:.4g}, {w:.4g}, {x:.4g}]."
-        )
+        message = f"boxes[{wxyz[0]}]'s {wxyz_reading(boxes[wxyz[0]].orientation)}"
     else:
         return
     warnings.warn(message, SceneWarning, stacklevel=3)
