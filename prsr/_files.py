@@ -131,6 +131,21 @@ def check_distinct_outputs(outputs: dict, inputs: dict) -> None:
                 )
 
 
+def as_path(value, requirement: str) -> Path:
+    """``value`` as a :class:`~pathlib.Path` if it is a str or path-like, else
+    InvalidInputError saying ``requirement`` and the value (an int or None given as a path
+    is Python's TypeError deep inside otherwise).
+
+    >>> as_path(3, "directory must be a folder's path")
+    Traceback (most recent call last):
+    ...
+    prsr.exceptions.InvalidInputError: directory must be a folder's path; got 3.
+    """
+    if not isinstance(value, (str, os.PathLike)):
+        raise InvalidInputError(f"{requirement}; got {value!r}.")
+    return Path(value)
+
+
 def input_file(path, what: str, allowed: tuple | None = None, hint: str | None = None) -> Path:
     """``path`` as a :class:`~pathlib.Path` to an existing ``what`` file, checked in the
     order a person reads the answers: not a path; a folder (before the extension: a
@@ -147,9 +162,7 @@ def input_file(path, what: str, allowed: tuple | None = None, hint: str | None =
     prsr.exceptions.InvalidInputError: cloud.las: unknown point-cloud format '.las'; use one
     of .npy, .ply.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"path must be a {what} file's path; got {path!r}.")
-    path = Path(path)
+    path = as_path(path, f"path must be a {what} file's path")
     if path.is_dir():
         raise InvalidInputError(f"{path}: expected a {what} file; got a folder.")
     if allowed is not None and path.suffix.lower() not in allowed:
@@ -169,9 +182,7 @@ def check_output_folder(path, option: str = "--out") -> Path:
         ``path`` is not a path, is a file, lies below a file, or cannot be created or
         written.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"{option} must be a folder's path; got {path!r}.")
-    path = Path(path)
+    path = as_path(path, f"{option} must be a folder's path")
     if path.exists() and not path.is_dir():
         raise InvalidInputError(
             f"{option} {path}: is a file, not a folder; give a folder name (it is created)."
@@ -218,9 +229,7 @@ def output_path(path, what: str = "file") -> Path:
     ...
     prsr.exceptions.InvalidInputError: path must be the scene file's path to write; got 3.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"path must be the {what} file's path to write; got {path!r}.")
-    return Path(path)
+    return as_path(path, f"path must be the {what} file's path to write")
 
 
 def atomic_write_text(path, text: str) -> Path:

@@ -20,8 +20,8 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from .. import __version__
+from .._files import as_path, output_path
 from .._files import atomic_target as _atomic_target
-from .._files import output_path
 from ..exceptions import InvalidInputError, ModelFileError, ModelVersionWarning, NotFittedError
 from ._skops import sio
 from .features import (
@@ -224,9 +224,8 @@ def load_classifier(path, *, feature_params: dict | None = None):
         The file was written by another prsr (major.minor) or scikit-learn version.
     """
 
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidInputError(f"path must be a model file's path (.skops); got {path!r:.60}.")
-    path = os.fspath(path)
+    as_path(path, "path must be a model file's path (.skops)")
+    path = os.fspath(path)  # the messages quote it as given
     payload = read_trusted(
         path,
         TRUSTED_TYPES,

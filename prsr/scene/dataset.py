@@ -13,12 +13,12 @@ writes it)::
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from .._files import as_path
 from .._validation import check_random_state
 from ..exceptions import InvalidInputError
 from .incomplete import incomplete_sets
@@ -42,9 +42,7 @@ def scene_file_name(index: int) -> str:
 
 def read_manifest(directory) -> dict:
     """The parsed ``manifest.json`` of a data set directory, or InvalidInputError."""
-    if not isinstance(directory, (str, os.PathLike)):
-        raise InvalidInputError(f"directory must be a data set folder's path; got {directory!r}.")
-    directory = Path(directory)
+    directory = as_path(directory, "directory must be a data set folder's path")
     if directory.is_file():
         raise InvalidInputError(
             f"{directory} is a file; a prsr data set is the folder that holds its "
