@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.geometry import OVERLAP_TOLERANCE, Box, obb_penetration
+from ..scene.geometry import OVERLAP_TOLERANCE, Box, cuts_into
 from ..scene.points import box_frame
 
 __all__ = ["DetectionMemory", "surface_counts"]
@@ -55,11 +55,6 @@ def _same(a: Box, b: Box) -> bool:
     """Two detections of one box: centres closer than a quarter of the smaller extent."""
     gap = np.linalg.norm(np.subtract(a.position, b.position))
     return bool(gap < 0.25 * min(min(a.size), min(b.size)))
-
-
-def _cuts_into(box: Box, others) -> bool:
-    """Whether ``box`` interpenetrates one of ``others`` deeper than the overlap tolerance."""
-    return any(obb_penetration(box, o)[0] > OVERLAP_TOLERANCE for o in others)
 
 
 class DetectionMemory:
@@ -102,7 +97,8 @@ class DetectionMemory:
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         recalled, kept = [], []
         for box, seen, inside in self._boxes:  # the latest detections first
-            if any(_same(box, d) for d in detected) or _cuts_into(box, [*detected, *recalled]):
+            others = [*detected, *recalled]
+            if any(_same(box, d) for d in detected) or cuts_into(box, others, OVERLAP_TOLERANCE):
                 continue
             surface, deep = surface_counts(box, points, self.surface_tolerance)
             enough = surface >= max(self.min_points, self.keep_fraction * seen)
