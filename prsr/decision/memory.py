@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.geometry import OVERLAP_TOLERANCE, Box, cuts_into
+from ..scene.geometry import OVERLAP_TOLERANCE, Box, obb_penetration
 from ..scene.points import box_frame
 
 __all__ = ["DetectionMemory", "surface_counts"]
@@ -55,6 +55,24 @@ def _same(a: Box, b: Box) -> bool:
     """Two detections of one box: centres closer than a quarter of the smaller extent."""
     gap = np.linalg.norm(np.subtract(a.position, b.position))
     return bool(gap < 0.25 * min(min(a.size), min(b.size)))
+
+
+def _cuts_into(box: Box, others) -> bool:
+    """Whether ``box`` interpenetrates one of ``others`` deeper than the overlap tolerance:
+    the bounding boxes prune the pairs as in :func:`prsr.scene.geometry.overlapping_pairs`
+    (exact: the separating-axis depth is at most their overlap on each world axis), then
+    :func:`~prsr.scene.geometry.obb_penetration` (0.3 ms a pair).
+
+    >>> a = Box((1, 1, 1), (0, 0, 0.5))
+    >>> _cuts_into(a, [Box((1, 1, 1), (0, 0, 1.47))]), _cuts_into(a, [Box((1, 1, 1), (3, 0, 0.5))])
+    (True, False)
+    """
+    if not others:
+        return False
+    tol, lo, hi = OVERLAP_TOLERANCE, box.aabb[:3], box.aabb[3:]
+    aabbs = np.array([o.aabb for o in others])
+    near = np.all((lo < aabbs[:, 3:] - tol) & (aabbs[:, :3] < hi - tol), axis=1)
+    return any(obb_penetration(box, others[k])[0] > tol for k in np.flatnonzero(near))
 
 
 class DetectionMemory:
@@ -98,7 +116,7 @@ class DetectionMemory:
         recalled, kept = [], []
         for box, seen, inside in self._boxes:  # the latest detections first
             others = [*detected, *recalled]
-            if any(_same(box, d) for d in detected) or cuts_into(box, others, OVERLAP_TOLERANCE):
+            if any(_same(box, d) for d in detected) or _cuts_into(box, others):
                 continue
             surface, deep = surface_counts(box, points, self.surface_tolerance)
             enough = surface >= max(self.min_points, self.keep_fraction * seen)

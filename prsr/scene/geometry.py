@@ -272,25 +272,6 @@ def overlapping_pairs(boxes, tol: float = 0.0) -> list[tuple[int, int, float, np
     return out
 
 
-def cuts_into(box: Box, others, tol: float) -> bool:
-    """Whether ``box`` interpenetrates one of ``others`` by more than ``tol`` metres: the
-    bounding boxes prune the pairs as in :func:`overlapping_pairs` (exact: the
-    separating-axis depth is the least overlap of the projections, at most the bounding
-    boxes' overlap on each world axis), then :func:`obb_penetration` (0.3 ms a pair).
-
-    >>> a = Box((1, 1, 1), (0, 0, 0.5))
-    >>> cuts_into(a, [Box((1, 1, 1), (0, 0, 1.47)), Box((1, 1, 1), (3, 0, 0.5))], 0.02)
-    True
-    """
-    others = list(others)
-    if not others:
-        return False
-    lo, hi = box.aabb[:3], box.aabb[3:]
-    boxes = np.array([o.aabb for o in others])
-    near = np.all((lo < boxes[:, 3:] - tol) & (boxes[:, :3] < hi - tol), axis=1)
-    return any(obb_penetration(box, others[k])[0] > tol for k in np.flatnonzero(near))
-
-
 #: What :func:`oversized` adds: the way out of a scene in millimetres or centimetres.
 METRES_HINT = (
     "Are the sizes and positions in millimetres or centimetres? prsr reads metres "
